@@ -1,0 +1,331 @@
+"""The robot model: a thin layer over Pinocchio that owns one model and one data.
+
+All dynamics are Pinocchio's: ``M(q)`` from CRBA, ``C(q, q̇)`` from
+``computeCoriolisMatrix`` (Christoffel form, so ``Ṁ − 2C`` is skew-symmetric, Property 3 of
+the paper), ``g(q)`` from ``computeGeneralizedGravity`` and the frame kinematics from the joint
+Jacobians and their time variation. Nothing here is global: every :class:`Robot` carries its
+own ``pin.Model`` and ``pin.Data``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import (
+    MalformedURDFError,
+    UnknownFrameError,
+    UnknownJointError,
+    UnknownRobotError,
+    URDFNotFoundError,
+    format_choices,
+)
+from .examples import example_names, find_example
+from .validation import as_vector
+
+#: The project's own robot files (``urdf/`` at the top of the checkout).
+PROJECT_URDF_DIR = Path(__file__).resolve().parents[2] / "urdf"
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def project_robot_names() -> list[str]:
+    """Names of the robots in the project's ``urdf/`` folder (file stems)."""
+    if not PROJECT_URDF_DIR.is_dir():
+        return []
+    return sorted(p.stem for p in PROJECT_URDF_DIR.glob("*.urdf"))
+
+
+class Robot:
+    """A rigid manipulator with fixed base, as Pinocchio models it.
+
+    Attributes:
+        model: the Pinocchio model (public: use it for anything this class does not wrap).
+        data: the Pinocchio data that every method of this object computes into.
+        name: a short name (URDF stem or example name).
+        urdf_path: the URDF the model was built from, if any.
+        package_dirs: folders that resolve ``package://`` mesh paths.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str = "",
+        urdf_path: str | Path | None = None,
+        package_dirs: Sequence[str | Path] = (),
+        locked_joints: Sequence[str] = (),
+        reference_q: np.ndarray | None = None,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.name = name or model.name
+        self.urdf_path = Path(urdf_path) if urdf_path is not None else None
+        self.package_dirs = tuple(Path(p) for p in package_dirs)
+        self.locked_joints = tuple(locked_joints)
+        self._reference_q_full = reference_q
+        self._frame_ids: dict[str, int] = {}
+        self._visual_model: pin.GeometryModel | None = None
+        # Which Configuration's kinematics are currently in self.data (see Configuration).
+        self._kinematics_owner: object | None = None
+
+    # --- construction -----------------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(
+        cls,
+        path: str | Path,
+        package_dirs: Sequence[str | Path] | str | Path | None = None,
+        lock: Sequence[str] | None = None,
+        name: str | None = None,
+    ) -> Robot:
+        """Build a robot from a URDF file.
+
+        Args:
+            path: the URDF file.
+            package_dirs: folders that resolve ``package://`` paths (default: the file's
+                grand-parent folder, which is where ``package://x_description`` usually lives).
+            lock: names of joints to lock at their neutral position (e.g. gripper fingers).
+            name: a name for the robot (default: the file stem).
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise URDFNotFoundError(f"URDF file not found: {path}")
+        if package_dirs is None:
+            package_dirs = [path.parent.parent, path.parent]
+        elif isinstance(package_dirs, str | Path):
+            package_dirs = [package_dirs]
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise MalformedURDFError(f"cannot parse URDF {path}: {exc}") from exc
+        if model.nq == 0:
+            raise MalformedURDFError(f"URDF {path} defines no movable joint")
+        model.name = name or path.stem
+        reference_q = pin.neutral(model)
+        if lock:
+            model = _lock_joints(model, lock, reference_q, path)
+        return cls(
+            model,
+            name=name or path.stem,
+            urdf_path=path,
+            package_dirs=package_dirs,
+            locked_joints=lock or (),
+            reference_q=reference_q,
+        )
+
+    @classmethod
+    def from_example(cls, name: str, lock: Sequence[str] | None = None) -> Robot:
+        """Build a robot of the installed ``example-robot-data`` by name ("panda", "ur5", ...).
+
+        Args:
+            name: an example name; :func:`holoforce.robot.examples.example_names` lists them.
+            lock: joints to lock. For ``"panda"`` the default locks both fingers, which leaves
+                the 7-DOF arm; pass ``lock=[]`` to keep them.
+        """
+        example = find_example(name)
+        if lock is None:
+            lock = list(example.default_lock)
+            if name.startswith("panda"):
+                lock = ["panda_finger_joint1", "panda_finger_joint2"]
+        dirs = [example.package_dir.parent.parent, example.package_dir]  # share/ and robots/
+        return cls.from_urdf(example.urdf, dirs, lock=lock, name=name)
+
+    @classmethod
+    def load(cls, spec: str | Path, lock: Sequence[str] | None = None) -> Robot:
+        """Load a robot from a URDF path, a name in the project's ``urdf/``, or an example name.
+
+        The lookup order is: an existing file; ``urdf/<spec>.urdf`` of this project; an
+        example-robot-data robot. An unknown name lists every valid one.
+        """
+        path = Path(spec)
+        if path.suffix == ".urdf" or path.is_file():
+            return cls.from_urdf(path, lock=lock)
+        project = PROJECT_URDF_DIR / f"{spec}.urdf"
+        if project.is_file():
+            return cls.from_urdf(project, lock=lock)
+        try:
+            return cls.from_example(str(spec), lock=lock)
+        except UnknownRobotError:
+            raise UnknownRobotError(
+                f"unknown robot {str(spec)!r}: not a file, not in the project's urdf/ "
+                f"({format_choices(project_robot_names())}) and not an example-robot-data robot "
+                f"({format_choices(example_names(), limit=200)})"
+            ) from None
+
+    # --- sizes and names --------------------------------------------------------------------
+
+    @property
+    def nq(self) -> int:
+        """Size of the configuration vector q."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Size of the velocity vector q̇ (equal to nq for the revolute/prismatic arms here)."""
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the movable joints, in the order of q."""
+        return list(self.model.names)[1:]
+
+    @property
+    def frame_names(self) -> list[str]:
+        """Names of every frame of the model."""
+        return [f.name for f in self.model.frames]
+
+    def frame_id(self, frame: str) -> int:
+        """Index of a frame, or :class:`UnknownFrameError` listing the valid names."""
+        try:
+            return self._frame_ids[frame]
+        except KeyError:
+            pass
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
+            raise UnknownFrameError(
+                f"robot {self.name!r} has no frame {frame!r}; its frames are: "
+                f"{format_choices(self.frame_names, limit=500)}"
+            )
+        self._frame_ids[frame] = self.model.getFrameId(frame)
+        return self._frame_ids[frame]
+
+    def joint_id(self, joint: str) -> int:
+        """Index of a joint in ``model.joints`` or :class:`UnknownJointError`."""
+        if not self.model.existJointName(joint):
+            raise UnknownJointError(
+                f"robot {self.name!r} has no joint {joint!r}; its joints are: "
+                f"{format_choices(self.joint_names)}"
+            )
+        return self.model.getJointId(joint)
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (zeros for revolute joints)."""
+        return pin.neutral(self.model)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly within the joint limits (±π where unlimited)."""
+        lo = np.maximum(self.model.lowerPositionLimit, -np.pi)
+        hi = np.minimum(self.model.upperPositionLimit, np.pi)
+        return rng.uniform(lo, hi)
+
+    # --- checks -----------------------------------------------------------------------------
+
+    def check_q(self, q) -> np.ndarray:
+        """``q`` as a finite float vector of size nq (else a specific exception)."""
+        return as_vector(q, self.nq, "q")
+
+    def check_dq(self, dq, name: str = "dq") -> np.ndarray:
+        """A velocity-sized vector as a finite float vector of size nv."""
+        return as_vector(dq, self.nv, name)
+
+    # --- dynamics ---------------------------------------------------------------------------
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Joint-space inertia M(q) (symmetric, from CRBA)."""
+        q = self.check_q(q)
+        M = pin.crba(self.model, self.data, q)
+        self._kinematics_owner = None
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q, dq) -> np.ndarray:
+        """Coriolis matrix C(q, q̇) in Christoffel form: Ṁ − 2C is skew-symmetric."""
+        q, dq = self.check_q(q), self.check_dq(dq)
+        self._kinematics_owner = None
+        return pin.computeCoriolisMatrix(self.model, self.data, q, dq).copy()
+
+    def gravity(self, q) -> np.ndarray:
+        """Generalised gravity g(q)."""
+        q = self.check_q(q)
+        self._kinematics_owner = None
+        return pin.computeGeneralizedGravity(self.model, self.data, q).copy()
+
+    def bias(self, q, dq) -> np.ndarray:
+        """Non-linear effects C(q, q̇)q̇ + g(q)."""
+        q, dq = self.check_q(q), self.check_dq(dq)
+        self._kinematics_owner = None
+        return pin.nonLinearEffects(self.model, self.data, q, dq).copy()
+
+    def inverse_dynamics(self, q, dq, ddq) -> np.ndarray:
+        """τ = M(q)q̈ + C(q, q̇)q̇ + g(q) (RNEA)."""
+        q, dq, ddq = self.check_q(q), self.check_dq(dq), self.check_dq(ddq, "ddq")
+        self._kinematics_owner = None
+        return pin.rnea(self.model, self.data, q, dq, ddq).copy()
+
+    # --- frame kinematics -------------------------------------------------------------------
+
+    def frame_placement(self, q, frame: str) -> pin.SE3:
+        """World placement of a frame."""
+        fid = self.frame_id(frame)
+        q = self.check_q(q)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        self._kinematics_owner = None
+        return pin.SE3(self.data.oMf[fid])
+
+    def frame_position(self, q, frame: str) -> np.ndarray:
+        """World position p(q) of a frame's origin (3,)."""
+        return self.frame_placement(q, frame).translation.copy()
+
+    def frame_rotation(self, q, frame: str) -> np.ndarray:
+        """World orientation of a frame (3×3)."""
+        return self.frame_placement(q, frame).rotation.copy()
+
+    def frame_jacobian(self, q, frame: str) -> np.ndarray:
+        """Frame Jacobian (6×nv, linear rows first) in LOCAL_WORLD_ALIGNED: ṗ = J[:3] q̇."""
+        fid = self.frame_id(frame)
+        q = self.check_q(q)
+        self._kinematics_owner = None
+        return pin.computeFrameJacobian(self.model, self.data, q, fid, _LWA)
+
+    def frame_jacobian_dot(self, q, dq, frame: str) -> np.ndarray:
+        """Time derivative of :meth:`frame_jacobian` along q̇ (6×nv, LOCAL_WORLD_ALIGNED).
+
+        The linear rows give the point's classical acceleration at q̈ = 0: p̈ = J q̈ + J̇ q̇.
+        """
+        fid = self.frame_id(frame)
+        q, dq = self.check_q(q), self.check_dq(dq)
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, dq)
+        pin.updateFramePlacements(self.model, self.data)
+        self._kinematics_owner = None
+        return pin.getFrameJacobianTimeVariation(self.model, self.data, fid, _LWA)
+
+    # --- geometry (for drawing) -------------------------------------------------------------
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometry of the URDF (meshes resolved through ``package_dirs``), cached."""
+        if self._visual_model is None:
+            self._visual_model = self._build_geometry(pin.GeometryType.VISUAL)
+        return self._visual_model
+
+    def _build_geometry(self, kind: pin.GeometryType) -> pin.GeometryModel:
+        if self.urdf_path is None:
+            return pin.GeometryModel()
+        dirs = [str(p) for p in self.package_dirs]
+        if not self.locked_joints:
+            return pin.buildGeomFromUrdf(self.model, str(self.urdf_path), kind, None, dirs)
+        full = pin.buildModelFromUrdf(str(self.urdf_path))
+        geom = pin.buildGeomFromUrdf(full, str(self.urdf_path), kind, None, dirs)
+        ids = [full.getJointId(j) for j in self.locked_joints]
+        _, reduced_geom = pin.buildReducedModel(full, geom, ids, self._reference_q_full)
+        return reduced_geom
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv})"
+
+
+def _lock_joints(
+    model: pin.Model, lock: Sequence[str], reference_q: np.ndarray, path: Path
+) -> pin.Model:
+    names = list(model.names)[1:]
+    unknown = [j for j in lock if not model.existJointName(j)]
+    if unknown:
+        raise UnknownJointError(
+            f"cannot lock {unknown} in {path}: no such joint; joints are {format_choices(names)}"
+        )
+    ids = [model.getJointId(j) for j in lock]
+    reduced = pin.buildReducedModel(model, ids, reference_q)
+    reduced.name = model.name
+    return reduced
