@@ -24,6 +24,7 @@ from ..exceptions import (
     format_choices,
 )
 from .examples import example_names, find_example
+from .parameters import StandardParameterization
 from .validation import as_vector
 
 #: The project's own robot files (``urdf/`` at the top of the checkout).
@@ -69,6 +70,7 @@ class Robot:
         self._reference_q_full = reference_q
         self._frame_ids: dict[str, int] = {}
         self._visual_model: pin.GeometryModel | None = None
+        self._parameterization: StandardParameterization | None = None
         # Which Configuration's kinematics are currently in self.data (see Configuration).
         self._kinematics_owner: object | None = None
 
@@ -254,6 +256,32 @@ class Robot:
         self._kinematics_owner = None
         return pin.rnea(self.model, self.data, q, dq, ddq).copy()
 
+    def friction(self, dq) -> np.ndarray:
+        """Joint friction of the model: f(q̇) = F_v q̇ + F_c sign(q̇).
+
+        ``F_v`` is ``model.damping`` and ``F_c`` is ``model.friction`` (the URDF's
+        ``<dynamics damping friction>``). Pinocchio's dynamics leave both out.
+        """
+        dq = self.check_dq(dq)
+        return self.model.damping * dq + self.model.friction * np.sign(dq)
+
+    # --- linear parameterisation (Property 4) -----------------------------------------------
+
+    @property
+    def parameterization(self) -> StandardParameterization:
+        """The default regressor: standard parameters with per-joint friction (cached)."""
+        if self._parameterization is None:
+            self._parameterization = StandardParameterization(self, friction="joint")
+        return self._parameterization
+
+    def regressor(self, q, dq, u, du) -> np.ndarray:
+        """Y(q, q̇, u, u̇) with Y θ = M(q) u̇ + C(q, q̇) u + g(q) + f(q̇) (:attr:`parameterization`)."""
+        return self.parameterization.regressor(q, dq, u, du)
+
+    def parameters(self) -> np.ndarray:
+        """θ of :attr:`parameterization`: ten inertial parameters per body, F_v, F_c."""
+        return self.parameterization.parameters()
+
     # --- frame kinematics -------------------------------------------------------------------
 
     def frame_placement(self, q, frame: str) -> pin.SE3:
@@ -311,6 +339,26 @@ class Robot:
         ids = [full.getJointId(j) for j in self.locked_joints]
         _, reduced_geom = pin.buildReducedModel(full, geom, ids, self._reference_q_full)
         return reduced_geom
+
+    # --- perturbed copies ---------------------------------------------------------------------
+
+    def perturbed(self, name: str | None = None, **changes) -> Robot:
+        """A copy of this robot built from a perturbed URDF (see :func:`perturb_urdf`).
+
+        The URDF is rewritten with :func:`holoforce.robot.perturb.perturb_urdf` (keyword
+        arguments ``link_lengths``, ``joint_origin_offsets``, ``mass_scale``,
+        ``inertia_scale``, ``payload``, ``out_dir``) and loaded with the same package folders
+        and locked joints.
+        """
+        from .perturb import perturb_urdf
+
+        path = perturb_urdf(self, **changes)
+        return Robot.from_urdf(
+            path,
+            package_dirs=list(self.package_dirs),
+            lock=list(self.locked_joints),
+            name=name or f"{self.name}_perturbed",
+        )
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv})"
