@@ -145,3 +145,11 @@ class LogError(HoloforceError):
 
 class OutputExistsError(HoloforceError, FileExistsError):
     """An output directory exists and overwriting was not requested."""
+
+
+class ViewerError(HoloforceError):
+    """The meshcat server could not be started or stopped answering."""
+
+
+class PerturbationError(RobotModelError, ValueError):
+    """A perturbation of a robot (scale, length, payload) is invalid."""

@@ -40,7 +40,7 @@ import yourdfpy
 
 from ..exceptions import (
     MalformedURDFError,
-    RobotModelError,
+    PerturbationError,
     UnknownFrameError,
     UnknownJointError,
     URDFNotFoundError,
@@ -136,7 +136,7 @@ def set_link_length(urdf: yourdfpy.URDF, joint: str, length: float) -> None:
     t = origin[:3, 3]
     norm = float(np.linalg.norm(t))
     if norm == 0.0:
-        raise RobotModelError(
+        raise PerturbationError(
             f"joint {joint!r} has a zero origin offset: the length of its parent link is undefined"
         )
     axis, s = t / norm, length / norm
@@ -166,13 +166,13 @@ def offset_joint_origin(urdf: yourdfpy.URDF, joint: str, offset: float | Sequenc
     if delta.ndim == 0:
         norm = float(np.linalg.norm(t))
         if norm == 0.0:
-            raise RobotModelError(
+            raise PerturbationError(
                 f"joint {joint!r} has a zero origin offset: a scalar offset has no direction; "
                 "give [dx, dy, dz]"
             )
         delta = float(delta) * t / norm
     if delta.shape != (3,) or not np.isfinite(delta).all():
-        raise RobotModelError(
+        raise PerturbationError(
             f"offset of joint {joint!r} must be a finite scalar or 3-vector, got {offset!r}"
         )
     origin[:3, 3] = t + delta
@@ -200,7 +200,7 @@ def add_point_mass(urdf: yourdfpy.URDF, link: str, mass: float, com: Sequence[fl
     mass = _positive(mass, f"payload mass on {link!r}")
     com = np.asarray(com, dtype=float)
     if com.shape != (3,) or not np.isfinite(com).all():
-        raise RobotModelError(f"payload com on {link!r} must be a finite 3-vector, got {com}")
+        raise PerturbationError(f"payload com on {link!r} must be a finite 3-vector, got {com}")
     total = pin.Inertia(mass, com, np.zeros((3, 3)))
     if lk.inertial is not None and lk.inertial.mass:
         origin = _origin(lk.inertial)
@@ -225,7 +225,7 @@ def _source_path(robot_or_path) -> Path:
         return Path(robot_or_path)
     path = getattr(robot_or_path, "urdf_path", None)
     if path is None:
-        raise RobotModelError(f"{robot_or_path!r} was not built from a URDF file: cannot perturb")
+        raise PerturbationError(f"{robot_or_path!r} was not built from a URDF file: cannot perturb")
     return Path(path)
 
 
@@ -252,7 +252,7 @@ def _link(urdf: yourdfpy.URDF, name: str) -> yourdfpy.Link:
 def _inertial(urdf: yourdfpy.URDF, name: str) -> yourdfpy.Inertial:
     inertial = _link(urdf, name).inertial
     if inertial is None or inertial.mass is None:
-        raise RobotModelError(f"link {name!r} has no <inertial> to scale")
+        raise PerturbationError(f"link {name!r} has no <inertial> to scale")
     return inertial
 
 
@@ -268,9 +268,9 @@ def _positive(value, what: str) -> float:
     try:
         value = float(value)
     except (TypeError, ValueError):
-        raise RobotModelError(f"{what} must be a number, got {value!r}") from None
+        raise PerturbationError(f"{what} must be a number, got {value!r}") from None
     if not (np.isfinite(value) and value > 0.0):
-        raise RobotModelError(f"{what} must be finite and positive, got {value}")
+        raise PerturbationError(f"{what} must be finite and positive, got {value}")
     return value
 
 
@@ -308,7 +308,7 @@ def _payloads(payload) -> list[tuple[str, float, Sequence[float]]]:
     items = [payload] if isinstance(payload[0], str) else list(payload)
     for item in items:
         if len(item) != 3 or not isinstance(item[0], str):
-            raise RobotModelError(f"a payload is (link, mass, com), got {item!r}")
+            raise PerturbationError(f"a payload is (link, mass, com), got {item!r}")
     return items
 
 

@@ -1,0 +1,256 @@
+"""Benchmark: one step of the paper's law, ``compute`` + ``derivative``, per robot and m.
+
+A step is what a simulator or a real-time loop does per control sample: ``out =
+controller.compute(t, q, q̇, x)`` then ``controller.derivative(out, λ)``. The states follow a
+smooth motion on the constraint (q1 a slow sinusoid sampled at 1 kHz, cycled), so ψ*'s warm
+start behaves as in a control loop.
+
+The floor is the raw Pinocchio work the step makes, measured in the same run (repeats
+interleaved) on a separate ``pin.Data``:
+
+* the regressor Y: ``computeJointTorqueRegressor`` twice (the polarised Coriolis term of
+  :class:`~holoforce.robot.parameters.StandardParameterization`; the paper's six-parameter Y
+  is closed-form, no Pinocchio call);
+* the constraint kinematics: ``computeJointJacobiansTimeVariation`` +
+  ``updateFramePlacements`` + ``getFrameJacobian`` + ``getFrameJacobianTimeVariation``;
+* with ``jacobian_at="nominal_manifold"`` (the default: the paper's J*(q1) at
+  q2 = ψ*(q1, t)) also one ``computeFrameJacobian`` per ψ* evaluation, one for J*(q_m) and
+  one for A*(q) at the measured q.
+
+Rows: ``controller_step/<robot>/m=<m>`` (default options) and
+``controller_step_measured/<robot>/m=<m>`` (``jacobian_at="measured"``: J* at the measured q,
+no ψ* solve), each with ``median_us``, ``floor_us``, ``ratio``. The target is ≤ 40 µs for
+the Panda on a plane (m = 1).
+
+Run ``python benchmarks/bench_controller.py``; :func:`run` returns the rows.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import timeit
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from holoforce.constraints import load_constraint
+from holoforce.control import Gains, RobustAdaptiveController
+from holoforce.models.paper_two_link import PaperTwoLinkParameterization
+from holoforce.robot import Robot
+from holoforce.robot.parameters import StandardParameterization
+from holoforce.signals import Sinusoid
+
+#: Target for one step of the law on the Panda with a plane (µs).
+PANDA_TARGET_US = 40.0
+
+DT = 1e-3
+STEPS = 2000
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _per_call_us(fn: Callable[[], object], number: int) -> float:
+    return timeit.timeit(fn, number=number) / number * 1e6
+
+
+def measure(fn, floor, number: int, repeat: int) -> tuple[float, float]:
+    """Median µs per call of ``fn`` and of ``floor``, repeats interleaved."""
+    fn(), floor()
+    times, floors = [], []
+    for _ in range(repeat):
+        times.append(_per_call_us(fn, number))
+        floors.append(_per_call_us(floor, number))
+    return statistics.median(times), statistics.median(floors)
+
+
+def trajectory(constraint, steps: int = STEPS, dt: float = DT, amplitude: float = 0.1):
+    """(t, q, q̇, q1) on the constraint, q1 = q1_ref + a sin(ωt + phase_i), one period."""
+    part = constraint.partition
+    q1_ref = constraint.reference_q[part.q1]
+    omega = 2 * math.pi / (steps * dt)
+    phases = np.linspace(0.0, 2 * math.pi, len(q1_ref), endpoint=False)
+    out = []
+    constraint.reset_warm_start()
+    for k in range(steps):
+        t = k * dt
+        q1 = q1_ref + amplitude * np.sin(omega * t + phases)
+        dq1 = amplitude * omega * np.cos(omega * t + phases)
+        q = constraint.on_manifold(q1, t)
+        J, v = constraint.velocity_map(q1, t)
+        out.append((t, q, J @ dq1 + v, q1))
+    constraint.reset_warm_start()
+    return out
+
+
+def _cycle(states):
+    index = [0]
+
+    def nxt():
+        k = index[0]
+        index[0] = k + 1 if k + 1 < len(states) else 0
+        return states[k]
+
+    return nxt
+
+
+def _cases():
+    panda = Robot.from_example("panda")
+    paper = Robot.load("paper_two_link")
+    std = StandardParameterization(panda)
+    yield "panda/m=1", panda, std, load_constraint("panda_tilted_moving_plane", panda).nominal
+    yield "panda/m=2", panda, std, load_constraint("panda_line", panda).nominal
+    yield (
+        "paper_two_link/m=1",
+        paper,
+        PaperTwoLinkParameterization(),
+        load_constraint("paper_vertical_line", paper).nominal,
+    )
+
+
+def make_controller(robot, param, constraint, options):
+    part = constraint.partition
+    q1_ref = constraint.reference_q[part.q1]
+    q1d = Sinusoid(q1_ref, 0.1, 1.0)
+    lam_d = Sinusoid(5.0, 1.0, 1.0 + np.arange(constraint.m))
+    gains = Gains.paper() if param.size == 6 else Gains(Lambda_m=5.0, K=2.0, Pm=1.0, km=1.0)
+    return RobustAdaptiveController(robot, param, constraint, q1d, lam_d, gains, options)
+
+
+def step_function(ctl, states):
+    nxt = _cycle(states)
+    x = ctl.initial_state()
+    lam = np.full(ctl.m, 5.0)
+    compute, derivative = ctl.compute, ctl.derivative
+
+    def step():
+        t, q, dq, _ = nxt()
+        return derivative(compute(t, q, dq, x), lam)
+
+    return step
+
+
+def floor_function(robot, param, constraint, states, frame_jacobians: int):
+    """The raw Pinocchio calls of one step, on the same states, in a separate data."""
+    model = robot.model
+    data = model.createData()
+    fid = constraint.frame_id
+    nxt = _cycle(states)
+    cjjtv, ufp = pin.computeJointJacobiansTimeVariation, pin.updateFramePlacements
+    gfj, gfjtv = pin.getFrameJacobian, pin.getFrameJacobianTimeVariation
+    cfj, reg = pin.computeFrameJacobian, pin.computeJointTorqueRegressor
+    pinocchio_regressor = isinstance(param, StandardParameterization)
+    extra = range(frame_jacobians)
+
+    def floor():
+        _, q, dq, _ = nxt()
+        for _ in extra:
+            cfj(model, data, q, fid, _LWA)
+        cjjtv(model, data, q, dq)
+        ufp(model, data)
+        gfj(model, data, fid, _LWA)
+        gfjtv(model, data, fid, _LWA)
+        if pinocchio_regressor:
+            reg(model, data, q, dq, dq)
+            reg(model, data, q, dq, dq)
+
+    return floor
+
+
+def psi_evaluations(ctl, states) -> float:
+    """Mean φ evaluations of ψ* per step along the cycled motion (default options)."""
+    step = step_function(ctl, states)
+    counts = []
+    for _ in range(len(states)):
+        step()
+        counts.append(ctl.constraint.last_psi_evaluations)
+    return float(np.mean(counts))
+
+
+def run(number: int = 1000, repeat: int = 11) -> list[dict]:
+    """Rows ``{name, median_us, floor_us, ratio, target_us, met}``."""
+    rows = []
+    for case, robot, param, constraint in _cases():
+        states = trajectory(constraint)
+        for prefix, options in (
+            ("controller_step", {}),
+            ("controller_step_measured", {"jacobian_at": "measured"}),
+        ):
+            ctl = make_controller(robot, param, constraint, options)
+            extra = 0
+            if not options:
+                extra = round(psi_evaluations(ctl, states)) + 2  # ψ*, J*(q_m), A*(q)
+            fn = step_function(ctl, states)
+            floor = floor_function(robot, param, constraint, states, extra)
+            median_us, floor_us = measure(fn, floor, number, repeat)
+            name = f"{prefix}/{case}"
+            target = PANDA_TARGET_US if case == "panda/m=1" else None
+            rows.append(
+                {
+                    "name": name,
+                    "median_us": median_us,
+                    "floor_us": floor_us,
+                    "ratio": median_us / floor_us,
+                    "target_us": target,
+                    "met": None if target is None else median_us <= target,
+                }
+            )
+    return rows
+
+
+def breakdown(number: int = 1000, repeat: int = 7) -> list[tuple[str, float]]:
+    """Where the time of the Panda plane step goes (µs, each part timed alone)."""
+    from holoforce.robot import Configuration
+
+    _, robot, param, c = next(_cases())
+    states = trajectory(c)
+    t, q, dq, q1 = states[0]
+    ctl = make_controller(robot, param, c, {})
+    x = ctl.initial_state()
+    out = ctl.compute(t, q, dq, x)
+    lam = np.full(ctl.m, 5.0)
+    nom = ctl.nominal_terms(q, dq, t)
+    u = nom.J @ np.ones(ctl.n1)
+    parts = {
+        "references q1d(t), λd(t)": lambda: ctl.references(t),
+        "ψ*(q1, t) from the measured q2": lambda: c.psi(q1, t, q2_guess=q[c.partition.q2]),
+        "constraint.residual (J*(q_m) or A*(q))": lambda: c.residual(q, t),
+        "evaluate at (q_m, q̇_m) + J, J̇ (_kinematics)": lambda: ctl._kinematics(q, dq, t, q, dq),
+        "  of which Configuration": lambda: Configuration(robot, q, dq, check=False),
+        "  of which constraint.evaluate": lambda: c.evaluate(
+            Configuration(robot, q, dq, check=False), t
+        ),
+        "nominal_terms (default options)": lambda: ctl.nominal_terms(q, dq, t),
+        "regressor Y": lambda: param.regressor_unchecked(q, dq, u, u),
+        "derivative": lambda: ctl.derivative(out, lam),
+        "compute (default options)": lambda: ctl.compute(t, q, dq, x),
+    }
+    result = []
+    for label, fn in parts.items():
+        fn()
+        result.append((label, statistics.median(_per_call_us(fn, number) for _ in range(repeat))))
+    return result
+
+
+def format_table(rows: list[dict]) -> str:
+    lines = [f"{'name':42s} {'median µs':>10s} {'floor µs':>10s} {'ratio':>6s}  target"]
+    for r in rows:
+        target = "" if r["target_us"] is None else f"≤ {r['target_us']:g} µs: "
+        verdict = "" if r["met"] is None else ("met" if r["met"] else "NOT met")
+        lines.append(
+            f"{r['name']:42s} {r['median_us']:10.2f} {r['floor_us']:10.2f} "
+            f"{r['ratio']:6.2f}  {target}{verdict}"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    print(format_table(run()))
+    print()
+    print("Panda plane step (default options), by part (µs):")
+    for label, us in breakdown():
+        print(f"  {label:46s} {us:8.2f}")
+
+
+if __name__ == "__main__":
+    main()

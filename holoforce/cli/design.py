@@ -1,0 +1,347 @@
+"""``holoforce design SCENARIO [--write]``: solve LMI (22) for a scenario's gains.
+
+Reads the scenario's ``[controller.gains]``: ``Lambda_m``, ``gamma``, ``rho4``, ``kf`` (the
+givens of Lemma 2, defaults as :class:`~holoforce.control.Gains`), ``Q`` (optional, default I)
+and the bounds ``k_bar``, ``d3_bar``. When the bounds are missing they are estimated by
+sampling the scenario's true plant against its nominal model
+(:func:`holoforce.control.estimate_bounds`) over the box the desired motion q1d(t) sweeps, widened
+by ``--margin``. It prints the designed K, Pm, Λf beside the scenario's, the conditions
+(14)–(16) for both, and the largest γ each certifies. ``--write`` puts the designed K, Pm,
+Lambda_f (and the bounds used) into the file's ``[controller.gains]`` table, keeping every
+other line as it is (temporary file, then ``os.replace``).
+
+Examples::
+
+    holoforce design examples/paper_two_link.toml
+    holoforce design my_scenario.toml --k-bar 15 --d3-bar 95 --write
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import tempfile
+import tomllib
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import (
+    Gains,
+    certify,
+    check_conditions,
+    design_gains,
+    estimate_bounds,
+)
+from ..control.bounds import RegressorDynamics
+from ..control.design import DesignResult, _compact
+from ..exceptions import GainError, HoloforceError, ScenarioError
+
+#: The keys ``--write`` sets in ``[controller.gains]``.
+WRITTEN_KEYS = ("K", "Pm", "Lambda_f", "k_bar", "d3_bar")
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "design",
+        help="solve the LMI (22) for a scenario's gains K, Pm, Lambda_f",
+        description="Design K, Pm, Lambda_f by LMI (22) (Lemma 2) from the givens in the "
+        "scenario's [controller.gains]; print them beside the scenario's and the certified γ.",
+    )
+    parser.add_argument("scenario", metavar="SCENARIO", help="the scenario TOML file")
+    parser.add_argument(
+        "--write",
+        action="store_true",
+        help="write the designed K, Pm, Lambda_f (and k_bar, d3_bar) into the file",
+    )
+    parser.add_argument("--k-bar", type=float, help="k̄ of (14) (overrides the file)")
+    parser.add_argument("--d3-bar", type=float, help="d̄3 of (15) (overrides the file)")
+    parser.add_argument(
+        "--lmi-margin",
+        type=float,
+        default=1.0,
+        help="μ in P − γ²Q ⪰ μI (default 1)",
+    )
+    parser.add_argument(
+        "--margin",
+        type=float,
+        default=0.1,
+        help="widening (rad) of the q1 box swept by q1d when estimating k̄, d̄3 (default 0.1)",
+    )
+    parser.add_argument(
+        "--samples", type=int, default=200, help="(q1, t) samples for the bounds (default 200)"
+    )
+    parser.set_defaults(func=run)
+    return parser
+
+
+def read_gains_table(path: Path) -> tuple[str, dict]:
+    """The file's text and its ``[controller.gains]`` table (ScenarioError if unreadable)."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"cannot read scenario {path}: {exc}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    table = data.get("controller", {}).get("gains")
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{path}: key 'controller.gains': a table of gains is required")
+    return text, table
+
+
+def _estimate(path: Path, gains: Gains, margin: float, samples: int):
+    """k̄, d̄3 (and the sizes) sampled from the scenario's true plant and nominal model."""
+    from ..robot import Configuration
+    from ..simulation.simulate import build_simulation
+
+    with warnings.catch_warnings():  # projecting the initial state does not matter here
+        warnings.simplefilter("ignore")
+        sim = build_simulation(path)
+    plant, uc = sim.plant, sim.constraint
+    n, m = sim.robot.nv, uc.nominal.m
+    duration = float(sim.scenario.get("simulation.duration", 10.0))
+    ts = np.linspace(0.0, duration, 400)
+    q1d = np.array([sim.q1d.value(float(t)) for t in ts])
+    theta = sim.controller.gains.theta0 if sim.parameterization is not None else None
+    nominal = RegressorDynamics(sim.parameterization, theta)
+
+    class PlantDynamics:  # the true plant's M, C, F (friction, disturbance, unstructured)
+        def mass(self, q):
+            return plant.mass_matrix(q)
+
+        def coriolis(self, q, dq):
+            return (1.0 + plant.unstructured.coriolis) * plant.robot.coriolis_matrix(q, dq)
+
+        def forces(self, q, dq, t):
+            g = (1.0 + plant.unstructured.gravity) * plant.robot.gravity(q)
+            config = Configuration(plant.robot, q, dq)
+            return g + plant.external_forces(config, plant.constraint.jacobian(q, t), t)
+
+    est = estimate_bounds(
+        nominal,
+        PlantDynamics(),
+        uc.nominal,
+        uc.true,
+        q1_low=q1d.min(axis=0) - margin,
+        q1_high=q1d.max(axis=0) + margin,
+        t_range=(0.0, duration),
+        Lambda_m=np.asarray(gains.Lambda_m),
+        kf=gains.kf,
+        q1d=sim.q1d,
+        lambda_d=sim.lambda_d,
+        n_samples=samples,
+    )
+    return est, n - m, m
+
+
+def _sizes(gains: Gains) -> tuple[int | None, int | None]:
+    n1 = next(
+        (np.shape(a)[0] for a in (gains.Lambda_m, gains.K, gains.Pm) if np.ndim(a) == 2), None
+    )
+    m = np.shape(gains.Lambda_f)[0] if np.ndim(gains.Lambda_f) == 2 else None
+    return n1, m
+
+
+def run(args) -> int:
+    path = Path(args.scenario)
+    text, table = read_gains_table(path)
+    try:
+        gains = Gains.from_dict(table)
+    except GainError as exc:
+        raise ScenarioError(f"{path}: key 'controller.gains': {exc}") from None
+    k_bar = args.k_bar if args.k_bar is not None else gains.k_bar
+    d3_bar = args.d3_bar if args.d3_bar is not None else gains.d3_bar
+    n1, m = _sizes(gains)
+    if k_bar is None or d3_bar is None:
+        print(f"{path}: k_bar/d3_bar not given: estimating them from the scenario's plant ...")
+        try:
+            est, n1, m = _estimate(path, gains, args.margin, args.samples)
+        except HoloforceError as exc:
+            raise ScenarioError(
+                f"{path}: cannot estimate k_bar, d3_bar from the scenario ({exc}); give them "
+                "in [controller.gains] or with --k-bar/--d3-bar"
+            ) from exc
+        print(f"  {est}")
+        k_bar = est.k_bar if k_bar is None else k_bar
+        d3_bar = est.d3_bar if d3_bar is None else d3_bar
+        if est.d4_bar > gains.km:
+            print(
+                f"  note: km = {gains.km:g} < sup d4 = {est.d4_bar:.4g} (Lemma 1 asks km ≥ sup d4)"
+            )
+        if gains.delta is not None and est.delta > gains.delta:
+            print(f"  note: delta = {gains.delta:g} < sampled sup‖ΔJ2‖ = {est.delta:.4g}")
+    if (n1 is None or m is None) and gains.Q is not None and np.ndim(gains.Q) == 2:
+        e = np.shape(gains.Q)[0]
+        n1 = n1 if n1 is not None else (e - 2 * m) // 2 if m else None
+        m = m if m is not None else (e - 2 * n1) // 2 if n1 else None
+    result = design_gains(
+        gains.Lambda_m,
+        gains.gamma,
+        gains.rho4,
+        gains.kf,
+        gains.Q,
+        k_bar=k_bar,
+        d3_bar=d3_bar,
+        n1=n1,
+        m=m,
+        margin=args.lmi_margin,
+    )
+    _report(path, gains, result, k_bar, d3_bar)
+    if args.write:
+        new_text = set_gains(text, result, k_bar, d3_bar)
+        _atomic_write(path, new_text)
+        print(f"wrote K, Pm, Lambda_f, k_bar, d3_bar into {path} [controller.gains]")
+    return 0
+
+
+def _report(path: Path, gains: Gains, result: DesignResult, k_bar: float, d3_bar: float) -> None:
+    n1, m = result.inputs["n1"], result.inputs["m"]
+    print(
+        f"LMI (22) for {path}: Λm = {_fmt(gains.Lambda_m)}, γ = {gains.gamma:g}, "
+        f"ρ4 = {gains.rho4:g}, kf = {gains.kf:g}, k̄ = {k_bar:.6g}, d̄3 = {d3_bar:.6g}"
+    )
+    print(result.table(gains, "scenario"))
+    given = certify(gains, k_bar, d3_bar, gains.Q, n1, m)
+    print(
+        f"scenario gains: certified γ = {given.gamma:.6g}"
+        + (f" (binding block: {given.binding_block})" if given.binding_block else "")
+    )
+    for c in check_conditions(gains, k_bar, d3_bar, n1, m):
+        print(f"  scenario {c}")
+
+
+def _fmt(x: Any) -> str:
+    c = _compact(np.atleast_2d(np.asarray(x, dtype=float)))
+    return f"{c:g}" if isinstance(c, float) else np.array2string(np.asarray(c), precision=4)
+
+
+# --- writing the table back -------------------------------------------------------------------
+
+_HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
+
+
+def _toml_value(x: Any) -> str:
+    c = _compact(np.atleast_2d(np.asarray(x, dtype=float)))
+    if isinstance(c, float):
+        return repr(round(c, 12))
+    rows = ", ".join("[" + ", ".join(repr(round(float(v), 12)) for v in row) + "]" for row in c)
+    return f"[{rows}]"
+
+
+def _value_end(lines: list[str], i: int) -> int:
+    """Index after the last line of the key/value pair starting at line i (multi-line arrays)."""
+    depth = 0
+    for j in range(i, len(lines)):
+        code = lines[j].split("#", 1)[0]
+        depth += code.count("[") - code.count("]")
+        if depth <= 0:
+            return j + 1
+    return len(lines)
+
+
+def _items(lines: list[str]):
+    """(start, stop, kind, name) for each logical line: a table header, a key/value pair
+    (multi-line arrays included) or anything else. Brackets inside strings are not expected."""
+    i = 0
+    while i < len(lines):
+        code = lines[i].split("#", 1)[0]
+        if mt := _KEY.match(code):
+            stop = _value_end(lines, i) if "[" in code else i + 1
+            yield i, stop, "kv", mt.group(2)
+            i = stop
+            continue
+        mt = _HEADER.match(lines[i])
+        yield i, i + 1, ("header" if mt else "other"), (mt.group(1) if mt else "")
+        i += 1
+
+
+_KEY = re.compile(r"^(\s*)([A-Za-z0-9_\-]+)(\s*=\s*)")
+
+
+def set_gains(text: str, result: DesignResult, k_bar: float, d3_bar: float) -> str:
+    """``text`` with K, Pm, Lambda_f, k_bar, d3_bar set in ``[controller.gains]``.
+
+    Existing keys keep their line (and trailing comment); missing ones are added after the
+    table's last key. Everything else is left byte for byte.
+    """
+    values = {
+        "K": result.K,
+        "Pm": result.Pm,
+        "Lambda_f": result.Lambda_f,
+        "k_bar": k_bar,
+        "d3_bar": d3_bar,
+    }
+    lines = text.splitlines(keepends=True)
+    out: list[str] = []
+    in_table = found = False
+    done: set[str] = set()
+    insert_at = None
+    for start, stop, kind, name in _items(lines):
+        chunk = lines[start:stop]
+        if kind == "header":
+            if in_table:
+                in_table = False
+            if name == "controller.gains":
+                in_table = found = True
+                insert_at = len(out) + 1
+        elif kind == "kv" and in_table:
+            if name in values:
+                mt = _KEY.match(chunk[0])
+                tail = chunk[-1].split("#", 1)
+                comment = "  # " + tail[1].strip() if len(tail) == 2 else ""
+                newline = "\n" if chunk[-1].endswith("\n") else ""
+                chunk = [
+                    f"{mt.group(1)}{name}{mt.group(3)}{_toml_value(values[name])}{comment}{newline}"
+                ]
+                done.add(name)
+            out.extend(chunk)
+            insert_at = len(out)
+            continue
+        out.extend(chunk)
+    if not found:
+        raise ScenarioError("the file has no [controller.gains] table header to write into")
+    missing = [k for k in WRITTEN_KEYS if k not in done]
+    if missing:
+        if insert_at > 0 and not out[insert_at - 1].endswith("\n"):
+            out[insert_at - 1] += "\n"
+        out[insert_at:insert_at] = [f"{k} = {_toml_value(values[k])}\n" for k in missing]
+    new_text = "".join(out)
+    _check_rewrite(text, new_text, values)
+    return new_text
+
+
+def _check_rewrite(old: str, new: str, values: dict) -> None:
+    """The rewrite parses, sets exactly the designed values and changes nothing else."""
+    a, b = tomllib.loads(old), tomllib.loads(new)
+    ga = a["controller"]["gains"]
+    gb = b["controller"]["gains"]
+    for k, v in values.items():
+        if not np.allclose(np.asarray(gb[k], dtype=float), _compact_array(v), rtol=1e-10):
+            raise HoloforceError(f"internal error: {k} was not written correctly")
+    rest_a = {k: v for k, v in ga.items() if k not in values}
+    rest_b = {k: v for k, v in gb.items() if k not in values}
+    a["controller"]["gains"] = b["controller"]["gains"] = None
+    if rest_a != rest_b or a != b:
+        raise HoloforceError("internal error: writing the gains changed other keys")
+
+
+def _compact_array(v: Any) -> np.ndarray:
+    c = _compact(np.atleast_2d(np.asarray(v, dtype=float)))
+    return np.asarray(c, dtype=float)
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise

@@ -1,0 +1,624 @@
+"""Gain design by the LMI of Lemma 2, PAPER_MATH.md §2.9, eq. (22), with cvxpy.
+
+Given Λm > 0, γ > 0, ρ4 > 0, kf > 0, Q ⪰ 0 and the bounds k̄ (14), d̄3 (15), find K, Pm, Λf
+(symmetric, > 0) such that
+
+    P − γ² Q ⪰ 0,                                                                    (22)
+    P = blockdiag{ K − k̄ I,  ΛmᵀPm + PmΛm − d̄3 I,  Λf − ¼ kf I,  Λf − ρ4 I },
+
+which makes V̇ ≤ −γ² eᵀQe + (1/kθ)‖θ̃‖² + d² (23) for e = [s; e_m; e_f; γ e_f].
+
+(22) alone is always feasible (the gains are free), so the design needs an objective. The
+default, ``"min_trace"``, minimises tr K + tr Pm + tr Λf subject to P − γ²Q ⪰ μ I with a margin
+μ (default 1): the smallest gains that certify γ with a cushion μ against underestimated k̄,
+d̄3 (large gains amplify noise and chatter, and the bounds are estimates). For the paper's
+inputs and a unit margin this gives Λf = kf/4 + γ² + 1 = 10, the paper's value.
+``"max_margin"`` instead maximises μ within caps on the gains. With caps (``K_max``,
+``Pm_max``, ``Lambda_f_max``: λmax bounds) the LMI can be infeasible: then the problem is
+solved again with one slack per block of P and :class:`~holoforce.exceptions.
+InfeasibleDesignError` names each block that falls short and by how much.
+
+The solver's status is always checked, and (22) and (14)–(16) are checked again afterwards
+with eigenvalues (:func:`check_conditions`). :func:`certified_gamma` gives the largest γ that
+given gains certify (√5 for the paper's gains, PAPER_MATH.md §3.6).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from ..exceptions import ControlError, GainError, InfeasibleDesignError, format_choices
+from .gains import Gains, check_spd
+
+#: Names of the four blocks of P in (22), in order.
+BLOCK_NAMES = (
+    "K − k̄ I",
+    "ΛmᵀPm + PmΛm − d̄3 I",
+    "Λf − ¼ kf I",
+    "Λf − ρ4 I",
+)
+
+#: Design objectives.
+OBJECTIVES = ("min_trace", "max_margin")
+
+#: Solvers tried, in order, when none is named.
+SOLVERS = ("CLARABEL", "SCS")
+
+#: Smallest eigenvalue accepted for K, Pm, Λf (they must be > 0, not only ⪰ 0).
+PD_FLOOR = 1e-6
+
+#: Smallest margin asked from the solver (relative to the problem's scale), so that the
+#: returned gains satisfy (22) strictly despite the solver's feasibility tolerance; a returned
+#: solution is accepted if λmin(P − γ²Q) ≥ max(margin, buffer) − buffer/2 > 0.
+SOLVER_BUFFER = 1e-7
+
+
+# --- the matrix P of (22) and the conditions (14)–(16) ---------------------------------------
+
+
+def _mat(x: Any, size: int, name: str) -> np.ndarray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 0:
+        return float(arr) * np.eye(size)
+    if arr.ndim == 1:
+        arr = np.diag(arr)
+    if arr.shape != (size, size):
+        raise GainError(f"{name} must be {size}×{size}, got shape {arr.shape}")
+    return arr
+
+
+def lmi_blocks(
+    K: np.ndarray,
+    Pm: np.ndarray,
+    Lambda_f: np.ndarray,
+    Lambda_m: np.ndarray,
+    kf: float,
+    rho4: float,
+    k_bar: float,
+    d3_bar: float,
+) -> list[np.ndarray]:
+    """The four diagonal blocks of P in (22) (numeric)."""
+    n1, m = K.shape[0], Lambda_f.shape[0]
+    return [
+        K - k_bar * np.eye(n1),
+        Lambda_m.T @ Pm + Pm @ Lambda_m - d3_bar * np.eye(n1),
+        Lambda_f - 0.25 * kf * np.eye(m),
+        Lambda_f - rho4 * np.eye(m),
+    ]
+
+
+def _block_slices(n1: int, m: int) -> list[slice]:
+    edges = np.cumsum([0, n1, n1, m, m])
+    return [slice(int(a), int(b)) for a, b in itertools.pairwise(edges)]
+
+
+def criterion_weight(Q: Any, n1: int, m: int) -> np.ndarray:
+    """Q of criterion (6) as a (2(n−m)+2m)² PSD matrix (``None`` = I, scalar = q·I)."""
+    size = 2 * n1 + 2 * m
+    Qm = np.eye(size) if Q is None else _mat(Q, size, "Q")
+    check_spd(Qm, "Q", semidefinite=True)
+    return 0.5 * (Qm + Qm.T)
+
+
+def _gain_matrices(gains: Gains, n1: int, m: int):
+    return (
+        _mat(gains.K, n1, "K"),
+        _mat(gains.Pm, n1, "Pm"),
+        _mat(gains.Lambda_f, m, "Lambda_f"),
+        _mat(gains.Lambda_m, n1, "Lambda_m"),
+    )
+
+
+def _sizes_of(gains: Gains, n1: int | None, m: int | None) -> tuple[int, int]:
+    if gains.sizes is not None:
+        return gains.sizes[0], gains.sizes[1]
+    n1_g = next(
+        (np.ndim(a) and np.shape(a)[0] for a in (gains.K, gains.Pm, gains.Lambda_m) if np.ndim(a)),
+        None,
+    )
+    m_g = np.shape(gains.Lambda_f)[0] if np.ndim(gains.Lambda_f) else None
+    if gains.Q is not None and np.ndim(gains.Q):
+        e = np.shape(gains.Q)[0]
+        if n1_g is not None and m_g is None:
+            m_g = (e - 2 * n1_g) // 2
+        elif m_g is not None and n1_g is None:
+            n1_g = (e - 2 * m_g) // 2
+    return int(n1 or n1_g or 1), int(m or m_g or 1)
+
+
+def lmi_matrix(
+    gains: Gains, k_bar: float, d3_bar: float, n1: int | None = None, m: int | None = None
+) -> np.ndarray:
+    """P of (22) for given gains and bounds (scalar gains: sizes default to 1)."""
+    n1, m = _sizes_of(gains, n1, m)
+    K, Pm, Lf, Lm = _gain_matrices(gains, n1, m)
+    return scipy.linalg.block_diag(*lmi_blocks(K, Pm, Lf, Lm, gains.kf, gains.rho4, k_bar, d3_bar))
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One of the gain conditions (14)–(16): ``lhs > rhs``."""
+
+    name: str
+    expression: str
+    lhs: float
+    rhs: float
+
+    @property
+    def holds(self) -> bool:
+        return self.lhs > self.rhs
+
+    def __str__(self) -> str:
+        mark = "ok" if self.holds else "VIOLATED"
+        return f"{self.name}: {self.expression}: {self.lhs:.6g} > {self.rhs:.6g}  [{mark}]"
+
+
+def check_conditions(
+    gains: Gains, k_bar: float, d3_bar: float, n1: int | None = None, m: int | None = None
+) -> list[Condition]:
+    """The conditions (14)–(16) of Lemma 1, evaluated with eigenvalues.
+
+    (14) λmin(K) > k̄,  (15) λmin(ΛmᵀPm + PmΛm) > d̄3,  (16) λmin(Λf) > max(¼ kf, ρ4).
+    """
+    n1, m = _sizes_of(gains, n1, m)
+    K, Pm, Lf, Lm = _gain_matrices(gains, n1, m)
+    lmin = lambda A: float(np.linalg.eigvalsh(0.5 * (A + A.T))[0])  # noqa: E731
+    return [
+        Condition("(14)", "λmin(K) > k̄", lmin(K), float(k_bar)),
+        Condition("(15)", "λmin(ΛmᵀPm + PmΛm) > d̄3", lmin(Lm.T @ Pm + Pm @ Lm), float(d3_bar)),
+        Condition("(16)", "λmin(Λf) > max(kf/4, ρ4)", lmin(Lf), max(0.25 * gains.kf, gains.rho4)),
+    ]
+
+
+@dataclass(frozen=True)
+class Certification:
+    """The largest γ that gains certify through (22), and the block(s) of P that limit it."""
+
+    gamma: float
+    binding_block: str | None
+    P: np.ndarray = field(repr=False)
+
+
+def certify(
+    gains: Gains,
+    k_bar: float = 0.0,
+    d3_bar: float = 0.0,
+    Q: Any = None,
+    n1: int | None = None,
+    m: int | None = None,
+) -> Certification:
+    """sup{γ ≥ 0 : P − γ²Q ⪰ 0} for the gains' P (22), with the binding block.
+
+    P does not depend on γ, so this is a generalised eigenvalue problem: with P ≻ 0,
+    γ² = 1 / λmax(P^{-½} Q P^{-½}) (∞ when Q = 0). If P has a negative eigenvalue no γ is
+    certified (0 is returned). ``Q`` defaults to the gains' Q, then to I.
+    """
+    n1, m = _sizes_of(gains, n1, m)
+    P = lmi_matrix(gains, k_bar, d3_bar, n1, m)
+    Qm = criterion_weight(gains.Q if Q is None else Q, n1, m)
+    w, V = np.linalg.eigh(P)
+    scale = max(1.0, float(np.max(np.abs(P))))
+    slices = _block_slices(n1, m)
+
+    def block_of(vec: np.ndarray) -> str:
+        weights = [float(vec[s] @ vec[s]) for s in slices]
+        return BLOCK_NAMES[int(np.argmax(weights))]
+
+    if w[0] < -1e-12 * scale:
+        return Certification(0.0, block_of(V[:, 0]), P)
+    keep = w > 1e-12 * scale
+    if not keep.all():  # P singular: γ = 0 unless Q vanishes on P's null space
+        null = V[:, ~keep]
+        if np.linalg.norm(null.T @ Qm @ null) > 1e-12 * max(1.0, float(np.max(np.abs(Qm)))):
+            return Certification(0.0, block_of(V[:, 0]), P)
+    # Q ⪰ 0 vanishing on null(P) lives on range(P): work there with P^{-1/2}.
+    Vr = V[:, keep] / np.sqrt(w[keep])
+    mu = np.linalg.eigvalsh(Vr.T @ Qm @ Vr)
+    if mu[-1] <= 1e-14:
+        return Certification(float("inf"), None, P)
+    g2 = 1.0 / mu[-1]
+    R = P - g2 * Qm
+    tol = 1e-9 * scale
+    ties = [
+        BLOCK_NAMES[j]
+        for j, sl in enumerate(slices)
+        if float(np.linalg.eigvalsh(R[sl, sl])[0]) <= tol
+    ]
+    if not ties:  # Q couples the blocks: the block of the null vector
+        _, Vv = np.linalg.eigh(R)
+        ties = [block_of(Vv[:, 0])]
+    return Certification(float(np.sqrt(g2)), ", ".join(ties), P)
+
+
+def certified_gamma(
+    gains: Gains,
+    k_bar: float = 0.0,
+    d3_bar: float = 0.0,
+    Q: Any = None,
+    n1: int | None = None,
+    m: int | None = None,
+) -> float:
+    """The largest γ with P − γ²Q ⪰ 0 (22) for the given gains (see :func:`certify`).
+
+    For the paper's gains (K, Pm, Λf) = (20, 5, 10), kf = 20, ρ4 = 5, Q = I4 this is √5 for any
+    k̄ ≤ 15, d̄3 ≤ 95 (block 3, Λf − kf/4, binds; PAPER_MATH.md §3.6).
+    """
+    return certify(gains, k_bar, d3_bar, Q, n1, m).gamma
+
+
+# --- the design -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """The solution of LMI (22), checked.
+
+    Attributes:
+        K, Pm, Lambda_f: the designed gains.
+        P: the matrix P of (22) at the solution; ``min_eig`` = λmin(P − γ²Q) (≥ margin).
+        block_min_eigs: λmin of each block of P − γ²Q when Q is block-diagonal (else of P's).
+        conditions: (14)–(16) evaluated with eigenvalues.
+        certified_gamma: the largest γ the designed gains certify.
+        status, solver: the solver's report.
+    """
+
+    K: np.ndarray
+    Pm: np.ndarray
+    Lambda_f: np.ndarray
+    P: np.ndarray
+    Q: np.ndarray
+    min_eig: float
+    block_min_eigs: tuple[float, ...]
+    conditions: tuple[Condition, ...]
+    certified_gamma: float
+    status: str
+    solver: str
+    objective: str
+    margin: float
+    inputs: dict[str, Any]
+
+    def gains(self, base: Gains | None = None) -> Gains:
+        """``base`` (default: the paper's defaults with the design inputs) with K, Pm, Λf set."""
+        inp = self.inputs
+        if base is None:
+            base = Gains(
+                Lambda_m=inp["Lambda_m"], gamma=inp["gamma"], rho4=inp["rho4"], kf=inp["kf"]
+            )
+        return base.replace(
+            K=_compact(self.K),
+            Pm=_compact(self.Pm),
+            Lambda_f=_compact(self.Lambda_f),
+            k_bar=inp["k_bar"],
+            d3_bar=inp["d3_bar"],
+        )
+
+    def table(self, reference: Gains | None = None, reference_label: str = "given") -> str:
+        """A text table of the designed gains beside ``reference`` (e.g. the paper's)."""
+        rows = [("K", self.K, None), ("Pm", self.Pm, None), ("Lambda_f", self.Lambda_f, None)]
+        if reference is not None:
+            rows = [(n, v, getattr(reference, n)) for n, v, _ in rows]
+        head = f"{'gain':<10}{'designed':>22}"
+        if reference is not None:
+            head += f"{reference_label:>22}"
+        lines = [head]
+        for name, value, ref in rows:
+            line = f"{name:<10}{_fmt(value):>22}"
+            if reference is not None:
+                line += f"{_fmt(ref):>22}"
+            lines.append(line)
+        lines.append(
+            f"λmin(P − γ²Q) = {self.min_eig:.6g} (margin {self.margin:g}), "
+            f"γ = {self.inputs['gamma']:g}, certified γ = {self.certified_gamma:.6g}"
+        )
+        lines.extend(str(c) for c in self.conditions)
+        lines.append(f"solver {self.solver}: {self.status}")
+        return "\n".join(lines)
+
+
+def _compact(A: np.ndarray) -> Any:
+    """A multiple of the identity as a float, else the matrix."""
+    A = np.asarray(A, dtype=float)
+    if A.ndim == 2 and np.allclose(A, A[0, 0] * np.eye(len(A)), rtol=0, atol=1e-12):
+        return float(A[0, 0])
+    return A
+
+
+def _fmt(value: Any) -> str:
+    if value is None:
+        return "-"
+    c = _compact(np.atleast_2d(np.asarray(value, dtype=float)))
+    if isinstance(c, float):
+        return f"{c:.6g}"
+    return np.array2string(c, precision=4, suppress_small=True).replace("\n", "")
+
+
+def _solve(problem, solver: str | None) -> str:
+    import cvxpy as cp
+
+    names = [solver] if solver else [s for s in SOLVERS if s in cp.installed_solvers()]
+    if not names:
+        raise ControlError(f"no LMI solver installed; need one of {format_choices(SOLVERS)}")
+    last_error = None
+    for name in names:
+        try:
+            problem.solve(solver=name)
+            return name
+        except cp.error.SolverError as exc:
+            last_error = exc
+    raise ControlError(f"the LMI solver(s) {names} failed: {last_error}")
+
+
+def design_gains(
+    Lambda_m: Any,
+    gamma: float,
+    rho4: float,
+    kf: float,
+    Q: Any = None,
+    k_bar: float | None = None,
+    d3_bar: float | None = None,
+    *,
+    n1: int | None = None,
+    m: int | None = None,
+    objective: str = "min_trace",
+    margin: float = 1.0,
+    K_max: float | None = None,
+    Pm_max: float | None = None,
+    Lambda_f_max: float | None = None,
+    solver: str | None = None,
+) -> DesignResult:
+    """Solve LMI (22) for K, Pm, Λf (Lemma 2).
+
+    Args:
+        Lambda_m: Λm (scalar = λ·I, vector = diagonal, or matrix), SPD.
+        gamma: γ > 0 (1/γ is the attenuation level of criterion (6)).
+        rho4: ρ4 > 0 of the 4th block of P.
+        kf: force-feedback gain kf > 0.
+        Q: criterion weight Q ⪰ 0, (2(n−m)+2m)² (default I).
+        k_bar, d3_bar: the bounds k̄ of (14) and d̄3 of (15) (see
+            :func:`holoforce.control.bounds.estimate_bounds`).
+        n1, m: n − m and m when every input is a scalar (default 1 each: the scalar solution
+            s·I is then the solution for any size, since the problem decouples).
+        objective: ``"min_trace"`` (default) or ``"max_margin"`` (needs all three caps).
+        margin: μ ≥ 0 in P − γ²Q ⪰ μ I for ``"min_trace"``.
+        K_max, Pm_max, Lambda_f_max: optional caps λmax(·) ≤ cap.
+        solver: a cvxpy solver name (default: CLARABEL, then SCS).
+
+    Raises:
+        InfeasibleDesignError: no gains within the caps satisfy (22); the message names each
+            block of P that falls short and by how much.
+        GainError: inputs of the wrong size or sign.
+        ControlError: unknown objective, missing bounds, a solver failure.
+    """
+    import cvxpy as cp
+
+    if objective not in OBJECTIVES:
+        raise ControlError(f"unknown objective {objective!r}; valid: {format_choices(OBJECTIVES)}")
+    if k_bar is None or d3_bar is None:
+        raise ControlError(
+            "design_gains needs the bounds k_bar (14) and d3_bar (15); estimate them with "
+            "holoforce.control.estimate_bounds(...) or give them"
+        )
+    probe = Gains(
+        Lambda_m=Lambda_m, gamma=gamma, rho4=rho4, kf=kf, Q=Q, k_bar=k_bar, d3_bar=d3_bar
+    )  # validates signs and SPD
+    if not (np.isfinite(margin) and margin >= 0):
+        raise GainError(f"margin must be finite and ≥ 0, got {margin}")
+    if n1 is None and np.ndim(probe.Lambda_m):
+        n1 = np.shape(probe.Lambda_m)[0]
+    n1, m = _sizes_of(probe.replace(K=1.0, Pm=1.0, Lambda_f=1.0), n1, m)
+    Lm = _mat(probe.Lambda_m, n1, "Lambda_m")
+    Qm = criterion_weight(probe.Q, n1, m)
+    g2 = float(gamma) ** 2
+    caps = {"K": K_max, "Pm": Pm_max, "Lambda_f": Lambda_f_max}
+    for name, cap in caps.items():
+        if cap is not None and not (np.isfinite(cap) and cap > 0):
+            raise GainError(f"{name}_max must be finite and > 0, got {cap}")
+    if objective == "max_margin" and any(c is None for c in caps.values()):
+        raise ControlError("objective 'max_margin' needs K_max, Pm_max and Lambda_f_max")
+
+    scale = max(
+        1.0,
+        float(k_bar),
+        float(d3_bar),
+        g2 * float(np.max(np.abs(Qm))),
+        float(kf),
+        float(rho4),
+        float(margin),
+    )
+    buffer = SOLVER_BUFFER * scale
+
+    Kv = cp.Variable((n1, n1), symmetric=True)
+    Pv = cp.Variable((n1, n1), symmetric=True)
+    Fv = cp.Variable((m, m), symmetric=True)
+    I1, Im = np.eye(n1), np.eye(m)
+    blocks = [
+        Kv - float(k_bar) * I1,
+        Lm.T @ Pv + Pv @ Lm - float(d3_bar) * I1,
+        Fv - 0.25 * float(kf) * Im,
+        Fv - float(rho4) * Im,
+    ]
+
+    def lmi(slacks=None, mu=None):
+        blks = (
+            blocks
+            if slacks is None
+            else [b + slacks[j] * np.eye(b.shape[0]) for j, b in enumerate(blocks)]
+        )
+        size = 2 * n1 + 2 * m
+        z = lambda a, b: np.zeros((a, b))  # noqa: E731
+        sizes = [n1, n1, m, m]
+        rows = [[blks[i] if i == j else z(sizes[i], sizes[j]) for j in range(4)] for i in range(4)]
+        Pexpr = cp.bmat(rows)
+        lhs = Pexpr - g2 * Qm
+        lhs = 0.5 * (lhs + lhs.T)
+        if mu is None:
+            mu = max(margin, buffer)
+        cons = [lhs >> mu * np.eye(size)]
+        cons += [Kv >> PD_FLOOR * I1, Pv >> PD_FLOOR * I1, Fv >> PD_FLOOR * Im]
+        for var, cap in ((Kv, K_max), (Pv, Pm_max), (Fv, Lambda_f_max)):
+            if cap is not None:
+                cons.append(var << float(cap) * np.eye(var.shape[0]))
+        return cons
+
+    if objective == "min_trace":
+        prob = cp.Problem(cp.Minimize(cp.trace(Kv) + cp.trace(Pv) + cp.trace(Fv)), lmi())
+    else:
+        mu_v = cp.Variable()
+        prob = cp.Problem(cp.Maximize(mu_v), [*lmi(mu=mu_v), mu_v >= buffer])
+    used = _solve(prob, solver)
+    status = prob.status
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        _raise_infeasible(lmi, used, n1, m, g2, margin)
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise ControlError(f"the LMI solver {used} returned status {status!r}")
+    K = 0.5 * (Kv.value + Kv.value.T)
+    Pm = 0.5 * (Pv.value + Pv.value.T)
+    Lf = 0.5 * (Fv.value + Fv.value.T)
+    target = max(margin, buffer) if objective == "min_trace" else buffer
+    K, Pm, Lf = _polish(
+        K,
+        Pm,
+        Lf,
+        Lm,
+        Qm,
+        float(gamma),
+        float(rho4),
+        float(kf),
+        float(k_bar),
+        float(d3_bar),
+        target - 0.5 * buffer,
+    )
+    return _result(
+        K,
+        Pm,
+        Lf,
+        Lm,
+        Qm,
+        float(gamma),
+        float(rho4),
+        float(kf),
+        float(k_bar),
+        float(d3_bar),
+        Q,
+        used,
+        status,
+        objective,
+        margin,
+        buffer,
+        n1,
+        m,
+    )
+
+
+def _round_significant(A: np.ndarray, digits: int) -> np.ndarray:
+    return np.array([float(f"{v:.{digits}g}") for v in np.ravel(A)]).reshape(np.shape(A))
+
+
+def _polish(K, Pm, Lf, Lm, Qm, gamma, rho4, kf, k_bar, d3_bar, floor):
+    """The solver's gains rounded to 6 (else 9) significant digits if they still satisfy
+    λmin(P − γ²Q) ≥ ``floor`` (so 19.99999997 prints and writes as 20)."""
+    for digits in (6, 9):
+        rounded = [_round_significant(A, digits) for A in (K, Pm, Lf)]
+        P = scipy.linalg.block_diag(*lmi_blocks(*rounded, Lm, kf, rho4, k_bar, d3_bar))
+        R = P - gamma**2 * Qm
+        pd = all(np.linalg.eigvalsh(A)[0] >= PD_FLOOR for A in rounded)
+        if pd and float(np.linalg.eigvalsh(0.5 * (R + R.T))[0]) >= floor:
+            return rounded
+    return K, Pm, Lf
+
+
+def _result(
+    K,
+    Pm,
+    Lf,
+    Lm,
+    Qm,
+    gamma,
+    rho4,
+    kf,
+    k_bar,
+    d3_bar,
+    Q,
+    solver,
+    status,
+    objective,
+    margin,
+    buffer,
+    n1,
+    m,
+) -> DesignResult:
+    blocks = lmi_blocks(K, Pm, Lf, Lm, kf, rho4, k_bar, d3_bar)
+    P = scipy.linalg.block_diag(*blocks)
+    R = P - gamma**2 * Qm
+    min_eig = float(np.linalg.eigvalsh(0.5 * (R + R.T))[0])
+    slices = _block_slices(n1, m)
+    block_eigs = tuple(float(np.linalg.eigvalsh(R[s, s])[0]) for s in slices)
+    target = max(margin, buffer) if objective == "min_trace" else buffer
+    if min_eig < target - 0.5 * buffer:
+        raise ControlError(
+            f"the solver {solver} reported {status!r} but λmin(P − γ²Q) = {min_eig:.6g} < "
+            f"{target:g}: the solution does not satisfy (22)"
+        )
+    inputs = {
+        "Lambda_m": _compact(Lm),
+        "gamma": gamma,
+        "rho4": rho4,
+        "kf": kf,
+        "k_bar": k_bar,
+        "d3_bar": d3_bar,
+        "Q": Q,
+        "n1": n1,
+        "m": m,
+    }
+    designed = Gains(Lambda_m=Lm, K=K, Pm=Pm, Lambda_f=Lf, kf=kf, rho4=rho4, gamma=gamma, Q=Qm)
+    conds = tuple(check_conditions(designed, k_bar, d3_bar, n1, m))
+    cert = certified_gamma(designed, k_bar, d3_bar, Qm, n1, m)
+    return DesignResult(
+        K,
+        Pm,
+        Lf,
+        P,
+        Qm,
+        min_eig,
+        block_eigs,
+        conds,
+        cert,
+        str(status),
+        solver,
+        objective,
+        float(margin if objective == "min_trace" else min_eig),
+        inputs,
+    )
+
+
+def _raise_infeasible(lmi, solver: str, n1: int, m: int, g2: float, margin: float) -> None:
+    """Solve with one slack per block of P and raise InfeasibleDesignError naming the gaps."""
+    import cvxpy as cp
+
+    t = cp.Variable(4, nonneg=True)
+    prob = cp.Problem(cp.Minimize(cp.sum(t)), lmi(slacks=[t[j] for j in range(4)]))
+    _solve(prob, solver)
+    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        raise InfeasibleDesignError(
+            f"LMI (22) is infeasible (solver {solver}), and the diagnostic problem with one "
+            f"slack per block of P returned {prob.status!r}; check the caps on the gains"
+        )
+    gaps = np.asarray(t.value, dtype=float)
+    tol = 1e-5 * max(1.0, float(np.max(np.abs(gaps))))
+    failing = [(BLOCK_NAMES[j], gaps[j]) for j in range(4) if gaps[j] > tol]
+    if not failing:  # should not happen: report the largest
+        j = int(np.argmax(gaps))
+        failing = [(BLOCK_NAMES[j], gaps[j])]
+    parts = ", ".join(
+        f"block {BLOCK_NAMES.index(n) + 1} ({n}) short by {g:.4g}" for n, g in failing
+    )
+    raise InfeasibleDesignError(
+        f"LMI (22) P − γ²Q ⪰ {margin:g}·I has no solution within the gain caps: {parts} "
+        f"(γ² = {g2:g}; the smallest total shortfall, found with one slack per block of P). "
+        "Lower γ or the bounds, or raise the caps."
+    )

@@ -1,0 +1,388 @@
+"""Gains of the paper's law and its design inputs, validated (PAPER_MATH.md §2, §3.5).
+
+A :class:`Gains` holds every constant of the law (9), (10), (11), (13), (5):
+
+| field | symbol | kind | paper §4 |
+|---|---|---|---|
+| ``Lambda_m`` | Λm | (n−m)×(n−m), SPD | 10 |
+| ``K`` | K | (n−m)×(n−m), SPD | 20 |
+| ``Pm`` | Pm | (n−m)×(n−m), SPD | 5 |
+| ``Lambda_f`` | Λf | m×m, SPD | 10 |
+| ``Gamma`` | Γ | r×r, SPD (diagonal for the element-wise projection) | 0.5 I6 |
+| ``kf`` | kf | > 0 | 20 |
+| ``k_theta`` | kθ | > 0 | 5 |
+| ``km`` | km | ≥ 0 (≥ sup d4) | 5 |
+| ``gamma`` | γ | > 0 (1/γ = attenuation) | 2 |
+| ``rho4`` | ρ4 | > 0 (4th block of P in (22)) | 5 |
+| ``delta`` | δ | ≥ 0, bound on ‖ΔJ2‖ | not printed (0.1) |
+| ``epsilon`` | ε | > 0, projection (11) | 0.5 |
+| ``M`` | M_i | r, > 0 | not printed (§3.4) |
+| ``theta0`` | θ̂(0) | r, abs(θ̂_i(0)) < M_i | not printed (§3.4) |
+
+plus the design inputs ``k_bar`` (k̄ of (14)), ``d3_bar`` (d̄3 of (15)) and ``Q`` (criterion (6)),
+and the gains ``Kp``, ``Kd``, ``ki`` of the computed-torque baseline (default Λm², 2Λm, kf).
+
+Matrix gains accept a scalar s (meaning s·I), a vector (a diagonal) or a square matrix, so the
+same table serves any n and m. Everything that can be checked without the sizes is checked at
+construction; :meth:`Gains.resolve` checks the sizes against (n − m, m, r) and broadcasts.
+Problems raise :class:`~holoforce.exceptions.GainError` naming the gain.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import GainError, format_choices
+
+#: The reading of the paper's printed "= 5" (PAPER_MATH.md §3.5, §4 item 1).
+FIVE_READINGS = ("rho4", "delta")
+
+#: δ used when the gains leave it unset under the default reading (PAPER_MATH.md §3.5 [G]).
+DEFAULT_DELTA = 0.1
+
+#: The §3.4 parameter bounds and initial estimate for the paper's six parameters [G].
+PAPER_BOUNDS = (4.3075, 1.05, 1.05, 3.15, 0.4, 1.0)
+PAPER_THETA0 = (4.0, 1.0, 1.0, 3.0, 0.0, 0.0)
+
+# Which size each matrix / vector gain has: "n1" = n − m, "m", "r", "e" = 2(n − m) + 2m.
+_MATRIX_ROLES = {
+    "Lambda_m": "n1",
+    "K": "n1",
+    "Pm": "n1",
+    "Lambda_f": "m",
+    "Gamma": "r",
+    "Kp": "n1",
+    "Kd": "n1",
+    "Q": "e",
+}
+_VECTOR_ROLES = {"M": "r", "theta0": "r"}
+_SYMBOLS = {
+    "Lambda_m": "Λm",
+    "K": "K",
+    "Pm": "Pm",
+    "Lambda_f": "Λf",
+    "Gamma": "Γ",
+    "Kp": "Kp",
+    "Kd": "Kd",
+    "Q": "Q",
+    "M": "M",
+    "theta0": "θ̂(0)",
+}
+_ROLE_NAMES = {"n1": "n − m", "m": "m", "r": "r", "e": "2(n − m) + 2m"}
+_SYM_TOL = 1e-9
+
+
+def _as_gain_array(value: Any, name: str, allow_empty: bool = False) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise GainError(
+            f"gain {name} must be a number, a vector or a matrix, got {value!r}"
+        ) from None
+    if arr.ndim > 2 or (arr.ndim == 2 and arr.shape[0] != arr.shape[1]):
+        raise GainError(
+            f"gain {name} must be a scalar, a vector or a square matrix, got shape {arr.shape}"
+        )
+    if arr.size == 0 and not (allow_empty and arr.ndim == 1):
+        raise GainError(f"gain {name} is empty")
+    if not np.isfinite(arr).all():
+        raise GainError(f"gain {name} contains NaN or infinity: {value!r}")
+    return arr
+
+
+def _as_matrix(arr: np.ndarray) -> np.ndarray:
+    """A scalar as a 1×1 matrix, a vector as its diagonal matrix, a matrix as it is."""
+    if arr.ndim == 0:
+        return arr.reshape(1, 1)
+    if arr.ndim == 1:
+        return np.diag(arr)
+    return arr
+
+
+def _broadcast(arr: np.ndarray, size: int) -> np.ndarray:
+    if arr.ndim == 0:
+        return float(arr) * np.eye(size)
+    if arr.ndim == 1:
+        return np.diag(arr)
+    return arr.copy()
+
+
+def _gain_size(arr: np.ndarray) -> int | None:
+    return None if arr.ndim == 0 else arr.shape[0]
+
+
+def check_spd(A: np.ndarray, name: str, semidefinite: bool = False) -> None:
+    """Raise :class:`GainError` unless A is symmetric positive (semi)definite."""
+    scale = max(1.0, float(np.max(np.abs(A))))
+    if not np.allclose(A, A.T, rtol=0.0, atol=_SYM_TOL * scale):
+        raise GainError(f"gain {name} must be symmetric, got {np.array2string(A, precision=4)}")
+    lmin = float(np.linalg.eigvalsh(0.5 * (A + A.T))[0])
+    if semidefinite and lmin < -_SYM_TOL * scale:
+        raise GainError(
+            f"gain {name} must be positive semidefinite: its smallest eigenvalue is {lmin:.4g}"
+        )
+    if not semidefinite and lmin <= 0.0:
+        raise GainError(
+            f"gain {name} must be positive definite: its smallest eigenvalue is {lmin:.4g}"
+        )
+
+
+def _positive(value: Any, name: str, allow_zero: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise GainError(f"gain {name} must be a number, got {value!r}") from None
+    if not np.isfinite(x) or x < 0 or (x == 0 and not allow_zero):
+        bound = "≥ 0" if allow_zero else "> 0"
+        raise GainError(f"gain {name} must be finite and {bound}, got {value!r}")
+    return x
+
+
+@dataclass(frozen=True, eq=False)
+class Gains:
+    """The law's gains and design inputs (see the module docstring for the table).
+
+    Defaults are the paper's §3.5 values (under the default reading of "= 5" as ρ4); δ, the
+    bounds M and θ̂(0) default to ``None`` = chosen by the controller's options.
+    """
+
+    Lambda_m: Any = 10.0
+    K: Any = 20.0
+    Pm: Any = 5.0
+    Lambda_f: Any = 10.0
+    Gamma: Any = 0.5
+    kf: float = 20.0
+    k_theta: float = 5.0
+    km: float = 5.0
+    gamma: float = 2.0
+    rho4: float = 5.0
+    delta: float | None = None
+    epsilon: float = 0.5
+    M: Any = None
+    theta0: Any = None
+    k_bar: float | None = None
+    d3_bar: float | None = None
+    Q: Any = None
+    Kp: Any = None
+    Kd: Any = None
+    ki: float | None = None
+    _sizes: tuple[int, int, int] | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        for name in _MATRIX_ROLES:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            arr = _as_gain_array(value, name)
+            if name == "Q":
+                check_spd(_as_matrix(arr), "Q", semidefinite=True)
+            elif name == "Gamma" and arr.ndim == 0 and float(arr) == 0.0:
+                raise GainError(
+                    "gain Gamma must be positive definite; Γ = 0 (no adaptation) is the "
+                    "'no_adaptation' controller kind"
+                )
+            else:
+                check_spd(_as_matrix(arr), name)
+            set_(self, name, arr)
+        for name in _VECTOR_ROLES:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            arr = _as_gain_array(value, name, allow_empty=True)
+            if arr.ndim != 1:
+                raise GainError(f"{name} must be a vector (one entry per parameter), got {value!r}")
+            set_(self, name, arr)
+        for name in ("kf", "k_theta", "gamma", "rho4", "epsilon"):
+            set_(self, name, _positive(getattr(self, name), name))
+        set_(self, "km", _positive(self.km, "km", allow_zero=True))
+        for name in ("delta", "k_bar", "d3_bar", "ki"):
+            if getattr(self, name) is not None:
+                set_(self, name, _positive(getattr(self, name), name, allow_zero=True))
+        if self.M is not None and np.any(self.M <= 0):
+            raise GainError(f"parameter bounds M_i must be > 0, got {self.M}")
+        if self.M is not None and self.theta0 is not None:
+            if len(self.M) != len(self.theta0):
+                raise GainError(
+                    f"M has {len(self.M)} entries but theta0 has {len(self.theta0)}: "
+                    "both need one per parameter"
+                )
+            self._check_theta0_inside(self.theta0, self.M)
+        self._check_consistent_sizes()
+
+    @staticmethod
+    def _check_theta0_inside(theta0: np.ndarray, M: np.ndarray) -> None:
+        bad = np.flatnonzero(np.abs(theta0) >= M)
+        if bad.size:
+            i = int(bad[0])
+            raise GainError(
+                f"the initial estimate must satisfy |θ̂_i(0)| < M_i (eq. (10)); it does not for "
+                f"i = {bad.tolist()} (e.g. θ̂_{i}(0) = {theta0[i]:g}, M_{i} = {M[i]:g})"
+            )
+
+    def _check_consistent_sizes(self) -> None:
+        seen: dict[str, tuple[str, int]] = {}
+        for name, role in {**_MATRIX_ROLES, **_VECTOR_ROLES}.items():
+            arr = getattr(self, name)
+            if arr is None or _gain_size(arr) is None:
+                continue
+            size = _gain_size(arr)
+            if role in seen and seen[role][1] != size:
+                other, osize = seen[role]
+                raise GainError(
+                    f"gains {other} and {name} must have the same size ({_ROLE_NAMES[role]}), "
+                    f"got {osize} and {size}"
+                )
+            seen.setdefault(role, (name, size))
+
+    # --- construction ---------------------------------------------------------------------
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        """The keys accepted by :meth:`from_dict` (and a scenario's ``[controller.gains]``)."""
+        return [f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")]
+
+    @classmethod
+    def from_dict(cls, values: Mapping[str, Any]) -> Gains:
+        """Gains from a plain mapping (e.g. a TOML table); an unknown key lists the valid ones."""
+        if isinstance(values, Gains):
+            return values
+        if not isinstance(values, Mapping):
+            raise GainError(f"gains must be a table of named values, got {values!r}")
+        valid = cls.field_names()
+        unknown = sorted(set(values) - set(valid))
+        if unknown:
+            raise GainError(f"unknown gain(s) {unknown}; valid: {format_choices(valid)}")
+        return cls(**dict(values))
+
+    @classmethod
+    def paper(cls, five_reading: str = "rho4") -> Gains:
+        """The gains of the paper's §4 (PAPER_MATH.md §3.4–§3.5), for its six parameters.
+
+        ``five_reading`` is what the printed "= 5" is: ``"rho4"`` (default; δ unprinted, 0.1)
+        or ``"delta"`` (δ = 5; then the 4th block of P reads Λf − I, ρ4 = 1).
+        """
+        if five_reading not in FIVE_READINGS:
+            raise GainError(
+                f"unknown reading {five_reading!r} of the paper's '= 5'; valid: "
+                f"{format_choices(FIVE_READINGS)}"
+            )
+        rho4, delta = (5.0, DEFAULT_DELTA) if five_reading == "rho4" else (1.0, 5.0)
+        return cls(
+            Lambda_m=10.0,
+            K=20.0,
+            Pm=5.0,
+            Lambda_f=10.0,
+            Gamma=0.5,
+            kf=20.0,
+            k_theta=5.0,
+            km=5.0,
+            gamma=2.0,
+            rho4=rho4,
+            delta=delta,
+            epsilon=0.5,
+            M=PAPER_BOUNDS,
+            theta0=PAPER_THETA0,
+            Q=1.0,
+        )
+
+    def replace(self, **changes: Any) -> Gains:
+        """A copy with some gains changed (validated again; sizes must be resolved again)."""
+        return dataclasses.replace(self, _sizes=None, **changes)
+
+    # --- sizes ------------------------------------------------------------------------------
+
+    @property
+    def sizes(self) -> tuple[int, int, int] | None:
+        """(n − m, m, r) once :meth:`resolve` d, else ``None``."""
+        return self._sizes
+
+    def resolve(
+        self,
+        n1: int,
+        m: int,
+        r: int,
+        *,
+        delta: float | None = None,
+        M: Any = None,
+        theta0: Any = None,
+        diagonal_gamma: bool = False,
+    ) -> Gains:
+        """These gains as full arrays for n − m = ``n1``, m and r parameters, size-checked.
+
+        Scalars become s·I and vectors diagonals. ``delta``, ``M`` and ``theta0`` fill the
+        gains that are unset (``None``); a set gain wins. With ``diagonal_gamma`` (the
+        element-wise projection (11)) a non-diagonal Γ is refused.
+        """
+        sizes = {"n1": int(n1), "m": int(m), "r": int(r), "e": 2 * int(n1) + 2 * int(m)}
+        values: dict[str, Any] = {}
+        for name, role in _MATRIX_ROLES.items():
+            arr = getattr(self, name)
+            if arr is None:
+                values[name] = None
+                continue
+            size = sizes[role]
+            if arr.ndim > 0 and arr.shape[0] != size:
+                raise GainError(
+                    f"gain {name} ({_SYMBOLS[name]}) must be {size}×{size} "
+                    f"({_ROLE_NAMES[role]} = {size} here), got size {arr.shape[0]}"
+                )
+            values[name] = _broadcast(arr, size) if size else None
+        if diagonal_gamma and values["Gamma"] is not None:
+            G = values["Gamma"]
+            if np.any(G - np.diag(np.diag(G))):
+                raise GainError(
+                    "gain Gamma (Γ) must be diagonal for the element-wise projection (11); use "
+                    "a diagonal Γ or projection='none'"
+                )
+        for name, default in (("theta0", theta0), ("M", M)):
+            if sizes["r"] == 0:  # a law without parameters (the computed-torque baseline)
+                values[name] = np.zeros(0)
+                continue
+            arr = getattr(self, name)
+            if arr is None and default is not None:
+                arr = _as_gain_array(default, name)
+            if arr is None:
+                raise GainError(f"{name} ({_SYMBOLS[name]}) is not set and has no default")
+            if arr.ndim == 0:
+                arr = np.full(sizes["r"], float(arr))
+            if arr.shape != (sizes["r"],):
+                raise GainError(
+                    f"{name} ({_SYMBOLS[name]}) must have one entry per parameter (r = {r}), "
+                    f"got {arr.shape[0]}"
+                )
+            values[name] = arr.astype(float)
+        if np.any(values["M"] <= 0):
+            raise GainError(f"parameter bounds M_i must be > 0, got {values['M']}")
+        self._check_theta0_inside(values["theta0"], values["M"])
+        d = self.delta if self.delta is not None else delta
+        values["delta"] = DEFAULT_DELTA if d is None else _positive(d, "delta", allow_zero=True)
+        if values["Kp"] is None:
+            values["Kp"] = values["Lambda_m"] @ values["Lambda_m"]
+        if values["Kd"] is None:
+            values["Kd"] = 2.0 * values["Lambda_m"]
+        values["ki"] = self.kf if self.ki is None else self.ki
+        return dataclasses.replace(self, _sizes=(int(n1), int(m), int(r)), **values)
+
+    # --- views ------------------------------------------------------------------------------
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data (floats and nested lists), ``None`` entries dropped."""
+        out: dict[str, Any] = {}
+        for name in self.field_names():
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if isinstance(value, np.ndarray):
+                value = float(value) if value.ndim == 0 else value.tolist()
+            out[name] = value
+        return out
+
+    def __repr__(self) -> str:
+        items = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items())
+        return f"Gains({items})"

@@ -1,0 +1,506 @@
+"""The paper's robust adaptive motion/force law, generic in n and m (PAPER_MATH.md §2).
+
+Only the *nominal* robot model (through its parameterisation Y θ = M* u̇ + C* u + F*) and the
+*nominal* constraint φ* are used. At (t, q, q̇) with internal state x_c = [θ̂ (r); e_f (m)]:
+
+    e_m = q1d − q1,  q_a = Λm e_m + q̇1d,  s = q_a − q̇1,  q̇_a = Λm ė_m + q̈1d       (§2.1)
+    u = J* q_a,  u̇ = J̇* q_a + J* q̇_a,  Y = Y(q, q̇, u, u̇)                         (§2.4, §3.3)
+    v_a = 2 Pm e_m + ¼ kθ δ² ‖Y2‖² s + km ‖e_m‖² s,  Y2 = Yᵀ E2                    (13)
+    τ = Y θ̂ − A*ᵀ (λd + kf e_f) + E1 (K s + v_a)                                    (9)
+
+and the internal state evolves by
+
+    θ̂̇ = Proj(θ̂, ρ),  ρ = Γ Yᵀ J* s                                                (10), (11)
+    ė_f = λ̃ − (1 + γ²) Λf e_f,  λ̃ = λd − λ                                         (5)
+
+J*, J̇*, A*, E1, E2 and the partition come from the nominal constraint's
+:class:`~holoforce.constraints.ConstrainedState`; E1 (K s + v_a) adds to the rows of the
+independent joints q1 in the user's joint order. τ does not depend on λ: the measured force
+enters only ė_f, in :meth:`RobustAdaptiveController.derivative`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..constraints import Constraint
+from ..constraints.linalg import condition, inverse_small
+from ..exceptions import (
+    ConstraintError,
+    ControlError,
+    DimensionError,
+    NonFiniteError,
+    SingularPartitionError,
+    TrajectoryError,
+)
+from ..robot import Configuration, Robot
+from ..robot.validation import as_vector
+from ..signals import Signal, Sinusoid, signal_from_spec
+from .controller import Controller, ControlOutput
+from .errors import motion_errors
+from .force_filter import filter_gain
+from .gains import Gains
+from .options import LawOptions
+from .projection import Projection
+from .robust import y2_norm_squared
+
+#: The signals every controller of this package logs, in this order.
+SIGNAL_NAMES = ("e_m", "s", "q1d", "dq1d", "lam_d", "e_f", "theta_hat", "v_a")
+
+
+class NominalTerms(NamedTuple):
+    """What the law takes from the nominal constraint at one step."""
+
+    J: np.ndarray  #: J* (n×(n−m))
+    J_dot: np.ndarray  #: J̇* (n×(n−m))
+    A: np.ndarray  #: A* (m×n)
+    q: np.ndarray  #: q where Y (M*, C*, F*) is evaluated
+    dq: np.ndarray  #: q̇ where Y is evaluated
+    v: np.ndarray | None  #: v* (n,) where J* is taken (None unless needed)
+    v_dot: np.ndarray | None  #: v̇* (n,) (only for controllers with ``needs_v_dot``)
+
+
+def _triplet(signal: Signal):
+    """t ↦ (x, ẋ, ẍ); for a :class:`~holoforce.signals.Sinusoid` with one sin and one cos."""
+    if type(signal) is not Sinusoid:
+        return signal.__call__
+    o, a, w, p = signal.offset, signal.amplitude, signal.omega, signal.phase
+    aw, aww = a * w, a * w * w
+
+    def sinusoid(t: float):
+        angle = w * t + p
+        sin = np.sin(angle)
+        return o + a * sin, aw * np.cos(angle), -aww * sin
+
+    return sinusoid
+
+
+def nominal_constraint(constraint: Any) -> Constraint:
+    """The constraint a controller may use: ``constraint.nominal`` of an uncertain one."""
+    c = getattr(constraint, "nominal", constraint)
+    if not isinstance(c, Constraint):
+        raise ControlError(f"constraint must be a holoforce Constraint, got {constraint!r}")
+    return c
+
+
+def reduced_inertia(M: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """M_r = Jᵀ M J, the reduced inertia of Lemma 1's V (use the *true* M and J there)."""
+    return J.T @ M @ J
+
+
+class MotionForceController(Controller):
+    """What the paper's law and its baselines share: sizes, references, the nominal state.
+
+    Subclasses implement :meth:`compute` and :meth:`derivative`.
+    """
+
+    #: Whether :meth:`nominal_terms` must also give v*, v̇* (the computed-torque law).
+    needs_v_dot: bool = False
+
+    def __init__(
+        self,
+        robot: Robot,
+        parameterization: Any,
+        constraint: Any,
+        q1d: Signal | Any,
+        lambda_d: Signal | Any,
+        gains: Gains | dict,
+        options: LawOptions | dict | None = None,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise ControlError(f"robot must be a holoforce Robot, got {robot!r}")
+        self.robot = robot
+        self.constraint = nominal_constraint(constraint)
+        self.n = robot.nv
+        if self.constraint.n != self.n:
+            raise DimensionError(
+                f"constraint {self.constraint.name!r} is written in n = {self.constraint.n} "
+                f"joints but robot {robot.name!r} has n = {self.n}"
+            )
+        self.m = self.constraint.m
+        self.n1 = self.n - self.m
+        self.parameterization = parameterization
+        if parameterization is not None:
+            for attr in ("regressor", "parameters", "size"):
+                if not hasattr(parameterization, attr):
+                    raise ControlError(
+                        f"parameterization must provide {attr!r} (a holoforce Parameterization), "
+                        f"got {parameterization!r}"
+                    )
+            if getattr(parameterization, "nv", self.n) != self.n:
+                raise DimensionError(
+                    f"the parameterisation's regressor has nv = {parameterization.nv} rows but "
+                    f"robot {robot.name!r} has n = {self.n}"
+                )
+            self.r = int(parameterization.size)
+            self._regressor = getattr(
+                parameterization, "regressor_unchecked", parameterization.regressor
+            )
+            nominal_theta = np.asarray(parameterization.parameters(), dtype=float)
+        else:
+            self.r = 0
+            nominal_theta = np.zeros(0)
+        self.q1d = signal_from_spec(q1d, self.n1, "desired motion q1d")
+        self.lambda_d = signal_from_spec(lambda_d, self.m, "desired force lambda_d")
+        self._q1d_triplet = _triplet(self.q1d)
+        self.options = LawOptions.from_dict(options)
+        self.partition = self.constraint.partition
+        self._q1_idx = self.partition.q1
+        self._q2_idx = self.partition.q2
+        self._J_template = np.zeros((self.n, self.n1))
+        self._J_template[self._q1_idx, np.arange(self.n1)] = 1.0
+        g = Gains.from_dict(gains)
+        if self.options.five_reading == "delta" and g.delta is not None:
+            g = g.replace(delta=None)  # the reading *is* δ = 5 (LawOptions.default_delta)
+        theta0 = self.options.default_theta0(nominal_theta) if g.theta0 is None else g.theta0
+        bounds = self.options.default_bounds(theta0) if g.M is None else g.M
+        self.gains = g.resolve(
+            self.n1,
+            self.m,
+            self.r,
+            delta=self.options.default_delta(),
+            theta0=theta0,
+            M=bounds,
+            diagonal_gamma=self._needs_diagonal_gamma(),
+        )
+
+    def _needs_diagonal_gamma(self) -> bool:
+        return False
+
+    # --- the nominal constrained state --------------------------------------------------------
+
+    def nominal_terms(self, q, dq, t: float) -> NominalTerms:
+        """J*, J̇*, v*, v̇*, A* and the (q, q̇) at which Y is evaluated, per the options.
+
+        * ``jacobian_at="nominal_manifold"`` (default): J*, J̇* of the nominal constraint at
+          q_m = (q1, ψ*(q1, t)) along q̇_m = J* q̇1 + v* (the paper's J*(q1)); ψ* is solved
+          by Newton from the measured q2;
+          ``"measured"``: at the measured (q, q̇).
+        * ``evaluate_at="measured"`` (default): A* and Y's (q, q̇) at the measured state;
+          ``"nominal_manifold"``: at (q_m, q̇_m).
+
+        ``q``, ``dq`` must be validated float arrays (see :meth:`_check_q`).
+        """
+        c = self.constraint
+        opts = self.options
+        if opts.jacobian_at == "measured" and opts.evaluate_at == "measured":
+            return self._kinematics(q, dq, t, q, dq)
+        q1 = q[self._q1_idx]
+        try:
+            # Newton from the measured q2, not from the last call: the law stays a function of
+            # (t, q, q̇, x) (no history, the same branch of ψ* as the robot is on).
+            q_m = c.on_manifold(q1, t, q2_guess=q[self._q2_idx])
+        except ConstraintError as exc:
+            raise ControlError(
+                f"no q2 = ψ*(q1, t) on the nominal constraint {c.name!r} for the measured "
+                f"q1 = {np.round(q1, 6).tolist()} at t = {t:g} (needed for J*(q1)): {exc}"
+            ) from exc
+        _, A_m, phi_t_m = c.residual(q_m, t)
+        inv = self._A2_inverse(A_m, q_m, t)
+        J0 = self._J_template.copy()
+        J0[self._q2_idx, :] = -(inv @ A_m[:, self._q1_idx])
+        v0 = np.zeros(self.n)
+        v0[self._q2_idx] = -(inv @ phi_t_m)
+        dq_m = J0 @ dq[self._q1_idx] + v0
+        if opts.evaluate_at == "nominal_manifold":
+            if opts.jacobian_at == "nominal_manifold":
+                return self._kinematics(q_m, dq_m, t, q_m, dq_m, (J0, v0, inv))
+            nom = self._kinematics(q, dq, t, q_m, dq_m)  # J* at the measured q
+            return nom._replace(A=A_m)
+        nom = self._kinematics(q_m, dq_m, t, q, dq, (J0, v0, inv))
+        return nom._replace(A=c.residual(q, t)[1])  # A* at the measured q
+
+    def _A2_inverse(self, A, q, t):
+        A2 = A[:, self._q2_idx]
+        inv = inverse_small(A2)
+        if inv is None or not condition(A, A2) < self.constraint.max_condition:
+            self.constraint.state(q, None, t)  # raises SingularPartitionError with details
+            raise SingularPartitionError(
+                f"{self.constraint.name}: A2 is singular at q = {np.round(q, 4).tolist()}"
+            )
+        return inv
+
+    def _kinematics(self, q, dq, t, q_y, dq_y, known=None) -> NominalTerms:
+        """J, J̇ (and v, v̇ for :attr:`needs_v_dot`) of the nominal constraint at (q, q̇, t).
+
+        One ``evaluate`` on a fresh :class:`~holoforce.robot.Configuration`, and the formulas
+        of :class:`~holoforce.constraints.ConstrainedState` (J = E1 − E2A2⁻¹A1,
+        v = −E2A2⁻¹∂φ/∂t, J̇ = −E2A2⁻¹ȦJ, v̇ = −E2A2⁻¹(Ȧ(v − q̇) + drift)) without building
+        one: this is the law's hot path. ``known`` = (J, v, A2⁻¹) already computed at q.
+        ``q_y``, ``dq_y`` are recorded as where Y is evaluated.
+        """
+        c = self.constraint
+        values = c.evaluate(Configuration(c.robot, q, dq, check=False), t)
+        A, A_dot = values.A, values.A_dot
+        q2 = self._q2_idx
+        if known is None:
+            inv = self._A2_inverse(A, q, t)
+            J = self._J_template.copy()
+            J[q2, :] = -(inv @ A[:, self._q1_idx])
+            v = None
+        else:
+            J, v, inv = known
+        Jd = np.zeros_like(J)
+        Jd[q2, :] = -(inv @ (A_dot @ J))
+        vd = None
+        if self.needs_v_dot:
+            if v is None:
+                v = np.zeros(self.n)
+                v[q2] = -(inv @ values.phi_t)
+            vd = np.zeros(self.n)
+            vd[q2] = -(inv @ (A_dot @ (v - dq) + values.drift))
+        return NominalTerms(J, Jd, A, q_y, dq_y, v, vd)
+
+    def _check_q(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+        n = self.n
+        if (
+            type(q) is np.ndarray
+            and type(dq) is np.ndarray
+            and q.dtype == np.float64
+            and dq.dtype == np.float64
+            and q.shape == (n,)
+            and dq.shape == (n,)
+            and math.isfinite(float(q.sum()) + float(dq.sum()))
+        ):
+            return q, dq
+        return self.robot.check_q(q), self.robot.check_dq(dq)
+
+    def references(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(q1d, q̇1d, q̈1d, λd) at t."""
+        q1d, dq1d, ddq1d = self._q1d_triplet(t)
+        return q1d, dq1d, ddq1d, self.lambda_d.value(t)
+
+    def check_trajectory(self, t_grid: Sequence[float]) -> np.ndarray:
+        """Check that the desired motion stays in the nominal constraint's feasible region.
+
+        At each t of ``t_grid``: q1d(t) and λd(t) are finite, q2 = ψ*(q1d(t), t) exists
+        (Newton converges) and A2 is well conditioned there. Returns the desired
+        configurations on the constraint (len(t_grid), n).
+
+        Raises:
+            TrajectoryError: naming the first time where the desired motion leaves the region.
+        """
+        c = self.constraint
+        out = []
+        q2_guess = c.reference_q[self._q2_idx]  # then the previous point's: one branch of ψ*
+        for t in np.asarray(t_grid, dtype=float).ravel():
+            try:
+                q1d, _, _, lam_d = self.references(float(t))
+            except (TrajectoryError, ValueError) as exc:
+                raise TrajectoryError(
+                    f"the desired motion cannot be evaluated at t = {t:g}: {exc}"
+                ) from exc
+            if not (np.isfinite(q1d).all() and np.isfinite(lam_d).all()):
+                raise TrajectoryError(f"the desired motion or force is not finite at t = {t:g}")
+            try:
+                q = c.on_manifold(q1d, float(t), q2_guess=q2_guess)
+                c.state(q, None, float(t), check=False)
+                q2_guess = q[self._q2_idx]
+            except ConstraintError as exc:
+                raise TrajectoryError(
+                    f"the desired motion leaves the feasible region of constraint {c.name!r} "
+                    f"at t = {t:g}: q1d = {np.round(q1d, 6).tolist()} has no well-conditioned "
+                    f"q2 = ψ*(q1d, t): {exc}"
+                ) from exc
+            out.append(q)
+        return np.array(out).reshape(-1, self.n)
+
+    # --- the Controller interface -------------------------------------------------------------
+
+    def _check_x(self, x) -> np.ndarray:
+        if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (self.state_size,):
+            return x
+        return as_vector(x, self.state_size, f"controller state x (size {self.state_size})")
+
+    def _check_lam(self, lam) -> np.ndarray:
+        if (
+            type(lam) is np.ndarray
+            and lam.dtype == np.float64
+            and lam.shape == (self.m,)
+            and math.isfinite(float(lam.sum()))
+        ):
+            return lam
+        return self.constraint.check_lambda(lam)
+
+    def _check_tau(self, tau: np.ndarray, t: float) -> np.ndarray:
+        if not math.isfinite(float(tau.sum())):
+            raise NonFiniteError(
+                f"{type(self).__name__}: the torque is not finite at t = {t:g}: {tau}"
+            )
+        return tau
+
+
+class RobustAdaptiveController(MotionForceController):
+    """The paper's law (9), (10)–(11), (13), (5) with internal state x_c = [θ̂; e_f].
+
+    Args:
+        robot: the *nominal* robot (for sizes, joint names and checks).
+        parameterization: the nominal model's regressor Y(q, q̇, u, u̇) (n×r) and θ; any
+            :class:`~holoforce.robot.parameters.Parameterization` (standard, base, custom,
+            the paper's six parameters).
+        constraint: the *nominal* constraint (an uncertain one's ``.nominal`` is taken).
+        q1d: desired motion of the independent joints (a :class:`Signal` of size n − m, or
+            a spec for :func:`~holoforce.signals.signal_from_spec`).
+        lambda_d: desired constraint force (size m).
+        gains: a :class:`Gains` (or a mapping of its fields).
+        options: :class:`LawOptions` (or a mapping): the reconstruction choices.
+
+    Raises:
+        GainError: gains of the wrong size, not symmetric positive definite, Γ not diagonal
+            with the element-wise projection, |θ̂_i(0)| ≥ M_i.
+        TrajectoryError: references of the wrong size.
+        DimensionError: robot, constraint and parameterisation sizes disagree.
+    """
+
+    #: Whether the robust term v_a (13) is applied (the "no_robust" baseline turns it off).
+    use_robust: bool = True
+    #: Whether θ̂ adapts by (10) (the "no_adaptation" baseline keeps θ̂ = θ̂(0)).
+    adapt: bool = True
+    kind = "paper"
+
+    def __init__(
+        self,
+        robot: Robot,
+        parameterization: Any,
+        constraint: Any,
+        q1d: Signal | Any,
+        lambda_d: Signal | Any,
+        gains: Gains | dict,
+        options: LawOptions | dict | None = None,
+    ) -> None:
+        if parameterization is None:
+            raise ControlError(f"the {self.kind!r} controller needs a parameterisation Y, θ")
+        super().__init__(robot, parameterization, constraint, q1d, lambda_d, gains, options)
+        g = self.gains
+        self.state_size = self.r + self.m
+        self.projection = Projection(self.options.projection, g.M, g.epsilon)
+        self._Lm = g.Lambda_m
+        self._K = g.K
+        self._Pm2 = 2.0 * g.Pm
+        self._kf = g.kf
+        self._filter = filter_gain(g.Lambda_f, g.gamma)
+        self._Gamma_diag = np.diag(g.Gamma).copy()
+        self._Gamma_is_diag = not np.any(g.Gamma - np.diag(self._Gamma_diag))
+        self._Gamma = g.Gamma
+        self._robust_coef = 0.25 * g.k_theta * g.delta**2
+        self._km = g.km
+        self._zero_r = np.zeros(self.r)
+        self._y2_fixed = (
+            None if self.options.y2_norm == "online" else float(self.options.y2_bound) ** 2
+        )
+
+    def _needs_diagonal_gamma(self) -> bool:
+        return self.adapt and self.options.projection != "none"
+
+    # --- state --------------------------------------------------------------------------------
+
+    def initial_state(self) -> np.ndarray:
+        """x_c(t0) = [θ̂(0); e_f(0) = 0] (PAPER_MATH.md §3.4 [G]: e_f(0) = 0)."""
+        return np.concatenate([self.gains.theta0, np.zeros(self.m)])
+
+    def state_labels(self) -> list[str]:
+        names = list(getattr(self.parameterization, "names", [f"theta{i}" for i in range(self.r)]))
+        return [f"theta_hat[{n}]" for n in names] + [f"e_f[{i}]" for i in range(self.m)]
+
+    # --- the law ------------------------------------------------------------------------------
+
+    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, x: np.ndarray) -> ControlOutput:
+        """τ of (9) with v_a of (13), and ρ of (10) for :meth:`derivative`."""
+        t = float(t)
+        x = self._check_x(x)
+        q, dq = self._check_q(q, dq)
+        nom = self.nominal_terms(q, dq, t)
+        q_e, dq_e = nom.q, nom.dq
+        r = self.r
+        theta_hat = x[:r]
+        e_f = x[r:]
+        q1d, dq1d, ddq1d = self._q1d_triplet(t)
+        lam_d = self.lambda_d.value(t)
+        q1 = q_e[self._q1_idx]  # = the measured q1 in both evaluation modes
+        dq1 = dq_e[self._q1_idx]
+        e_m, _, q_a, dq_a, s = motion_errors(q1, dq1, q1d, dq1d, ddq1d, self._Lm)
+        J = nom.J
+        u = J @ q_a  # u = J* q_a
+        du = nom.J_dot @ q_a + J @ dq_a  # u̇ = J̇* q_a + J* q̇_a
+        Y = self._regressor(q_e, dq_e, u, du)
+        tau = Y @ theta_hat - nom.A.T @ (lam_d + self._kf * e_f)  # (9), first terms
+        motion = self._K @ s
+        if self.use_robust:
+            y2_sq = y2_norm_squared(Y, self._q2_idx) if self._y2_fixed is None else self._y2_fixed
+            gain = self._robust_coef * y2_sq + self._km * float(e_m @ e_m)
+            v_a = self._Pm2 @ e_m + gain * s  # (13)
+            motion = motion + v_a
+        else:
+            v_a = np.zeros(self.n1)
+        tau[self._q1_idx] += motion  # + E1 (K s + v_a)
+        if self.adapt:
+            g = Y.T @ (J @ s)  # Yᵀ J* s
+            rho = self._Gamma_diag * g if self._Gamma_is_diag else self._Gamma @ g  # (10)
+        else:
+            rho = None
+        self._check_tau(tau, t)
+        signals = {
+            "e_m": e_m,
+            "s": s,
+            "q1d": q1d,
+            "dq1d": dq1d,
+            "lam_d": lam_d,
+            "e_f": e_f.copy(),
+            "theta_hat": theta_hat.copy(),
+            "v_a": v_a,
+        }
+        cache = {"rho": rho, "Y": Y, "nominal": nom}
+        return ControlOutput(tau, t, x, signals, cache)
+
+    def derivative(self, out: ControlOutput, lam: np.ndarray) -> np.ndarray:
+        """ẋ_c = [Proj(θ̂, ρ) (10)–(11); λ̃ − (1 + γ²) Λf e_f (5)]."""
+        lam = self._check_lam(lam)
+        sig = out.signals
+        de_f = (sig["lam_d"] - lam) - self._filter @ sig["e_f"]  # (5)
+        rho = out.cache["rho"]
+        dtheta = self._zero_r if rho is None else self.projection(sig["theta_hat"], rho)
+        return np.concatenate((dtheta, de_f))  # [θ̂̇ (10)–(11); ė_f]
+
+    # --- analysis -----------------------------------------------------------------------------
+
+    def lyapunov(self, out: ControlOutput, theta_true, M_r) -> float:
+        """V of Lemma 1: ½ sᵀM_r s + e_mᵀPm e_m + ½ e_fᵀe_f + ½ θ̃ᵀΓ⁻¹θ̃, θ̃ = θ − θ̂.
+
+        Args:
+            out: an evaluation of :meth:`compute`.
+            theta_true: the parameter vector θ with Y θ = M* u̇ + C* u + F* (known in
+                simulation only).
+            M_r: the *true* reduced inertia Jᵀ M J at the plant's state (see
+                :func:`reduced_inertia`).
+
+        Without adaptation the θ̃ term is constant and left out.
+        """
+        theta = as_vector(theta_true, self.r, "theta_true")
+        M_r = np.asarray(M_r, dtype=float)
+        if M_r.shape != (self.n1, self.n1):
+            raise DimensionError(f"M_r must be {self.n1}×{self.n1}, got shape {M_r.shape}")
+        sig = out.signals
+        s, e_m, e_f = sig["s"], sig["e_m"], sig["e_f"]
+        V = 0.5 * s @ M_r @ s + e_m @ self.gains.Pm @ e_m + 0.5 * e_f @ e_f
+        if self.adapt:
+            th = theta - sig["theta_hat"]
+            V += 0.5 * th @ np.linalg.solve(self._Gamma, th)
+        return float(V)
+
+    def describe(self) -> dict[str, Any]:
+        """The controller's kind, sizes and reconstruction choices (for a log's metadata)."""
+        g = self.gains
+        return {
+            "kind": self.kind,
+            "n": self.n,
+            "m": self.m,
+            "r": self.r,
+            "partition": {"q1": self._q1_idx.tolist(), "q2": self._q2_idx.tolist()},
+            "options": self.options.to_dict(),
+            "delta": g.delta,
+            "gains": g.to_dict(),
+        }

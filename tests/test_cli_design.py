@@ -1,0 +1,99 @@
+"""``holoforce design``: the LMI from a scenario's [controller.gains], and --write."""
+
+import shutil
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from holoforce.cli import main
+from holoforce.cli.design import set_gains
+from holoforce.control import design_gains
+
+SCENARIO = """\
+# a header comment
+[scenario]
+name = "t"
+
+[controller]
+kind = "paper"
+
+[controller.gains]          # the givens of Lemma 2
+Lambda_m = 10.0
+gamma = 2.0                 # attenuation 1/γ
+rho4 = 5.0
+kf = 20.0
+K = [[1.0],
+     [2.0]]                 # (deliberately odd, replaced whole)
+Gamma = 0.5                 # 0.5 I6
+k_bar = 15.0
+d3_bar = 95.0
+
+[controller.options]
+projection = "pomet_praly"
+"""
+
+
+def test_design_prints_the_result_beside_the_given_gains(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0"))
+    assert main(["design", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "designed" in out and "scenario" in out
+    assert "certified γ = 2.23607" in out
+    assert "(14): λmin(K) > k̄: 20 > 15  [ok]" in out
+    assert path.read_text() == SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0")
+
+
+def test_write_changes_only_the_designed_keys(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0"))
+    assert main(["design", str(path), "--k-bar", "30", "--write"]) == 0
+    new = path.read_text()
+    data = tomllib.loads(new)
+    gains = data["controller"]["gains"]
+    assert gains["K"] == pytest.approx(30 + 4 + 1)
+    assert gains["Pm"] == pytest.approx(5.0) and gains["Lambda_f"] == pytest.approx(10.0)
+    assert gains["k_bar"] == 30.0 and gains["d3_bar"] == 95.0
+    old_lines = SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0").splitlines()
+    changed = [line for line in new.splitlines() if line not in old_lines]
+    assert sorted(c.split("=")[0].strip() for c in changed) == ["K", "Lambda_f", "Pm", "k_bar"]
+    assert "# the givens of Lemma 2" in new and "# 0.5 I6" in new
+    assert data["controller"]["options"] == {"projection": "pomet_praly"}
+    assert not list(tmp_path.glob(".*tmp"))  # the temporary file is gone
+
+
+def test_set_gains_replaces_a_multiline_value_and_keeps_its_comment():
+    res = design_gains(10.0, 2.0, 5.0, 20.0, k_bar=15.0, d3_bar=95.0)
+    new = set_gains(SCENARIO, res, 15.0, 95.0)
+    assert "K = 20.0  # (deliberately odd, replaced whole)" in new
+    assert "[2.0]" not in new
+    gains = tomllib.loads(new)["controller"]["gains"]
+    assert gains["Pm"] == 5.0 and gains["Lambda_f"] == 10.0
+
+
+def test_bad_files(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text("[controller]\nkind = 'paper'\n")
+    assert main(["design", str(path)]) == 2
+    assert "controller.gains" in capsys.readouterr().err
+    path.write_text("[controller.gains]\nK = -1.0\nk_bar = 1\nd3_bar = 1\n")
+    assert main(["design", str(path)]) == 2
+    assert "K must be positive definite" in capsys.readouterr().err
+    assert main(["design", str(tmp_path / "missing.toml")]) == 2
+
+
+@pytest.mark.validation
+def test_design_estimates_the_bounds_from_the_paper_scenario(tmp_path, capsys):
+    src = Path(__file__).resolve().parents[1] / "examples" / "paper_two_link.toml"
+    if not src.is_file():
+        pytest.skip("examples/paper_two_link.toml is not there yet")
+    path = tmp_path / "paper.toml"
+    shutil.copy(src, path)
+    assert main(["design", str(path), "--samples", "60", "--write"]) == 0
+    out = capsys.readouterr().out
+    assert "estimating them" in out and "k̄ =" in out
+    gains = tomllib.loads(path.read_text())["controller"]["gains"]
+    assert gains["k_bar"] > 0 and gains["K"] > gains["k_bar"]
+    assert np.isclose(gains["Lambda_f"], 10.0)
