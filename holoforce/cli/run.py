@@ -1,0 +1,174 @@
+"""``holoforce run [SCENARIO] [--out DIR] [--force] [--set KEY=VALUE ...]``: run a scenario.
+
+Writes ``DIR/log.npz`` and ``DIR/summary.json`` (each atomically), then the extra outputs of
+:func:`holoforce.outputs.write_run_outputs` (plots, 3-D view), and prints a short summary.
+``DIR`` defaults to ``runs/<scenario name>``; an existing non-empty ``DIR`` is refused unless
+``--force`` (which overwrites the files a run writes and deletes nothing else).
+
+Other modules extend the command without editing this one: every module named in
+:data:`EXTENSIONS` that exists may define ``add_run_arguments(parser)`` (extra flags, e.g.
+``--html``) and ``after_run(log, out_dir, args)`` (called after the outputs are written).
+
+Examples::
+
+    holoforce run                                    # examples/paper_two_link.toml
+    holoforce run examples/panda_plane.toml --out runs/panda --force
+    holoforce run --set simulation.duration=2 --set plant.friction.viscous=0.3
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import warnings
+from pathlib import Path
+
+from ..exceptions import DivergenceError, OutputExistsError
+from ..outputs.summary import format_summary, summarize, write_summary
+from ..simulation.log import Log
+from ..simulation.plant import InitialStateWarning
+from ..simulation.scenario import DEFAULT_SCENARIO, load_scenario, parse_override
+from ..simulation.simulate import build_simulation
+
+#: Modules that may add flags to ``run`` (``add_run_arguments``) and act after it (``after_run``).
+EXTENSIONS = ("holoforce.outputs.hooks", "holoforce.cli.view")
+
+LOG_FILE = "log.npz"
+SUMMARY_FILE = "summary.json"
+
+
+def _extensions() -> list:
+    found = []
+    for name in EXTENSIONS:
+        try:
+            found.append(importlib.import_module(name))
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+    return found
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "run",
+        help="run a scenario and write its log, summary and plots",
+        description="Simulate a scenario (TOML): the controller on the nominal model against "
+        "the true plant. Writes DIR/log.npz and DIR/summary.json, then the plots and view.",
+    )
+    parser.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        nargs="?",
+        default=str(DEFAULT_SCENARIO),
+        help="the scenario TOML, or the name of one in examples/ (default: paper_two_link)",
+    )
+    parser.add_argument("--out", metavar="DIR", help="output folder (default: runs/<name>)")
+    parser.add_argument(
+        "--force", action="store_true", help="write into DIR even if it is not empty"
+    )
+    parser.add_argument(
+        "--set",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        dest="overrides",
+        help="override a scenario key (VALUE a TOML literal), e.g. simulation.duration=2; "
+        "repeatable",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--log-only",
+        action="store_true",
+        help="write only log.npz and summary.json (no plots, no 3-D view)",
+    )
+    for module in _extensions():
+        add = getattr(module, "add_run_arguments", None)
+        if callable(add):
+            add(parser)
+    parser.set_defaults(func=run)
+    return parser
+
+
+def output_dir(args_out: str | None, scenario_name: str, force: bool) -> Path:
+    """The run's folder: ``--out`` or ``runs/<name>``; refuse a non-empty one without force."""
+    out = Path(args_out) if args_out else Path("runs") / scenario_name
+    if out.exists() and not out.is_dir():
+        raise OutputExistsError(f"output path {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise OutputExistsError(
+            f"output folder {out} exists and is not empty; use --force to write into it "
+            "or --out to choose another"
+        )
+    return out
+
+
+def write_outputs(log: Log, out_dir: Path) -> tuple[Path, Path, dict]:
+    """Write ``log.npz`` and ``summary.json`` (atomically); return their paths and the summary."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    log_path = log.save(out_dir / LOG_FILE)
+    summary = summarize(log)
+    summary_path = write_summary(summary, out_dir / SUMMARY_FILE)
+    return log_path, summary_path, summary
+
+
+class _Bar:
+    """A tqdm progress bar over simulated seconds, on stderr."""
+
+    def __init__(self, total: float, enabled: bool) -> None:
+        self.bar = None
+        if enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=round(total, 6), unit="s", unit_scale=False, file=sys.stderr,
+                bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]",
+            )  # fmt: skip
+        self.done = 0.0
+
+    def __call__(self, t: float, t_end: float) -> None:
+        if self.bar is not None and t > self.done:
+            self.bar.update(t - self.done)
+            self.done = t
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    overrides = dict(parse_override(text) for text in args.overrides)
+    scenario = load_scenario(args.scenario, overrides=overrides)
+    out = output_dir(args.out, scenario.name, args.force)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", InitialStateWarning)
+        sim = build_simulation(scenario)
+    for w in caught:
+        if issubclass(w.category, InitialStateWarning):
+            print(f"note: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    bar = _Bar(sim.options.duration, enabled=not args.no_progress)
+    try:
+        log = sim.run(progress=bar)
+    except DivergenceError as exc:
+        bar.close()
+        if exc.log is not None:
+            log_path, summary_path, _ = write_outputs(exc.log, out)
+            print(f"partial log written: {log_path}, {summary_path}", file=sys.stderr)
+        raise
+    bar.close()
+    log_path, summary_path, summary = write_outputs(log, out)
+    written = [log_path, summary_path]
+    if not args.log_only:
+        from ..outputs import write_run_outputs
+
+        written += list(write_run_outputs(log, out, args) or [])
+        for module in _extensions():
+            after = getattr(module, "after_run", None)
+            if callable(after):
+                written += list(after(log, out, args) or [])
+    print(f"{scenario.name}: {out}")
+    print(format_summary(summary))
+    print("wrote " + ", ".join(p.name for p in written))
+    return 0

@@ -1,0 +1,143 @@
+"""Metrics of a run (``summary.json``): tracking and force errors, torques, estimates, residual.
+
+With e_m = q1d − q1 and λ̃ = λd − λ (PAPER_MATH.md §2.1), over the whole run and "after the
+transient" (t ≥ t0 + transient):
+
+* ``rms_e_m``, ``max_e_m``, ``rms_e_m_after``, ``max_e_m_after``: RMS over time of the
+  Euclidean norm ‖e_m(t)‖, and the largest |e_m,i(t)| (rad or m);
+* ``rms_lam_err``, ``max_lam_err`` (and ``_after``): the same for λ̃ (N);
+* ``peak_tau`` (max |τ_i|) and ``peak_tau_per_joint``; ``theta_hat_final``; ``max_phi``
+  (max |φ_true|); ``wall_time`` (s) and ``realtime_factor`` (simulated / wall time).
+
+The RMS uses the trapezoidal rule over the logged times (exact for a uniform grid's mean
+when the log is decimated).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import LogError
+
+#: Transient (s) used when neither the caller nor the log's meta gives one.
+DEFAULT_TRANSIENT = 1.0
+
+
+def _rms(t: np.ndarray, x: np.ndarray) -> float:
+    """sqrt( (1/T) ∫ ‖x(t)‖² dt ), trapezoidal; the plain mean for one sample."""
+    if x.shape[1] == 0 or len(t) == 0:
+        return 0.0
+    sq = np.sum(x * x, axis=1)
+    span = float(t[-1] - t[0])
+    if len(t) < 2 or span <= 0:
+        return float(math.sqrt(np.mean(sq)))
+    return float(math.sqrt(np.trapezoid(sq, t) / span))
+
+
+def _max(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if x.size else 0.0
+
+
+def summarize(log, transient: float | None = None) -> dict:
+    """The metrics of a :class:`~holoforce.simulation.log.Log` as a JSON-able dict.
+
+    Args:
+        log: the run's log.
+        transient: seconds excluded from the ``*_after`` metrics (default: the scenario's
+            ``simulation.transient`` stored in ``log.meta``, else 1 s).
+
+    A run no longer than the transient has ``None`` for the ``*_after`` metrics.
+
+    Raises:
+        LogError: the log is empty, or the transient is negative.
+    """
+    t = np.asarray(log.t, dtype=float)
+    if len(t) == 0:
+        raise LogError("cannot summarise an empty log")
+    meta = dict(getattr(log, "meta", {}) or {})
+    if transient is None:
+        transient = meta.get("transient", DEFAULT_TRANSIENT)
+    transient = float(transient)
+    duration = float(t[-1] - t[0])
+    if not math.isfinite(transient) or transient < 0:
+        raise LogError(f"transient must be a non-negative number of seconds, got {transient}")
+    after = t >= t[0] + transient
+    has_after = bool(after.any())
+    e_m = np.asarray(log.e_m, dtype=float)
+    lam_err = np.asarray(log.lam_d, dtype=float) - np.asarray(log.lam, dtype=float)
+    tau = np.asarray(log.tau, dtype=float)
+    theta = np.asarray(log.theta_hat, dtype=float)
+    wall = meta.get("wall_time")
+    summary = {
+        "scenario": meta.get("scenario_name"),
+        "duration": duration,
+        "samples": len(t),
+        "transient": transient,
+        "rms_e_m": _rms(t, e_m),
+        "max_e_m": _max(e_m),
+        "rms_e_m_after": _rms(t[after], e_m[after]) if has_after else None,
+        "max_e_m_after": _max(e_m[after]) if has_after else None,
+        "rms_lam_err": _rms(t, lam_err),
+        "max_lam_err": _max(lam_err),
+        "rms_lam_err_after": _rms(t[after], lam_err[after]) if has_after else None,
+        "max_lam_err_after": _max(lam_err[after]) if has_after else None,
+        "peak_tau": _max(tau),
+        "peak_tau_per_joint": np.max(np.abs(tau), axis=0).tolist() if tau.size else [],
+        "theta_hat_final": theta[-1].tolist() if theta.shape[1] else [],
+        "max_phi": _max(np.asarray(log.phi, dtype=float)),
+        "wall_time": None if wall is None else float(wall),
+        "realtime_factor": (
+            duration / float(wall) if wall and duration > 0 else None
+        ),
+        "diverged": meta.get("diverged"),
+    }
+    return summary
+
+
+def write_summary(summary: dict, path: str | Path) -> Path:
+    """Write a summary as JSON atomically (temporary file in the same folder, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = json.dumps(summary, indent=2, allow_nan=True) + "\n"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def format_summary(summary: dict) -> str:
+    """A few key metrics on a few lines (for the terminal)."""
+    def num(key: str, unit: str) -> str:
+        value = summary.get(key)
+        return "n/a" if value is None else f"{value:.4g} {unit}".rstrip()
+
+    after = "_after" if summary.get("rms_e_m_after") is not None else ""
+    when = f"after {summary['transient']:g} s" if after else "whole run"
+    lines = [
+        f"motion error |e_m| ({when}): RMS {num('rms_e_m' + after, '')}, "
+        f"max {num('max_e_m' + after, '')}",
+        f"force error |λ̃| ({when}): RMS {num('rms_lam_err' + after, 'N')}, "
+        f"max {num('max_lam_err' + after, 'N')}",
+        f"peak |τ| per joint: {', '.join(f'{x:.3g}' for x in summary['peak_tau_per_joint'])}",
+        f"max |φ_true|: {summary['max_phi']:.2e}",
+    ]
+    if summary.get("wall_time") is not None:
+        rtf = summary.get("realtime_factor")
+        lines.append(
+            f"{summary['duration']:g} s simulated in {summary['wall_time']:.2f} s"
+            + (f" (real-time factor {rtf:.2f})" if rtf else "")
+        )
+    return "\n".join(lines)

@@ -1,0 +1,378 @@
+"""The closed loop of a controller and the true plant, integrated with a fixed step.
+
+The stacked state is X = [q, q̇, x_c, λ_s] (λ_s only with a force-sensor low-pass). Per
+evaluation of ẋ = f(t, X) with the controller *continuous* (the default, as PAPER_MATH.md §5):
+
+1. the measurement (q + n_q, q̇ + n_q̇) — noise held over the step;
+2. τ and the logged signals from ``controller.compute``;
+3. q̈, λ from the plant (KKT with Baumgarte stabilisation);
+4. the measured force λ_m = (λ_s or λ) + n_λ, and ẋ_c = ``controller.derivative(out, λ_m)``;
+5. λ̇_s = ω_c (λ − λ_s).
+
+With a *sampled* controller (``control_rate`` > 0, zero-order hold) steps 1, 2 and 4 run only
+at the samples t_k = k T: τ is held over [t_k, t_k + T) and x_c jumps by T ẋ_c at the sample
+(as ``Controller.step`` does on a real robot); the plant and λ_s are integrated in between.
+The step h must divide T.
+
+After each step (q, q̇) may be projected back onto the true constraint. The run stops with
+:class:`~holoforce.exceptions.DivergenceError` (keeping the log so far) on a non-finite state,
+|φ| beyond ``max_residual``, |τ| beyond ``max_torque``, or a failure of the plant or controller.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from ..control.controller import Controller, ControlOutput
+from ..exceptions import DivergenceError, HoloforceError, SimulationError
+from ..signals import Signal
+from .integrator import INTEGRATORS, make_integrator
+from .log import REQUIRED, Log, LogRecorder
+from .noise import ForceLowPass, MeasurementNoise, NoiseSample
+from .plant import TruePlant
+
+#: progress(t, t_end), called about 200 times per run.
+Progress = Callable[[float, float], None]
+
+#: Signals of a ControlOutput that the simulator computes itself from the true state.
+_SIMULATOR_SIGNALS = frozenset({"e_m", "q1d", "dq1d", "lam_d", "lam", "phi", "tau"})
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """How to integrate a run.
+
+    Attributes:
+        duration: simulated time (s), a multiple of ``step``.
+        step: integration step h (s).
+        control_rate: controller rate (Hz); 0 evaluates the controller inside the RHS.
+        integrator: ``"rk4"``, ``"rk2"`` or ``"semi_implicit_euler"``.
+        log_every: log one step in ``log_every`` (the last one is always logged).
+        max_residual: largest |φ_true| before the run is declared diverged.
+        max_torque: largest |τ_i| before the run is declared diverged.
+        project_every_step: project (q, q̇) onto the true constraint after each step.
+        t0: initial time.
+    """
+
+    duration: float = 10.0
+    step: float = 5e-4
+    control_rate: float = 0.0
+    integrator: str = "rk4"
+    log_every: int = 1
+    max_residual: float = 0.1
+    max_torque: float = 1e4
+    project_every_step: bool = True
+    t0: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("duration", "step", "max_residual", "max_torque"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise SimulationError(f"simulation {name} must be finite and > 0, got {value}")
+        if not (math.isfinite(self.control_rate) and self.control_rate >= 0):
+            raise SimulationError(f"control_rate must be >= 0 Hz, got {self.control_rate}")
+        if self.integrator not in INTEGRATORS:
+            raise SimulationError(
+                f"unknown integrator {self.integrator!r}; valid: {list(INTEGRATORS)}"
+            )
+        if int(self.log_every) != self.log_every or self.log_every < 1:
+            raise SimulationError(f"log_every must be an integer >= 1, got {self.log_every}")
+        self.n_steps  # noqa: B018 - validates duration / step
+        self.steps_per_sample  # noqa: B018
+
+    @property
+    def n_steps(self) -> int:
+        """Number of integration steps, duration / step (must be an integer)."""
+        k = round(self.duration / self.step)
+        if k < 1 or abs(k * self.step - self.duration) > 1e-9 * max(1.0, self.duration):
+            raise SimulationError(
+                f"duration {self.duration:g} s is not a whole number of steps of {self.step:g} s"
+            )
+        return int(k)
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Integration steps per control period (0 for a continuous controller)."""
+        if self.control_rate == 0:
+            return 0
+        period = 1.0 / self.control_rate
+        if self.step > period * (1 + 1e-9):
+            raise SimulationError(
+                f"a step larger than the control period: step {self.step:g} s > 1/control_rate "
+                f"= {period:g} s; use step <= {period:g}"
+            )
+        k = round(period / self.step)
+        if abs(k * self.step - period) > 1e-9 * period:
+            raise SimulationError(
+                f"the step {self.step:g} s must divide the control period {period:g} s "
+                f"(1/control_rate); e.g. step = {period / math.ceil(period / self.step):g}"
+            )
+        return int(k)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class _Eval:
+    """What one evaluation of the closed loop produces (the first stage's is logged)."""
+
+    out: ControlOutput
+    lam: np.ndarray
+    lam_meas: np.ndarray
+    phi: np.ndarray
+
+
+class ClosedLoop:
+    """Controller + true plant + sensors as one ODE over X = [q, q̇, x_c, λ_s].
+
+    Args:
+        plant: the true plant.
+        controller: any :class:`~holoforce.control.controller.Controller`.
+        q1d: the desired motion (size n − m), for the log (the controller has its own copy).
+        lambda_d: the desired force (size m), for the log.
+        noise: measurement noise (``None``: none).
+        force_sensor: first-order low-pass of λ (``None``: the sensor reads λ).
+    """
+
+    def __init__(
+        self,
+        plant: TruePlant,
+        controller: Controller,
+        q1d: Signal,
+        lambda_d: Signal,
+        noise: MeasurementNoise | None = None,
+        force_sensor: ForceLowPass | None = None,
+    ) -> None:
+        n, m = plant.n, plant.m
+        if q1d.size != n - m or lambda_d.size != m:
+            raise SimulationError(
+                f"q1d must have size n - m = {n - m} and lambda_d size m = {m}, got "
+                f"{q1d.size} and {lambda_d.size}"
+            )
+        if noise is not None and (noise.n != n or noise.m != m):
+            raise SimulationError(f"noise is for n = {noise.n}, m = {noise.m}; plant has {n}, {m}")
+        self.plant, self.controller = plant, controller
+        self.q1d, self.lambda_d = q1d, lambda_d
+        self.noise = noise if noise is not None and not noise.is_zero else None
+        self.force_sensor = force_sensor
+        self.n, self.m = n, m
+        self.nc = int(controller.state_size)
+        self.nl = m if force_sensor is not None else 0
+        self.size = 2 * n + self.nc + self.nl
+        self._sl_q = slice(0, n)
+        self._sl_dq = slice(n, 2 * n)
+        self._sl_xc = slice(2 * n, 2 * n + self.nc)
+        self._sl_ls = slice(2 * n + self.nc, self.size)
+        self._zero_noise = NoiseSample(np.zeros(n), np.zeros(n), np.zeros(m))
+        self.measurement_noise = self._zero_noise  # current (held) draw
+        self._held: ControlOutput | None = None  # zero-order hold
+
+    # --- state layout -----------------------------------------------------------------------
+
+    def pack(self, q, dq, xc, lam_s=None) -> np.ndarray:
+        X = np.empty(self.size)
+        X[self._sl_q], X[self._sl_dq], X[self._sl_xc] = q, dq, xc
+        if self.nl:
+            X[self._sl_ls] = lam_s
+        return X
+
+    def unpack(self, X: np.ndarray):
+        return X[self._sl_q], X[self._sl_dq], X[self._sl_xc], X[self._sl_ls]
+
+    def draw_noise(self) -> None:
+        """A new measurement-noise draw, held until the next call."""
+        if self.noise is not None:
+            self.measurement_noise = self.noise.sample()
+
+    # --- the right-hand side ----------------------------------------------------------------
+
+    def _control(self, t: float, q: np.ndarray, dq: np.ndarray, xc: np.ndarray) -> ControlOutput:
+        nz = self.measurement_noise
+        out = self.controller.compute(t, q + nz.q, dq + nz.dq, xc)
+        tau = out.tau
+        if getattr(tau, "shape", None) != (self.n,):
+            raise SimulationError(
+                f"controller {type(self.controller).__name__} returned tau of shape "
+                f"{np.shape(tau)}, expected ({self.n},)"
+            )
+        return out
+
+    def rhs(self, t: float, X: np.ndarray, held: bool = False) -> tuple[np.ndarray, _Eval]:
+        """Ẋ and the evaluation at (t, X); ``held`` uses the zero-order-hold output."""
+        q, dq, xc, lam_s = self.unpack(X)
+        if held:
+            assert self._held is not None
+            out = self._held
+        else:
+            out = self._control(t, q, dq, xc)
+        sol = self.plant.solve(t, q, dq, out.tau)
+        lam_sensor = lam_s if self.nl else sol.lam
+        lam_meas = lam_sensor + self.measurement_noise.lam
+        dX = np.empty(self.size)
+        dX[self._sl_q] = dq
+        dX[self._sl_dq] = sol.ddq
+        if self.nc:
+            dX[self._sl_xc] = 0.0 if held else self.controller.derivative(out, lam_meas)
+        if self.nl:
+            dX[self._sl_ls] = self.force_sensor.derivative(lam_s, sol.lam)
+        return dX, _Eval(out, sol.lam, lam_meas, sol.phi)
+
+    def sample(self, t: float, X: np.ndarray, period: float) -> np.ndarray:
+        """Zero-order hold at a control sample: τ from the state, then x_c ← x_c + T ẋ_c."""
+        q, dq, xc, _ = self.unpack(X)
+        self._held = self._control(t, q, dq, xc)
+        if not self.nc:
+            return X
+        _, ev = self.rhs(t, X, held=True)
+        X = X.copy()
+        X[self._sl_xc] = xc + period * self.controller.derivative(self._held, ev.lam_meas)
+        return X
+
+    # --- logging ----------------------------------------------------------------------------
+
+    def row(self, t: float, X: np.ndarray, ev: _Eval) -> dict[str, np.ndarray]:
+        """One log row at (t, X) from its evaluation."""
+        q, dq, _, _ = self.unpack(X)
+        part = self.plant.constraint.partition
+        sig = ev.out.signals
+        q1d, dq1d = self.q1d.value(t), self.q1d.first(t)
+        n1 = self.n - self.m
+        row = {
+            "t": t,
+            "q": q,
+            "dq": dq,
+            "lam": ev.lam,
+            "lam_d": self.lambda_d.value(t),
+            "q1d": q1d,
+            "dq1d": dq1d,
+            "tau": ev.out.tau,
+            "theta_hat": _signal(sig, "theta_hat", None),
+            "e_m": q1d - q[part.q1],
+            "s": _signal(sig, "s", n1),
+            "e_f": _signal(sig, "e_f", None),
+            "phi": ev.phi,
+            "lam_meas": ev.lam_meas,
+        }
+        for key, value in sig.items():
+            if key not in REQUIRED and key not in _SIMULATOR_SIGNALS and key != "lam_meas":
+                row[key] = np.atleast_1d(np.asarray(value, dtype=float))
+        return row
+
+
+def _signal(signals: dict, name: str, size: int | None) -> np.ndarray:
+    """A controller signal as a 1-D array; missing: empty (size None) or NaN (size given)."""
+    if name in signals:
+        return np.atleast_1d(np.asarray(signals[name], dtype=float))
+    return np.zeros(0) if size is None else np.full(size, np.nan)
+
+
+def _problem(first: np.ndarray, ev: _Eval, options: SimulationOptions) -> str | None:
+    """Why the state at the start of a step counts as diverged (None if it does not)."""
+    if not np.isfinite(first).all() or not np.isfinite(ev.lam).all():
+        return "the accelerations or λ are not finite"
+    resid = float(np.max(np.abs(ev.phi)))
+    if not resid <= options.max_residual:
+        return f"|φ_true| = {resid:.3g} exceeds max_residual = {options.max_residual:g}"
+    peak = float(np.max(np.abs(ev.out.tau)))
+    if not peak <= options.max_torque:
+        return f"|τ| = {peak:.3g} exceeds max_torque = {options.max_torque:g}"
+    return None
+
+
+def run(
+    loop: ClosedLoop,
+    q0: np.ndarray,
+    dq0: np.ndarray,
+    options: SimulationOptions,
+    *,
+    progress: Progress | None = None,
+    meta: dict | None = None,
+) -> Log:
+    """Integrate the closed loop from (q0, q̇0) (already on the constraint) and log it.
+
+    Raises:
+        DivergenceError: the run diverged; ``.log`` holds the rows up to the failure and
+            ``.time`` the time of the failure.
+    """
+    plant, n = loop.plant, loop.n
+    integrator = make_integrator(options.integrator, n)
+    h, n_steps = options.step, options.n_steps
+    per_sample = options.steps_per_sample
+    period = per_sample * h
+    xc0 = np.asarray(loop.controller.initial_state(), dtype=float).reshape(-1)
+    if xc0.shape != (loop.nc,):
+        raise SimulationError(
+            f"controller initial_state has shape {xc0.shape}, state_size is {loop.nc}"
+        )
+    meta = dict(meta or {})
+    meta.setdefault("simulation", options.to_dict())
+    meta.setdefault("controller_class", type(loop.controller).__name__)
+    meta.setdefault("n", n)
+    meta.setdefault("m", loop.m)
+    part = plant.constraint.partition
+    meta.setdefault("partition", {"q1": part.q1.tolist(), "q2": part.q2.tolist()})
+
+    t0 = options.t0
+    lam_s0 = None
+    if loop.nl:  # the sensor starts settled on the true λ(t0)
+        loop.draw_noise()
+        out = loop._control(t0, q0, dq0, xc0)
+        lam_s0 = plant.solve(t0, q0, dq0, out.tau).lam
+    X = loop.pack(q0, dq0, xc0, lam_s0)
+    rec = LogRecorder(capacity=n_steps // options.log_every + 2)
+    report_every = max(1, n_steps // 200)
+    wall = time.perf_counter()
+    t = t0
+    k = 0
+
+    def fail(message: str, cause: Exception | None = None) -> DivergenceError:
+        meta["wall_time"] = time.perf_counter() - wall
+        meta["diverged"] = {"time": t, "message": message}
+        log = rec.build(meta) if rec.rows else None
+        err = DivergenceError(f"the run diverged at t = {t:.6g} s: {message}", log=log, time=t)
+        err.__cause__ = cause
+        return err
+
+    try:
+        while True:
+            t = t0 + k * h
+            if not np.isfinite(X).all():
+                raise fail("the state is not finite (NaN or infinity)")
+            held = per_sample > 0
+            if held and k % per_sample == 0 and k < n_steps:
+                loop.draw_noise()
+                X = loop.sample(t, X, period)
+            elif not held:
+                loop.draw_noise()
+            first, ev = loop.rhs(t, X, held=held)
+            last = k == n_steps
+            problem = _problem(first, ev, options)
+            if problem or last or k % options.log_every == 0:
+                rec.append(loop.row(t, X, ev))
+            if problem:
+                raise fail(problem)
+            if last:
+                break
+            X = integrator.step(
+                lambda s, x, held=held: loop.rhs(s, x, held=held), t, X, h, first
+            )
+            k += 1
+            if options.project_every_step and np.isfinite(X).all():
+                q, dq, _, _ = loop.unpack(X)
+                X[loop._sl_q], X[loop._sl_dq] = plant.project(q, dq, t0 + k * h)
+            if progress is not None and k % report_every == 0:
+                progress(t0 + k * h, t0 + n_steps * h)
+    except DivergenceError:
+        raise
+    except (HoloforceError, np.linalg.LinAlgError, FloatingPointError) as exc:
+        raise fail(f"{type(exc).__name__}: {exc}", exc) from exc
+    meta["wall_time"] = time.perf_counter() - wall
+    if progress is not None:
+        progress(t, t)
+    return rec.build(meta)

@@ -1,0 +1,210 @@
+"""Friction of the true plant: joint friction and friction tangent to the constraint surface.
+
+Both are terms of F in the plant (PAPER_MATH.md eq. (3)), M q̈ + C q̇ + F = τ + Aᵀλ, so a
+positive value *resists* the motion. With sign(0) = 0 (PAPER_MATH.md §3.4):
+
+* joint friction (the paper's θ5, θ6 and its Stribeck term with ϑ1, ϑ2, §3.2), per joint i:
+
+      f_i(q̇_i) = F_v,i q̇_i + F_c,i sign(q̇_i) + F_s,i sign(q̇_i) exp(−|q̇_i| / v_s,i);
+
+* friction on the surface (the paper's ϑ3, ϑ4, §3.2): with ṗ = J_p q̇ the contact point's
+  velocity and w its component along the surface tangent (or, for the paper's literal
+  reading, along the normal), the surface pushes on the point with −(ϑ3 w/‖w‖ + ϑ4 w), so
+
+      f_t(q, q̇) = J_pᵀ (ϑ3 w/‖w‖ + ϑ4 w),   w = P ṗ,   P = I − N⁺N (tangent) or N⁺N (normal).
+
+  N (m×3) spans the surface normals in Cartesian space. It is recovered from the joint-space
+  Jacobian as N = A J_p⁺, which is exact when φ depends on q through the point's position
+  p(q) and J_p has full row rank within the robot's workspace (the paper's planar arm: N = e_x).
+  For the paper, w = ẏ e_y (tangent) and f_t = J_qᵀ [0; ϑ3 sign ẏ + ϑ4 ẏ].
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg.lapack
+
+from ..exceptions import SimulationError
+from ..robot import Configuration
+
+_dgelss = scipy.linalg.lapack.dgelss
+
+#: Directions accepted by :class:`TangentialFriction`.
+SURFACE_DIRECTIONS = ("tangent", "normal")
+
+
+def _per_joint(value, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,) or not np.isfinite(arr).all():
+        raise SimulationError(
+            f"friction {name} must be a finite scalar or {n} values, got {value!r}"
+        )
+    if np.any(arr < 0):
+        raise SimulationError(f"friction {name} must be non-negative, got {arr.tolist()}")
+    return arr
+
+
+class JointFriction:
+    """Viscous, Coulomb and Stribeck joint friction f(q̇) (a term of F in eq. (3)).
+
+    Args:
+        n: number of joints.
+        viscous: F_v (scalar or per joint), N·m·s/rad.
+        coulomb: F_c (scalar or per joint), N·m.
+        stribeck_magnitude: F_s, the paper's ϑ1 (scalar or per joint), N·m.
+        stribeck_velocity: v_s, the paper's ϑ2 (> 0 where F_s ≠ 0), rad/s.
+    """
+
+    def __init__(
+        self,
+        n: int,
+        viscous=0.0,
+        coulomb=0.0,
+        stribeck_magnitude=0.0,
+        stribeck_velocity=1.0,
+    ) -> None:
+        self.n = int(n)
+        self.viscous = _per_joint(viscous, self.n, "viscous")
+        self.coulomb = _per_joint(coulomb, self.n, "coulomb")
+        self.stribeck_magnitude = _per_joint(stribeck_magnitude, self.n, "stribeck_magnitude")
+        self.stribeck_velocity = _per_joint(stribeck_velocity, self.n, "stribeck_velocity")
+        if np.any((self.stribeck_magnitude != 0) & (self.stribeck_velocity <= 0)):
+            raise SimulationError(
+                "friction stribeck_velocity must be > 0 where the magnitude is not 0"
+            )
+        vs = np.where(self.stribeck_velocity > 0, self.stribeck_velocity, 1.0)
+        self._inv_vs = 1.0 / vs
+        self._has_stribeck = bool(np.any(self.stribeck_magnitude != 0))
+
+    @property
+    def is_zero(self) -> bool:
+        """Whether every coefficient is zero."""
+        return not (self.viscous.any() or self.coulomb.any() or self._has_stribeck)
+
+    def torque(self, dq: np.ndarray) -> np.ndarray:
+        """f(q̇) (n,): F_v q̇ + F_c sign q̇ + F_s sign q̇ exp(−|q̇|/v_s), with sign(0) = 0."""
+        sgn = np.sign(dq)
+        f = self.viscous * dq + self.coulomb * sgn
+        if self._has_stribeck:
+            f += self.stribeck_magnitude * sgn * np.exp(-np.abs(dq) * self._inv_vs)
+        return f
+
+
+class TangentialFriction:
+    """Friction of the constraint surface on a robot frame (the paper's ϑ3, ϑ4 term).
+
+    Args:
+        frame: the contact frame (e.g. ``"ee"``).
+        local_point: the contact point in that frame (default its origin), as in the
+            constraint kinds: p = p_f + R_f o, J_p = J_v − [R_f o]× J_ω.
+        coulomb: ϑ3 (N).
+        viscous: ϑ4 (N·s/m).
+        direction: ``"tangent"`` (along the surface: physical, the default) or ``"normal"``
+            (the paper's literal vector order, "along x": PAPER_MATH.md §3.2, §4.6).
+        normal: the surface's Cartesian normal when it is constant (a plane: m = 1); default
+            ``None`` recovers N = A J_p⁺ at every call.
+    """
+
+    def __init__(
+        self,
+        frame: str,
+        coulomb: float = 0.0,
+        viscous: float = 0.0,
+        direction: str = "tangent",
+        local_point=None,
+        normal=None,
+    ) -> None:
+        if direction not in SURFACE_DIRECTIONS:
+            raise SimulationError(
+                f"surface friction direction must be one of {list(SURFACE_DIRECTIONS)}, "
+                f"got {direction!r}"
+            )
+        for name, value in (("coulomb", coulomb), ("viscous", viscous)):
+            if not np.isfinite(value) or value < 0:
+                raise SimulationError(
+                    f"surface friction {name} must be finite and >= 0, got {value}"
+                )
+        if not isinstance(frame, str) or not frame:
+            raise SimulationError(f"surface friction needs a frame name, got {frame!r}")
+        self.frame = frame
+        lp = np.zeros(3) if local_point is None else np.asarray(local_point, dtype=float)
+        if lp.shape != (3,) or not np.isfinite(lp).all():
+            raise SimulationError(
+                f"surface friction local_point must be 3 numbers, got {local_point!r}"
+            )
+        self.local_point = lp
+        self._has_offset = bool(np.any(lp))
+        self.normal = None
+        if normal is not None:
+            nrm = np.asarray(normal, dtype=float)
+            norm = float(np.linalg.norm(nrm)) if nrm.shape == (3,) else 0.0
+            if not (np.isfinite(norm) and norm > 0):
+                raise SimulationError(
+                    f"surface friction normal must be 3 numbers, not all zero, got {normal!r}"
+                )
+            self.normal = nrm / norm
+        self.coulomb = float(coulomb)
+        self.viscous = float(viscous)
+        self.direction = direction
+
+    @property
+    def is_zero(self) -> bool:
+        return self.coulomb == 0.0 and self.viscous == 0.0
+
+    def point_jacobian(self, config: Configuration) -> np.ndarray:
+        """J_p (3×n) of the contact point."""
+        Jf = config.frame_jacobian(self.frame)
+        if not self._has_offset:
+            return Jf[:3]
+        r = config.frame_rotation(self.frame) @ self.local_point
+        Jw = Jf[3:]
+        # J_v − [r]× J_ω, row by row: [r]× J_ω = r × (columns of J_ω)
+        return Jf[:3] - np.cross(r, Jw, axis=0)
+
+    def sliding_velocity(
+        self, config: Configuration, A: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(w, J_p): the frame's velocity component along the chosen direction, and J_p (3×n)."""
+        Jp = self.point_jacobian(config)
+        pdot = Jp @ config.dq
+        pn = self._normal_part(pdot, Jp, A)
+        w = pn if self.direction == "normal" else pdot - pn
+        return w, Jp
+
+    def _normal_part(self, pdot: np.ndarray, Jp: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """The projection of ṗ onto the span of the surface normals."""
+        if self.normal is not None:
+            return self.normal * float(self.normal @ pdot)
+        N = cartesian_normals(Jp, A)
+        if N.shape[0] > 1:
+            return np.linalg.pinv(N) @ (N @ pdot)
+        norm2 = float(N[0] @ N[0])
+        return N[0] * (float(N[0] @ pdot) / norm2) if norm2 > 0 else np.zeros(3)
+
+    def torque(self, config: Configuration, A: np.ndarray) -> np.ndarray:
+        """f_t = J_pᵀ (ϑ3 w/‖w‖ + ϑ4 w) (n,), with w/‖w‖ = 0 at w = 0."""
+        w, Jp = self.sliding_velocity(config, A)
+        norm = math.sqrt(float(w @ w))
+        gain = self.viscous + (self.coulomb / norm if norm > 0.0 else 0.0)
+        return Jp.T @ (gain * w)
+
+
+def cartesian_normals(Jp: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """N (m×3), the minimum-norm solution of N J_p = A, i.e. N = A J_p⁺ (LAPACK ``dgelss``).
+
+    When φ depends on q through the point's position p(q), A = (∂φ/∂p) J_p and N = ∂φ/∂p
+    restricted to the span of J_p: the surface normals seen by the point.
+    """
+    n = Jp.shape[1]
+    m = A.shape[0]
+    rows = max(n, 3)
+    b = np.zeros((rows, m))
+    b[:n] = A.T
+    _, x, _, _, _, info = _dgelss(Jp.T, b, cond=1e-12)
+    if info != 0:  # pragma: no cover - SVD failure
+        return A @ np.linalg.pinv(Jp)
+    return x[:3].T

@@ -1,0 +1,225 @@
+"""The log of a simulation: arrays over time and a JSON-able ``meta`` dict, saved as npz.
+
+Required arrays (N rows each, one per logged time):
+
+=========== ============ ==================================================================
+name        shape        meaning
+=========== ============ ==================================================================
+t           (N,)         time (s)
+q, dq       (N, n)       true joint positions and velocities
+lam         (N, m)       true constraint force λ (paper's sign: +Aᵀλ)
+lam_d       (N, m)       desired force λd
+q1d, dq1d   (N, n−m)     desired motion q1d, q̇1d
+tau         (N, n)       joint torques applied
+theta_hat   (N, r)       parameter estimate θ̂ ((N, 0) for a law without one)
+e_m         (N, n−m)     motion error q1d − q1 (true q1)
+s           (N, n−m)     the controller's s = Λm e_m + ė_m (as the controller computed it)
+e_f         (N, m)       force-filter state e_f ((N, 0) if the law has none)
+phi         (N, m)       true constraint residual φ_true(q, t)
+=========== ============ ==================================================================
+
+Any other array (``lam_meas``, a controller's ``v_a``, ...) is kept in :attr:`Log.extra`
+(saved under ``extra.<name>``).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import LogError
+
+#: Arrays every log holds, in this order.
+REQUIRED = (
+    "t", "q", "dq", "lam", "lam_d", "q1d", "dq1d", "tau", "theta_hat", "e_m", "s", "e_f", "phi",
+)  # fmt: skip
+_EXTRA_PREFIX = "extra."
+_META_KEY = "meta_json"
+
+
+@dataclass
+class Log:
+    """Time series of one run (see the module docstring for the arrays) and its ``meta``."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    lam: np.ndarray
+    lam_d: np.ndarray
+    q1d: np.ndarray
+    dq1d: np.ndarray
+    tau: np.ndarray
+    theta_hat: np.ndarray
+    e_m: np.ndarray
+    s: np.ndarray
+    e_f: np.ndarray
+    phi: np.ndarray
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    meta: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.t = np.asarray(self.t, dtype=float).reshape(-1)
+        for name in REQUIRED[1:]:
+            arr = np.asarray(getattr(self, name), dtype=float)
+            if arr.ndim == 1:
+                arr = arr.reshape(len(self.t), -1) if arr.size else arr.reshape(len(self.t), 0)
+            setattr(self, name, arr)
+        self.extra = {k: np.asarray(v) for k, v in self.extra.items()}
+        self.validate()
+
+    # --- checks and access ------------------------------------------------------------------
+
+    def validate(self, source: str = "log") -> None:
+        """Every array has one row per time; t is non-decreasing; meta is JSON-serialisable."""
+        n = len(self.t)
+        for name in (*REQUIRED[1:], *self.extra):
+            arr = getattr(self, name) if name in REQUIRED else self.extra[name]
+            if arr.ndim == 0 or arr.shape[0] != n:
+                raise LogError(
+                    f"{source}: array {name!r} has shape {arr.shape}, expected {n} rows "
+                    f"(one per time in t)"
+                )
+        if n > 1 and np.any(np.diff(self.t) < 0):
+            raise LogError(f"{source}: times t are not non-decreasing")
+        try:
+            json.dumps(self.meta)
+        except (TypeError, ValueError) as exc:
+            raise LogError(f"{source}: meta is not JSON-serialisable: {exc}") from None
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A required array or an extra by name."""
+        if name in REQUIRED:
+            return getattr(self, name)
+        try:
+            return self.extra[name]
+        except KeyError:
+            raise LogError(
+                f"the log has no array {name!r}; it has {[*REQUIRED, *sorted(self.extra)]}"
+            ) from None
+
+    @property
+    def names(self) -> list[str]:
+        """Names of every array (required first, then extras)."""
+        return [*REQUIRED, *sorted(self.extra)]
+
+    @property
+    def lam_error(self) -> np.ndarray:
+        """λ̃ = λd − λ (N, m)."""
+        return self.lam_d - self.lam
+
+    def truncated(self, rows: int) -> Log:
+        """The first ``rows`` rows (e.g. a partial log up to a divergence)."""
+        arrays = {name: getattr(self, name)[:rows] for name in REQUIRED}
+        return Log(**arrays, extra={k: v[:rows] for k, v in self.extra.items()},
+                   meta=dict(self.meta))
+
+    # --- files ------------------------------------------------------------------------------
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``path`` (npz) atomically: a temporary file in the same folder, then rename."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {name: getattr(self, name) for name in REQUIRED}
+        arrays.update({_EXTRA_PREFIX + k: v for k, v in self.extra.items()})
+        arrays[_META_KEY] = np.array(json.dumps(self.meta))
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **arrays)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, path)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> Log:
+        """Read a log written by :meth:`save`; a missing, truncated or inconsistent file raises
+        :class:`LogError`."""
+        path = Path(path)
+        if not path.is_file():
+            raise LogError(f"log file not found: {path}")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                contents = {k: data[k] for k in data.files}
+        except (zipfile.BadZipFile, OSError, ValueError, EOFError, KeyError) as exc:
+            raise LogError(
+                f"{path}: not a readable log (truncated or corrupt npz): {exc}"
+            ) from None
+        missing = [n for n in (*REQUIRED, _META_KEY) if n not in contents]
+        if missing:
+            raise LogError(f"{path}: missing arrays {missing}; a log needs {list(REQUIRED)}")
+        try:
+            meta = json.loads(str(contents.pop(_META_KEY)))
+        except json.JSONDecodeError as exc:
+            raise LogError(f"{path}: meta is not valid JSON: {exc}") from None
+        extra = {k[len(_EXTRA_PREFIX):]: v for k, v in contents.items()
+                 if k.startswith(_EXTRA_PREFIX)}
+        unknown = [k for k in contents if k not in REQUIRED and not k.startswith(_EXTRA_PREFIX)]
+        if unknown:
+            raise LogError(f"{path}: unexpected arrays {unknown}")
+        try:
+            return cls(**{n: contents[n] for n in REQUIRED}, extra=extra, meta=meta)
+        except LogError as exc:
+            raise LogError(f"{path}: {exc}") from None
+
+
+class LogRecorder:
+    """Rows appended one at a time into preallocated arrays (grown by doubling)."""
+
+    def __init__(self, capacity: int = 1024) -> None:
+        self._capacity = max(int(capacity), 1)
+        self._arrays: dict[str, np.ndarray] = {}
+        self.rows = 0
+
+    def append(self, row: dict[str, np.ndarray | float]) -> None:
+        if not self._arrays:
+            for k, v in row.items():
+                v = np.asarray(v, dtype=float)
+                self._arrays[k] = np.empty((self._capacity, *v.shape))
+        elif self.rows == self._capacity:
+            self._capacity *= 2
+            for k, a in self._arrays.items():
+                grown = np.empty((self._capacity, *a.shape[1:]))
+                grown[: self.rows] = a[: self.rows]
+                self._arrays[k] = grown
+        for k, v in row.items():
+            try:
+                self._arrays[k][self.rows] = v
+            except KeyError:
+                raise LogError(f"log row has a new signal {k!r} not in the first row") from None
+            except ValueError:
+                raise LogError(
+                    f"signal {k!r} changed shape to {np.shape(v)} during the run "
+                    f"(first row: {self._arrays[k].shape[1:]})"
+                ) from None
+        if len(row) != len(self._arrays):
+            missing = sorted(set(self._arrays) - set(row))
+            raise LogError(f"log row lacks signals {missing} present in the first row")
+        self.rows += 1
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded rows (copies trimmed to the row count)."""
+        return {k: a[: self.rows].copy() for k, a in self._arrays.items()}
+
+    def build(self, meta: dict, rows: int | None = None) -> Log:
+        """A :class:`Log` from the recorded rows (the first ``rows`` only, if given)."""
+        data = self.arrays()
+        if rows is not None:
+            data = {k: v[:rows] for k, v in data.items()}
+        missing = [n for n in REQUIRED if n not in data]
+        if missing:
+            raise LogError(f"the recorded rows lack the required signals {missing}")
+        required = {n: data.pop(n) for n in REQUIRED}
+        return Log(**required, extra=data, meta=meta)

@@ -1,0 +1,360 @@
+"""The true constrained plant: M(q)q̈ + C(q, q̇)q̇ + F(q, q̇, t) = τ + Aᵀλ (PAPER_MATH.md eq. (3)).
+
+The plant is what the controller does not know: the true robot (a perturbed copy of the
+nominal URDF, with optional unstructured scalings), the true constraint φ(q, t) = 0, and
+F = g + joint friction + friction on the surface + disturbance.
+
+Constrained dynamics (index-1 form with Baumgarte stabilisation, PAPER_MATH.md §5):
+
+    [ M  −Aᵀ ] [ q̈ ]   [ τ − C q̇ − F                         ]
+    [ A    0 ] [ λ ] = [ −drift − 2α φ̇ − β² φ                   ],   φ̇ = A q̇ + ∂φ/∂t,
+
+solved by the Schur complement (M⁻¹[b, Aᵀ] in one solve, then the m×m system
+A M⁻¹ Aᵀ λ = γ − A M⁻¹ b). On the manifold (φ = φ̇ = 0) this is exact: φ̈ = 0. λ is returned
+in the paper's sign convention: it multiplies +Aᵀ with A = ∂φ/∂q. The same solve is also
+available through Pinocchio's constrained ``forwardDynamics`` (``solver="pinocchio"``),
+whose multiplier has the same sign (Pinocchio solves M q̈ = τ − b + Jᵀλ, J q̈ = −γ).
+
+After a step, :meth:`TruePlant.project` moves (q, q̇) back onto the manifold: the nearest q
+on φ(·, t) = 0 (least-norm Gauss–Newton in all joints) and q̇ ← q̇ − A⁺(A q̇ + ∂φ/∂t).
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg.lapack
+
+from ..constraints import Constraint
+from ..exceptions import ConstraintError, ProjectionError, SimulationError
+from ..robot import Configuration, Robot
+from .disturbance import Disturbance
+from .friction import JointFriction, TangentialFriction
+
+_dposv = scipy.linalg.lapack.dposv
+
+#: Solvers of the constrained dynamics accepted by :class:`TruePlant`.
+SOLVERS = ("kkt", "pinocchio")
+
+
+#: Residual below which one Gauss–Newton step of :meth:`TruePlant.project` is final.
+_ONE_STEP = 1e-10
+
+
+def _solve_spd(S: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """S⁻¹ r for a small symmetric positive definite S (m×m; a division for m = 1)."""
+    if S.shape[0] == 1:
+        return r / S[0, 0]
+    return np.linalg.solve(S, r)
+
+
+class InitialStateWarning(UserWarning):
+    """The initial state was moved onto the true constraint."""
+
+
+@dataclass(frozen=True)
+class Unstructured:
+    """Unstructured model error of the plant: M ← (1+a)M, C ← (1+b)C, g ← (1+c)g.
+
+    The paper's ΔM = ¼M*, ΔC = ¼C* are already in the physical arm (PAPER_MATH.md §3.2: the
+    nominal model is 4/5 of it), so for §4 all three are zero.
+    """
+
+    mass: float = 0.0
+    coriolis: float = 0.0
+    gravity: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "coriolis", "gravity"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= -1.0:
+                raise SimulationError(
+                    f"unstructured {name} scaling must be finite and > -1 "
+                    f"(the true term is (1 + {name}) times the robot's), got {value}"
+                )
+
+    @property
+    def is_zero(self) -> bool:
+        return self.mass == 0.0 and self.coriolis == 0.0 and self.gravity == 0.0
+
+
+@dataclass(frozen=True)
+class PlantSolution:
+    """The plant at one (t, q, q̇, τ)."""
+
+    ddq: np.ndarray  #: q̈ (n,)
+    lam: np.ndarray  #: λ (m,), paper's convention (+Aᵀλ)
+    phi: np.ndarray  #: φ_true(q, t) (m,)
+    phi_dot: np.ndarray  #: φ̇ = A q̇ + ∂φ/∂t (m,)
+    bias: np.ndarray  #: C q̇ + g (n,), unstructured scalings included
+    external: np.ndarray  #: friction + surface friction + disturbance (n,): F = g + external
+
+
+class TruePlant:
+    """The true robot on the true constraint, with friction and disturbances.
+
+    Args:
+        robot: the true robot (e.g. ``nominal.perturbed(...)``); revolute/prismatic joints
+            only (nq = nv).
+        constraint: the true constraint φ_true (usually ``UncertainConstraint.true``).
+        friction: joint friction (viscous, Coulomb, Stribeck); ``None`` for none.
+        tangential_friction: friction of the surface on the contact frame; ``None`` for none.
+        disturbance: joint disturbance d(t) added to F; ``None`` for none.
+        unstructured: unstructured scalings of M, C, g; ``None`` for none.
+        baumgarte_alpha, baumgarte_beta: stabilisation gains α, β (1/s) of
+            φ̈ + 2αφ̇ + β²φ = 0; zero for the bare index-1 system.
+        solver: ``"kkt"`` (Schur complement, default) or ``"pinocchio"``
+            (``pin.forwardDynamics``; not with unstructured scalings).
+        projection_tol: ‖φ‖∞ reached by :meth:`project`.
+        projection_iterations: most Gauss–Newton steps of :meth:`project`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        constraint: Constraint,
+        *,
+        friction: JointFriction | None = None,
+        tangential_friction: TangentialFriction | None = None,
+        disturbance: Disturbance | None = None,
+        unstructured: Unstructured | None = None,
+        baumgarte_alpha: float = 20.0,
+        baumgarte_beta: float = 20.0,
+        solver: str = "kkt",
+        projection_tol: float = 1e-12,
+        projection_iterations: int = 5,
+    ) -> None:
+        if not isinstance(robot, Robot):
+            raise SimulationError(f"the plant needs a holoforce Robot, got {robot!r}")
+        if not isinstance(constraint, Constraint):
+            raise SimulationError(f"the plant needs a holoforce Constraint, got {constraint!r}")
+        if robot.nq != robot.nv:
+            raise SimulationError(
+                f"robot {robot.name!r} has nq = {robot.nq} != nv = {robot.nv}: the simulator "
+                "integrates q directly and supports revolute/prismatic joints only"
+            )
+        if constraint.n != robot.nv:
+            raise SimulationError(
+                f"constraint {constraint.name!r} has n = {constraint.n} joints, "
+                f"robot {robot.name!r} has {robot.nv}"
+            )
+        if solver not in SOLVERS:
+            raise SimulationError(f"plant solver must be one of {list(SOLVERS)}, got {solver!r}")
+        unstructured = unstructured if unstructured is not None else Unstructured()
+        if solver == "pinocchio" and not unstructured.is_zero:
+            raise SimulationError("solver 'pinocchio' cannot apply unstructured scalings")
+        for name, value in (("alpha", baumgarte_alpha), ("beta", baumgarte_beta)):
+            if not np.isfinite(value) or value < 0:
+                raise SimulationError(f"baumgarte {name} must be finite and >= 0, got {value}")
+        if friction is not None and friction.n != robot.nv:
+            raise SimulationError(
+                f"joint friction is for {friction.n} joints, robot has {robot.nv}"
+            )
+        if disturbance is not None and disturbance.n != robot.nv:
+            raise SimulationError(f"disturbance has {disturbance.n} entries, robot has {robot.nv}")
+        if tangential_friction is not None:
+            robot.frame_id(tangential_friction.frame)  # UnknownFrameError naming the frames
+        self.robot = robot
+        self.constraint = constraint
+        self.n, self.m = robot.nv, constraint.m
+        self.friction = None if friction is None or friction.is_zero else friction
+        self.tangential_friction = (
+            None if tangential_friction is None or tangential_friction.is_zero
+            else tangential_friction
+        )
+        self.disturbance = disturbance
+        self.unstructured = unstructured
+        self.alpha = float(baumgarte_alpha)
+        self.beta = float(baumgarte_beta)
+        self.solver = solver
+        self._data = robot.model.createData()  # dynamics; kinematics stay in robot.data
+        self._shares_robot = constraint.robot is robot
+        self._all_joints = np.arange(self.n)
+        self._lower = np.tril_indices(self.n, -1)
+        if not (projection_tol > 0 and projection_iterations >= 1):
+            raise SimulationError("projection_tol must be > 0 and projection_iterations >= 1")
+        self.projection_tol = float(projection_tol)
+        self.projection_iterations = int(projection_iterations)
+
+    # --- the dynamics -----------------------------------------------------------------------
+
+    def _kinematics(self, q: np.ndarray, dq: np.ndarray, t: float):
+        config = Configuration(self.robot, q, dq, check=False)
+        if self._shares_robot:
+            values = self.constraint.evaluate(config, t)
+        else:
+            values = self.constraint.evaluate(
+                Configuration(self.constraint.robot, q, dq, check=False), t
+            )
+        return config, values
+
+    def _bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        """C q̇ + g of the true robot, with the unstructured scalings."""
+        model, data = self.robot.model, self._data
+        nle = pin.nonLinearEffects(model, data, q, dq)
+        u = self.unstructured
+        if u.coriolis == u.gravity:
+            return (1.0 + u.coriolis) * nle if u.coriolis else nle.copy()
+        g = pin.computeGeneralizedGravity(model, data, q)
+        return (1.0 + u.coriolis) * (nle - g) + (1.0 + u.gravity) * g
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """True M(q), with the unstructured scaling (symmetric)."""
+        M = pin.crba(self.robot.model, self._data, q).copy()
+        M[self._lower] = M.T[self._lower]  # CRBA fills the upper triangle
+        if self.unstructured.mass:
+            M *= 1.0 + self.unstructured.mass
+        return M
+
+    def external_forces(self, config: Configuration, A: np.ndarray, t: float) -> np.ndarray:
+        """Friction, surface friction and disturbance: the part of F beyond gravity (n,)."""
+        q, dq = config.q, config.dq
+        f = np.zeros(self.n)
+        if self.friction is not None:
+            f += self.friction.torque(dq)
+        if self.tangential_friction is not None:
+            f += self.tangential_friction.torque(config, A)
+        if self.disturbance is not None:
+            f += self.disturbance.torque(t, q, dq)
+        return f
+
+    def solve(self, t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> PlantSolution:
+        """q̈ and λ at (t, q, q̇) under τ (float64 arrays of size n; not re-validated)."""
+        config, values = self._kinematics(q, dq, t)
+        A, phi = values.A, values.phi
+        phi_dot = A @ dq + values.phi_t
+        # Acceleration-level constraint A q̈ = γ with Baumgarte stabilisation.
+        gamma = -values.drift - 2.0 * self.alpha * phi_dot - self.beta**2 * phi
+        extra = self.external_forces(config, A, t)
+        bias = self._bias(q, dq)
+        if self.solver == "pinocchio":
+            ddq = pin.forwardDynamics(self.robot.model, self._data, q, dq, tau - extra, A, -gamma)
+            ddq = np.array(ddq)
+            lam = np.array(self._data.lambda_c)
+        else:
+            M = self.mass_matrix(q)
+            rhs = np.empty((self.n, 1 + self.m))
+            rhs[:, 0] = tau - bias - extra
+            rhs[:, 1:] = A.T
+            _, X, info = _dposv(M, rhs)  # Cholesky of M: M⁻¹[b, Aᵀ]
+            if info != 0:
+                raise np.linalg.LinAlgError(
+                    f"the true mass matrix is not positive definite at q = {q.tolist()}"
+                )
+            S = A @ X[:, 1:]  # A M⁻¹ Aᵀ (m×m)
+            r = gamma - A @ X[:, 0]
+            lam = _solve_spd(S, r)
+            ddq = X[:, 0] + X[:, 1:] @ lam
+        return PlantSolution(ddq=ddq, lam=lam, phi=phi, phi_dot=phi_dot, bias=bias, external=extra)
+
+    def residual(self, q: np.ndarray, t: float) -> np.ndarray:
+        """φ_true(q, t)."""
+        return self.constraint.value(q, t)
+
+    # --- staying on the manifold ------------------------------------------------------------
+
+    def project(self, q: np.ndarray, dq: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇) moved onto φ(·, t) = 0 and φ̇ = 0.
+
+        q: least-norm Gauss–Newton steps q ← q − A⁺φ in all joints, A⁺ = Aᵀ(AAᵀ)⁻¹, until
+        ‖φ‖∞ ≤ ``projection_tol`` (at most ``projection_iterations``); then
+        q̇ ← q̇ − A⁺(A q̇ + ∂φ/∂t). After an integration step φ is tiny (‖φ‖∞ ≤ 1e-10; about
+        1e-12 with RK4 and the Baumgarte terms): one step then leaves O(‖φ‖²), and A, ∂φ/∂t
+        of the same evaluation serve the velocity (they change by O(‖φ‖) over the move), so
+        one constraint evaluation suffices.
+
+        Raises:
+            ProjectionError: the residual is still above the tolerance after the iterations.
+        """
+        q = q.copy()
+        values = self._static_values(q, t)
+        err = float(np.max(np.abs(values.phi)))
+        if self.projection_tol < err <= _ONE_STEP:  # the usual case after a step
+            q -= values.A.T @ _solve_spd(values.A @ values.A.T, values.phi)
+        else:
+            for _ in range(self.projection_iterations):
+                if not err > self.projection_tol:
+                    break
+                q -= values.A.T @ _solve_spd(values.A @ values.A.T, values.phi)
+                values = self._static_values(q, t)
+                err = float(np.max(np.abs(values.phi)))
+            if err > self.projection_tol:
+                raise ProjectionError(
+                    f"{self.constraint.name}: projection onto the true constraint did not "
+                    f"converge at t = {t:g}: |φ| = {err:.3g} after "
+                    f"{self.projection_iterations} Gauss-Newton steps"
+                )
+        A = values.A
+        r = A @ dq + values.phi_t
+        return q, dq - A.T @ _solve_spd(A @ A.T, r)
+
+    def _static_values(self, q: np.ndarray, t: float):
+        robot = self.constraint.robot
+        config = Configuration(robot, q, None, check=False)
+        return self.constraint.evaluate(config, t, need_rates=False)
+
+    def initial_state(
+        self,
+        q0,
+        dq0,
+        t0: float = 0.0,
+        *,
+        project: bool = True,
+        max_offset: float = 0.1,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The initial state on the TRUE constraint (PAPER_MATH.md §3.4).
+
+        q2(0) = ψ(q1(0), t0) (Newton from the given q2) and q̇ = J q̇1(0) + v. A warning
+        (:class:`InitialStateWarning`) says how far the state moved. With ``project=False``
+        the state is returned unchanged (the Baumgarte terms then pull it onto φ = 0).
+
+        Raises:
+            SimulationError: no ψ(q1(0), t0) exists, or the state is farther than
+                ``max_offset`` (rad or m, in any joint) from the constraint.
+        """
+        q0, dq0 = self.robot.check_q(q0), self.robot.check_dq(dq0)
+        c = self.constraint
+        part = c.partition
+        try:
+            q2 = c.psi(q0[part.q1], t0, q2_guess=q0[part.q2])
+        except ConstraintError as exc:
+            raise SimulationError(
+                f"the initial state q = {np.round(q0, 6).tolist()} cannot be put on the true "
+                f"constraint {c.name!r}: {exc}"
+            ) from exc
+        q = part.join(q0[part.q1], q2)
+        st = c.state(q, None, t0)
+        dq = st.J @ dq0[part.q1] + st.v
+        offset = float(np.max(np.abs(q - q0)))
+        if offset > max_offset:
+            raise SimulationError(
+                f"the initial state q = {np.round(q0, 6).tolist()} is {offset:.4g} away from the "
+                f"true constraint {c.name!r} (in joints {[int(i) for i in part.q2]}; bound "
+                f"{max_offset:g}): |φ| = {np.abs(c.value(q0, t0)).max():.3g}. Start closer "
+                "to the surface or raise the bound"
+            )
+        if not project:
+            return q0.copy(), dq0.copy()
+        moved_dq = float(np.max(np.abs(dq - dq0)))
+        if offset > 1e-12 or moved_dq > 1e-12:
+            warnings.warn(
+                f"initial state projected onto the true constraint {c.name!r}: "
+                f"q {np.round(q0, 6).tolist()} -> {np.round(q, 6).tolist()} "
+                f"(max change {offset:.3g}), dq {np.round(dq0, 6).tolist()} -> "
+                f"{np.round(dq, 6).tolist()} (max change {moved_dq:.3g}); "
+                f"|φ| was {np.abs(c.value(q0, t0)).max():.3g}",
+                InitialStateWarning,
+                stacklevel=2,
+            )
+        return q, dq
+
+    # --- analysis ---------------------------------------------------------------------------
+
+    def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
+        """Kinetic + gravitational potential energy of the true robot (no unstructured terms)."""
+        M = self.mass_matrix(q)
+        potential = pin.computePotentialEnergy(self.robot.model, self._data, q)
+        return 0.5 * float(dq @ M @ dq) + float(potential)

@@ -1,0 +1,415 @@
+"""``simulate(scenario) -> Log``: build everything a scenario describes, integrate, log.
+
+From a :class:`~holoforce.simulation.scenario.Scenario`:
+
+1. the nominal robot (``Robot.load``) and its parameterisation (what the controller knows);
+2. the true robot: ``nominal.perturbed(**[plant] perturbations)`` when the scenario gives
+   any, else the constraint file's ``[uncertainty.robot]``, else the nominal robot;
+3. the constraint, ``load_constraint(name, nominal, true_robot, overrides)``: ``.nominal``
+   for the controller, ``.true`` for the plant;
+4. the controller, ``holoforce.control.factory.make_controller(kind, ...)``, on the nominal
+   robot, parameterisation and constraint only;
+5. the true plant (friction, surface friction, disturbance, unstructured terms), sensors
+   (noise, force low-pass) and the initial state projected onto the true constraint;
+6. the integration (:func:`holoforce.simulation.closed_loop.run`).
+
+Errors in a scenario's content name the file and the key (:class:`ScenarioError`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..constraints.loader import load_constraint
+from ..constraints.plane import PlaneConstraint
+from ..control.controller import Controller
+from ..control.factory import CONTROLLER_KINDS, make_controller
+from ..exceptions import HoloforceError, ScenarioError, SimulationError
+from ..robot import Robot
+from ..robot.parameters import BaseParameterization, StandardParameterization
+from ..signals import Signal, signal_from_spec
+from .closed_loop import ClosedLoop, Progress, SimulationOptions, run
+from .disturbance import SignalDisturbance
+from .friction import JointFriction, TangentialFriction
+from .log import Log
+from .noise import ForceLowPass, MeasurementNoise
+from .plant import TruePlant, Unstructured
+from .scenario import ROBOT_PERTURBATIONS, Scenario, load_scenario
+
+
+@dataclass
+class Simulation:
+    """Everything built from a scenario, ready to :meth:`run`."""
+
+    scenario: Scenario
+    robot: Robot  #: nominal robot (the controller's)
+    true_robot: Robot  #: the plant's robot
+    parameterization: Any
+    constraint: Any  #: the UncertainConstraint (.nominal, .true)
+    q1d: Signal
+    lambda_d: Signal
+    controller: Controller
+    plant: TruePlant
+    loop: ClosedLoop
+    q0: np.ndarray  #: initial q on the true constraint (or as given, unprojected)
+    dq0: np.ndarray
+    options: SimulationOptions
+    meta: dict
+
+    def run(self, progress: Progress | None = None) -> Log:
+        """Integrate (raises DivergenceError with the partial log if the run diverges)."""
+        return run(self.loop, self.q0, self.dq0, self.options, progress=progress, meta=self.meta)
+
+
+def simulate(
+    scenario_or_path: Scenario | str | Path | None = None,
+    progress: Progress | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> Log:
+    """Run a scenario (a :class:`Scenario`, a file, or the default paper scenario) to a Log.
+
+    Args:
+        scenario_or_path: the scenario or its TOML file.
+        progress: ``progress(t, t_end)``, called about 200 times during the run.
+        overrides: dotted-key overrides (``{"simulation.duration": 1.0}``).
+
+    Raises:
+        ScenarioError: the scenario is invalid (names the file and key).
+        DivergenceError: the run diverged; ``.log`` is the log up to that time.
+    """
+    return build_simulation(scenario_or_path, overrides=overrides).run(progress)
+
+
+def build_simulation(
+    scenario_or_path: Scenario | str | Path | None = None,
+    overrides: Mapping[str, Any] | None = None,
+) -> Simulation:
+    """Build the robot, constraint, controller, plant and initial state of a scenario."""
+    if isinstance(scenario_or_path, Scenario):
+        scn = scenario_or_path.with_overrides(overrides)
+    else:
+        scn = load_scenario(scenario_or_path, overrides=overrides)
+    robot = _nominal_robot(scn)
+    parameterization = _parameterization(scn, robot)
+    true_robot_given = _true_robot(scn, robot)
+    uc = _constraint(scn, robot, true_robot_given)
+    nominal, true = uc.nominal, uc.true
+    n, m = robot.nv, nominal.m
+    q1d = _signal(scn, "desired.q1", n - m)
+    lambda_d = _signal(scn, "desired.lambda", m)
+    controller = _controller(scn, robot, parameterization, nominal, q1d, lambda_d)
+    plant = _plant(scn, true)
+    noise, sensor = _sensors(scn, n, m)
+    loop = _guard(scn, "plant", lambda: ClosedLoop(plant, controller, q1d, lambda_d, noise, sensor))
+    options = _options(scn)
+    q0, dq0, initial_meta = _initial_state(scn, plant)
+    meta = _meta(scn, robot, true.robot, parameterization, uc, controller, plant, initial_meta)
+    meta["true_robot_source"] = (
+        "scenario [plant]" if true_robot_given is not None
+        else "constraint [uncertainty.robot]" if true.robot is not robot
+        else "nominal robot"
+    )  # fmt: skip
+    return Simulation(
+        scn, robot, true.robot, parameterization, uc, q1d, lambda_d, controller, plant, loop,
+        q0, dq0, options, meta,
+    )  # fmt: skip
+
+
+# --- the pieces ------------------------------------------------------------------------------
+
+
+def _guard(scn: Scenario, key: str, build):
+    """Run a constructor; a holoforce error becomes a ScenarioError naming the file and key."""
+    try:
+        return build()
+    except ScenarioError:
+        raise
+    except HoloforceError as exc:
+        raise scn.error(key, str(exc)) from exc
+
+
+def _nominal_robot(scn: Scenario) -> Robot:
+    section = scn.section("robot")
+    return _guard(
+        scn, "robot.model", lambda: Robot.load(section["model"], lock=section.get("lock"))
+    )
+
+
+def _parameterization(scn: Scenario, robot: Robot):
+    spec = scn.section("robot.parameterization")
+    kind = spec["kind"]
+    if kind == "paper_two_link":
+        from ..models.paper_two_link import PaperTwoLinkParameterization
+
+        if robot.nv != 2:
+            raise scn.error(
+                "robot.parameterization.kind",
+                f"'paper_two_link' is the paper's 2-joint arm; robot {robot.name!r} has "
+                f"{robot.nv} joints (use 'standard' or 'base')",
+            )
+        return _guard(
+            scn,
+            "robot.parameterization",
+            lambda: PaperTwoLinkParameterization(kappa=spec["kappa"], theta=spec.get("theta")),
+        )
+    standard = _guard(
+        scn,
+        "robot.parameterization",
+        lambda: StandardParameterization(robot, friction=spec["friction"]),
+    )
+    if kind == "standard":
+        return standard
+    return _guard(scn, "robot.parameterization", lambda: BaseParameterization(standard))
+
+
+def _true_robot(scn: Scenario, robot: Robot) -> Robot | None:
+    plant = scn.section("plant")
+    changes = {k: plant[k] for k in ROBOT_PERTURBATIONS if k in plant}
+    if not changes:
+        return None
+    if "payload" in changes:
+        changes["payload"] = _payload(scn, changes["payload"])
+    return _guard(scn, "plant", lambda: robot.perturbed(name=f"{robot.name}_true", **changes))
+
+
+def _payload(scn: Scenario, value):
+    items = value if value and isinstance(value[0], list) else [value]
+    out = []
+    for item in items:
+        ok = (
+            isinstance(item, list) and len(item) == 3 and isinstance(item[0], str)
+            and isinstance(item[1], int | float) and isinstance(item[2], list)
+        )  # fmt: skip
+        if not ok:
+            raise scn.error("plant.payload", f"expected [link, mass, [x, y, z]], got {item!r}")
+        out.append((item[0], float(item[1]), tuple(float(x) for x in item[2])))
+    return out
+
+
+def _flatten(table: Mapping, prefix: str = "") -> dict:
+    out = {}
+    for k, v in table.items():
+        if isinstance(v, Mapping) and v and "kind" not in v:
+            out.update(_flatten(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _constraint(scn: Scenario, robot: Robot, true_robot: Robot | None):
+    section = scn.section("constraint")
+    overrides = _flatten(section.get("overrides", {}))
+    return _guard(
+        scn,
+        "constraint.name",
+        lambda: load_constraint(section["name"], robot, true_robot=true_robot, overrides=overrides),
+    )
+
+
+def _signal(scn: Scenario, key: str, size: int) -> Signal:
+    return _guard(scn, key, lambda: signal_from_spec(scn.get(key), size=size, what=key))
+
+
+def _controller(scn: Scenario, robot, parameterization, nominal, q1d, lambda_d) -> Controller:
+    section = scn.section("controller")
+    kind = section["kind"]
+    if kind not in CONTROLLER_KINDS:
+        raise scn.error(
+            "controller.kind", f"expected one of {sorted(CONTROLLER_KINDS)}, got {kind!r}"
+        )
+    return _guard(
+        scn,
+        "controller",
+        lambda: make_controller(
+            kind,
+            robot=robot,
+            parameterization=parameterization,
+            constraint=nominal,
+            q1d=q1d,
+            lambda_d=lambda_d,
+            gains=dict(section["gains"]),
+            options=dict(section["options"]) or None,
+        ),
+    )
+
+
+def _plant(scn: Scenario, true) -> TruePlant:
+    robot, n = true.robot, true.robot.nv
+    fr = scn.section("plant.friction")
+    friction = _guard(scn, "plant.friction", lambda: JointFriction(n, **fr))
+    tf = dict(scn.section("plant.tangential_friction"))
+    tangential = None
+    if tf["coulomb"] or tf["viscous"]:
+        frame = tf.pop("frame", None) or getattr(true, "frame", None)
+        if frame is None:
+            raise scn.error(
+                "plant.tangential_friction.frame",
+                f"the constraint {true.name!r} has no contact frame: give one",
+            )
+        if "local_point" not in tf and getattr(true, "frame", None) == frame:
+            lp = getattr(true, "local_point", None)
+            tf["local_point"] = None if lp is None else np.asarray(lp, dtype=float)
+        if isinstance(true, PlaneConstraint):
+            tf["normal"] = true.normal  # constant: no least-squares normal per call
+        tangential = _guard(
+            scn, "plant.tangential_friction", lambda: TangentialFriction(frame, **tf)
+        )
+    spec = scn.get("plant.disturbance")
+    disturbance = None
+    if spec is not None:
+        disturbance = _guard(scn, "plant.disturbance", lambda: SignalDisturbance(spec, n))
+    unstructured = _guard(
+        scn, "plant.unstructured", lambda: Unstructured(**scn.section("plant.unstructured"))
+    )
+    sim = scn.section("simulation")
+    return _guard(
+        scn,
+        "plant",
+        lambda: TruePlant(
+            robot,
+            true,
+            friction=friction,
+            tangential_friction=tangential,
+            disturbance=disturbance,
+            unstructured=unstructured,
+            baumgarte_alpha=sim["baumgarte_alpha"],
+            baumgarte_beta=sim["baumgarte_beta"],
+            solver=sim["solver"],
+        ),
+    )
+
+
+def _sensors(scn: Scenario, n: int, m: int):
+    spec = scn.section("plant.noise")
+    seed = scn.get("simulation.seed")
+    noise = _guard(
+        scn,
+        "plant.noise",
+        lambda: MeasurementNoise(n, m, q=spec["q"], dq=spec["dq"], lam=spec["lam"], seed=seed),
+    )
+    hz = spec["force_lowpass_hz"]
+    sensor = _guard(scn, "plant.noise.force_lowpass_hz", lambda: ForceLowPass(hz)) if hz else None
+    return noise, sensor
+
+
+def _options(scn: Scenario) -> SimulationOptions:
+    sim = scn.section("simulation")
+    keys = (
+        "duration", "step", "control_rate", "integrator", "log_every", "max_residual",
+        "max_torque", "project_every_step",
+    )  # fmt: skip
+    return _guard(scn, "simulation", lambda: SimulationOptions(**{k: sim[k] for k in keys}))
+
+
+def _initial_state(scn: Scenario, plant: TruePlant):
+    spec = scn.section("plant.initial")
+    n = plant.n
+    q = np.asarray(spec["q"], dtype=float)
+    dq = np.asarray(spec.get("dq", [0.0] * n), dtype=float)
+    for key, arr in (("plant.initial.q", q), ("plant.initial.dq", dq)):
+        if arr.shape != (n,):
+            raise scn.error(key, f"expected {n} numbers (one per joint), got {arr.tolist()}")
+    try:
+        q0, dq0 = plant.initial_state(
+            q, dq, 0.0, project=spec["project"], max_offset=spec["max_offset"]
+        )
+    except SimulationError as exc:
+        raise scn.error("plant.initial.q", str(exc)) from exc
+    info = {
+        "q_given": q.tolist(),
+        "dq_given": dq.tolist(),
+        "q0": q0.tolist(),
+        "dq0": dq0.tolist(),
+        "projected": bool(spec["project"]),
+        "phi0": plant.residual(q0, 0.0).tolist(),
+    }
+    return q0, dq0, info
+
+
+def _meta(scn, robot, true_robot, parameterization, uc, controller, plant, initial) -> dict:
+    """The log's metadata (the layout rfc/0003-simulation.md documents)."""
+    from .. import __version__
+
+    describe = getattr(controller, "describe", None)
+    gains = getattr(controller, "gains", None)
+    true = uc.true
+    tf = plant.tangential_friction
+    section = scn.section("robot")
+    plant_section = scn.section("plant")
+    kind = scn.get("robot.parameterization.kind")
+    njoints = robot.model.njoints
+    kappa = scn.get("robot.parameterization.kappa") if kind == "paper_two_link" else None
+    return _jsonable(
+        {
+            "version": __version__,
+            "scenario_name": scn.name,
+            "scenario_path": scn.source if scn.path is not None else None,
+            "scenario_text": scn.text,
+            "scenario": scn.to_dict(),
+            "overrides": scn.overrides,
+            "joint_names": robot.joint_names,
+            "joint_types": [robot.model.joints[j].shortname() for j in range(1, njoints)],
+            "robot": {
+                "model": section["model"],
+                "lock": section.get("lock"),
+                "name": robot.name,
+                "urdf": robot.urdf_path,
+                "true_name": true_robot.name,
+                "true_urdf": true_robot.urdf_path,
+                "joint_names": robot.joint_names,
+                "parameterization": kind,
+                "parameter_names": list(getattr(parameterization, "names", ())),
+            },
+            "plant_robot": {k: plant_section[k] for k in ROBOT_PERTURBATIONS if k in plant_section},
+            "constraint": {
+                "name": scn.get("constraint.name"),
+                "overrides": scn.get("constraint.overrides") or {},
+                "nominal": uc.nominal.name,
+                "true": true.name,
+                "frame": getattr(true, "frame", None),
+            },
+            "frame": getattr(true, "frame", None),
+            "controller": {
+                "kind": scn.get("controller.kind"),
+                "class": type(controller).__name__,
+                "state_labels": controller.state_labels(),
+                **({"describe": describe()} if callable(describe) else {}),
+            },
+            "theta_bounds": getattr(gains, "M", None),
+            "initial": initial,
+            "transient": scn.get("simulation.transient"),
+            "choices": {
+                "kappa": kappa,
+                "tangential_friction_direction": None if tf is None else tf.direction,
+                "project_initial_state": bool(scn.get("plant.initial.project")),
+                "control": "continuous" if not scn.get("simulation.control_rate")
+                else f"zero-order hold at {scn.get('simulation.control_rate')} Hz",
+                "controller_options": dict(scn.get("controller.options") or {}),
+                "plant_solver": plant.solver,
+                "baumgarte": [plant.alpha, plant.beta],
+                "project_every_step": bool(scn.get("simulation.project_every_step")),
+            },
+        }
+    )
+
+
+def _jsonable(x):
+    """Plain JSON types (NumPy arrays and scalars to lists and floats, paths to strings)."""
+    if isinstance(x, Mapping):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, Path):
+        return str(x)
+    if x is None or isinstance(x, str | int | float | bool):
+        return x
+    return repr(x)

@@ -1,0 +1,92 @@
+"""``holoforce run``: end to end on a short run, refusing to overwrite, overrides, the hook."""
+
+import json
+import warnings
+
+import pytest
+
+import holoforce.outputs
+from holoforce.cli import main
+from holoforce.simulation.log import Log
+
+SHORT = ["--set", "simulation.duration=0.02", "--no-progress"]
+
+
+@pytest.fixture(autouse=True)
+def _quiet():
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="initial state projected")
+        yield
+
+
+def test_run_writes_a_valid_log_and_summary(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--out", str(out), "--log-only", *SHORT]) == 0
+    log = Log.load(out / "log.npz")
+    assert log.t[-1] == pytest.approx(0.02)
+    assert log.meta["scenario_name"] == "paper_two_link"
+    assert log.meta["overrides"] == {"simulation.duration": 0.02}
+    summary = json.loads((out / "summary.json").read_text())
+    for key in ("rms_e_m", "max_e_m_after", "rms_lam_err_after", "peak_tau_per_joint",
+                "theta_hat_final", "max_phi", "wall_time"):
+        assert key in summary
+    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"]
+    printed = capsys.readouterr().out
+    assert "paper_two_link" in printed and "force error" in printed
+    assert len(printed.splitlines()) < 12
+
+
+def test_an_existing_output_is_not_overwritten(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--out", str(out), "--log-only", *SHORT]) == 0
+    before = (out / "log.npz").read_bytes()
+    assert main(["run", "--out", str(out), "--log-only", *SHORT]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert (out / "log.npz").read_bytes() == before
+    args = ["run", "--out", str(out), "--log-only", "--force", "--set", "simulation.seed=3"]
+    assert main([*args, *SHORT]) == 0
+    assert Log.load(out / "log.npz").meta["overrides"]["simulation.seed"] == 3
+
+
+def test_the_default_folder_is_runs_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "--log-only", *SHORT]) == 0
+    assert (tmp_path / "runs" / "paper_two_link" / "log.npz").is_file()
+
+
+def test_bad_input_exits_with_a_message(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "missing.toml"), "--out", str(tmp_path / "a")]) == 2
+    assert "scenario file not found" in capsys.readouterr().err
+    assert main(["run", "--out", str(tmp_path / "b"), "--set", "simulation.stepp=1", *SHORT]) == 2
+    assert "unknown key 'simulation.stepp'" in capsys.readouterr().err
+    assert main(["run", "--out", str(tmp_path / "c"), "--set", "oops"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err
+
+
+def test_a_diverged_run_keeps_its_partial_log(tmp_path, capsys):
+    out = tmp_path / "run"
+    ramp = '{kind = "polynomial", coefficients = [5.0, 0.0, 2000.0]}'
+    args = ["run", "--out", str(out), "--log-only", "--no-progress",
+            "--set", "simulation.duration=0.5", "--set", "simulation.max_torque=150",
+            "--set", f"desired.lambda={ramp}"]  # fmt: skip
+    assert main(args) == 2
+    assert "diverged" in capsys.readouterr().err
+    log = Log.load(out / "log.npz")
+    assert 0.05 < log.t[-1] < 0.5
+    assert json.loads((out / "summary.json").read_text())["diverged"]["time"] == log.t[-1]
+
+
+def test_the_output_hook_is_called(tmp_path, monkeypatch):
+    calls = []
+
+    def hook(log, out_dir, args):
+        calls.append((len(log), out_dir, args.scenario))
+        path = out_dir / "extra.txt"
+        path.write_text("x")
+        return [path]
+
+    monkeypatch.setattr(holoforce.outputs, "write_run_outputs", hook)
+    out = tmp_path / "run"
+    assert main(["run", "--out", str(out), *SHORT]) == 0
+    assert len(calls) == 1 and calls[0][1] == out
+    assert (out / "extra.txt").is_file()

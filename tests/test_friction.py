@@ -1,0 +1,168 @@
+"""Friction of the true plant: joint friction and friction on the constraint surface."""
+
+import numpy as np
+import pytest
+
+from holoforce.constraints.loader import load_constraint
+from holoforce.exceptions import SimulationError
+from holoforce.robot import Configuration, Robot
+from holoforce.simulation.friction import JointFriction, TangentialFriction, cartesian_normals
+
+
+@pytest.fixture(scope="module")
+def paper():
+    robot = Robot.load("paper_two_link")
+    uc = load_constraint("paper_vertical_line", robot)
+    return uc.true.robot, uc.true
+
+
+def test_joint_friction_is_the_papers_formula():
+    rng = np.random.default_rng(0)
+    fv, fc, fs, vs = [0.2, 0.3], [0.5, 0.1], [0.1, 0.2], [0.1, 0.3]
+    f = JointFriction(2, fv, fc, fs, vs)
+    for _ in range(20):
+        dq = rng.normal(size=2)
+        sgn = np.sign(dq)
+        want = [
+            fv[i] * dq[i] + fc[i] * sgn[i] + fs[i] * sgn[i] * np.exp(-abs(dq[i]) / vs[i])
+            for i in range(2)
+        ]
+        np.testing.assert_allclose(f.torque(dq), want, rtol=0, atol=1e-15)
+
+
+def test_sign_of_zero_is_zero_and_friction_resists():
+    f = JointFriction(3, viscous=0.2, coulomb=0.5, stribeck_magnitude=0.1, stribeck_velocity=0.1)
+    np.testing.assert_array_equal(f.torque(np.zeros(3)), np.zeros(3))
+    dq = np.array([0.3, -2.0, 1e-9])
+    assert np.all(f.torque(dq) * dq > 0)  # a term of F: positive power, it dissipates
+
+
+def test_scalars_broadcast_and_zero_is_detected():
+    f = JointFriction(4, viscous=0.2)
+    np.testing.assert_array_equal(f.viscous, np.full(4, 0.2))
+    assert not f.is_zero
+    assert JointFriction(4).is_zero
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"viscous": -0.1}, "non-negative"),
+        ({"coulomb": [0.1, 0.2, 0.3]}, "2 values"),
+        ({"stribeck_magnitude": 0.1, "stribeck_velocity": 0.0}, "stribeck_velocity"),
+        ({"viscous": float("nan")}, "finite"),
+    ],
+)
+def test_bad_joint_friction(kwargs, match):
+    with pytest.raises(SimulationError, match=match):
+        JointFriction(2, **kwargs)
+
+
+def _paper_jq(q, l1):
+    s1, s12, c1, c12 = np.sin(q[0]), np.sin(q[0] + q[1]), np.cos(q[0]), np.cos(q[0] + q[1])
+    return np.array([[-l1 * s1 - s12, -s12], [l1 * c1 + c12, c12]])
+
+
+@pytest.mark.parametrize("direction", ["tangent", "normal"])
+def test_tangential_friction_is_the_papers_term(paper, direction):
+    """J_qᵀ[0; ϑ3 sign ẏ + ϑ4 ẏ] (tangent) or J_qᵀ[ϑ3 sign ẋ + ϑ4 ẋ; 0] (normal), l1 = 0.95."""
+    robot, constraint = paper
+    tf = TangentialFriction("ee", coulomb=0.2, viscous=0.1, direction=direction)
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q = np.array([rng.uniform(0.2, 1.3), rng.uniform(0.3, 1.5)])
+        dq = rng.normal(size=2)
+        config = Configuration(robot, q, dq)
+        A = constraint.evaluate(config, 0.3).A
+        Jq = _paper_jq(q, 0.95)
+        v = Jq @ dq  # paper (ẋ, ẏ)
+        k = 1 if direction == "tangent" else 0
+        force = np.zeros(2)
+        force[k] = 0.2 * np.sign(v[k]) + 0.1 * v[k]
+        np.testing.assert_allclose(tf.torque(config, A), Jq.T @ force, atol=1e-12)
+
+
+def test_no_sliding_no_friction(paper):
+    robot, constraint = paper
+    q = np.array([0.6, 0.9])
+    config = Configuration(robot, q, np.zeros(2))
+    A = constraint.evaluate(config, 0.0).A
+    tf = TangentialFriction("ee", coulomb=0.2, viscous=0.1)
+    np.testing.assert_array_equal(tf.torque(config, A), np.zeros(2))
+
+
+def test_panda_tangential_friction_opposes_sliding_in_the_plane():
+    robot = Robot.load("panda")
+    uc = load_constraint("panda_tilted_moving_plane", robot)
+    c = uc.true
+    tf = TangentialFriction(c.frame, coulomb=0.3, viscous=0.2, local_point=c.local_point)
+    rng = np.random.default_rng(2)
+    normal = c.normal / np.linalg.norm(c.normal)
+    for _ in range(10):
+        q = robot.random_configuration(rng) * 0.5
+        dq = rng.normal(size=robot.nv)
+        config = Configuration(robot, q, dq)
+        A = c.evaluate(config, 0.2).A
+        w, Jp = tf.sliding_velocity(config, A)
+        assert abs(w @ normal) < 1e-10  # in the plane
+        tangent = np.eye(3) - np.outer(normal, normal)
+        np.testing.assert_allclose(w, tangent @ (Jp @ dq), atol=1e-10)
+        assert dq @ tf.torque(config, A) > 0  # it dissipates
+
+
+def test_cartesian_normals_recover_the_plane_normal():
+    robot = Robot.load("panda")
+    uc = load_constraint("panda_tilted_moving_plane", robot)
+    c = uc.true
+    q = robot.random_configuration(np.random.default_rng(3)) * 0.5
+    config = Configuration(robot, q, None)
+    A = c.evaluate(config, 0.0, need_rates=False).A
+    Jp = TangentialFriction(c.frame, local_point=c.local_point).point_jacobian(config)
+    N = cartesian_normals(Jp, A)
+    np.testing.assert_allclose(N[0], c.normal, atol=1e-10)
+
+
+def test_contact_point_jacobian_matches_finite_differences():
+    robot = Robot.load("panda")
+    lp = np.array([0.02, -0.01, 0.1])
+    tf = TangentialFriction("panda_hand", local_point=lp)
+    rng = np.random.default_rng(4)
+    q = robot.random_configuration(rng) * 0.5
+
+    def point(q):
+        M = robot.frame_placement(q, "panda_hand")
+        return M.translation + M.rotation @ lp
+
+    Jp = tf.point_jacobian(Configuration(robot, q, None))
+    h = 1e-6
+    fd = np.column_stack(
+        [(point(q + h * e) - point(q - h * e)) / (2 * h) for e in np.eye(robot.nq)]
+    )
+    np.testing.assert_allclose(Jp, fd, atol=1e-8)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"direction": "along_x"}, "direction"),
+        ({"coulomb": -1.0}, "coulomb"),
+        ({"local_point": [0, 0]}, "local_point"),
+    ],
+)
+def test_bad_tangential_friction(kwargs, match):
+    with pytest.raises(SimulationError, match=match):
+        TangentialFriction("ee", **kwargs)
+
+
+def test_a_given_normal_gives_the_least_squares_result(paper):
+    robot, constraint = paper
+    rng = np.random.default_rng(6)
+    generic = TangentialFriction("ee", coulomb=0.2, viscous=0.1)
+    fixed = TangentialFriction("ee", coulomb=0.2, viscous=0.1, normal=[2.0, 0.0, 0.0])
+    for _ in range(5):
+        q = np.array([rng.uniform(0.2, 1.3), rng.uniform(0.3, 1.5)])
+        config = Configuration(robot, q, rng.normal(size=2))
+        A = constraint.evaluate(config, 0.1).A
+        np.testing.assert_allclose(fixed.torque(config, A), generic.torque(config, A), atol=1e-12)
+    with pytest.raises(SimulationError, match="normal"):
+        TangentialFriction("ee", normal=[0.0, 0.0, 0.0])

@@ -1,0 +1,141 @@
+"""The Log: arrays, npz round trip written atomically, and clear errors for bad files."""
+
+import json
+import zipfile
+
+import numpy as np
+import pytest
+
+from holoforce.exceptions import LogError
+from holoforce.simulation.log import REQUIRED, Log, LogRecorder
+
+
+def make_log(N=50, n=2, m=1, r=6, extra=True):
+    rng = np.random.default_rng(0)
+    widths = {
+        "q": n, "dq": n, "lam": m, "lam_d": m, "q1d": n - m, "dq1d": n - m, "tau": n,
+        "theta_hat": r, "e_m": n - m, "s": n - m, "e_f": m, "phi": m,
+    }  # fmt: skip
+    arrays = {k: rng.normal(size=(N, w)) for k, w in widths.items()}
+    extras = {"v_a": rng.normal(size=(N, n - m))} if extra else {}
+    meta = {"scenario_name": "test", "partition": {"q1": [0], "q2": [1]}, "wall_time": 0.5}
+    return Log(t=np.linspace(0, 1, N), **arrays, extra=extras, meta=meta)
+
+
+def test_round_trip(tmp_path):
+    log = make_log()
+    path = log.save(tmp_path / "run" / "log.npz")
+    back = Log.load(path)
+    for name in log.names:
+        np.testing.assert_array_equal(back[name], log[name])
+    assert back.meta == log.meta
+    assert back.names == [*REQUIRED, "v_a"]
+    assert sorted(p.name for p in path.parent.iterdir()) == ["log.npz"]  # no temp file left
+
+
+def test_save_replaces_atomically(tmp_path, monkeypatch):
+    path = tmp_path / "log.npz"
+    make_log(N=10).save(path)
+
+    def boom(*args, **kwargs):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(np, "savez", boom)
+    with pytest.raises(OSError, match="disk full"):
+        make_log(N=20).save(path)
+    monkeypatch.undo()
+    assert len(Log.load(path)) == 10  # the old file is intact
+    assert [p.name for p in tmp_path.iterdir()] == ["log.npz"]
+
+
+def test_empty_estimates_keep_their_width(tmp_path):
+    log = make_log(r=0)
+    assert log.theta_hat.shape == (50, 0)
+    assert Log.load(log.save(tmp_path / "a.npz")).theta_hat.shape == (50, 0)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(LogError, match="not found"):
+        Log.load(tmp_path / "nope.npz")
+
+
+def test_truncated_file(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with pytest.raises(LogError, match="truncated or corrupt"):
+        Log.load(path)
+
+
+def _rewrite(path, drop=(), replace=None):
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k not in drop}
+    arrays.update(replace or {})
+    np.savez(path, **arrays)
+
+
+def test_missing_array(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    _rewrite(path, drop=("phi",))
+    with pytest.raises(LogError, match=r"missing arrays \['phi'\]"):
+        Log.load(path)
+
+
+def test_inconsistent_lengths(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    _rewrite(path, replace={"tau": np.zeros((49, 2))})
+    with pytest.raises(LogError, match="'tau' has shape \\(49, 2\\), expected 50 rows"):
+        Log.load(path)
+
+
+def test_bad_meta(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    _rewrite(path, replace={"meta_json": np.array("{not json")})
+    with pytest.raises(LogError, match="meta is not valid JSON"):
+        Log.load(path)
+    good = make_log()
+    with pytest.raises(LogError, match="not JSON-serialisable"):
+        Log(**{k: getattr(good, k) for k in REQUIRED}, meta={"x": object()})
+
+
+def test_unknown_array_name():
+    with pytest.raises(LogError, match="no array 'v_b'"):
+        make_log()["v_b"]
+
+
+def test_not_a_zip_file(tmp_path):
+    path = tmp_path / "log.npz"
+    path.write_text("hello")
+    with pytest.raises(LogError):
+        Log.load(path)
+    assert not zipfile.is_zipfile(path)
+
+
+def test_truncated_view_and_lam_error():
+    log = make_log()
+    part = log.truncated(10)
+    assert len(part) == 10
+    assert part["v_a"].shape == (10, 1)
+    np.testing.assert_array_equal(part.q, log.q[:10])
+    np.testing.assert_array_equal(log.lam_error, log.lam_d - log.lam)
+
+
+def test_recorder_grows_and_checks_rows():
+    rec = LogRecorder(capacity=2)
+    for k in range(5):
+        rec.append({"t": k * 0.1, "x": np.array([k, -k]), "e": np.zeros(0)})
+    data = rec.arrays()
+    np.testing.assert_array_equal(data["x"][:, 0], np.arange(5))
+    assert data["e"].shape == (5, 0)
+    with pytest.raises(LogError, match="changed shape"):
+        rec.append({"t": 1.0, "x": np.zeros(3), "e": np.zeros(0)})
+    rec2 = LogRecorder()
+    rec2.append({"t": 0.0, "x": np.zeros(2)})
+    with pytest.raises(LogError, match="new signal 'y'"):
+        rec2.append({"t": 0.1, "x": np.zeros(2), "y": np.zeros(1)})
+
+
+def test_meta_is_json(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    with np.load(path) as data:
+        assert json.loads(str(data["meta_json"]))["scenario_name"] == "test"

@@ -1,0 +1,85 @@
+"""Run metrics: RMS and max of e_m and λ̃ (whole run, after the transient), torques, θ̂, φ."""
+
+import json
+
+import numpy as np
+import pytest
+
+from holoforce.exceptions import LogError
+from holoforce.outputs.summary import format_summary, summarize, write_summary
+from holoforce.simulation.log import Log
+
+
+def synthetic(N=4001, T=4 * np.pi, transient=None):
+    t = np.linspace(0, T, N)
+    e = np.sin(t)[:, None]  # RMS over whole periods: 1/√2
+    lam = 5 + np.zeros((N, 1))
+    lam_d = lam + np.where(t < np.pi, 3.0, 0.5 * np.cos(t))[:, None]
+    tau = np.column_stack([2 * np.cos(t), -7 * (t > 1) * np.ones(N)])
+    theta = np.column_stack([t, 2 * t])
+    phi = 1e-12 * np.sin(3 * t)[:, None]
+    meta = {"wall_time": 2.0, "scenario_name": "synthetic"}
+    if transient is not None:
+        meta["transient"] = transient
+    return Log(
+        t=t, q=np.zeros((N, 2)), dq=np.zeros((N, 2)), lam=lam, lam_d=lam_d, q1d=np.zeros((N, 1)),
+        dq1d=np.zeros((N, 1)), tau=tau, theta_hat=theta, e_m=e, s=e, e_f=np.zeros((N, 1)),
+        phi=phi, meta=meta,
+    )  # fmt: skip
+
+
+def test_metrics_of_known_signals():
+    log = synthetic()
+    s = summarize(log, transient=np.pi)
+    assert s["rms_e_m"] == pytest.approx(1 / np.sqrt(2), rel=1e-6)
+    assert s["max_e_m"] == pytest.approx(1.0, rel=1e-6)
+    assert s["rms_e_m_after"] == pytest.approx(1 / np.sqrt(2), rel=1e-3)  # 1.5 periods
+    assert s["max_lam_err"] == pytest.approx(3.0)
+    assert s["max_lam_err_after"] == pytest.approx(0.5, rel=1e-6)
+    assert s["rms_lam_err_after"] == pytest.approx(0.5 / np.sqrt(2), rel=1e-3)
+    whole = np.sqrt((9 * np.pi + 0.25 * 1.5 * np.pi) / (4 * np.pi))
+    assert s["rms_lam_err"] == pytest.approx(whole, rel=1e-3)
+    assert s["peak_tau_per_joint"] == pytest.approx([2.0, 7.0])
+    assert s["peak_tau"] == pytest.approx(7.0)
+    assert s["theta_hat_final"] == pytest.approx([4 * np.pi, 8 * np.pi])
+    assert s["max_phi"] == pytest.approx(1e-12, rel=1e-3)
+    assert s["wall_time"] == 2.0
+    assert s["realtime_factor"] == pytest.approx(4 * np.pi / 2.0)
+    assert s["transient"] == pytest.approx(np.pi)
+    assert s["scenario"] == "synthetic"
+
+
+def test_the_transient_comes_from_the_log_when_not_given():
+    assert summarize(synthetic(transient=2.5))["transient"] == 2.5
+    assert summarize(synthetic())["transient"] == 1.0
+
+
+def test_bad_transients():
+    s = summarize(synthetic(), transient=20.0)  # longer than the run: no "after" metrics
+    assert s["rms_e_m_after"] is None and s["max_lam_err_after"] is None
+    assert s["rms_e_m"] == pytest.approx(1 / np.sqrt(2), rel=1e-6)
+    assert "whole run" in format_summary(s)
+    with pytest.raises(LogError, match="non-negative"):
+        summarize(synthetic(), transient=-1.0)
+
+
+def test_no_estimates():
+    log = synthetic()
+    log.theta_hat = np.zeros((len(log), 0))
+    assert summarize(log)["theta_hat_final"] == []
+
+
+def test_written_atomically_as_json(tmp_path):
+    s = summarize(synthetic())
+    path = write_summary(s, tmp_path / "out" / "summary.json")
+    assert json.loads(path.read_text()) == json.loads(json.dumps(s))
+    assert [p.name for p in path.parent.iterdir()] == ["summary.json"]
+
+
+def test_format_is_short_and_has_the_key_numbers():
+    s = summarize(synthetic(), transient=np.pi)
+    text = format_summary(s)
+    assert len(text.splitlines()) <= 6
+    assert f"{s['max_e_m_after']:.4g}" in text
+    assert f"{s['rms_lam_err_after']:.4g}" in text
+    assert "7" in text and "real-time factor" in text
