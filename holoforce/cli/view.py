@@ -1,0 +1,174 @@
+"""``holoforce view``: the 3-D replay of a run in meshcat, live or as a self-contained HTML.
+
+Examples::
+
+    holoforce view runs/paper/log.npz                    # live, on a server on 127.0.0.1
+    holoforce view runs/paper/log.npz --speed 4 --open   # 4× real time, open a browser
+    holoforce view runs/paper/log.npz --html paper.html  # offline animation, no server
+    holoforce view runs/paper/log.npz --zmq-url tcp://127.0.0.1:6000   # an existing server
+
+For ``holoforce run`` (its extension points ``add_run_arguments`` and ``after_run``),
+:func:`add_view_arguments` adds ``--view``, ``--html FILE``, ``--no-html``, ``--speed``,
+``--fps``, ``--zmq-url``, ``--open``, ``--no-wait``, ``--no-hold``, ``--no-plots`` and
+``--paper-figures``; :func:`handle_view_arguments` acts on ``--html`` and ``--view`` after
+the run (the plots and ``DIR/view.html`` are written by
+:func:`holoforce.outputs.hooks.write_run_outputs`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+import webbrowser
+from pathlib import Path
+
+from ..outputs.viewer import DEFAULT_FPS, LiveViewer, scene_from_log, write_html
+from ..robot import Robot
+from ..simulation.log import Log
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
+    return value
+
+
+def _add_playback(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--speed",
+        type=_positive,
+        default=1.0,
+        metavar="X",
+        help="playback speed: 1 = real time (default), 4 = four times faster",
+    )
+    parser.add_argument(
+        "--fps",
+        type=_positive,
+        default=DEFAULT_FPS,
+        metavar="F",
+        help=f"frames per simulated second (default {DEFAULT_FPS})",
+    )
+    parser.add_argument(
+        "--zmq-url",
+        metavar="URL",
+        help="use the meshcat server at URL (default: start one bound to 127.0.0.1)",
+    )
+    parser.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    parser.add_argument(
+        "--no-wait",
+        action="store_true",
+        help="replay at once instead of waiting for a browser to open the viewer",
+    )
+    parser.add_argument(
+        "--no-hold",
+        action="store_true",
+        help="exit after the replay (default: keep the server up until Ctrl-C)",
+    )
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "view",
+        help="replay a run in 3-D (meshcat), live or as an HTML file",
+        description="Replay a logged run in meshcat: the robot with its URDF meshes, the true "
+        "surface (orange) and the nominal one (blue), the measured force λ (red) and the "
+        "desired λd (green) at the contact, the contact's path and the time. Live on a "
+        "meshcat server bound to 127.0.0.1, or with --html FILE as one self-contained HTML "
+        "animation that plays with no network and no server.",
+    )
+    parser.add_argument("log", metavar="LOG", help="the run's log.npz")
+    parser.add_argument(
+        "--html", metavar="FILE", help="write the animation to FILE instead of a live replay"
+    )
+    parser.add_argument(
+        "--robot",
+        metavar="SPEC",
+        help="the run's robot (URDF path or name) if the log's meta does not name it",
+    )
+    _add_playback(parser)
+    parser.set_defaults(func=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    log = Log.load(args.log)
+    robot = Robot.load(args.robot) if getattr(args, "robot", None) else None
+    if args.html:
+        path = write_html(log, args.html, fps=args.fps, speed=args.speed, robot=robot)
+        print(f"wrote {path}")
+        return 0
+    return live_replay(log, args, robot)
+
+
+def live_replay(log, args: argparse.Namespace, robot: Robot | None = None) -> int:
+    """Replay ``log`` on a live meshcat viewer as the parsed arguments say."""
+    scene = scene_from_log(log, robot)
+    with LiveViewer(zmq_url=getattr(args, "zmq_url", None)) as viewer:
+        print(f"meshcat viewer: {viewer.web_url}", flush=True)
+        if getattr(args, "open", False):
+            webbrowser.open(viewer.web_url, new=2)
+        viewer.show(scene)
+        if not getattr(args, "no_wait", False):
+            print("waiting for a browser to open the viewer (Ctrl-C to stop) ...", flush=True)
+            viewer.wait_for_browser()
+        speed = getattr(args, "speed", 1.0) or 1.0
+        shown = viewer.replay(speed=speed, fps=getattr(args, "fps", DEFAULT_FPS) or DEFAULT_FPS)
+        print(f"replayed {scene.duration:.3g} s of simulation at {speed:g}× ({shown} frames)")
+        if viewer.server is not None and not getattr(args, "no_hold", False):
+            print("the viewer stays up; Ctrl-C to stop", flush=True)
+            try:
+                while viewer.server.running:
+                    time.sleep(0.5)
+            except KeyboardInterrupt:
+                pass
+    return 0
+
+
+# --- for ``holoforce run`` -----------------------------------------------------------------
+
+
+def add_view_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the output options of ``holoforce run``: 3-D view, HTML animation, plots."""
+    group = parser.add_argument_group("3-D view and plots")
+    group.add_argument(
+        "--view", action="store_true", help="replay the run live in meshcat after it ends"
+    )
+    group.add_argument(
+        "--html", metavar="FILE", help="write the HTML animation to FILE (default DIR/view.html)"
+    )
+    group.add_argument("--no-html", action="store_true", help="write no HTML animation")
+    group.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    group.add_argument(
+        "--paper-figures",
+        action="store_true",
+        help="also draw the paper's Figs. 2–6 (default for the paper's example)",
+    )
+    _add_playback(group)
+
+
+def handle_view_arguments(log, args: argparse.Namespace) -> list[Path]:
+    """After ``holoforce run``: write ``--html FILE`` and replay live with ``--view``.
+
+    Returns the files written.
+    """
+    written = []
+    html = getattr(args, "html", None)
+    if html and not getattr(args, "no_html", False):
+        fps = getattr(args, "fps", DEFAULT_FPS)
+        written.append(write_html(log, Path(html), fps=fps, speed=getattr(args, "speed", 1.0)))
+    if getattr(args, "view", False):
+        live_replay(log, args)
+    return written
+
+
+# The extension points of ``holoforce run`` (holoforce/cli/run.py, EXTENSIONS).
+add_run_arguments = add_view_arguments
+
+
+def after_run(log, out_dir, args: argparse.Namespace) -> list[Path]:
+    """Called by ``holoforce run`` after the log, summary, plots and view.html are written."""
+    return handle_view_arguments(log, args)

@@ -1,0 +1,73 @@
+"""What ``holoforce run`` writes beside a log: the run's plots and its 3-D animation.
+
+:func:`write_run_outputs` is the hook the run command calls after a simulation:
+
+* ``DIR/tracking.png``, ``force.png``, ``estimates.png``, ``torques.png``, ``residual.png``
+  (:func:`holoforce.outputs.plots.plot_run`),
+* ``DIR/fig2_position.png`` ... ``fig6_torques.png`` (the paper's Figs. 2–6) when asked
+  (``args.paper_figures``) or when the run is the paper's example,
+* ``DIR/view.html``, the self-contained meshcat animation (unless ``args.no_html``; when
+  ``args.html`` names a file, :func:`holoforce.cli.view.handle_view_arguments` writes that one
+  instead).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from .plots import log_meta, paper_figures, plot_run
+
+#: Name of the animation written beside a log.
+VIEW_HTML = "view.html"
+
+#: Scenario names whose runs also get the paper's figures.
+PAPER_SCENARIOS = ("paper_two_link",)
+
+
+def is_paper_run(log) -> bool:
+    """Whether a log is a run of the paper's example (its scenario name or file stem)."""
+    meta = log_meta(log)
+    names = set()
+    scenario = meta.get("scenario")
+    if isinstance(scenario, dict):
+        names.add(str(scenario.get("scenario", {}).get("name", "")))
+    for key in ("name", "scenario_name"):
+        if isinstance(meta.get(key), str):
+            names.add(meta[key])
+    path = meta.get("scenario_path")
+    if isinstance(path, str):
+        names.add(Path(path).stem)
+    return bool(names & set(PAPER_SCENARIOS))
+
+
+def write_run_outputs(log, out_dir: str | Path, args=None) -> list[Path]:
+    """Write the plots (and the paper's figures, and ``view.html``) of a run into ``out_dir``.
+
+    Args:
+        log: the run's :class:`~holoforce.simulation.log.Log`.
+        out_dir: the run's folder (where ``log.npz`` is).
+        args: the parsed ``holoforce run`` arguments, or ``None``; read (all optional):
+            ``no_plots``, ``paper_figures``, ``no_html``, ``html`` (a file: then
+            ``view.html`` is not written here), ``fps``, ``speed``.
+
+    Returns:
+        The written files.
+    """
+    out = Path(out_dir)
+    written: list[Path] = []
+    if not getattr(args, "no_plots", False):
+        written += plot_run(log, out)
+        if getattr(args, "paper_figures", False) or is_paper_run(log):
+            written += paper_figures(log, out)
+    if not getattr(args, "no_html", False) and not getattr(args, "html", None):
+        from .viewer import DEFAULT_FPS, write_html
+
+        written.append(
+            write_html(
+                log,
+                out / VIEW_HTML,
+                fps=getattr(args, "fps", None) or DEFAULT_FPS,
+                speed=getattr(args, "speed", None) or 1.0,
+            )
+        )
+    return written

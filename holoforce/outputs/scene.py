@@ -1,0 +1,706 @@
+"""What the 3-D view draws of a run, and where: robot, surfaces, force arrows, trail, camera.
+
+A :class:`RunScene` holds a log with the robot and the constraints of its run. For any time t
+it gives a :class:`SceneState` (the configuration, the contact point, the measured and desired
+Cartesian forces, the true and nominal surfaces) by linear interpolation of the log. It then
+draws the scene once on a meshcat visualizer (:meth:`RunScene.draw`) and poses it at a state
+through a :class:`Painter`: a :class:`LivePainter` sends transforms to a live viewer, a
+:class:`FramePainter` writes them as keyframes of a ``meshcat.animation.Animation``.
+
+The force on the robot is Aᵀλ (PAPER_MATH.md §1). For a constraint on a frame point p(q),
+φ = h(p, t) and A = G J_p with G = ∂h/∂p, so the Cartesian force at the contact is f = Gᵀλ.
+G is recovered from the public A and J_p as G = A J_p⁺ (exact when J_p has full row rank 3,
+and the in-range part of G otherwise, e.g. in the plane of a planar arm). λ > 0 pushes along
++∇φ: for a plane of unit normal n, f = λ n.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+
+from ..constraints.geometry import SurfaceGeometry, orthonormal_complement, skew
+from ..exceptions import LogError
+from ..robot import Robot
+
+# --- colours (0xRRGGBB) and sizes ----------------------------------------------------------
+
+TRUE_SURFACE_COLOR = 0xFF8C1A  #: the true surface φ_true = 0 (orange)
+NOMINAL_SURFACE_COLOR = 0x2E6BFF  #: the nominal surface φ* = 0 the controller sees (blue)
+FORCE_COLOR = 0xD62728  #: measured force λ (red)
+DESIRED_FORCE_COLOR = 0x2CA02C  #: desired force λd (green)
+TRAIL_COLOR = 0xE600E6  #: path of the contact point (magenta)
+
+#: Longest force arrow, as a fraction of the robot's size in the scene.
+ARROW_FRACTION = 0.3
+
+#: Scene paths, under the visualizer's root ("/meshcat").
+ROBOT_PATH = "robot"
+TRUE_SURFACE_PATH = "surfaces/true"
+NOMINAL_SURFACE_PATH = "surfaces/nominal"
+FORCE_PATH = "forces/measured"
+DESIRED_FORCE_PATH = "forces/desired"
+TRAIL_PATH = "trail"
+TIME_PATH = "time"
+
+_Y = np.array([0.0, 1.0, 0.0])
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+# --- small geometry ------------------------------------------------------------------------
+
+
+def rotation_from_to(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The smallest rotation R with R a = b for unit vectors a, b (a half-turn if opposite)."""
+    a = np.asarray(a, dtype=float) / np.linalg.norm(a)
+    b = np.asarray(b, dtype=float) / np.linalg.norm(b)
+    return pin.Quaternion.FromTwoVectors(a, b).toRotationMatrix()
+
+
+def homogeneous(rotation: np.ndarray | None = None, translation=None) -> np.ndarray:
+    """A 4×4 rigid transform."""
+    T = np.eye(4)
+    if rotation is not None:
+        T[:3, :3] = rotation
+    if translation is not None:
+        T[:3, 3] = translation
+    return T
+
+
+def frame_for_normal(normal: np.ndarray) -> np.ndarray:
+    """A right-handed rotation whose third column is the unit ``normal``."""
+    n = normal / np.linalg.norm(normal)
+    basis = orthonormal_complement(n)
+    return np.column_stack([basis[:, 0], basis[:, 1], n])
+
+
+def frame_for_axis_y(direction: np.ndarray) -> np.ndarray:
+    """A right-handed rotation whose second column (the axis of a meshcat cylinder) is ``d``."""
+    d = direction / np.linalg.norm(direction)
+    basis = orthonormal_complement(d)  # [n1 n2 d] is right-handed, so is [n2 d n1]
+    return np.column_stack([basis[:, 1], d, basis[:, 0]])
+
+
+# --- painters: where poses go ------------------------------------------------------------------
+
+
+class Painter:
+    """Receives the poses of scene nodes (a live viewer or an animation frame)."""
+
+    def set_pose(self, path: str, matrix: np.ndarray, scale=None) -> None:
+        """Place node ``path`` (rigid 4×4 ``matrix``, optional per-axis ``scale``)."""
+        raise NotImplementedError
+
+    def set_visible(self, path: str, visible: bool) -> None:
+        """Show or hide node ``path``."""
+        raise NotImplementedError
+
+
+class LivePainter(Painter):
+    """Poses sent at once to a ``meshcat.Visualizer`` (scale folded into the matrix)."""
+
+    def __init__(self, vis) -> None:
+        self.vis = vis
+
+    def set_pose(self, path: str, matrix: np.ndarray, scale=None) -> None:
+        T = np.array(matrix, dtype=float)
+        if scale is not None:
+            T[:3, :3] = T[:3, :3] * np.asarray(scale, dtype=float)
+        self.vis[path].set_transform(T)
+
+    def set_visible(self, path: str, visible: bool) -> None:
+        self.vis[path].set_property("visible", bool(visible))
+
+
+class FramePainter(Painter):
+    """Poses written as keyframes of one frame of a ``meshcat.animation.Animation``.
+
+    Position and quaternion come from the rigid matrix; scale is its own track (meshcat's
+    animation ``set_transform`` keeps no scale).
+    """
+
+    def __init__(self, frame) -> None:
+        self.frame = frame
+
+    def set_pose(self, path: str, matrix: np.ndarray, scale=None) -> None:
+        node = self.frame[path]
+        node.set_transform(np.asarray(matrix, dtype=float))
+        if scale is not None:
+            node.set_property("scale", "vector3", [float(s) for s in scale])
+
+    def set_visible(self, path: str, visible: bool) -> None:
+        self.frame[path].set_property("visible", "boolean", bool(visible))
+
+
+# --- scene items ---------------------------------------------------------------------------
+
+
+def _material(color: int, opacity: float = 1.0) -> mg.MeshPhongMaterial:
+    if opacity < 1.0:
+        return mg.MeshPhongMaterial(
+            color=color, opacity=opacity, transparent=True, depthWrite=False
+        )
+    return mg.MeshPhongMaterial(color=color)
+
+
+class RobotItem:
+    """The robot's visual geometry (URDF meshes and primitives) through Pinocchio's
+    ``MeshcatVisualizer``; poses come from ``pin.updateGeometryPlacements``."""
+
+    def __init__(self, robot: Robot, root: str = ROBOT_PATH) -> None:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        self.robot = robot
+        self.root = root
+        self.visual_model = robot.visual_model
+        self._mv = MeshcatVisualizer(robot.model, None, self.visual_model)
+        self._data = robot.model.createData()
+        self._gdata = pin.GeometryData(self.visual_model)
+        self.paths = [
+            f"{root}/visuals/{g.name}" for g in self.visual_model.geometryObjects
+        ]  # MeshcatVisualizer.getViewerNodeName with rootNodeName=root
+
+    @property
+    def geometry_count(self) -> int:
+        """Number of visual geometry objects."""
+        return len(self.paths)
+
+    def draw(self, vis) -> None:
+        """Send every geometry object of the robot (meshes read from their files)."""
+        import warnings
+
+        self._mv.initViewer(viewer=vis)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # unsupported shapes are skipped
+            self._mv.loadViewerModel(rootNodeName=self.root)
+
+    def placements(self, q: np.ndarray) -> list[tuple[str, np.ndarray, np.ndarray | None]]:
+        """(path, rigid 4×4, scale or None) of every geometry object at q."""
+        pin.forwardKinematics(self.robot.model, self._data, q)
+        pin.updateGeometryPlacements(self.robot.model, self._data, self.visual_model, self._gdata)
+        out = []
+        for path, geom, oMg in zip(
+            self.paths, self.visual_model.geometryObjects, self._gdata.oMg, strict=True
+        ):
+            scale = np.asarray(geom.meshScale, dtype=float)
+            out.append((path, oMg.homogeneous, None if np.allclose(scale, 1.0) else scale))
+        return out
+
+    def pose(self, painter: Painter, q: np.ndarray) -> None:
+        for path, T, scale in self.placements(q):
+            painter.set_pose(path, T, scale)
+
+
+class SurfaceItem:
+    """A translucent drawing of a :class:`~holoforce.constraints.geometry.SurfaceGeometry`.
+
+    A plane is a thin square patch, a line a thin cylinder, a sphere a unit sphere scaled by
+    its radius, a point a small ball. Patches and lines are centred on the projection of the
+    ``anchor`` (the middle of the end-effector path) and sized ``2 * half_size``.
+    """
+
+    THICKNESS = 0.004
+
+    def __init__(
+        self,
+        path: str,
+        kind: str,
+        color: int,
+        anchor: np.ndarray,
+        half_size: float,
+        opacity: float = 0.35,
+    ) -> None:
+        if kind not in ("plane", "line", "sphere", "point"):
+            raise LogError(f"cannot draw a surface of kind {kind!r}")
+        self.path, self.kind, self.color, self.opacity = path, kind, color, opacity
+        self.anchor = np.asarray(anchor, dtype=float)
+        self.half_size = float(half_size)
+
+    def draw(self, vis) -> None:
+        size, th = 2.0 * self.half_size, self.THICKNESS
+        if self.kind == "plane":
+            geometry = mg.Box([size, size, th])
+        elif self.kind == "line":
+            geometry = mg.Cylinder(size, radius=0.01)
+        elif self.kind == "sphere":
+            geometry = mg.Sphere(1.0)
+        else:
+            geometry = mg.Sphere(0.03)
+        vis[self.path].set_object(geometry, _material(self.color, self.opacity))
+
+    def placement(self, surface: SurfaceGeometry) -> tuple[np.ndarray, np.ndarray | None]:
+        """(rigid 4×4, scale or None) drawing ``surface``."""
+        p = np.asarray(surface.point, dtype=float)
+        if self.kind == "plane":
+            n = np.asarray(surface.normal, dtype=float)
+            centre = self.anchor - float(n @ (self.anchor - p)) * n
+            return homogeneous(frame_for_normal(n), centre), None
+        if self.kind == "line":
+            d = np.asarray(surface.direction, dtype=float)
+            centre = p + float(d @ (self.anchor - p)) * d
+            return homogeneous(frame_for_axis_y(d), centre), None
+        if self.kind == "sphere":
+            r = float(surface.radius)
+            return homogeneous(None, p), np.array([r, r, r])
+        return homogeneous(None, p), None
+
+    def pose(self, painter: Painter, surface: SurfaceGeometry) -> None:
+        T, scale = self.placement(surface)
+        painter.set_pose(self.path, T, scale)
+
+
+class ArrowItem:
+    """An arrow (cylinder shaft + cone head) from a point along a vector.
+
+    Nodes: ``path`` (placed at the origin, its y axis along the vector), ``path/shaft``
+    (a unit-height cylinder, scaled along y to the shaft length) and ``path/head`` (a cone
+    moved to the end of the shaft).
+    """
+
+    def __init__(
+        self, path: str, color: int, radius: float, head_length: float, opacity: float = 1.0
+    ) -> None:
+        self.path, self.color, self.opacity = path, color, float(opacity)
+        self.radius, self.head_length = float(radius), float(head_length)
+
+    def draw(self, vis) -> None:
+        material = _material(self.color, self.opacity)
+        vis[f"{self.path}/shaft/body"].set_object(mg.Cylinder(1.0, radius=self.radius), material)
+        vis[f"{self.path}/shaft/body"].set_transform(homogeneous(None, [0.0, 0.5, 0.0]))
+        head = mg.Cylinder(self.head_length, radiusTop=0.0, radiusBottom=2.5 * self.radius)
+        vis[f"{self.path}/head/body"].set_object(head, material)
+        vis[f"{self.path}/head/body"].set_transform(
+            homogeneous(None, [0.0, 0.5 * self.head_length, 0.0])
+        )
+
+    def placement(self, origin: np.ndarray, vector: np.ndarray):
+        """{node: (rigid 4×4, scale or None)} for an arrow from ``origin`` along ``vector``."""
+        length = float(np.linalg.norm(vector))
+        tiny = 1e-6
+        if length < tiny:
+            R, length = np.eye(3), tiny
+        else:
+            R = rotation_from_to(_Y, vector / length)
+        head = min(self.head_length, length)
+        shaft = length - head  # the head starts where the shaft ends; the tip is at length
+        k = max(head / self.head_length, tiny)
+        return {
+            self.path: (homogeneous(R, origin), None),
+            f"{self.path}/shaft": (np.eye(4), np.array([1.0, max(shaft, tiny), 1.0])),
+            f"{self.path}/head": (homogeneous(None, [0.0, shaft, 0.0]), np.array([k, k, k])),
+        }
+
+    def pose(self, painter: Painter, origin: np.ndarray, vector: np.ndarray) -> None:
+        for path, (T, scale) in self.placement(origin, vector).items():
+            painter.set_pose(path, T, scale)
+
+
+# --- the trail ---------------------------------------------------------------------------------
+
+
+class OnTopLine(mg.Line):
+    """A line drawn after everything else and through it (so a surface never hides it)."""
+
+    def lower(self):
+        data = super().lower()
+        data["object"]["renderOrder"] = 10
+        return data
+
+
+def trail_line(points: np.ndarray) -> OnTopLine:
+    """The polyline through ``points`` (k×3) in :data:`TRAIL_COLOR`."""
+    geometry = mg.PointsGeometry(np.asarray(points, dtype=np.float32).T)
+    material = mg.LineBasicMaterial(color=TRAIL_COLOR, depthTest=False, transparent=True)
+    return OnTopLine(geometry, material)
+
+
+# --- text for the live viewer ----------------------------------------------------------------
+
+
+class TextTexture(mg.Texture):
+    """A texture of text drawn by the meshcat viewer on a 256×256 canvas (its ``_text`` type)."""
+
+    def __init__(self, text: str, font_size: int = 48, font_face: str = "sans-serif") -> None:
+        super().__init__()
+        self.text, self.font_size, self.font_face = text, font_size, font_face
+
+    def lower(self, object_data):
+        return {
+            "uuid": self.uuid,
+            "type": "_text",
+            "text": self.text,
+            "font_size": self.font_size,
+            "font_face": self.font_face,
+        }
+
+
+class PlaneGeometry(mg.Geometry):
+    """A three.js PlaneGeometry (width × height in its x–y plane, normal +z)."""
+
+    def __init__(self, width: float, height: float) -> None:
+        super().__init__()
+        self.width, self.height = width, height
+
+    def lower(self, object_data):
+        return {
+            "uuid": self.uuid,
+            "type": "PlaneGeometry",
+            "width": self.width,
+            "height": self.height,
+            "widthSegments": 1,
+            "heightSegments": 1,
+        }
+
+
+def text_object(text: str, size: float) -> mg.Mesh:
+    """A square of side ``size`` showing ``text`` (transparent background)."""
+    material = mg.MeshBasicMaterial(map=TextTexture(text), transparent=True, depthWrite=False)
+    return mg.Mesh(PlaneGeometry(size, size), material)
+
+
+# --- the camera ------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """A camera looking at ``target`` from ``target + offset`` (world frame)."""
+
+    target: np.ndarray
+    offset: np.ndarray
+    fov: float = 40.0  #: vertical field of view (degrees)
+
+    def apply(self, vis) -> None:
+        """Set meshcat's default camera through its scene paths.
+
+        Pinocchio's ``setCamera*`` helpers call ``set_cam_pos``/``set_cam_target``, which
+        meshcat 0.3.2 lacks. Its orbit controls always look at the world origin, so the
+        scene is moved instead: ``/meshcat`` (everything drawn here), ``/Grid`` and ``/Axes``
+        are shifted by −target, and the camera is placed at ``offset`` in the ``rotated``
+        frame of ``/Cameras/default`` (a +90° turn about x: local (x, y, z) is world
+        (x, −z, y)).
+        """
+        shift = homogeneous(None, -np.asarray(self.target, dtype=float))
+        for path in ("/meshcat", "/Grid", "/Axes"):
+            vis[path].set_transform(shift)
+        w = self.offset
+        camera = vis["/Cameras/default/rotated/<object>"]
+        camera.set_property("position", [float(w[0]), float(w[2]), float(-w[1])])
+        camera.set_property("fov", float(self.fov))
+
+    @classmethod
+    def framing(cls, points: np.ndarray, fov_deg: float = 40.0) -> CameraView:
+        """A view of all ``points`` (k×3), far enough that they fit the field of view.
+
+        If they lie in a plane (a planar arm), the camera looks at that plane from the side,
+        turned 30° about the vertical and raised 15° so that surfaces normal to the plane are
+        seen as bands, not edge-on; else it looks from an oblique direction.
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 3)
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        target = 0.5 * (lo + hi)
+        radius = max(0.5 * float(np.linalg.norm(hi - lo)), 0.3)
+        direction = np.array([1.0, -1.4, 0.7])
+        if len(pts) >= 3:
+            _, sv, vt = np.linalg.svd(pts - pts.mean(axis=0), full_matrices=False)
+            if vt.shape[0] == 3 and sv[0] > 0 and sv[-1] < 1e-3 * sv[0]:
+                normal = vt[-1] if vt[-1] @ np.array([0.1, -1.0, 0.1]) > 0 else -vt[-1]
+                direction = _turn(normal, math.radians(30.0), math.radians(15.0))
+        direction = direction / np.linalg.norm(direction)
+        distance = 1.35 * radius / math.sin(math.radians(fov_deg) / 2)
+        return cls(target=target, offset=distance * direction, fov=fov_deg)
+
+
+def _turn(direction: np.ndarray, yaw: float, pitch: float) -> np.ndarray:
+    """``direction`` turned by ``yaw`` about the world z axis, then raised by ``pitch``."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    d = np.array(
+        [c * direction[0] - s * direction[1], s * direction[0] + c * direction[1], direction[2]]
+    )
+    horizontal = math.hypot(d[0], d[1])
+    if horizontal < 1e-9:
+        return d
+    elevation = math.atan2(d[2], horizontal) + pitch
+    return np.array(
+        [
+            d[0] / horizontal * math.cos(elevation),
+            d[1] / horizontal * math.cos(elevation),
+            math.sin(elevation),
+        ]
+    )
+
+
+# --- the run -------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SceneState:
+    """What is drawn at one time t."""
+
+    t: float
+    q: np.ndarray
+    contact: np.ndarray | None = None  #: the constrained point (3,)
+    force: np.ndarray | None = None  #: measured Cartesian force f = Gᵀλ (3,), N
+    desired_force: np.ndarray | None = None  #: desired f_d = Gᵀλd (3,), N
+    true_surface: SurfaceGeometry | None = None
+    nominal_surface: SurfaceGeometry | None = None
+
+
+@dataclass
+class RunScene:
+    """A logged run with what is needed to draw it.
+
+    Args:
+        robot: the robot drawn (the plant's, i.e. the *true* robot when the constraint is
+            uncertain, so that its contact point lies on the true surface).
+        t, q, lam, lam_d: the log's time (N,), joint positions (N, n), force and desired
+            force (N, m).
+        true_constraint: the constraint the plant enforced (draws the true surface, gives
+            the contact point and the force directions); ``None`` draws the robot only.
+        nominal_constraint: the constraint the controller saw (draws the nominal surface).
+        show_robot: draw the robot (off for a reference picture of the scene without it).
+    """
+
+    robot: Robot
+    t: np.ndarray
+    q: np.ndarray
+    lam: np.ndarray
+    lam_d: np.ndarray
+    true_constraint: object | None = None
+    nominal_constraint: object | None = None
+    show_robot: bool = True
+    title: str = ""
+    _robot_item: RobotItem | None = field(default=None, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self.t = _array(self.t, "t").reshape(-1)
+        n = len(self.t)
+        if n < 1:
+            raise LogError("the log is empty: no time sample to draw")
+        self.q = _array(self.q, "q")
+        if self.q.ndim != 2 or self.q.shape[0] != n:
+            raise LogError(f"log q has shape {self.q.shape}, expected ({n}, nq)")
+        if self.q.shape[1] != self.robot.nq:
+            raise LogError(
+                f"log q has width {self.q.shape[1]} but robot {self.robot.name!r} has "
+                f"nq = {self.robot.nq}: the log comes from another robot"
+            )
+        if not np.isfinite(self.q).all() or not np.isfinite(self.t).all():
+            raise LogError("log t or q contains NaN or infinity: cannot draw it")
+        for name in ("lam", "lam_d"):
+            arr = _array(getattr(self, name), name)
+            if arr.ndim == 1 and arr.size == n:
+                arr = arr.reshape(n, 1)
+            if arr.ndim != 2 or arr.shape[0] != n:
+                raise LogError(f"log {name} has shape {arr.shape}, expected ({n}, m)")
+            # a diverged run may end on a non-finite force: drawn as no arrow
+            setattr(self, name, np.where(np.isfinite(arr), arr, 0.0))
+        for c in (self.true_constraint, self.nominal_constraint):
+            if c is not None and getattr(c, "m", self.lam.shape[1]) != self.lam.shape[1]:
+                raise LogError(
+                    f"log λ has {self.lam.shape[1]} columns but constraint "
+                    f"{getattr(c, 'name', c)!r} has m = {c.m}: the log is from another run"
+                )
+        self._robot_item = RobotItem(self.robot) if self.show_robot else None
+        self._trail_t, self._trail = self._sample_trail()
+
+    # --- sampling ---------------------------------------------------------------------------
+
+    @property
+    def t0(self) -> float:
+        return float(self.t[0])
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def frame_times(self, fps: float) -> np.ndarray:
+        """Times t0, t0 + 1/fps, ..., and the last logged time."""
+        times = self.t0 + np.arange(0.0, self.duration, 1.0 / fps)
+        if times.size == 0 or times[-1] < self.t[-1] - 1e-12:
+            times = np.append(times, self.t[-1])
+        return times
+
+    def _interp(self, arr: np.ndarray, t: float) -> np.ndarray:
+        return np.array([np.interp(t, self.t, arr[:, j]) for j in range(arr.shape[1])])
+
+    def state(self, t: float) -> SceneState:
+        """The scene at time t (log interpolated linearly, clamped to its span)."""
+        t = float(np.clip(t, self.t[0], self.t[-1]))
+        q = self._interp(self.q, t)
+        true_c, nom_c = self.true_constraint, self.nominal_constraint
+        if true_c is None:
+            return SceneState(t, q)
+        contact = self._contact(q)
+        G = self._force_map(q, t, contact)
+        lam, lam_d = self._interp(self.lam, t), self._interp(self.lam_d, t)
+        return SceneState(
+            t,
+            q,
+            contact=contact,
+            force=None if G is None else G.T @ lam,
+            desired_force=None if G is None else G.T @ lam_d,
+            true_surface=_surface(true_c, t),
+            nominal_surface=None if nom_c is None else _surface(nom_c, t),
+        )
+
+    def _contact(self, q: np.ndarray) -> np.ndarray | None:
+        c = self.true_constraint
+        if hasattr(c, "contact_point"):
+            return np.asarray(c.contact_point(q), dtype=float)
+        frame = getattr(c, "frame", None)
+        return self.robot.frame_position(q, frame) if frame else None
+
+    def _force_map(self, q, t, contact) -> np.ndarray | None:
+        """G (m×3) with A = G J_p, from the public A and the frame Jacobian (G = A J_p⁺)."""
+        c = self.true_constraint
+        frame = getattr(c, "frame", None)
+        if frame is None or contact is None:
+            return None
+        A = np.asarray(c.jacobian(q, t), dtype=float)
+        J = self.robot.frame_jacobian(q, frame)
+        r = contact - self.robot.frame_position(q, frame)
+        Jp = J[:3] - skew(r) @ J[3:]
+        return A @ np.linalg.pinv(Jp, rcond=1e-8)
+
+    def _sample_trail(self) -> tuple[np.ndarray, np.ndarray]:
+        """(times, contact points (k×3)) at up to 2000 logged times; empty without a contact."""
+        if self.true_constraint is None:
+            return np.zeros(0), np.zeros((0, 3))
+        rows = np.arange(0, len(self.t), max(1, len(self.t) // 2000))
+        pts = [self._contact(self.q[k]) for k in rows]
+        if any(p is None for p in pts):
+            return np.zeros(0), np.zeros((0, 3))
+        return self.t[rows], np.asarray(pts)
+
+    # --- sizes ------------------------------------------------------------------------------
+
+    def scene_points(self, samples: int = 12) -> np.ndarray:
+        """Points that the camera must see: robot geometry at some times, and the trail."""
+        idx = np.unique(np.linspace(0, len(self.t) - 1, samples).astype(int))
+        pts = [np.zeros(3)]
+        item = self._robot_item or RobotItem(self.robot)
+        for k in idx:
+            pts.extend(T[:3, 3] for _, T, _ in item.placements(self.q[k]))
+            data = self.robot.model.createData()
+            pin.forwardKinematics(self.robot.model, data, self.q[k])
+            pts.extend(np.array(M.translation) for M in data.oMi)
+        if len(self._trail):
+            pts.extend(self._trail)
+        return np.asarray(pts)
+
+    def size(self) -> float:
+        """A length scale of the scene (m): the largest distance of a scene point from the
+        base, at least 0.3 m."""
+        pts = self.scene_points()
+        return max(float(np.max(np.linalg.norm(pts, axis=1))), 0.3)
+
+    def force_scale(self, length: float) -> float:
+        """Metres per newton so that the largest force (95th percentile) is ``length``."""
+        if self.true_constraint is None:
+            return 0.0
+        mags = np.concatenate([np.abs(self.lam).max(axis=1), np.abs(self.lam_d).max(axis=1)])
+        ref = float(np.percentile(mags, 95)) if mags.size else 0.0
+        return length / ref if ref > 0 else 0.0
+
+    # --- drawing ----------------------------------------------------------------------------
+
+    def build(self, vis) -> SceneDrawing:
+        """Draw every object once on ``vis`` and return what poses them."""
+        size = self.size()
+        arrow_len = ARROW_FRACTION * size
+        drawing = SceneDrawing(
+            scene=self,
+            robot=self._robot_item,
+            force_scale=self.force_scale(arrow_len),
+            camera=CameraView.framing(self.scene_points()),
+        )
+        if self._robot_item is not None:
+            self._robot_item.draw(vis)
+        drawing.camera.apply(vis)
+        if self.true_constraint is None:
+            return drawing
+        first = self.state(self.t0)
+        anchor = self._trail.mean(axis=0) if len(self._trail) else np.zeros(3)
+        spread = (
+            float(np.max(np.linalg.norm(self._trail - anchor, axis=1))) if len(self._trail) else 0
+        )
+        half = min(max(spread + 0.15 * size, 0.25 * size), 2.0 * size)
+        if first.true_surface is not None:
+            drawing.true_surface = SurfaceItem(
+                TRUE_SURFACE_PATH, first.true_surface.kind, TRUE_SURFACE_COLOR, anchor, half, 0.4
+            )
+            drawing.true_surface.draw(vis)
+        if first.nominal_surface is not None:
+            drawing.nominal_surface = SurfaceItem(
+                NOMINAL_SURFACE_PATH,
+                first.nominal_surface.kind,
+                NOMINAL_SURFACE_COLOR,
+                anchor,
+                half,
+                0.25,
+            )
+            drawing.nominal_surface.draw(vis)
+        if first.force is not None:
+            radius, head = 0.012 * size, 0.06 * size
+            drawing.force = ArrowItem(FORCE_PATH, FORCE_COLOR, radius, head)
+            drawing.desired_force = ArrowItem(  # a translucent sheath around the measured one
+                DESIRED_FORCE_PATH, DESIRED_FORCE_COLOR, 1.7 * radius, 1.1 * head, opacity=0.45
+            )
+            drawing.force.draw(vis)
+            drawing.desired_force.draw(vis)
+        return drawing
+
+    @property
+    def trail(self) -> np.ndarray:
+        """The contact point along the run (k×3), empty without a constraint."""
+        return self._trail
+
+    @property
+    def trail_times(self) -> np.ndarray:
+        """The times of :attr:`trail` (k,)."""
+        return self._trail_t
+
+
+@dataclass
+class SceneDrawing:
+    """The drawn items of a :class:`RunScene`; :meth:`pose` places them at a state."""
+
+    scene: RunScene
+    robot: RobotItem | None
+    force_scale: float
+    camera: CameraView
+    true_surface: SurfaceItem | None = None
+    nominal_surface: SurfaceItem | None = None
+    force: ArrowItem | None = None
+    desired_force: ArrowItem | None = None
+
+    def pose(self, painter: Painter, state: SceneState) -> None:
+        """Place the robot, surfaces and arrows at ``state``."""
+        if self.robot is not None:
+            self.robot.pose(painter, state.q)
+        if self.true_surface is not None and state.true_surface is not None:
+            self.true_surface.pose(painter, state.true_surface)
+        if self.nominal_surface is not None and state.nominal_surface is not None:
+            self.nominal_surface.pose(painter, state.nominal_surface)
+        if self.force is not None and state.force is not None:
+            self.force.pose(painter, state.contact, self.force_scale * state.force)
+        if self.desired_force is not None and state.desired_force is not None:
+            self.desired_force.pose(painter, state.contact, self.force_scale * state.desired_force)
+
+
+def _array(value, name: str) -> np.ndarray:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise LogError(f"log {name} is not a numeric array") from None
+
+
+def _surface(constraint, t: float) -> SurfaceGeometry | None:
+    surface = getattr(constraint, "surface", None)
+    if surface is None:
+        return None
+    return surface(float(t))

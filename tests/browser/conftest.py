@@ -1,0 +1,213 @@
+"""Headless Chromium (Debian's /usr/bin/chromium) driven by Playwright, for the viewer's pages.
+
+Playwright's own browser download is never used: ``executable_path`` points at the system
+Chromium, with a fresh profile per session. Tests skip (with the reason) only when that
+executable is missing; ``.ci/run`` installs it (``apt-get install -y chromium``).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+
+import numpy as np
+import pytest
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
+VIEWPORT = {"width": 640, "height": 480}
+
+
+def _require_chromium() -> None:
+    if not os.access(CHROMIUM, os.X_OK):
+        pytest.skip(
+            f"{CHROMIUM} is missing: install Debian's chromium (apt-get install -y chromium)"
+        )
+
+
+@pytest.fixture(scope="session")
+def playwright_driver():
+    _require_chromium()
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        yield p
+
+
+def _launch(playwright_driver, profile, offline: bool):
+    return playwright_driver.chromium.launch_persistent_context(
+        str(profile),
+        executable_path=CHROMIUM,
+        args=CHROMIUM_ARGS,
+        headless=True,
+        viewport=VIEWPORT,
+        offline=offline,
+    )
+
+
+@pytest.fixture(scope="module")
+def offline_browser(playwright_driver, tmp_path_factory):
+    """A browser context with the network switched off (for the exported HTML files)."""
+    context = _launch(playwright_driver, tmp_path_factory.mktemp("chromium-offline"), True)
+    yield context
+    context.close()
+
+
+@pytest.fixture(scope="module")
+def online_browser(playwright_driver, tmp_path_factory):
+    """A browser context that may reach 127.0.0.1 (for the live meshcat server)."""
+    context = _launch(playwright_driver, tmp_path_factory.mktemp("chromium-online"), False)
+    yield context
+    context.close()
+
+
+class Page:
+    """A page with the errors and network requests it made recorded."""
+
+    def __init__(self, context) -> None:
+        self.page = context.new_page()
+        self.errors: list[str] = []
+        self.requests: list[str] = []
+        self.page.on("pageerror", lambda exc: self.errors.append(str(exc)))
+        self.page.on("request", lambda req: self.requests.append(req.url))
+
+    def open(self, url: str, timeout_ms: float = 20000) -> None:
+        self.page.goto(url)
+        self.page.wait_for_function("typeof viewer !== 'undefined'", timeout=timeout_ms)
+
+    def wait_for_meshes(self, path: list[str], count: int, timeout_ms: float = 20000) -> None:
+        """Wait until ``count`` meshes hang under the scene-tree node ``path``."""
+        self.page.wait_for_function(
+            f"() => window.holoforceTest.meshCount({path!r}) >= {count}", timeout=timeout_ms
+        )
+
+    def install_helpers(self) -> None:
+        """JS helpers on the page's real meshcat viewer object (read-only lookups)."""
+        self.page.evaluate(_HELPERS)
+
+    def evaluate(self, js: str, arg=None):
+        return self.page.evaluate(js, arg)
+
+    def rendered(self) -> None:
+        """Wait for two animation frames, so the last change is on the canvas."""
+        self.page.evaluate(
+            "() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))"
+        )
+
+    def screenshot(self) -> np.ndarray:
+        from PIL import Image
+
+        png = self.page.screenshot()
+        return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+    def close(self) -> None:
+        self.page.close()
+
+
+# Lookups that never create scene-tree nodes (SceneNode.find would).
+_HELPERS = """
+() => {
+  function node(path) {
+    let n = viewer.scene_tree;
+    for (const name of path) {
+      n = n.children[name];
+      if (n === undefined) return null;
+    }
+    return n;
+  }
+  window.holoforceTest = {
+    node: node,
+    meshCount: function (path) {
+      const n = node(path);
+      if (n === null) return 0;
+      let c = 0;
+      n.object.traverse(o => { if (o.isMesh && o.geometry) c++; });
+      return c;
+    },
+    position: function (path) {
+      const n = node(path);
+      return n === null ? null : n.object.position.toArray();
+    },
+    seek: function (tau) {
+      viewer.animator.pause();
+      viewer.animator.seek(tau);
+    },
+  };
+}
+"""
+
+
+@pytest.fixture
+def new_page():
+    pages = []
+
+    def make(context) -> Page:
+        page = Page(context)
+        pages.append(page)
+        return page
+
+    yield make
+    for page in pages:
+        page.close()
+
+
+def changed_pixels(a: np.ndarray, b: np.ndarray, threshold: int = 30) -> np.ndarray:
+    """Mask of the pixels whose colour differs by more than ``threshold`` (sum over RGB)."""
+    return np.abs(a - b).sum(axis=2) > threshold
+
+
+def make_paper_log(samples: int = 61, duration: float = 2.0):
+    """A run of the paper's arm on its true wall (q2 = ψ(q1, t)) with the meta a run writes."""
+    from holoforce.constraints.loader import load_constraint
+    from holoforce.robot import Robot
+    from holoforce.simulation.log import Log
+
+    uc = load_constraint("paper_vertical_line", Robot.load("paper_two_link"))
+    t = np.linspace(0.0, duration, samples)
+    q1 = np.pi / 4 + 0.5 * np.sin(t)
+    q2 = np.array([uc.true.psi([a], s)[0] for a, s in zip(q1, t, strict=True)])
+    q = np.column_stack([q1, q2])
+    lam_d = (5.0 + np.sin(t))[:, None]
+    z1 = np.zeros((samples, 1))
+    return Log(
+        t=t,
+        q=q,
+        dq=np.gradient(q, t, axis=0),
+        lam=lam_d + 0.5 * np.exp(-t)[:, None],
+        lam_d=lam_d,
+        q1d=q1[:, None],
+        dq1d=np.gradient(q1, t)[:, None],
+        tau=np.zeros((samples, 2)),
+        theta_hat=np.zeros((samples, 6)),
+        e_m=z1,
+        s=z1,
+        e_f=z1,
+        phi=z1,
+        meta={
+            "robot": "paper_two_link",
+            "constraint": "paper_vertical_line",
+            "partition": {"q1": [0], "q2": [1]},
+            "name": "paper_two_link",
+        },
+    )
+
+
+@pytest.fixture(scope="session")
+def paper_log():
+    """The paper's arm on its wall for 2 s (see :func:`make_paper_log`)."""
+    return make_paper_log()
+
+
+@pytest.fixture(scope="session")
+def pixel_diff():
+    """:func:`changed_pixels`, for the tests."""
+    return changed_pixels

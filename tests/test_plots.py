@@ -1,0 +1,268 @@
+"""Plots of a run (holoforce.outputs.plots), the plot CLI and the run-outputs hook."""
+
+from __future__ import annotations
+
+import os
+import stat
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from holoforce.cli import main
+from holoforce.exceptions import LogError
+from holoforce.outputs import plots
+from holoforce.outputs.hooks import is_paper_run, write_run_outputs
+from holoforce.outputs.plots import (
+    PAPER_FIGURES,
+    RUN_PLOTS,
+    RunSeries,
+    paper_figures,
+    plot_run,
+    save_figure,
+)
+from holoforce.simulation.log import Log
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+BOUNDS = [4.3075, 1.05, 1.05, 3.15, 0.4, 1.0]
+
+
+def synthetic_log(samples=201, q1_index=(0,), meta=None, seed=0) -> Log:
+    """A run of n = 2 joints, m = 1 constraint, r = 6 parameters, with random-ish signals."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 4.0, samples)
+    q = np.column_stack([0.8 + 0.5 * np.sin(t), 0.9 - 0.3 * np.cos(2 * t)])
+    dq = np.gradient(q, t, axis=0)
+    q1 = list(q1_index)
+    lam_d = (5.0 + np.sin(t))[:, None]
+    lam = lam_d + 0.2 * rng.standard_normal((samples, 1))
+    theta = np.array([4, 1, 1, 3, 0, 0]) + np.outer(
+        1 - np.exp(-t), [0.3, -0.05, 0.02, 0.1, 0.1, 0.2]
+    )
+    phi = 1e-8 * np.sin(3 * t)[:, None]
+    phi[0] = 0.0  # an exact zero: the log-scale plot must still show a finite value
+    base = {
+        "partition": {"q1": q1, "q2": [i for i in range(2) if i not in q1]},
+        "theta_bounds": BOUNDS,
+        "name": "synthetic",
+    }
+    return Log(
+        t=t,
+        q=q,
+        dq=dq,
+        lam=lam,
+        lam_d=lam_d,
+        q1d=q[:, q1] + 0.01,
+        dq1d=dq[:, q1] - 0.02,
+        tau=np.column_stack([30 * np.cos(t), 10 * np.sin(t)]),
+        theta_hat=theta,
+        e_m=np.full((samples, 1), 0.01),
+        s=np.zeros((samples, 1)),
+        e_f=np.zeros((samples, 1)),
+        phi=phi,
+        meta={**base, **(meta or {})},
+    )
+
+
+def _axes(fig: Figure):
+    return [ax for ax in fig.axes if ax.get_visible()]
+
+
+# --- what the figures show -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("q1_index", [(0,), (1,)])
+def test_tracking_plots_the_independent_joint_against_its_reference(q1_index):
+    log = synthetic_log(q1_index=q1_index)
+    run = RunSeries.from_log(log)
+    fig = plots.figure_tracking(run)
+    pos, vel = _axes(fig)
+    j = q1_index[0]
+    np.testing.assert_array_equal(pos.lines[0].get_ydata(), log.q[:, j])
+    np.testing.assert_array_equal(pos.lines[1].get_ydata(), log.q1d[:, 0])
+    np.testing.assert_array_equal(vel.lines[0].get_ydata(), log.dq[:, j])
+    np.testing.assert_array_equal(vel.lines[1].get_ydata(), log.dq1d[:, 0])
+    assert pos.get_ylabel() == "position (rad)"
+    assert vel.get_ylabel() == "velocity (rad/s)"
+    assert pos.get_xlabel() == vel.get_xlabel() == "time t (s)"
+
+
+def test_force_plot_shows_lambda_lambda_d_and_the_force_error():
+    log = synthetic_log()
+    fig = plots.figure_force(RunSeries.from_log(log))
+    left, right = _axes(fig)
+    np.testing.assert_array_equal(left.lines[0].get_ydata(), log.lam[:, 0])
+    np.testing.assert_array_equal(left.lines[1].get_ydata(), log.lam_d[:, 0])
+    np.testing.assert_allclose(right.lines[0].get_ydata(), log.lam_d[:, 0] - log.lam[:, 0])
+    assert left.get_ylabel() == "force (N)" and right.get_ylabel() == "force error (N)"
+
+
+def test_estimates_draw_the_projection_bounds_dashed():
+    log = synthetic_log()
+    fig = plots.figure_estimates(RunSeries.from_log(log))
+    axes = _axes(fig)
+    assert len(axes) == 6
+    for i, ax in enumerate(axes):
+        np.testing.assert_array_equal(ax.lines[0].get_ydata(), log.theta_hat[:, i])
+        dashed = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
+        levels = sorted(float(ln.get_ydata()[0]) for ln in dashed)
+        assert levels == pytest.approx([-BOUNDS[i], BOUNDS[i]])
+
+
+def test_estimates_without_bounds_in_meta_draw_no_bound():
+    log = synthetic_log()
+    log.meta.pop("theta_bounds")
+    fig = plots.figure_estimates(RunSeries.from_log(log))
+    assert all(ln.get_linestyle() != "--" for ax in _axes(fig) for ln in ax.lines)
+
+
+def test_torques_and_residual_have_units_and_the_residual_a_log_scale():
+    log = synthetic_log()
+    run = RunSeries.from_log(log)
+    torque_axes = _axes(plots.figure_torques(run))
+    assert [ax.get_ylabel() for ax in torque_axes] == ["torque (N·m)"] * 2
+    np.testing.assert_array_equal(torque_axes[1].lines[0].get_ydata(), log.tau[:, 1])
+    (res,) = _axes(plots.figure_residual(run))
+    assert res.get_yscale() == "log"
+    assert res.get_ylabel() == "residual |φ| (m)"
+    y = res.lines[0].get_ydata()
+    assert np.all(np.isfinite(y)) and y[0] == plots.RESIDUAL_FLOOR
+    np.testing.assert_allclose(y[1:], np.maximum(np.abs(log.phi[1:, 0]), plots.RESIDUAL_FLOOR))
+
+
+def test_prismatic_joints_are_labelled_in_metres_and_newtons():
+    log = synthetic_log(meta={"joint_types": ["prismatic", "revolute"]})
+    run = RunSeries.from_log(log)
+    pos, vel = _axes(plots.figure_tracking(run))
+    assert pos.get_ylabel() == "position (m)" and vel.get_ylabel() == "velocity (m/s)"
+    assert [ax.get_ylabel() for ax in _axes(plots.figure_torques(run))] == [
+        "torque (N)",
+        "torque (N·m)",
+    ]
+
+
+# --- files ---------------------------------------------------------------------------------
+
+
+def test_plot_run_writes_every_png_and_leaves_no_temporary_file(tmp_path):
+    written = plot_run(synthetic_log(), tmp_path)
+    assert [p.name for p in written] == [f"{n}.png" for n in RUN_PLOTS]
+    for p in written:
+        assert p.read_bytes()[:8] == PNG_MAGIC and p.stat().st_size > 5000
+    assert sorted(os.listdir(tmp_path)) == sorted(p.name for p in written)
+    assert {stat.S_IMODE(p.stat().st_mode) for p in written} == {plots.file_mode()}
+
+
+def test_paper_figures_are_figs_2_to_6(tmp_path):
+    log = synthetic_log()
+    written = paper_figures(log, tmp_path)
+    assert [p.name for p in written] == [f"{n}.png" for n in PAPER_FIGURES]
+    assert all(p.read_bytes()[:8] == PNG_MAGIC for p in written)
+
+
+def test_a_failed_save_keeps_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    target = tmp_path / "tracking.png"
+    target.write_bytes(b"old")
+    fig = plots.figure_tracking(RunSeries.from_log(synthetic_log()))
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(fig, "savefig", broken)
+    with pytest.raises(RuntimeError, match="disk full"):
+        save_figure(fig, target)
+    assert target.read_bytes() == b"old"
+    assert os.listdir(tmp_path) == ["tracking.png"]
+
+
+# --- bad input -----------------------------------------------------------------------------
+
+
+def _without(log: Log, name: str) -> dict:
+    data = {k: getattr(log, k) for k in plots.REQUIRED_SIGNALS}
+    data["meta"] = log.meta
+    del data[name]
+    return data
+
+
+def test_a_missing_signal_is_named():
+    with pytest.raises(LogError, match="'tau'"):
+        RunSeries.from_log(_without(synthetic_log(), "tau"))
+
+
+def test_a_truncated_signal_is_refused():
+    log = synthetic_log()
+    data = _without(log, "lam")
+    data["lam"] = log.lam[:-5]
+    with pytest.raises(LogError, match="'lam' has 196 samples but 't' has 201"):
+        RunSeries.from_log(data)
+
+
+def test_a_signal_of_the_wrong_width_is_refused():
+    log = synthetic_log()
+    data = _without(log, "lam_d")
+    data["lam_d"] = np.zeros((len(log.t), 2))
+    with pytest.raises(LogError, match="'lam_d' has 2 columns, expected 1"):
+        RunSeries.from_log(data)
+
+
+def test_time_must_increase():
+    log = synthetic_log()
+    data = _without(log, "t")
+    data["t"] = log.t[::-1].copy()
+    with pytest.raises(LogError, match="strictly increasing"):
+        RunSeries.from_log(data)
+
+
+def test_a_log_without_partition_is_refused():
+    log = synthetic_log()
+    log.meta.pop("partition")
+    with pytest.raises(LogError, match="partition"):
+        RunSeries.from_log(log)
+
+
+def test_a_log_from_another_robot_is_refused():
+    from holoforce.robot import Robot
+
+    panda = Robot.load("panda")
+    with pytest.raises(LogError, match="nq = 7"):
+        RunSeries.from_log(synthetic_log(), robot=panda)
+
+
+# --- the CLI and the hook ------------------------------------------------------------------
+
+
+def test_plot_cli_redraws_the_plots_of_a_saved_log(tmp_path, capsys):
+    path = synthetic_log(meta={"name": "paper_two_link"}).save(tmp_path / "run" / "log.npz")
+    out = tmp_path / "figs"
+    assert main(["plot", str(path), "--out", str(out)]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert names == {f"{n}.png" for n in (*RUN_PLOTS, *PAPER_FIGURES)}
+    assert str(out / "tracking.png") in capsys.readouterr().out
+
+
+def test_plot_cli_reports_a_missing_log(tmp_path, capsys):
+    assert main(["plot", str(tmp_path / "nope.npz")]) == 2
+    assert "log file not found" in capsys.readouterr().err
+
+
+def test_plot_cli_reports_a_truncated_log(tmp_path, capsys):
+    path = synthetic_log().save(tmp_path / "log.npz")
+    path.write_bytes(path.read_bytes()[:300])
+    assert main(["plot", str(path)]) == 2
+    assert "truncated" in capsys.readouterr().err
+
+
+def test_run_hook_writes_plots_and_no_html_when_told(tmp_path):
+    class Args:
+        no_html = True
+        paper_figures = False
+
+    written = write_run_outputs(synthetic_log(), tmp_path, Args())
+    assert {p.name for p in written} == {f"{n}.png" for n in RUN_PLOTS}
+
+
+def test_paper_runs_are_recognised_by_scenario_name_or_file():
+    assert is_paper_run(synthetic_log(meta={"scenario_path": "examples/paper_two_link.toml"}))
+    assert is_paper_run(synthetic_log(meta={"scenario": {"scenario": {"name": "paper_two_link"}}}))
+    assert not is_paper_run(synthetic_log(meta={"name": "panda_plane"}))
