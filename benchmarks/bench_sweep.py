@@ -1,0 +1,138 @@
+"""Benchmark: sweep throughput (runs per second) on 1 and 2 workers, and the cost of Dask.
+
+The same cases of the paper example (short runs, with ``l1`` varied) are run, in the same
+process and repeats interleaved,
+
+* in this process, one after another (``serial``: the floor — the simulations alone),
+* on the local process pool with 1 and with 2 workers,
+* on a Dask ``LocalCluster`` with 2 single-threaded workers,
+
+with the engines started once beforehand (``startup_s``: the time to start the pool or the
+cluster, without any case) and warmed up with one case per worker. ``dask_overhead`` compares
+Dask with a pool of 2 timed beside it (repeats interleaved) after the other rows, so that the
+cluster's threads in this process do not slow the serial floor. Each row
+gives the median over the repeats of the wall time per run (``median_us``) beside the serial
+time per run (``floor_us``), and ``runs_per_s``. ``dask_overhead`` is the Dask time per run over
+the local pool's at the same number of workers; ``speedup`` is the serial time over the engine's.
+
+Run ``python benchmarks/bench_sweep.py``; :func:`run` returns the rows for ``holoforce bench``.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+from pathlib import Path
+
+from holoforce.sweep.engines import DaskEngine, Engine, LocalEngine, SerialEngine
+from holoforce.sweep.runner import OK, SimulationRunner
+from holoforce.sweep.sweep import build_spec
+
+SCENARIO = Path(__file__).resolve().parents[1] / "examples" / "paper_two_link.toml"
+
+#: Overrides that make each run short (seconds of simulated time).
+SHORT = {"simulation.duration": 0.5}
+
+
+def _cases(count: int, scenario: Path):
+    spec = build_spec(scenario, [f"plant.l1=0.95:1.05:{count}"], seed=0, fixed=SHORT)
+    return spec.cases()
+
+
+def _time_per_run(engine: Engine, runner, cases) -> float:
+    start = time.perf_counter()
+    results = [result for _, result in engine.imap_unordered(runner, cases)]
+    elapsed = time.perf_counter() - start
+    bad = [r for r in results if r.status != OK]
+    if bad:
+        raise RuntimeError(f"benchmark case {bad[0].index} did not finish: {bad[0].error}")
+    return elapsed / len(cases)
+
+
+def _measure(engines: dict[str, Engine], runner, cases, repeat: int):
+    """Start and warm up the engines, then time them, repeats interleaved; close them."""
+    startup, times = {}, {name: [] for name in engines}
+    try:
+        for name, engine in engines.items():
+            t0 = time.perf_counter()
+            engine.start()
+            startup[name] = time.perf_counter() - t0
+            # One warm-up case per worker: imports and first-call costs are not throughput.
+            list(engine.imap_unordered(runner, cases[: engine.workers]))
+        for _ in range(repeat):
+            for name, engine in engines.items():
+                times[name].append(_time_per_run(engine, runner, cases))
+    finally:
+        for engine in engines.values():
+            engine.close()
+    return startup, {name: statistics.median(values) for name, values in times.items()}
+
+
+def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict]:
+    """Rows ``{name, median_us, floor_us, runs_per_s, speedup, ...}``, one per engine.
+
+    Two phases: (1) serial, pool of 1, pool of 2, with no Dask cluster alive (its scheduler and
+    client threads would share this process's GIL with the serial runs); (2) pool of 2 against
+    Dask with 2 workers, interleaved: ``dask_overhead`` compares the two of phase 2.
+    """
+    runner = SimulationRunner(scenario)
+    cases = _cases(count, scenario)
+    runner.validate(cases)
+    local = {"serial": SerialEngine(), "workers=1": LocalEngine(1), "workers=2": LocalEngine(2)}
+    startup, per_run = _measure(local, runner, cases, repeat)
+    try:
+        import dask.distributed
+    except ImportError:
+        dask_phase = None
+    else:
+        pair = {"workers=2": LocalEngine(2), "dask/workers=2": DaskEngine(workers=2)}
+        dask_phase = _measure(pair, runner, cases, repeat)
+    load = os.getloadavg()[0]  # other work on the machine skews the 2-worker rows: say how much
+    floor = per_run["serial"]
+
+    def row(name: str, value: float, start: float) -> dict:
+        return {
+            "name": f"sweep/paper_two_link/{name}",
+            "median_us": value * 1e6,
+            "floor_us": floor * 1e6,
+            "runs_per_s": 1.0 / value,
+            "speedup": floor / value,
+            "startup_s": start,
+            "runs": count,
+            "load_avg_1min": load,
+        }
+
+    rows = [row(name, value, startup[name]) for name, value in per_run.items()]
+    if dask_phase is not None:
+        start2, times2 = dask_phase
+        dask = row("dask/workers=2", times2["dask/workers=2"], start2["dask/workers=2"])
+        dask["local_us"] = times2["workers=2"] * 1e6
+        dask["dask_overhead"] = times2["dask/workers=2"] / times2["workers=2"]
+        rows.append(dask)
+    return rows
+
+
+def format_table(rows: list[dict]) -> str:
+    """A plain-text table of :func:`run`'s rows."""
+    lines = [
+        f"{'name':36s} {'runs/s':>8s} {'ms/run':>8s} {'floor ms':>9s} {'speedup':>8s} "
+        f"{'start s':>8s}  dask/local"
+    ]
+    for r in rows:
+        over = f"{r['dask_overhead']:.3f}" if "dask_overhead" in r else ""
+        lines.append(
+            f"{r['name']:36s} {r['runs_per_s']:8.3f} {r['median_us'] / 1e3:8.1f} "
+            f"{r['floor_us'] / 1e3:9.1f} {r['speedup']:8.2f} {r['startup_s']:8.2f}  {over}"
+        )
+    if rows:
+        lines.append(f"(1-minute load average at the end: {rows[0]['load_avg_1min']:.2f})")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    print(format_table(run()))
+
+
+if __name__ == "__main__":
+    main()

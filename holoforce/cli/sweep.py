@@ -1,0 +1,138 @@
+"""``holoforce sweep``: grids and Monte Carlo samples of full simulations of a scenario.
+
+Example (the paper's uncertainty set: link length and wall motion amplitude)::
+
+    holoforce sweep examples/paper_two_link.toml \\
+        --vary plant.l1=0.95:1.05:11 --vary constraint.amplitude=0:0.02:5 --out runs/sweep
+    holoforce sweep examples/paper_two_link.toml --vary plant.l1=0.95:1.05 --samples 200 \\
+        --seed 1 --engine dask --scheduler tcp://scheduler:8786 --out runs/mc
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..sweep.engines import ENGINES, make_engine
+from ..sweep.spec import DEFAULT_SEED_KEY, SweepSpecError, parse_assignment
+from ..sweep.sweep import build_spec, sweep_scenario
+
+
+def register(subparsers) -> argparse.ArgumentParser:
+    parser = subparsers.add_parser(
+        "sweep",
+        help="run a scenario over a grid or random samples of its parameters",
+        description="Run one full simulation per case of a grid (--vary KEY=lo:hi:n, "
+        "KEY=a,b,c) or of --samples N random draws over the given ranges, on a local process "
+        "pool or on Dask; write DIR/results.csv as results come (resumable with --resume), "
+        "plots of the metrics over the parameters and the worst cases with the command that "
+        "reruns each one.",
+    )
+    parser.add_argument(
+        "scenario", metavar="SCENARIO", help="the scenario TOML, or the name of one in examples/"
+    )
+    parser.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="KEY=SPEC",
+        help="a varied parameter: KEY=lo:hi:n (grid; with --samples the range [lo, hi]), "
+        "KEY=lo:hi (with --samples), or KEY=a,b,c (values). KEY is a dotted scenario key or an "
+        "alias of the scenario's [sweep.aliases]. Repeat for more parameters.",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="fixed",
+        help="an override applied to every case (e.g. simulation.duration=2)",
+    )
+    parser.add_argument(
+        "--alias",
+        action="append",
+        default=[],
+        metavar="NAME=KEY",
+        help="a short name for a dotted key, besides the scenario's [sweep.aliases]",
+    )
+    parser.add_argument("--samples", type=int, metavar="N", help="N random cases, not the grid")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="sweep seed (default 0)")
+    parser.add_argument(
+        "--common-seed",
+        action="store_true",
+        help="give every case the sweep seed (the same noise), not a seed of its own",
+    )
+    parser.add_argument(
+        "--seed-key",
+        default=DEFAULT_SEED_KEY,
+        metavar="KEY",
+        help=f"scenario key that receives each case's seed (default {DEFAULT_SEED_KEY}; "
+        "'none' sets no seed)",
+    )
+    parser.add_argument("--engine", choices=ENGINES, default="local", help="default: local")
+    parser.add_argument("--workers", type=int, metavar="W", help="workers (default: all cores)")
+    parser.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address")
+    parser.add_argument("--out", metavar="DIR", help="output folder (default runs/STEM_sweep)")
+    parser.add_argument("--resume", action="store_true", help="continue a sweep in DIR")
+    parser.add_argument("--force", action="store_true", help="start DIR over")
+    parser.add_argument(
+        "--transient",
+        type=float,
+        metavar="T",
+        help="seconds excluded from the after-transient metrics; the same as --set "
+        "simulation.transient=T (default: the scenario's)",
+    )
+    parser.add_argument("--rank-by", metavar="METRIC", help="metric that orders the worst cases")
+    parser.add_argument("--worst", type=int, default=5, metavar="K", help="worst cases listed")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument(
+        "--fail-on-diverged",
+        action="store_true",
+        help="exit with status 1 if any run diverged or failed",
+    )
+    parser.set_defaults(func=run)
+    return parser
+
+
+def run(args: argparse.Namespace) -> int:
+    scenario = Path(args.scenario)
+    fixed = dict(parse_assignment(text) for text in args.fixed)
+    if args.transient is not None:
+        fixed["simulation.transient"] = args.transient  # so that the rerun commands carry it
+    aliases = dict(_alias(text) for text in args.alias)
+    seed_key = None if args.seed_key.lower() == "none" else args.seed_key
+    spec = build_spec(
+        scenario,
+        args.vary,
+        samples=args.samples,
+        seed=args.seed,
+        fixed=fixed,
+        aliases=aliases,
+        seed_key=seed_key,
+        common_seed=args.common_seed,
+    )
+    engine = make_engine(args.engine, workers=args.workers, scheduler=args.scheduler)
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.stem}_sweep"
+    outcome = sweep_scenario(
+        scenario,
+        spec,
+        out,
+        engine=engine,
+        resume=args.resume,
+        force=args.force,
+        progress=not args.no_progress,
+        rank_by=args.rank_by,
+        worst=args.worst,
+    )
+    print(f"{outcome.summary}")
+    print(f"results: {out / 'results.csv'}")
+    print(f"report:  {out / 'report.md'}")
+    bad = outcome.count("diverged") + outcome.count("failed")
+    return 1 if args.fail_on_diverged and bad else 0
+
+
+def _alias(text: str) -> tuple[str, str]:
+    name, eq, key = text.partition("=")
+    if not eq or not name.strip() or not key.strip():
+        raise SweepSpecError(f"bad --alias {text!r}: write NAME=dotted.scenario.key")
+    return name.strip(), key.strip()

@@ -1,0 +1,42 @@
+"""Monte Carlo and grid sweeps over a scenario's parameters, on a process pool or on Dask.
+
+A sweep varies scenario parameters (:mod:`.spec`), runs one full simulation per case
+(:mod:`.runner`) on an engine (:mod:`.engines`), writes each result as it comes to a resumable
+table (:mod:`.results`) and reports the metrics over the swept parameters with the worst cases
+(:mod:`.report`). :func:`sweep_scenario` does it all for a scenario file; ``holoforce sweep`` is
+its command line.
+"""
+
+from .engines import DaskEngine, Engine, EngineError, LocalEngine, SerialEngine, make_engine
+from .results import ResultStore, SweepMismatchError, read_csv
+from .runner import CaseResult, CaseRunner, FunctionRunner, SimulationRunner
+from .spec import Axis, Case, Choice, Range, SweepSpec, SweepSpecError, parse_axis
+from .sweep import SweepOutcome, build_spec, run_sweep, scenario_aliases, sweep_scenario
+
+__all__ = [
+    "Axis",
+    "Case",
+    "CaseResult",
+    "CaseRunner",
+    "Choice",
+    "DaskEngine",
+    "Engine",
+    "EngineError",
+    "FunctionRunner",
+    "LocalEngine",
+    "Range",
+    "ResultStore",
+    "SerialEngine",
+    "SimulationRunner",
+    "SweepMismatchError",
+    "SweepOutcome",
+    "SweepSpec",
+    "SweepSpecError",
+    "build_spec",
+    "make_engine",
+    "parse_axis",
+    "read_csv",
+    "run_sweep",
+    "scenario_aliases",
+    "sweep_scenario",
+]

@@ -1,0 +1,290 @@
+"""Where the cases of a sweep run: in this process, a local process pool, or Dask.
+
+An :class:`Engine` takes a picklable function ``case -> result`` and the cases, and yields
+``(case, result)`` pairs *as they complete* (in no particular order; the results table sorts
+them). Cases are independent and carry their own seeds, so the engine and the number of workers
+change only the time a sweep takes, never its results.
+
+* :class:`SerialEngine` runs the cases one after another in this process (for debugging).
+* :class:`LocalEngine` is a :class:`concurrent.futures.ProcessPoolExecutor` over all cores by
+  default, with at most a few cases queued per worker.
+* :class:`DaskEngine` submits them to ``dask.distributed``: a ``LocalCluster`` on this machine,
+  or the scheduler of a real cluster given by its address (the workers need holoforce installed
+  and the scenario file at the same path). Dask is the optional extra ``holoforce[dask]`` and is
+  imported only when this engine starts.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from ..exceptions import SimulationError
+
+#: Cases kept queued per worker: enough to keep workers busy, few enough to stop quickly.
+QUEUE_PER_WORKER = 2
+
+ENGINES = ("local", "dask", "serial")
+
+
+class EngineError(SimulationError):
+    """An engine could not start, or lost its workers (finished cases are kept)."""
+
+
+def default_workers() -> int:
+    """All the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _check_workers(workers: int | None) -> int:
+    if workers is None:
+        return default_workers()
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise EngineError(f"the number of workers must be a positive integer, got {workers!r}")
+    return workers
+
+
+class Engine(ABC):
+    """Runs independent cases; use as a context manager so that workers are released."""
+
+    #: Name used on the command line and in the sweep description.
+    name: str = ""
+
+    def __enter__(self) -> Engine:
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def start(self) -> None:  # noqa: B027 (most engines have nothing to acquire)
+        """Acquire the workers (called by ``with``)."""
+
+    def close(self) -> None:  # noqa: B027
+        """Release the workers (called by ``with``)."""
+
+    @abstractmethod
+    def imap_unordered(self, function: Callable, cases: Iterable) -> Iterator[tuple[Any, Any]]:
+        """Yield ``(case, function(case))`` for every case as each one finishes."""
+
+    @property
+    @abstractmethod
+    def workers(self) -> int:
+        """How many cases run at once."""
+
+    def describe(self) -> str:
+        return f"{self.name} ({self.workers} worker{'s' if self.workers != 1 else ''})"
+
+
+class SerialEngine(Engine):
+    """Every case in this process, in order."""
+
+    name = "serial"
+
+    def imap_unordered(self, function, cases):
+        for case in cases:
+            yield case, function(case)
+
+    @property
+    def workers(self) -> int:
+        return 1
+
+
+class LocalEngine(Engine):
+    """A process pool on this machine.
+
+    Args:
+        workers: processes (default: all cores).
+        mp_context: a :mod:`multiprocessing` start method (``"fork"``, ``"spawn"``,
+            ``"forkserver"``) or ``None`` for the platform's default.
+    """
+
+    name = "local"
+
+    def __init__(self, workers: int | None = None, *, mp_context: str | None = None) -> None:
+        self._workers = _check_workers(workers)
+        self.mp_context = mp_context
+        self._pool: cf.ProcessPoolExecutor | None = None
+
+    @property
+    def workers(self) -> int:
+        return self._workers
+
+    def start(self) -> None:
+        if self._pool is None:
+            import multiprocessing
+
+            context = multiprocessing.get_context(self.mp_context) if self.mp_context else None
+            self._pool = cf.ProcessPoolExecutor(max_workers=self._workers, mp_context=context)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+    def imap_unordered(self, function, cases):
+        if self._pool is None:
+            self.start()
+        pool = self._pool
+        pending: dict[cf.Future, Any] = {}
+        todo = iter(cases)
+        limit = self._workers * QUEUE_PER_WORKER
+        try:
+            while True:
+                for case in todo:
+                    pending[pool.submit(function, case)] = case
+                    if len(pending) >= limit:
+                        break
+                if not pending:
+                    return
+                done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+                for future in done:
+                    case = pending.pop(future)
+                    yield case, _result(future, case)
+        finally:
+            for future in pending:
+                future.cancel()
+
+
+def _result(future: cf.Future, case) -> Any:
+    try:
+        return future.result()
+    except cf.process.BrokenProcessPool as exc:
+        raise EngineError(
+            f"a worker process died while running case {getattr(case, 'index', case)} (out of "
+            "memory or a crash in compiled code); finished cases are saved, rerun with --resume"
+        ) from exc
+
+
+class DaskEngine(Engine):
+    """``dask.distributed``: a ``LocalCluster`` here, or a running scheduler.
+
+    Args:
+        scheduler: the scheduler address (``tcp://host:8786``); ``None`` starts a
+            ``LocalCluster`` of ``workers`` single-threaded worker processes.
+        workers: worker processes of the local cluster (default: all cores). With a scheduler,
+            the cluster's own size is used.
+        timeout: seconds to wait for the scheduler.
+    """
+
+    name = "dask"
+
+    def __init__(
+        self, scheduler: str | None = None, workers: int | None = None, *, timeout: float = 30.0
+    ) -> None:
+        if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
+            raise EngineError(f"bad Dask scheduler address {scheduler!r}")
+        self.scheduler = scheduler
+        self.timeout = float(timeout)
+        self._workers = _check_workers(workers)
+        self._client = None
+        self._cluster = None
+
+    @property
+    def workers(self) -> int:
+        if self._client is not None and self.scheduler is not None:
+            info = self._client.scheduler_info()
+            return max(1, sum(w.get("nthreads", 1) for w in info.get("workers", {}).values()))
+        return self._workers
+
+    def describe(self) -> str:
+        where = self.scheduler or "LocalCluster"
+        return f"dask at {where} ({self.workers} worker{'s' if self.workers != 1 else ''})"
+
+    def start(self) -> None:
+        if self._client is not None:
+            return
+        distributed = import_distributed()
+        try:
+            if self.scheduler is None:
+                self._cluster = distributed.LocalCluster(
+                    n_workers=self._workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                )
+                self._client = distributed.Client(self._cluster)
+            else:
+                self._client = distributed.Client(self.scheduler, timeout=f"{self.timeout}s")
+        except OSError as exc:
+            self.close()
+            where = self.scheduler or "a LocalCluster"
+            raise EngineError(f"cannot start Dask with {where}: {exc}") from exc
+
+    def close(self) -> None:
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+    def imap_unordered(self, function, cases):
+        if self._client is None:
+            self.start()
+        distributed = import_distributed()
+        client = self._client
+        todo = iter(cases)
+        pending: dict = {}
+        queue = distributed.as_completed()
+
+        def submit_next() -> None:
+            for case in todo:
+                future = client.submit(function, case, pure=False)
+                pending[future] = case
+                queue.add(future)
+                return
+
+        try:
+            for _ in range(max(1, self.workers) * QUEUE_PER_WORKER):
+                submit_next()
+            for future in queue:
+                case = pending.pop(future)
+                try:
+                    result = future.result()
+                except Exception as exc:  # the worker was lost: KilledWorker, CommClosedError
+                    raise EngineError(
+                        f"Dask lost case {getattr(case, 'index', case)}: {exc}; finished cases "
+                        "are saved, rerun with --resume"
+                    ) from exc
+                future.release()
+                submit_next()
+                yield case, result
+        finally:
+            if pending:
+                client.cancel(list(pending))
+            queue.clear()
+
+
+def import_distributed():
+    """``dask.distributed``, or a clear error naming the extra to install."""
+    try:
+        import dask.distributed as distributed
+    except ImportError as exc:
+        raise EngineError(
+            "the Dask engine needs dask.distributed: pip install 'holoforce[dask]'"
+        ) from exc
+    return distributed
+
+
+def make_engine(
+    name: str = "local", *, workers: int | None = None, scheduler: str | None = None
+) -> Engine:
+    """An engine by name: ``"local"`` (default), ``"dask"`` or ``"serial"``."""
+    if scheduler is not None and name != "dask":
+        raise EngineError(f"--scheduler needs --engine dask (got --engine {name})")
+    if name == "local":
+        return LocalEngine(workers)
+    if name == "dask":
+        return DaskEngine(scheduler, workers)
+    if name == "serial":
+        if workers not in (None, 1):
+            raise EngineError(f"the serial engine runs one case at a time, not {workers}")
+        return SerialEngine()
+    raise EngineError(f"unknown engine {name!r}; choose one of {', '.join(map(repr, ENGINES))}")

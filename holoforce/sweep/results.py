@@ -1,0 +1,328 @@
+"""The results of a sweep on disk, written as they come and resumable.
+
+``DIR/`` holds
+
+* ``sweep.json``: what the sweep is (scenario, its SHA-256, the varied parameters, samples,
+  seed, ...). A resumed sweep must match it exactly.
+* ``journal.jsonl``: one JSON line per finished case, appended, flushed and ``fsync``-ed as each
+  case finishes. It is the resume index: an interrupted sweep restarts with the cases it lacks.
+  A last line cut short by a crash is dropped when the sweep resumes.
+* ``results.csv``: the table, one row per finished case sorted by case index, rewritten from
+  the journal (temporary file, then ``os.replace``) at most once per ``interval`` seconds while
+  the sweep runs, and at its end. Floats are written with ``repr`` precision, so they read back
+  bit for bit.
+* ``results.parquet``: the same table, when ``pyarrow`` is importable.
+
+Columns: ``case``, the varied parameters (by the names the user gave), ``seed``, ``status``
+(``ok``/``diverged``/``failed``), ``diverged``, ``diverged_at``, ``error``, the metrics, and
+``warnings``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import os
+import tempfile
+import time
+import warnings
+from collections.abc import Callable, Iterable, Mapping
+from pathlib import Path
+
+from ..exceptions import OutputExistsError, ScenarioError
+from .runner import CaseResult
+from .spec import Case
+
+SPEC_FILE = "sweep.json"
+JOURNAL_FILE = "journal.jsonl"
+CSV_FILE = "results.csv"
+PARQUET_FILE = "results.parquet"
+
+#: Columns that precede the varied parameters and those that follow them, before the metrics.
+HEAD = ("case",)
+STATUS = ("seed", "status", "diverged", "diverged_at", "error")
+TAIL = ("warnings",)
+
+#: The files a sweep writes into its directory (``force`` removes only these).
+OWN_FILES = (SPEC_FILE, JOURNAL_FILE, CSV_FILE, PARQUET_FILE, "report.md")
+
+
+class SweepMismatchError(ScenarioError):
+    """``--resume`` on a directory that holds a different sweep."""
+
+
+def make_row(case: Case, result: CaseResult) -> dict:
+    """The table row of one finished case."""
+    row = {"case": case.index, **case.params}
+    row.update(
+        seed=case.seed,
+        status=result.status,
+        diverged=result.diverged,
+        diverged_at=result.diverged_at,
+        error=result.error,
+    )
+    for name, value in result.metrics.items():
+        row[f"metric.{name}" if name in row or name in TAIL else name] = value
+    row["warnings"] = result.warnings
+    return row
+
+
+def columns_of(rows: Iterable[Mapping], params: Iterable[str]) -> list[str]:
+    """The table's columns: fixed ones first, then metrics in order of first appearance."""
+    fixed = [*HEAD, *params, *STATUS]
+    seen = dict.fromkeys(fixed)
+    for row in rows:
+        for name in row:
+            if name not in TAIL:
+                seen.setdefault(name)
+    return [*seen, *TAIL]
+
+
+# --- atomic files -------------------------------------------------------------------------
+
+
+def atomic_write(path: Path, write: Callable[[io.TextIOBase], None]) -> None:
+    """Write a text file through a temporary file in the same folder, then ``os.replace``."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def write_csv(path: Path, rows: list[Mapping], columns: list[str]) -> None:
+    """The table as CSV, atomically; floats with ``repr`` precision, missing values empty."""
+
+    def write(f):
+        writer = csv.DictWriter(f, fieldnames=columns, restval="", lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _csv_value(v) for k, v in row.items()})
+
+    atomic_write(path, write)
+
+
+def _csv_value(value):
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, list | tuple | dict):
+        return json.dumps(value)
+    return value
+
+
+def read_csv(path: str | Path) -> list[dict]:
+    """A ``results.csv`` back as rows of Python values (numbers, booleans, ``None``, text)."""
+    with open(path, newline="", encoding="utf-8") as f:
+        return [{k: _parse_cell(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def _parse_cell(text: str):
+    if text == "":
+        return None
+    if text in ("True", "False"):
+        return text == "True"
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+def write_parquet(path: Path, rows: list[Mapping], columns: list[str]) -> bool:
+    """The table as Parquet if pyarrow is importable (atomically); True if written."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    data = {c: [_parquet_value(row.get(c)) for row in rows] for c in columns}
+    try:
+        table = pa.table(data)
+    except (pa.ArrowInvalid, pa.ArrowTypeError):  # mixed kinds in a column: fall back to text
+        table = pa.table(
+            {c: [None if v is None else str(v) for v in values] for c, values in data.items()}
+        )
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        pq.write_table(table, tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    return True
+
+
+def _parquet_value(value):
+    if isinstance(value, int) and not isinstance(value, bool):
+        return float(value) if abs(value) >= 2**63 else value
+    return value
+
+
+# --- the store ----------------------------------------------------------------------------
+
+
+class ResultStore:
+    """The directory of one sweep: its description, journal and tables.
+
+    Open it with :meth:`open`; :meth:`add` each finished case; :meth:`close` at the end (or use
+    it as a context manager).
+
+    Args:
+        directory: the sweep's folder.
+        params: the varied parameters, in order (the table's columns after ``case``).
+        interval: the least number of seconds between two rewrites of ``results.csv`` while the
+            sweep runs (0: after every case).
+    """
+
+    def __init__(self, directory: str | Path, params: Iterable[str], *, interval: float = 1.0):
+        self.directory = Path(directory)
+        self.params = list(params)
+        self.interval = float(interval)
+        self._rows: dict[int, dict] = {}
+        self._journal = None
+        self._last_write = -float("inf")
+        self._dirty = False
+
+    # --- opening ----------------------------------------------------------------------------
+
+    @classmethod
+    def open(
+        cls,
+        directory: str | Path,
+        description: Mapping,
+        params: Iterable[str],
+        *,
+        resume: bool = False,
+        force: bool = False,
+        interval: float = 1.0,
+    ) -> ResultStore:
+        """Create the sweep's folder, or reopen it to resume.
+
+        Raises:
+            OutputExistsError: the folder holds files and neither ``resume`` nor ``force``.
+            SweepMismatchError: ``resume`` on a folder that holds another sweep.
+        """
+        store = cls(directory, params, interval=interval)
+        folder = store.directory
+        spec_path = folder / SPEC_FILE
+        description = json.loads(json.dumps(description))  # as it will read back
+        if folder.exists() and not folder.is_dir():
+            raise OutputExistsError(f"{folder} exists and is not a directory")
+        if force:
+            store._remove_own_files()
+        elif resume and spec_path.exists():
+            store._check_description(json.loads(spec_path.read_text()), description)
+            store._load_journal()
+        elif folder.exists() and any(folder.iterdir()):
+            what = "a sweep" if spec_path.exists() else "files"
+            raise OutputExistsError(
+                f"{folder} already holds {what}: add --resume to continue it, --force to start "
+                "over, or choose another --out"
+            )
+        folder.mkdir(parents=True, exist_ok=True)
+        atomic_write(spec_path, lambda f: f.write(json.dumps(description, indent=2) + "\n"))
+        store._journal = open(folder / JOURNAL_FILE, "a", encoding="utf-8")  # noqa: SIM115
+        return store
+
+    def _remove_own_files(self) -> None:
+        for name in OWN_FILES:
+            with contextlib.suppress(FileNotFoundError):
+                (self.directory / name).unlink()
+
+    def _check_description(self, old: Mapping, new: Mapping) -> None:
+        if old == new:
+            return
+        keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        diffs = "; ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in keys)
+        raise SweepMismatchError(
+            f"{self.directory} holds a different sweep ({diffs}); resume it with the same "
+            "arguments, or use --force or another --out"
+        )
+
+    def _load_journal(self) -> None:
+        path = self.directory / JOURNAL_FILE
+        if not path.exists():
+            return
+        good, dropped = [], 0
+        for line in path.read_text(encoding="utf-8").splitlines():
+            try:
+                row = json.loads(line)
+            except json.JSONDecodeError:
+                dropped += 1
+                continue
+            if not isinstance(row, dict) or not isinstance(row.get("case"), int):
+                dropped += 1
+                continue
+            good.append(line)
+            self._rows[row["case"]] = row
+        if dropped:
+            warnings.warn(
+                f"{path}: dropped {dropped} unreadable line(s) (a write cut short); those cases "
+                "run again",
+                stacklevel=3,
+            )
+        atomic_write(path, lambda f: f.write("".join(f"{line}\n" for line in good)))
+
+    # --- writing ----------------------------------------------------------------------------
+
+    @property
+    def done(self) -> set[int]:
+        """Indices of the cases already finished."""
+        return set(self._rows)
+
+    def rows(self) -> list[dict]:
+        """Finished rows, sorted by case index."""
+        return [self._rows[i] for i in sorted(self._rows)]
+
+    def columns(self) -> list[str]:
+        return columns_of(self.rows(), self.params)
+
+    def add(self, case: Case, result: CaseResult) -> dict:
+        """Record a finished case: journal first (durable), then the CSV when it is due."""
+        if self._journal is None:
+            raise RuntimeError("the result store is closed")
+        row = make_row(case, result)
+        self._journal.write(json.dumps(row, allow_nan=True) + "\n")
+        self._journal.flush()
+        os.fsync(self._journal.fileno())
+        self._rows[case.index] = row
+        self._dirty = True
+        if time.monotonic() - self._last_write >= self.interval:
+            self.write_tables(parquet=False)
+        return row
+
+    def write_tables(self, *, parquet: bool = True) -> None:
+        """Rewrite ``results.csv`` (and ``results.parquet`` if asked and possible)."""
+        rows, columns = self.rows(), self.columns()
+        write_csv(self.directory / CSV_FILE, rows, columns)
+        if parquet:
+            write_parquet(self.directory / PARQUET_FILE, rows, columns)
+        self._last_write = time.monotonic()
+        self._dirty = False
+
+    def close(self) -> None:
+        """Write the final tables and close the journal."""
+        if self._journal is not None:
+            self.write_tables(parquet=True)
+            self._journal.close()
+            self._journal = None
+
+    def __enter__(self) -> ResultStore:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,229 @@
+"""One case of a sweep: a full simulation with the case's overrides, reduced to its metrics.
+
+A :class:`CaseRunner` is what the engines send to their workers (it must pickle). Calling it on
+a :class:`~holoforce.sweep.spec.Case` never raises for a problem of the run itself: a run that
+diverges (:class:`~holoforce.exceptions.DivergenceError`) is recorded as ``diverged`` with the
+time it stopped, any other error as ``failed``; both carry the error's type and message and mark
+the row ``diverged=True`` (the run did not stay within bounds), and the sweep goes on.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+import warnings
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import DivergenceError, HoloforceError, ScenarioError
+from .spec import Case
+
+#: Status of a run: finished, stopped by the simulator's divergence checks, or raised an error.
+OK, DIVERGED, FAILED = "ok", "diverged", "failed"
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """What one run gives back: status, error, the time it diverged, metrics, warnings."""
+
+    index: int
+    status: str
+    error: str = ""
+    diverged_at: float | None = None
+    metrics: dict = field(default_factory=dict)
+    warnings: str = ""
+
+    @property
+    def diverged(self) -> bool:
+        """True when the run did not finish within bounds (diverged or failed)."""
+        return self.status != OK
+
+
+class CaseRunner(ABC):
+    """Runs one case; subclasses implement :meth:`run` (and :meth:`validate`)."""
+
+    @abstractmethod
+    def run(self, overrides: Mapping[str, object]) -> Mapping[str, object]:
+        """The metrics of one run with these scenario overrides (may raise anything)."""
+
+    def validate(self, cases: Sequence[Case]) -> None:  # noqa: B027 (optional)
+        """Raise a clear error for a problem that every case would have (an unknown key).
+
+        Called once before anything runs or is written. A problem of some cases' values only
+        is not raised here: those cases are recorded as failed.
+        """
+
+    def __call__(self, case: Case) -> CaseResult:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            try:
+                metrics = flatten_metrics(self.run(case.overrides))
+            except DivergenceError as exc:
+                return _failure(case, DIVERGED, exc, getattr(exc, "time", None), caught)
+            except Exception as exc:  # a failed run is a result of the sweep, not its end
+                return _failure(case, FAILED, exc, None, caught)
+        return CaseResult(case.index, OK, metrics=metrics, warnings=_warning_text(caught))
+
+
+def _failure(case: Case, status: str, exc: BaseException, time, caught) -> CaseResult:
+    at = float(time) if time is not None and math.isfinite(float(time)) else None
+    return CaseResult(
+        case.index, status, error=error_text(exc), diverged_at=at, warnings=_warning_text(caught)
+    )
+
+
+def error_text(exc: BaseException) -> str:
+    """``"TypeName: message"`` on one line."""
+    message = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {message}" if message else type(exc).__name__
+
+
+def _warning_text(caught) -> str:
+    messages = []
+    for w in caught:
+        text = " ".join(str(w.message).split())
+        if text not in messages:
+            messages.append(text)
+    return " | ".join(messages)
+
+
+def flatten_metrics(metrics: Mapping[str, object], prefix: str = "") -> dict:
+    """Metrics as flat scalar columns: nested tables as ``a.b``, vectors as ``a.0``, ``a.1``.
+
+    Numbers become Python ``float``/``int``/``bool`` (so that tables hold plain values written with
+    ``repr`` precision); strings stay; ``None`` stays ``None``.
+    """
+    if not isinstance(metrics, Mapping):
+        raise TypeError(f"a case must return a mapping of metrics, got {type(metrics).__name__}")
+    flat: dict = {}
+    for name, value in metrics.items():
+        key = f"{prefix}{name}"
+        if isinstance(value, Mapping):
+            flat.update(flatten_metrics(value, prefix=f"{key}."))
+        elif isinstance(value, str) or value is None:
+            flat[key] = value
+        else:
+            arr = np.asarray(value)
+            if arr.ndim == 0:
+                flat[key] = _scalar(arr[()])
+            else:
+                for i, item in enumerate(arr.ravel()):
+                    flat[f"{key}.{i}"] = _scalar(item)
+    return flat
+
+
+def _scalar(value):
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value)
+    return str(value)
+
+
+class FunctionRunner(CaseRunner):
+    """A runner around a plain function ``overrides -> metrics`` (module level, so it pickles)."""
+
+    def __init__(self, function: Callable[[Mapping[str, object]], Mapping[str, object]]) -> None:
+        if not callable(function):
+            raise TypeError(f"FunctionRunner needs a callable, got {function!r}")
+        self.function = function
+
+    def run(self, overrides):
+        return self.function(overrides)
+
+
+class SimulationRunner(CaseRunner):
+    """A full closed-loop simulation of a scenario file, summarised by its metrics.
+
+    The runner carries the scenario's path *and* its text: a worker loads the file when it
+    holds that text, else (a remote Dask worker without the file, or a file edited since the
+    sweep started) it builds the scenario from the text. Either way it applies the case's
+    overrides, runs :func:`holoforce.simulation.simulate` and reduces the log with
+    :func:`holoforce.outputs.summary.summarize` (RMS/max e_m and λ̃ after the transient, peak τ,
+    max |φ|, ...). The summary's wall-clock entries (:data:`VOLATILE`) are dropped, so that a
+    case's row does not depend on the machine, the engine or the load.
+
+    Args:
+        scenario: the scenario TOML.
+        transient: seconds excluded from the "after the transient" metrics (``None``: the
+            scenario's ``simulation.transient``).
+        metrics: more metrics, each a picklable function ``log -> {name: value}`` (module
+            level), merged into the summary (e.g. the margin of the L2 criterion (6)/(24)).
+    """
+
+    #: Summary entries left out of the table: timings, and what the row already says.
+    VOLATILE = ("wall_time", "realtime_factor", "diverged", "scenario")
+
+    def __init__(
+        self,
+        scenario: str | Path,
+        *,
+        transient: float | None = None,
+        metrics: Sequence[Callable[[object], Mapping[str, object]]] = (),
+    ) -> None:
+        self.scenario = str(Path(scenario).resolve())
+        try:
+            self.text = Path(self.scenario).read_text()
+        except OSError as exc:
+            raise ScenarioError(f"cannot read scenario {self.scenario}: {exc}") from exc
+        if transient is not None and not (math.isfinite(transient) and transient >= 0):
+            raise ValueError(f"the transient must be a non-negative time, got {transient!r}")
+        if not all(callable(m) for m in metrics):
+            raise TypeError(f"metrics must be callables log -> dict, got {metrics!r}")
+        self.transient = transient
+        self.metrics = tuple(metrics)
+
+    def validate(self, cases: Sequence[Case]) -> None:
+        """Load the scenario with the first case's overrides (an unknown or mistyped key is
+        an error), then build the first case's simulation without running it; if that fails,
+        and the last case fails the same way, the problem is not one of the values: raise it.
+        """
+        from ..simulation import load_scenario
+
+        load_scenario(self.scenario, overrides=dict(cases[0].overrides))
+        error = self._build_error(cases[0])
+        if error is None:
+            return
+        if len(cases) > 1 and str(self._build_error(cases[-1])) != str(error):
+            return  # a problem of the first case's values: it is recorded as a failed run
+        raise ScenarioError(
+            f"the sweep cannot start: {error} (with the overrides of the first and the last case)"
+        ) from error
+
+    def _build_error(self, case: Case) -> HoloforceError | None:
+        from ..simulation import build_simulation
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                build_simulation(self.scenario, overrides=dict(case.overrides))
+            except HoloforceError as exc:
+                return exc
+        return None
+
+    def _source(self):
+        """The scenario file if it still holds the sweep's text, else a scenario from the text."""
+        try:
+            if Path(self.scenario).read_text() == self.text:
+                return self.scenario
+        except OSError:
+            pass
+        from ..simulation import scenario_from_dict
+
+        return scenario_from_dict(tomllib.loads(self.text))
+
+    def run(self, overrides):
+        from ..outputs.summary import summarize
+        from ..simulation import simulate
+
+        log = simulate(self._source(), overrides=dict(overrides))
+        summary = summarize(log, transient=self.transient)
+        for extra in self.metrics:
+            summary.update(extra(log))
+        return {k: v for k, v in summary.items() if k not in self.VOLATILE}

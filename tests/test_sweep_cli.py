@@ -1,0 +1,107 @@
+"""``holoforce sweep``: arguments, errors (exit 2), and the whole path on a stand-in runner."""
+
+import pytest
+
+from holoforce.cli import main
+from holoforce.exceptions import DivergenceError, ScenarioError
+from holoforce.sweep import sweep as sweep_module
+from holoforce.sweep.results import read_csv
+from holoforce.sweep.runner import CaseRunner
+
+
+class ToyRunner(CaseRunner):
+    """Stands in for the simulation: the same constructor, a closed form per case."""
+
+    def __init__(self, scenario, *, transient=None):
+        self.scenario = scenario
+        self.transient = transient
+
+    def validate(self, cases):
+        unknown = [k for k in cases[0].overrides if not k.startswith(("robot.", "simulation."))]
+        if unknown:
+            raise ScenarioError(f"{self.scenario}: unknown key {unknown[0]!r}")
+
+    def run(self, overrides):
+        l1 = overrides["robot.l1"]
+        if l1 > 1.04:
+            raise DivergenceError("constraint residual beyond its bound", time=0.2)
+        return {"max_e_m_after": abs(l1 - 1.0), "seed": overrides["simulation.seed"]}
+
+
+@pytest.fixture
+def scenario(tmp_path, monkeypatch):
+    monkeypatch.setattr(sweep_module, "SimulationRunner", ToyRunner)
+    path = tmp_path / "s.toml"
+    path.write_text('[sweep.aliases]\n"plant.l1" = "robot.l1"\n')
+    return path
+
+
+def test_a_sweep_from_the_command_line(scenario, tmp_path, capsys):
+    out = tmp_path / "sw"
+    args = [
+        "sweep",
+        str(scenario),
+        "--vary",
+        "plant.l1=0.95:1.05:5",
+        "--set",
+        "simulation.duration=0.5",
+        "--engine",
+        "serial",
+        "--out",
+        str(out),
+        "--no-progress",
+    ]
+    assert main(args) == 0
+    printed = capsys.readouterr().out
+    assert "5 runs (5 now, 0 resumed): 4 finished, 1 diverged, 0 failed" in printed
+    rows = read_csv(out / "results.csv")
+    assert [r["plant.l1"] for r in rows] == [0.95, 0.975, 1.0, 1.025, 1.05]
+    assert rows[-1]["diverged"] is True and "residual" in rows[-1]["error"]
+    assert rows[0]["metric.seed"] == rows[0]["seed"]  # the case seed reached the scenario
+    report = (out / "report.md").read_text()
+    assert "--set robot.l1=1.05" in report and "--set simulation.duration=0.5" in report
+    assert main([*args, "--resume"]) == 0
+    assert "5 runs (0 now, 5 resumed)" in capsys.readouterr().out
+    assert main([*args, "--force", "--fail-on-diverged"]) == 1
+
+
+def test_an_existing_output_needs_resume_or_force(scenario, tmp_path, capsys):
+    args = [
+        "sweep",
+        str(scenario),
+        "--vary",
+        "plant.l1=1.0",
+        "--engine",
+        "serial",
+        "--out",
+        str(tmp_path / "sw"),
+        "--no-progress",
+    ]
+    assert main(args) == 0
+    assert main(args) == 2
+    assert "--resume" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--vary", "plant.l1"], "bad --vary"),
+        (["--vary", "plant.l1=1.0", "--set", "simulation.duration"], "bad --set"),
+        (["--vary", "plant.l1=1.0", "--alias", "x"], "bad --alias"),
+        (["--vary", "plant.l1=1.0", "--scheduler", "tcp://127.0.0.1:1"], "--engine dask"),
+        (["--vary", "plant.l1=1.0", "--engine", "serial", "--workers", "2"], "one case at a time"),
+        (["--vary", "plant.l1=0.9:1.1", "--engine", "serial"], "number of points"),
+        (["--vary", "plant.l2=1.0", "--engine", "serial"], "unknown key 'plant.l2'"),
+    ],
+)
+def test_bad_arguments_exit_with_status_2_and_a_message(scenario, tmp_path, capsys, extra, message):
+    code = main(["sweep", str(scenario), *extra, "--out", str(tmp_path / "o"), "--no-progress"])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_missing_scenario(tmp_path, capsys):
+    code = main(["sweep", str(tmp_path / "none.toml"), "--vary", "a=1", "--no-progress"])
+    assert code == 2
+    assert "scenario file not found" in capsys.readouterr().err
