@@ -9,8 +9,9 @@ A subclass implements four small methods (like pink's and mink's ``Task``):
   drift = (∂A/∂q · q̇) q̇ + 2 (∂A/∂t) q̇ + ∂²φ/∂t²,
 
 and optionally :meth:`Constraint.jacobian_dot` (Ȧ along the motion, default: a directional
-central difference of :meth:`jacobian`) and :meth:`Constraint.evaluate` (all of the above from
-one cached :class:`~holoforce.robot.Configuration`, for speed).
+central difference of :meth:`jacobian`), :meth:`Constraint.evaluate` (all of the above from
+one cached :class:`~holoforce.robot.Configuration`, for speed) and :meth:`Constraint.residual`
+(φ, A, ∂φ/∂t from one kinematics pass, used by ψ's Newton iteration).
 
 From these the base class derives, generically in n and m (PAPER_MATH.md §1, eqs. (1), (2),
 (4)): the partition q = (q1, q2), ψ with q2 = ψ(q1, t) (warm-started Newton), the velocity map
@@ -21,6 +22,7 @@ ConstrainedState` (see :meth:`Constraint.state`).
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -31,16 +33,23 @@ from ..exceptions import (
     ConstraintDefinitionError,
     ProjectionError,
     SingularPartitionError,
+    format_choices,
 )
 from ..robot import Configuration, Robot
 from ..robot.validation import as_time, as_vector
+from .linalg import inverse_small
 from .partition import Partition, choose_partition
+from .state import ConstrainedState
 
 #: Condition number of A2 beyond which a partition is refused.
 DEFAULT_MAX_CONDITION = 1e8
 
+#: ψ's tangent predictor is used for calls within this distance of the last solution
+#: (‖q1 − q1'‖₂ in rad or m, and |t − t'| in s); farther calls start from the last solution.
+PREDICTOR_REACH = 0.1
 
-@dataclass(frozen=True)
+
+@dataclass(slots=True)
 class ConstraintValues:
     """Everything a constraint gives at one state (q, q̇, t), in the user's joint order."""
 
@@ -65,7 +74,20 @@ class Constraint(ABC):
         max_condition: largest condition number of A2 accepted by :meth:`state`.
         newton_tol: tolerance on ‖φ‖ for :meth:`psi`.
         newton_max_iter: iteration cap for :meth:`psi`.
+
+    Attributes:
+        uses_finite_differences: True when some derivative is computed by finite
+            differences (slower and less accurate; see :class:`CustomConstraint`).
+        frame: name of the robot frame in contact (``None`` for joint-space constraints).
+        curvature_bound: L with |φᵢ(q + δ) − φᵢ(q) − A δ| ≤ ½ L ‖δ‖² for steps δ in q2, or
+            ``None`` when unknown. With it, Newton accepts a step without evaluating φ again
+            once √m ½ L ‖δ‖² ≤ newton_tol/10 (Kantorovich: the step's residual is then
+            certified below the tolerance); ready-made kinds set it from the robot's reach.
     """
+
+    uses_finite_differences: bool = False
+    frame: str | None = None
+    curvature_bound: float | None = None
 
     def __init__(
         self,
@@ -85,8 +107,10 @@ class Constraint(ABC):
             raise ConstraintDefinitionError(
                 f"m must satisfy 1 <= m < n = {robot.nv} (a constraint must leave motion), got {m}"
             )
-        if newton_tol <= 0 or newton_max_iter < 1:
+        if not newton_tol > 0 or newton_max_iter < 1:
             raise ConstraintDefinitionError("newton_tol must be > 0 and newton_max_iter >= 1")
+        if not max_condition > 1:
+            raise ConstraintDefinitionError(f"max_condition must be > 1, got {max_condition}")
         self.robot = robot
         self.m = int(m)
         self.n = robot.nv
@@ -94,12 +118,19 @@ class Constraint(ABC):
         self.max_condition = float(max_condition)
         self.newton_tol = float(newton_tol)
         self.newton_max_iter = int(newton_max_iter)
-        self.reference_q = (
-            robot.neutral() if reference_q is None else robot.check_q(reference_q)
-        )
+        try:
+            self.reference_q = (
+                robot.neutral() if reference_q is None else robot.check_q(reference_q).copy()
+            )
+        except (ValueError, TypeError) as exc:
+            raise ConstraintDefinitionError(f"{self.name}: reference_q: {exc}") from None
         self._partition_spec = partition
         self._partition: Partition | None = None
-        self._q2_last: np.ndarray | None = None  # warm start of psi
+        # Warm start of psi: the last solution and its tangent (see _predict).
+        self._q2_last: np.ndarray | None = None
+        self._tangent: tuple | None = None  # (q, t, A, ∂φ/∂t, A2⁻¹) at the last solution
+        #: Number of φ evaluations of the last :meth:`psi` call (for benchmarks).
+        self.last_psi_evaluations = 0
 
     # --- what a subclass implements ---------------------------------------------------------
 
@@ -122,10 +153,17 @@ class Constraint(ABC):
     def jacobian_dot(self, q: np.ndarray, dq: np.ndarray, t: float, h: float = 1e-6):
         """Ȧ = ∂A/∂q·q̇ + ∂A/∂t along the motion (m, n).
 
-        Default: central difference of :meth:`jacobian` along (q̇, 1); ready-made kinds
-        override it with the exact expression.
+        Default: central difference of :meth:`jacobian` along (q̇, 1), accurate to about
+        1e-8 relative; ready-made kinds override it with the exact expression.
         """
         return (self.jacobian(q + h * dq, t + h) - self.jacobian(q - h * dq, t - h)) / (2 * h)
+
+    def residual(self, q: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(φ, A, ∂φ/∂t) at (q, t), for Newton. Override to share one kinematics pass.
+
+        ``q`` is trusted (finite, right size): this is the inner loop of :meth:`psi`.
+        """
+        return self.value(q, t), self.jacobian(q, t), self.time_derivative(q, t)
 
     def evaluate(self, config: Configuration, t: float, need_rates: bool = True):
         """All constraint values at a cached configuration (override to share kinematics)."""
@@ -138,6 +176,10 @@ class Constraint(ABC):
             A_dot=self.jacobian_dot(q, dq, t) if rates else None,
             drift=self.drift(q, dq, t) if rates else None,
         )
+
+    def surface(self, t: float = 0.0):
+        """The surface to draw at time t (:class:`SurfaceGeometry`), ``None`` if not geometric."""
+        return None
 
     # --- partition q = (q1, q2) -------------------------------------------------------------
 
@@ -155,12 +197,26 @@ class Constraint(ABC):
             A = self.jacobian(self.reference_q, 0.0)
             part = choose_partition(A)
         else:
-            idx = [self.robot.joint_names.index(s) if isinstance(s, str) else int(s) for s in spec]
+            if isinstance(spec, str | int):
+                spec = [spec]
+            names = self.robot.joint_names
+            idx = []
+            for s in spec:
+                if isinstance(s, str):
+                    if s not in names:
+                        raise ConstraintDefinitionError(
+                            f"{self.name}: partition names joint {s!r}, which robot "
+                            f"{self.robot.name!r} does not have; its joints are "
+                            f"{format_choices(names)}"
+                        )
+                    idx.append(names.index(s))
+                else:
+                    idx.append(int(s))
             part = Partition.from_q2(idx, self.n)
-        if len(part.q2) != self.m:
+        if part.n != self.n or len(part.q2) != self.m:
             raise ConstraintDefinitionError(
-                f"{self.name}: the partition must name m = {self.m} dependent joints q2, "
-                f"got {list(part.q2)}"
+                f"{self.name}: the partition must name m = {self.m} dependent joints q2 "
+                f"out of n = {self.n}, got {list(part.q2)}"
             )
         return part
 
@@ -170,18 +226,44 @@ class Constraint(ABC):
         """The constrained state at measured (q, q̇, t): A, A2⁻¹, J, v, J̇, v̇, E1, E2, L.
 
         Computed once; controllers, plants and plots share it (PAPER_MATH.md §1).
-        """
-        from .state import ConstrainedState  # local: state imports this module
 
+        Raises:
+            NonFiniteError, DimensionError: bad q, q̇ or t (when ``check``).
+            SingularPartitionError: A2 is singular or ill-conditioned at q.
+        """
         if config is None:
-            config = Configuration(self.robot, q, dq, check=check)
+            if check:
+                q, dq, t = self._check_state(q, dq, t)
+            config = Configuration(self.robot, q, dq, check=False)
         return ConstrainedState.from_values(self, self.evaluate(config, t), config, t)
 
-    def psi(self, q1, t: float, q2_guess=None) -> np.ndarray:
-        """q2 = ψ(q1, t), the dependent joints that put the robot on the constraint.
+    def _check_state(self, q, dq, t):
+        """Validated (q, q̇, t); float64 arrays of the right size pass with one sum test."""
+        n = self.n
+        if (
+            type(q) is np.ndarray
+            and q.dtype == np.float64
+            and q.shape == (n,)
+            and (dq is None or _is_float_vector(dq, n))
+            and isinstance(t, float | int)
+        ):
+            # A NaN or an infinity makes the sum non-finite (tolist + sum beats ndarray.sum
+            # on vectors this small).
+            total = sum(q.tolist()) + (0.0 if dq is None else sum(dq.tolist())) + t
+            if math.isfinite(total):
+                return q, dq, float(t)
+        q = self.robot.check_q(q)
+        dq = None if dq is None else self.robot.check_dq(dq)
+        return q, dq, as_time(t)
 
-        Newton's method on φ(q1, q2, t) = 0 in q2, warm-started from the last solution (or
-        ``q2_guess``), with a backtracking step so that ‖φ‖ decreases.
+    def psi(self, q1, t: float, q2_guess=None) -> np.ndarray:
+        """q2 = ψ(q1, t), the dependent joints that put the robot on the constraint (eq. (1)).
+
+        Newton's method on φ(q1, q2, t) = 0 in q2 with a backtracking step (‖φ‖ decreases).
+        Without ``q2_guess`` it is warm-started from the last solution, moved along its
+        tangent: q2 ≈ q2' − A2⁻¹ (A1 (q1 − q1') + ∂φ/∂t (t − t')), which leaves one Newton
+        step for a control-rate sequence of calls (within :data:`PREDICTOR_REACH` of the
+        last call; farther calls start from the last solution).
 
         Raises:
             ProjectionError: no solution within ``newton_max_iter`` iterations (typically the
@@ -189,14 +271,72 @@ class Constraint(ABC):
             SingularPartitionError: A2 became singular on the way.
         """
         part = self.partition
-        t = as_time(t)
-        q1 = as_vector(q1, self.n - self.m, "q1")
-        if q2_guess is None:
-            q2_guess = self._q2_last if self._q2_last is not None else self.reference_q[part.q2]
-        q = part.join(q1, as_vector(q2_guess, self.m, "q2_guess"))
-        q = self._newton(q, t, part.q2, f"q2 = psi(q1={q1}, t={t:g})")
-        self._q2_last = q[part.q2].copy()
-        return q[part.q2].copy()
+        q1, t = self._check_q1(q1, t)
+        q = None
+        if q2_guess is None and self._tangent is not None:
+            q = self._predict(q1, t)  # None for a far jump: then the last solution as is
+        if q is None:
+            if q2_guess is not None:
+                q2 = as_vector(q2_guess, self.m, "q2_guess")
+            elif self._q2_last is not None:
+                q2 = self._q2_last
+            else:
+                q2 = self.reference_q.take(part.q2)
+            q = np.empty(self.n)
+            q.put(part.q1, q1)
+            q.put(part.q2, q2)
+        q, _, A, phi_t = self._newton(q, t, part.q2, "psi", q1)
+        q2 = q.take(part.q2)
+        self._q2_last = q2
+        self._remember_tangent(q, t, A, phi_t)
+        return q2.copy()
+
+    def _check_q1(self, q1, t):
+        """Validated (q1, t), with a fast path for float64 vectors of the right size."""
+        if (
+            type(q1) is np.ndarray
+            and q1.dtype == np.float64
+            and q1.shape == (self.n - self.m,)
+            and isinstance(t, float | int)
+            and math.isfinite(sum(q1.tolist()) + t)
+        ):
+            return q1, float(t)
+        return as_vector(q1, self.n - self.m, "q1"), as_time(t)
+
+    def _predict(self, q1: np.ndarray, t: float) -> np.ndarray:
+        """q = (q1, q2) with q2 on the tangent of the last solution q':
+
+        q2 = q2' − A2⁻¹ (A (q − q') + ∂φ/∂t (t − t')), where q − q' is zero in q2, so the
+        full row of A does the work of A1 (no gather of A1 and of q1 − q1').
+        """
+        q_last, t_last, A, phi_t, inv = self._tangent
+        part = self.partition
+        q = q_last.copy()
+        q.put(part.q1, q1)
+        dq = q - q_last
+        dt = t - t_last
+        if not (np.dot(dq, dq) <= PREDICTOR_REACH**2 and abs(dt) <= PREDICTOR_REACH):
+            return None  # a linear prediction over a far jump may cross to another branch
+        rhs = np.dot(A, dq) + phi_t * dt
+        if self.m == 1:  # A a row vector, φ_t and inv = 1/a2 floats
+            q[part.single_q2] -= rhs * inv
+        else:
+            q[part.q2] -= np.dot(inv, rhs)
+        return q
+
+    def _remember_tangent(self, q, t, A, phi_t) -> None:
+        part = self.partition
+        if self.m == 1:
+            a2 = A.item(part.single_q2)
+            self._tangent = None if a2 == 0.0 else (q, t, A[0], phi_t.item(0), 1.0 / a2)
+            return
+        inv = inverse_small(A[:, part.q2])
+        self._tangent = None if inv is None else (q, t, A, phi_t, inv)
+
+    def reset_warm_start(self) -> None:
+        """Forget the last ψ solution (the next :meth:`psi` starts from ``reference_q``)."""
+        self._q2_last = None
+        self._tangent = None
 
     def project(self, q, t: float, joints: Sequence[int] | None = None) -> np.ndarray:
         """The configuration on φ(·, t) = 0 nearest ``q`` in the given joints (default: q2).
@@ -205,47 +345,78 @@ class Constraint(ABC):
         """
         q = self.robot.check_q(q).copy()
         idx = np.asarray(self.partition.q2 if joints is None else joints, dtype=int)
-        return self._newton(q, as_time(t), idx, f"projection of q={q}")
+        return self._newton(q, as_time(t), idx, "projection", q)[0]
 
-    def _newton(self, q: np.ndarray, t: float, idx: np.ndarray, what: str) -> np.ndarray:
-        q = q.copy()
-        phi = self.value(q, t)
-        err = float(np.linalg.norm(phi))
+    def _newton(self, q: np.ndarray, t: float, idx: np.ndarray, what: str, where):
+        """Newton/Gauss–Newton on φ(q, t) = 0 in q[idx]; returns (q, φ, A, ∂φ/∂t) at the root."""
+        phi, A, phi_t = self.residual(q, t)
+        evaluations = 1
+        err = _norm(phi)
+        square = len(idx) == self.m
+        single = int(idx[0]) if square and self.m == 1 else None
+        # A step this short has a certified residual ≤ newton_tol / 10 (see curvature_bound).
+        L = self.curvature_bound
+        if L is None or not square:
+            certified = -1.0  # never: always evaluate φ after a step
+        else:
+            certified = 0.2 * self.newton_tol / (math.sqrt(self.m) * L) if L > 0 else math.inf
         for _ in range(self.newton_max_iter):
             if err <= self.newton_tol:
-                return q
-            A = self.jacobian(q, t)[:, idx]
-            step, *_ = np.linalg.lstsq(A, -phi, rcond=None)
-            if not np.isfinite(step).all():
-                raise SingularPartitionError(f"{self.name}: A2 is singular during {what}")
+                break
+            step = _newton_step(A, phi, idx, single, square)
+            if step is None:
+                self.last_psi_evaluations = evaluations
+                raise SingularPartitionError(
+                    f"{self.name}: A2 = ∂φ/∂q2 is singular during {what} at q = "
+                    f"{np.round(q, 4).tolist()}, t = {t:g}; choose another partition"
+                )
+            if (step * step if single is not None else float(step @ step)) <= certified:
+                q = q.copy()
+                if single is not None:
+                    q[single] += step
+                else:
+                    q[idx] += step
+                self.last_psi_evaluations = evaluations
+                return q, None, A, phi_t  # A, ∂φ/∂t from before the step: for the tangent
             alpha = 1.0
-            while alpha > 1e-4:
+            while True:
                 trial = q.copy()
-                trial[idx] += alpha * step
-                phi_trial = self.value(trial, t)
-                err_trial = float(np.linalg.norm(phi_trial))
+                if single is not None:
+                    trial[single] += alpha * step
+                else:
+                    trial[idx] += alpha * step
+                phi_trial, A_trial, phi_t_trial = self.residual(trial, t)
+                evaluations += 1
+                err_trial = _norm(phi_trial)
                 if err_trial < err or err_trial <= self.newton_tol:
                     break
                 alpha *= 0.5
-            else:
-                break
-            q, phi, err = trial, phi_trial, err_trial
-        if err <= max(self.newton_tol, 1e-10):
-            return q
+                if alpha < 1e-4:
+                    break
+            if not err_trial < err and not err_trial <= self.newton_tol:
+                break  # no descent: a local minimum of ‖φ‖ or round-off
+            q, phi, A, phi_t, err = trial, phi_trial, A_trial, phi_t_trial, err_trial
+        self.last_psi_evaluations = evaluations
+        if err <= max(self.newton_tol, 1e-10) and math.isfinite(err):
+            return q, phi, A, phi_t
         raise ProjectionError(
-            f"{self.name}: no solution for {what}: ‖φ‖ = {err:.3g} after "
-            f"{self.newton_max_iter} Newton iterations (is the surface within reach?)"
+            f"{self.name}: no solution for {what} at {np.round(np.asarray(where), 6).tolist()}, "
+            f"t = {t:g}: ‖φ‖ = {err:.3g} after {evaluations} evaluations (is the surface "
+            "within reach from there?)"
         )
 
-    def on_manifold(self, q1, t: float) -> np.ndarray:
+    def on_manifold(self, q1, t: float, q2_guess=None) -> np.ndarray:
         """q = (q1, ψ(q1, t)) in the user's joint order (eq. (1))."""
         part = self.partition
         q1 = as_vector(q1, self.n - self.m, "q1")
-        return part.join(q1, self.psi(q1, t))
+        return part.join(q1, self.psi(q1, t, q2_guess))
 
-    def velocity_map(self, q1, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(J, v) of eq. (2) at q = (q1, ψ(q1, t)): q̇ = J q̇1 + v, with AJ = 0, Av + ∂φ/∂t = 0."""
-        q = self.on_manifold(q1, t)
+    def velocity_map(self, q1, t: float, q2_guess=None) -> tuple[np.ndarray, np.ndarray]:
+        """(J, v) of eq. (2) at q = (q1, ψ(q1, t)): q̇ = J q̇1 + v, with AJ = 0, Av + ∂φ/∂t = 0.
+
+        On the manifold J = [I; ∂ψ/∂q1] and v = [0; ∂ψ/∂t] (implicit-function theorem).
+        """
+        q = self.on_manifold(q1, t, q2_guess)
         st = self.state(q, None, t)
         return st.J, st.v
 
@@ -255,3 +426,33 @@ class Constraint(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r}, m={self.m}, robot={self.robot.name!r})"
+
+
+def _is_float_vector(x, n: int) -> bool:
+    return type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)
+
+
+def _norm(phi: np.ndarray) -> float:
+    if phi.shape[0] == 1:
+        return abs(phi.item(0))
+    return math.sqrt(sum(x * x for x in phi.tolist()))
+
+
+def _newton_step(A: np.ndarray, phi: np.ndarray, idx, single, square: bool):
+    """−A2⁻¹ φ (square; a float when m = 1) or the least-norm −A2⁺ φ (more joints than m).
+
+    ``None`` when A2 is singular or the step is not finite.
+    """
+    if single is not None:
+        a = A.item(single)
+        step = -phi.item(0) / a if a != 0.0 else math.inf
+        return step if math.isfinite(step) else None
+    A2 = A[:, idx]
+    if square:
+        inv = inverse_small(A2)
+        if inv is None:
+            return None
+        step = -(inv @ phi)
+    else:
+        step = -np.linalg.lstsq(A2, phi, rcond=None)[0]
+    return step if np.isfinite(step).all() else None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg
@@ -32,23 +33,61 @@ class Partition:
         q1 = np.array([i for i in range(n) if i not in set(q2.tolist())], dtype=int)
         return cls(q1=q1, q2=q2)
 
+    def __post_init__(self) -> None:
+        q1 = np.asarray(self.q1, dtype=int).ravel()
+        q2 = np.asarray(self.q2, dtype=int).ravel()
+        n = len(q1) + len(q2)
+        if sorted(q1.tolist() + q2.tolist()) != list(range(n)):
+            raise ConstraintDefinitionError(
+                f"a partition must split 0..n-1 into q1 and q2, got q1 = {q1.tolist()}, "
+                f"q2 = {q2.tolist()}"
+            )
+        q1.flags.writeable = False
+        q2.flags.writeable = False
+        object.__setattr__(self, "q1", q1)
+        object.__setattr__(self, "q2", q2)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Partition):
+            return NotImplemented
+        return self.q1.tolist() == other.q1.tolist() and self.q2.tolist() == other.q2.tolist()
+
+    def __hash__(self) -> int:
+        return hash((tuple(self.q1.tolist()), tuple(self.q2.tolist())))
+
     @property
     def n(self) -> int:
         return len(self.q1) + len(self.q2)
 
-    @property
+    @cached_property
     def E1(self) -> np.ndarray:
-        """E1 ∈ Rⁿˣ⁽ⁿ⁻ᵐ⁾: q = E1 q1 + E2 q2 (user joint order)."""
+        """E1 ∈ Rⁿˣ⁽ⁿ⁻ᵐ⁾: q = E1 q1 + E2 q2 (user joint order). Read-only (shared)."""
         E = np.zeros((self.n, len(self.q1)))
         E[self.q1, np.arange(len(self.q1))] = 1.0
+        E.flags.writeable = False
         return E
 
-    @property
+    @cached_property
     def E2(self) -> np.ndarray:
-        """E2 ∈ Rⁿˣᵐ."""
+        """E2 ∈ Rⁿˣᵐ. Read-only (shared)."""
         E = np.zeros((self.n, len(self.q2)))
         E[self.q2, np.arange(len(self.q2))] = 1.0
+        E.flags.writeable = False
         return E
+
+    @cached_property
+    def J_template(self) -> np.ndarray:
+        """E1 as the starting point of J = E1 − E2 A2⁻¹A1 (read-only: copy it)."""
+        return self.E1
+
+    @cached_property
+    def single_q2(self) -> int | None:
+        """The index of q2 when m = 1 (scalar fast paths), else ``None``."""
+        return int(self.q2[0]) if len(self.q2) == 1 else None
+
+    def names(self, joint_names) -> tuple[list[str], list[str]]:
+        """(names of q1, names of q2) for messages and logs."""
+        return [joint_names[i] for i in self.q1], [joint_names[i] for i in self.q2]
 
     def join(self, q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
         """q from its parts."""
@@ -58,8 +97,22 @@ class Partition:
         return q
 
 
-def choose_partition(A: np.ndarray) -> Partition:
-    """Choose q2 as the m best-conditioned columns of A (QR with column pivoting)."""
+def choose_partition(A: np.ndarray, exclude=()) -> Partition:
+    """Choose q2 as m well-conditioned columns of A (QR with column pivoting).
+
+    Pivoted QR picks, greedily, the column of largest norm orthogonal to those already
+    picked: a cheap, standard heuristic for the best-conditioned m×m block A2.
+    ``exclude`` lists columns that may not be chosen (e.g. to suggest an alternative to a
+    partition that failed), unless fewer than m columns would remain.
+    """
+    A = np.asarray(A, dtype=float)
+    if A.ndim != 2 or A.shape[0] >= A.shape[1] or not np.isfinite(A).all():
+        raise ConstraintDefinitionError(
+            f"choose_partition needs a finite m×n matrix with m < n, got shape {A.shape}"
+        )
     m, n = A.shape
-    _, _, piv = scipy.linalg.qr(A, pivoting=True, mode="economic")
-    return Partition.from_q2(np.sort(piv[:m]), n)
+    cols = [j for j in range(n) if j not in set(int(e) for e in exclude)]
+    if len(cols) < m:
+        cols = list(range(n))
+    _, _, piv = scipy.linalg.qr(A[:, cols], pivoting=True, mode="economic")
+    return Partition.from_q2(np.sort(np.asarray(cols)[piv[:m]]), n)

@@ -1,0 +1,231 @@
+"""A point of a robot frame held on a surface: the base of the ready-made geometric kinds.
+
+The constrained point is p(q) = p_f(q) + R_f(q) o, the origin of frame f moved by the fixed
+offset o given in that frame. With J_f = [J_v; J_ω] the frame Jacobian (LOCAL_WORLD_ALIGNED,
+linear rows first) and r = R_f o:
+
+    ṗ  = J_p q̇,           J_p = J_v − [r]× J_ω
+    p̈  = J_p q̈ + a₀,      a₀ = J̇_p q̇,   J̇_p = J̇_v − [ṙ]× J_ω − [r]× J̇_ω,   ṙ = ω × r.
+
+A surface is φ(q, t) = h(p(q), t) ∈ Rᵐ with G = ∂h/∂p (m×3). Then (PAPER_MATH.md §1)
+
+    A = G J_p,   ∂φ/∂t = ∂h/∂t,   Ȧ = G J̇_p + Ġ J_p,   drift = φ̈ − A q̈ = G a₀ + (curvature terms).
+
+A subclass implements :meth:`FrameConstraint._residual` (h, G, ∂h/∂t at p), and either
+:meth:`FrameConstraint._h_tt` (∂²h/∂t² when G is constant: planes, lines, points) or
+:meth:`FrameConstraint._rates` (Ȧ and the drift, when G varies: spheres), plus
+:meth:`surface` and :meth:`perturbed`. All of φ, A, ∂φ/∂t, Ȧ and the drift then come from one cached
+:class:`~holoforce.robot.Configuration`.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import ConstraintDefinitionError
+from ..robot import Configuration, Robot
+from .constraint import Constraint, ConstraintValues
+from .geometry import finite_vector, point_transform, skew
+from .motion import Motion
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class FrameConstraint(Constraint):
+    """φ(q, t) = h(p(q), t) for the point p of a robot frame (plus an offset in that frame).
+
+    Args:
+        robot: the robot.
+        frame: name of the frame in contact (:class:`~holoforce.exceptions.UnknownFrameError`
+            lists the valid names).
+        m: number of scalar constraints.
+        local_point: offset o of the contact point in the frame (default: the origin).
+        **kwargs: ``partition``, ``reference_q``, ``name``, ... of :class:`Constraint`.
+    """
+
+    def __init__(self, robot: Robot, frame: str, m: int, *, local_point=None, **kwargs) -> None:
+        super().__init__(robot, m, **kwargs)
+        self.frame_id = robot.frame_id(frame)  # UnknownFrameError listing the frames
+        self.frame = frame
+        lp = np.zeros(3) if local_point is None else local_point
+        self.local_point = finite_vector(lp, 3, f"{self.name}: local_point")
+        self._has_offset = bool(np.any(self.local_point))
+        self._constant_gradient = type(self)._rates is FrameConstraint._rates
+        self._reference_point: np.ndarray | None = None
+        self._data = None  # the pin.Data that _placement refers into (see residual)
+        self._placement = None
+        self.reach = reach_bound(robot, self.frame_id, self.local_point)
+        # Rows of G have unit norm and ‖∂²p/∂q2²‖ ≤ reach per pair of joints, so a step δ in
+        # the m joints q2 has |φᵢ − linear| ≤ ½ (m · reach) ‖δ‖² (a kind may override).
+        self.curvature_bound = None if self.reach is None else self.m * self.reach
+
+    # --- what a kind implements -------------------------------------------------------------
+
+    @abstractmethod
+    def _residual(self, p: np.ndarray, t: float):
+        """(h, G, ∂h/∂t) at the point p and time t: shapes (m,), (m, 3), (m,)."""
+
+    def _h_tt(self, t: float):
+        """∂²h/∂t² at t (m,), or ``None`` when zero (a surface at rest)."""
+        return None
+
+    def _rates(self, p, Jp, Jdp, dq, G, t: float):
+        """(Ȧ, drift) for a constant G: Ȧ = G J̇_p, drift = Ȧ q̇ + ∂²h/∂t².
+
+        A kind whose G depends on p overrides this (adding Ġ J_p and the curvature term).
+        """
+        A_dot = np.dot(G, Jdp)
+        drift = np.dot(A_dot, dq)
+        h_tt = self._h_tt(t)
+        return A_dot, (drift if h_tt is None else drift + h_tt)
+
+    def perturbed(self, **deltas) -> FrameConstraint:
+        """The same kind with parameter deltas (see each kind); used for the true constraint."""
+        raise ConstraintDefinitionError(f"{type(self).__name__} has no parameters to perturb")
+
+    # --- point kinematics -------------------------------------------------------------------
+
+    def contact_point(self, q) -> np.ndarray:
+        """World position of the constrained point p(q) (3,)."""
+        config = Configuration(self.robot, q, None)
+        return self._point(config, False)[0].copy()
+
+    def _point(self, config: Configuration, rates: bool):
+        """(p, J_p, J̇_p or None) from a cached configuration."""
+        fid = self.frame_id
+        Jf = config.frame_jacobian(fid)
+        p = config.frame_position(fid)
+        if not self._has_offset:
+            return p, Jf[:3], (config.frame_jacobian_dot(fid)[:3] if rates else None)
+        r = np.dot(config.frame_rotation(fid), self.local_point)
+        B = point_transform(r)  # [I  −[r]×]: J_p = B J_f
+        Jp = np.dot(B, Jf)
+        if not rates:
+            return p + r, Jp, None
+        Jw = Jf[3:]
+        rdot = np.dot(B[:, 3:], np.dot(Jw, config.dq))  # ṙ = ω × r = −[r]× ω
+        # J̇_p = B J̇_f − [ṙ]× J_ω
+        Jdp = np.dot(B, config.frame_jacobian_dot(fid)) - np.dot(skew(rdot), Jw)
+        return p + r, Jp, Jdp
+
+    # --- the Constraint interface -----------------------------------------------------------
+
+    def evaluate(self, config: Configuration, t: float, need_rates: bool = True):
+        """φ, A, ∂φ/∂t, Ȧ and drift, all from one configuration (no finite differences)."""
+        dq = config.dq
+        rates = need_rates and dq is not None
+        if self._has_offset:
+            p, Jp, Jdp = self._point(config, rates)
+        else:  # the hot path, inlined
+            fid = self.frame_id
+            p = config.frame_position(fid)
+            Jp = config.frame_jacobian(fid)[:3]
+            Jdp = config.frame_jacobian_dot(fid)[:3] if rates else None
+        phi, G, phi_t = self._residual(p, t)
+        A = np.dot(G, Jp)
+        if not rates:
+            return ConstraintValues(phi, A, phi_t, None, None)
+        if self._constant_gradient:  # Ȧ = G J̇_p
+            A_dot = np.dot(G, Jdp)
+            drift = np.dot(A_dot, dq)
+            h_tt = self._h_tt(t)
+            if h_tt is not None:
+                drift += h_tt
+            return ConstraintValues(phi, A, phi_t, A_dot, drift)
+        A_dot, drift = self._rates(p, Jp, Jdp, dq, G, t)
+        return ConstraintValues(phi, A, phi_t, A_dot, drift)
+
+    def residual(self, q: np.ndarray, t: float):
+        """(φ, A, ∂φ/∂t) from one ``computeFrameJacobian`` (the inner loop of ψ's Newton)."""
+        robot = self.robot
+        data = robot.data
+        Jf = pin.computeFrameJacobian(robot.model, data, q, self.frame_id, _LWA)
+        robot._kinematics_owner = None  # the shared data no longer holds any Configuration's
+        if data is not self._data:  # a reference into data.oMf, kept with the data it lives in
+            self._data, self._placement = data, data.oMf[self.frame_id]
+        oMf = self._placement
+        if self._has_offset:
+            r = np.dot(oMf.rotation, self.local_point)
+            p = oMf.translation + r
+            Jp = np.dot(point_transform(r), Jf)
+        else:
+            p = oMf.translation  # a view into data, used at once by _residual
+            Jp = Jf[:3]
+        phi, G, phi_t = self._residual(p, t)
+        return phi, np.dot(G, Jp), phi_t
+
+    def value(self, q, t: float) -> np.ndarray:
+        return self.residual(self.robot.check_q(q), float(t))[0]
+
+    def jacobian(self, q, t: float) -> np.ndarray:
+        return self.residual(self.robot.check_q(q), float(t))[1]
+
+    def time_derivative(self, q, t: float) -> np.ndarray:
+        return self.residual(self.robot.check_q(q), float(t))[2]
+
+    def drift(self, q, dq, t: float) -> np.ndarray:
+        return self.evaluate(Configuration(self.robot, q, dq), float(t)).drift
+
+    def jacobian_dot(self, q, dq, t: float, h: float | None = None) -> np.ndarray:
+        """Ȧ = G J̇_p + Ġ J_p, exact (``h`` is ignored: no finite differences)."""
+        return self.evaluate(Configuration(self.robot, q, dq), float(t)).A_dot
+
+    def _reference_contact(self) -> np.ndarray:
+        """The constrained point at ``reference_q`` (where surfaces are drawn and tilted)."""
+        if self._reference_point is None:
+            self._reference_point = self.contact_point(self.reference_q)
+        return self._reference_point.copy()
+
+    def _common_kwargs(self) -> dict:
+        """Constructor arguments shared by a perturbed copy (same frame, partition, ...)."""
+        return {
+            "local_point": self.local_point.copy(),
+            "partition": self.partition,
+            "reference_q": self.reference_q.copy(),
+            "max_condition": self.max_condition,
+            "newton_tol": self.newton_tol,
+            "newton_max_iter": self.newton_max_iter,
+        }
+
+    def _combined_motion(self, delta, size: int):
+        """The signal of the nominal motion plus ``delta`` (``None`` when both are absent)."""
+        own = getattr(self, "motion", None)
+        if delta is None:
+            return None if own is None else own.signal
+        extra = Motion(delta, size, f"{self.name}: motion delta")
+        return extra.signal if own is None else (own + extra).signal
+
+
+_REVOLUTE = {"RX", "RY", "RZ", "RevoluteUnaligned", "RUBX", "RUBY", "RUBZ"}
+_REVOLUTE |= {"RevoluteUnboundedUnaligned"}
+_PRISMATIC = {"PX", "PY", "PZ", "PrismaticUnaligned"}
+
+
+def reach_bound(robot: Robot, frame_id: int, local_point: np.ndarray) -> float | None:
+    """An upper bound of the distance from any joint axis to the contact point, any q.
+
+    The sum of every joint placement's translation, the frame's placement and the local
+    point (plus each prismatic joint's largest travel). It bounds ‖∂²p/∂qᵢ∂qₖ‖ for revolute
+    joints (‖ωᵢ × (ωₖ × r)‖ ≤ ‖r‖) and prismatic ones (≤ 1 m, covered by the +1 below).
+    ``None`` for other joint types or unbounded prismatic joints.
+    """
+    model = robot.model
+    total = float(np.linalg.norm(model.frames[frame_id].placement.translation))
+    total += float(np.linalg.norm(local_point))
+    prismatic = False
+    for j in range(1, model.njoints):
+        kind = model.joints[j].shortname().removeprefix("JointModel")
+        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+        if kind in _PRISMATIC:
+            idx = model.joints[j].idx_q
+            travel = max(abs(model.lowerPositionLimit[idx]), abs(model.upperPositionLimit[idx]))
+            if not np.isfinite(travel) or travel > 1e3:
+                return None
+            total += float(travel)
+            prismatic = True
+        elif kind not in _REVOLUTE:
+            return None
+    return total + (1.0 if prismatic else 0.0)

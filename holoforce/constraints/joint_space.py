@@ -1,0 +1,124 @@
+"""A linear constraint in joint space: C q = d(t) (any m < n).
+
+    φ(q, t) = C q − d(t),   A = C,   ∂φ/∂t = −ḋ,   Ȧ = 0,   drift = −d̈.
+
+Useful for coupled joints (C = [1 −1 0 ...]: two joints move together), a joint held on a
+trajectory, or tests where ψ is known in closed form. λ is the generalised force in the
+joints' units (N·m for revolute joints) per row of C.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import ConstraintDefinitionError
+from ..robot import Configuration, Robot
+from .constraint import Constraint, ConstraintValues
+from .geometry import finite_vector
+from .motion import Motion
+
+
+class JointLinearConstraint(Constraint):
+    # φ is linear in q: one Newton step is exact.
+    curvature_bound = 0.0
+
+    """C q = d₀ + d(t), with C an m×n matrix of full row rank.
+
+    Args:
+        robot: the robot.
+        matrix: C (m×n), or a length-n vector for m = 1.
+        value: d₀ (m,) (default 0).
+        motion: d(t), an m-vector :class:`Signal` (or spec) added to d₀.
+        **kwargs: ``partition``, ``reference_q``, ``name``, ... of :class:`Constraint`.
+    """
+
+    def __init__(self, robot: Robot, matrix, value=None, *, motion=None, **kwargs) -> None:
+        try:
+            C = np.array(matrix, dtype=float)
+        except (TypeError, ValueError):
+            raise ConstraintDefinitionError(
+                f"matrix must be an m×n array, got {matrix!r}"
+            ) from None
+        if C.ndim == 1:
+            C = C.reshape(1, -1)
+        n = robot.nv if isinstance(robot, Robot) else -1
+        if C.ndim != 2 or C.shape[1] != n or not np.isfinite(C).all():
+            raise ConstraintDefinitionError(
+                f"matrix must be a finite m×n array with n = {n} columns, got shape {C.shape}"
+            )
+        super().__init__(robot, C.shape[0], **kwargs)
+        if np.linalg.matrix_rank(C) < self.m:
+            raise ConstraintDefinitionError(
+                f"{self.name}: matrix C must have full row rank m = {self.m} (rank "
+                f"{np.linalg.matrix_rank(C)}): its rows are dependent"
+            )
+        C.flags.writeable = False  # shared by every ConstraintValues
+        self.matrix = C
+        self.d0 = (
+            np.zeros(self.m)
+            if value is None
+            else finite_vector(value, self.m, f"{self.name}: value")
+        )
+        self.motion = None if motion is None else Motion(motion, self.m, f"{self.name}: motion")
+        if self.motion is not None and self.motion.is_zero:
+            self.motion = None
+        self._zero = np.zeros(self.m)
+
+    def _d(self, t):
+        if self.motion is None:
+            return self.d0, self._zero, self._zero
+        d, dd, ddd = self.motion(t)
+        return self.d0 + d, np.atleast_1d(dd), np.atleast_1d(ddd)
+
+    def value(self, q, t: float) -> np.ndarray:
+        return self.matrix @ self.robot.check_q(q) - self._d(float(t))[0]
+
+    def jacobian(self, q, t: float) -> np.ndarray:
+        return self.matrix.copy()
+
+    def time_derivative(self, q, t: float) -> np.ndarray:
+        return -self._d(float(t))[1]
+
+    def drift(self, q, dq, t: float) -> np.ndarray:
+        return -self._d(float(t))[2]
+
+    def jacobian_dot(self, q, dq, t: float, h: float | None = None) -> np.ndarray:
+        return np.zeros_like(self.matrix)
+
+    def residual(self, q, t):
+        d, dd, _ = self._d(t)
+        return self.matrix @ q - d, self.matrix, -dd
+
+    def evaluate(self, config: Configuration, t: float, need_rates: bool = True):
+        d, dd, ddd = self._d(t)
+        phi = self.matrix @ config.q - d
+        if not need_rates or config.dq is None:
+            return ConstraintValues(phi, self.matrix, -dd, None, None)
+        return ConstraintValues(phi, self.matrix, -dd, np.zeros_like(self.matrix), -ddd)
+
+    def perturbed(self, *, robot=None, offset=None, motion=None, name=None, **unknown):
+        """C q = d₀ + Δd₀ + d(t) + Δd(t) (``offset`` = Δd₀, ``motion`` = Δd(t))."""
+        if unknown:
+            raise ConstraintDefinitionError(
+                f"{self.name}: a joint-space constraint has no parameter(s) {sorted(unknown)} "
+                "to perturb; expected robot, offset, motion"
+            )
+        d0 = self.d0.copy()
+        if offset is not None:
+            d0 = d0 + finite_vector(offset, self.m, f"{self.name}: offset delta")
+        own = None if self.motion is None else self.motion
+        if motion is not None:
+            extra = Motion(motion, self.m, f"{self.name}: motion delta")
+            own = extra if own is None else own + extra
+        return JointLinearConstraint(
+            self.robot if robot is None else robot,
+            self.matrix.copy(),
+            d0,
+            motion=None if own is None else own.signal,
+            partition=self.partition,
+            reference_q=self.reference_q.copy(),
+            name=name or f"{self.name} (true)",
+            max_condition=self.max_condition,
+            newton_tol=self.newton_tol,
+            newton_max_iter=self.newton_max_iter,
+        )

@@ -1,0 +1,80 @@
+"""A point of a robot frame held at a (possibly moving) point in space (m = 3).
+
+    φ(q, t) = p(q) − c − c_m(t) ∈ R³
+
+λ ∈ R³ is the world-frame force on the point in newtons.
+
+    A = J_p,   ∂φ/∂t = −ċ_m,   Ȧ = J̇_p,   drift = a₀ − c̈_m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..exceptions import ConstraintDefinitionError
+from ..robot import Robot
+from .frame_point import FrameConstraint
+from .geometry import SurfaceGeometry, finite_vector
+from .motion import Motion
+
+_I3 = np.eye(3)
+_I3.flags.writeable = False
+
+
+class PointConstraint(FrameConstraint):
+    """A frame point at the point c + c_m(t) (a spherical joint with the world).
+
+    Args:
+        robot: the robot (n > 3 joints: the constraint must leave motion).
+        frame: the frame in contact.
+        point: the point c at rest (m).
+        motion: c_m(t), a 3-vector :class:`Signal` (or spec).
+        local_point: offset of the contact point in the frame.
+        **kwargs: ``partition``, ``reference_q``, ``name``, ... of :class:`Constraint`.
+    """
+
+    def __init__(
+        self, robot: Robot, frame: str, point, *, motion=None, local_point=None, **kwargs
+    ) -> None:
+        super().__init__(robot, frame, 3, local_point=local_point, **kwargs)
+        self.point = finite_vector(point, 3, f"{self.name}: point")
+        self.motion = None if motion is None else Motion(motion, 3, f"{self.name}: motion")
+        if self.motion is not None and self.motion.is_zero:
+            self.motion = None
+
+    def _residual(self, p, t):
+        if self.motion is None:
+            return p - self.point, _I3, np.zeros(3)
+        c, dc, _ = self.motion(t)
+        return p - self.point - c, _I3, -dc
+
+    def _h_tt(self, t):
+        return None if self.motion is None else -self.motion(t)[2]
+
+    def target(self, t: float) -> np.ndarray:
+        """c + c_m(t)."""
+        return self.point + (0.0 if self.motion is None else self.motion(float(t))[0])
+
+    def surface(self, t: float = 0.0) -> SurfaceGeometry:
+        return SurfaceGeometry("point", self.target(t))
+
+    def perturbed(
+        self, *, robot: Robot | None = None, offset=None, motion=None, name=None, **unknown
+    ) -> PointConstraint:
+        """A point with parameter deltas: ``offset`` (Δc, 3-vector), ``motion`` (Δc_m(t))."""
+        if unknown:
+            raise ConstraintDefinitionError(
+                f"{self.name}: a point has no parameter(s) {sorted(unknown)} to perturb; "
+                "expected robot, offset, motion"
+            )
+        point = self.point.copy()
+        if offset is not None:
+            point = point + finite_vector(offset, 3, f"{self.name}: offset delta")
+        return PointConstraint(
+            self.robot if robot is None else robot,
+            self.frame,
+            point,
+            motion=self._combined_motion(motion, 3),
+            name=name or f"{self.name} (true)",
+            **self._common_kwargs(),
+        )
