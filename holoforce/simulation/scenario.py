@@ -28,7 +28,9 @@ comment header of ``examples/paper_two_link.toml`` and in rfc/0003-simulation.md
     [plant.noise]                 q, dq, lam (standard deviations), force_lowpass_hz
     [plant.initial]               q (required), dq (default 0), project (default true),
                                   max_offset (default 0.1)
-    [desired]     q1, lambda (required): signals of sizes n − m and m
+    [desired]     q1, lambda (required): signals of sizes n − m and m; q1 may also be a
+                  task-space path of the contact point {kind = "task_space", path = "circle" |
+                  "figure_eight" | "segment", ...} (holoforce.control.task_space.SPEC_KEYS)
     [controller]  kind (required: "paper" | "no_robust" | "no_adaptation" | "computed_torque"),
                   gains (table), options (table), both checked by the controller
     [simulation]  duration, step, control_rate (0: continuous), integrator, seed, log_every,
@@ -55,6 +57,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..control.task_space import is_task_space_spec
 from ..exceptions import ScenarioError, TrajectoryError
 from ..signals import signal_from_spec
 
@@ -171,6 +174,18 @@ def _signal(required=False, default=None):
     )
 
 
+def _desired_q1():
+    """q1d: a signal, or a task-space path table (checked when built, on the constraint)."""
+    return Key(
+        lambda v: _is_signal(v) or is_task_space_spec(v),
+        "a signal (a number, a list, or a table {kind = 'sinusoid' | 'polynomial' | 'spline' | "
+        "'constant', ...}) or a task-space path {kind = 'task_space', path = 'circle' | "
+        "'figure_eight' | 'segment', ...}",
+        None,
+        True,
+    )
+
+
 _STRINGS = Key(
     lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v), "a list of strings", None
 )
@@ -238,7 +253,7 @@ SCHEMA: dict[str, Any] = {
             "max_offset": _number(default=0.1, positive=True),
         },
     },
-    "desired": {"q1": _signal(required=True), "lambda": _signal(required=True)},
+    "desired": {"q1": _desired_q1(), "lambda": _signal(required=True)},
     "controller": {
         "kind": _string(required=True),
         "gains": _table(default={}),

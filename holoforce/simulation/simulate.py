@@ -29,6 +29,7 @@ from ..constraints.loader import load_constraint
 from ..constraints.plane import PlaneConstraint
 from ..control.controller import Controller
 from ..control.factory import CONTROLLER_KINDS, make_controller
+from ..control.task_space import is_task_space_spec, task_space_from_spec
 from ..exceptions import HoloforceError, ScenarioError, SimulationError
 from ..robot import Robot
 from ..robot.parameters import BaseParameterization, StandardParameterization
@@ -100,7 +101,7 @@ def build_simulation(
     uc = _constraint(scn, robot, true_robot_given)
     nominal, true = uc.nominal, uc.true
     n, m = robot.nv, nominal.m
-    q1d = _signal(scn, "desired.q1", n - m)
+    q1d = _desired_q1(scn, nominal, n - m)
     lambda_d = _signal(scn, "desired.lambda", m)
     controller = _controller(scn, robot, parameterization, nominal, q1d, lambda_d)
     plant = _plant(scn, true)
@@ -213,6 +214,15 @@ def _constraint(scn: Scenario, robot: Robot, true_robot: Robot | None):
 
 def _signal(scn: Scenario, key: str, size: int) -> Signal:
     return _guard(scn, key, lambda: signal_from_spec(scn.get(key), size=size, what=key))
+
+
+def _desired_q1(scn: Scenario, nominal, size: int) -> Signal:
+    """q1d: a signal, or the q1 of a task-space path on the NOMINAL constraint."""
+    spec = scn.get("desired.q1")
+    if not is_task_space_spec(spec):
+        return _signal(scn, "desired.q1", size)
+    duration = scn.get("simulation.duration")
+    return _guard(scn, "desired.q1", lambda: task_space_from_spec(spec, nominal, duration))
 
 
 def _controller(scn: Scenario, robot, parameterization, nominal, q1d, lambda_d) -> Controller:
