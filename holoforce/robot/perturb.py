@@ -36,7 +36,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
-import yourdfpy
 
 from ..exceptions import (
     MalformedURDFError,
@@ -48,6 +47,8 @@ from ..exceptions import (
 )
 
 if TYPE_CHECKING:
+    import yourdfpy
+
     from .robot import Robot
 
 #: Default folder of perturbed URDFs (one file per distinct content).
@@ -103,6 +104,7 @@ def perturb_urdf(
 
 def load_urdf(path: str | Path) -> yourdfpy.URDF:
     """A yourdfpy model of ``path``, without meshes and with file names kept verbatim."""
+    import yourdfpy  # imported here: it pulls in trimesh (~0.7 s), needed only to perturb
     path = Path(path)
     if not path.is_file():
         raise URDFNotFoundError(f"URDF file not found: {path}")
@@ -209,6 +211,8 @@ def add_point_mass(urdf: yourdfpy.URDF, link: str, mass: float, com: Sequence[fl
             float(lk.inertial.mass), origin[:3, 3], R @ _inertia_matrix(lk.inertial) @ R.T
         )
         total = current + total
+    import yourdfpy
+
     inertial = lk.inertial if lk.inertial is not None else yourdfpy.Inertial()
     inertial.origin = np.eye(4)
     inertial.origin[:3, 3] = total.lever
