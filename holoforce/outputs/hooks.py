@@ -9,10 +9,18 @@
 * ``DIR/view.html``, the self-contained meshcat animation (unless ``args.no_html``; when
   ``args.html`` names a file, :func:`holoforce.cli.view.handle_view_arguments` writes that one
   instead).
+
+:func:`after_run` (``holoforce run``'s second extension point, called after those) writes
+``DIR/report.md`` for the paper's example (unless ``--no-report``): the figures and metrics
+beside the paper's, the reconstruction choices, the paper's claims and the L2 criterion
+(:mod:`holoforce.outputs.report`); with ``--baselines`` also the same scenario under the
+baseline controllers (three more runs) and ``DIR/baselines.json``.
 """
 
 from __future__ import annotations
 
+import argparse
+import sys
 from pathlib import Path
 
 from .plots import log_meta, paper_figures, plot_run
@@ -38,6 +46,18 @@ def is_paper_run(log) -> bool:
     if isinstance(path, str):
         names.add(Path(path).stem)
     return bool(names & set(PAPER_SCENARIOS))
+
+
+def add_run_arguments(parser: argparse.ArgumentParser) -> None:
+    """The report options of ``holoforce run`` (the paper's example only)."""
+    group = parser.add_argument_group("report (the paper's example)")
+    group.add_argument(
+        "--baselines",
+        action="store_true",
+        help="also run the scenario with the baseline controllers (no_robust, no_adaptation, "
+        "computed_torque) and compare them in report.md (three more runs)",
+    )
+    group.add_argument("--no-report", action="store_true", help="write no report.md")
 
 
 def write_run_outputs(log, out_dir: str | Path, args=None) -> list[Path]:
@@ -71,3 +91,25 @@ def write_run_outputs(log, out_dir: str | Path, args=None) -> list[Path]:
             )
         )
     return written
+
+
+def after_run(log, out_dir: str | Path, args=None) -> list[Path]:
+    """After ``holoforce run``'s outputs: ``report.md`` for the paper's example.
+
+    ``args`` (optional): ``no_report`` (write nothing), ``baselines`` (also run the baseline
+    controllers and compare them).
+    """
+    if not is_paper_run(log) or getattr(args, "no_report", False):
+        return []
+    return _paper_report(log, Path(out_dir), bool(getattr(args, "baselines", False)))
+
+
+def _paper_report(log, out: Path, baselines: bool) -> list[Path]:
+    from .report import run_baselines, write_paper_report
+
+    rows = None
+    if baselines:
+        rows = run_baselines(
+            log, progress=lambda kind: print(f"baseline {kind} ...", file=sys.stderr)
+        )
+    return write_paper_report(log, out, baselines=rows)

@@ -1,0 +1,713 @@
+"""``report.md`` of a run of the paper's example: figures and metrics beside the paper's.
+
+For a run of ``examples/paper_two_link.toml`` (Chiu, Lian & Wu 2004, Section 4) the report
+shows
+
+* the reconstruction choices the run used (PAPER_MATH.md §4: the reading of the printed "= 5",
+  δ, the direction of the wall friction, whether the initial state was projected, where the
+  nominal terms are evaluated, the projection variant, θ̂(0), M_i, κ);
+* Figs. 2–6 beside what the paper's figures show (their axes and labels, as far as the text
+  extraction of the paper keeps them) and the matching numbers of this run;
+* the summary metrics, the checks of the paper's claims (:func:`paper_claims`: motion residual,
+  force error against Lemma 3, projection bounds, constraint residual, the L2 criterion (24)),
+  and, when given, the same scenario under the baseline controllers.
+
+:func:`write_paper_report` is what ``holoforce run`` calls (``holoforce.outputs.hooks``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..exceptions import LogError
+from .plots import PAPER_FIGURES, file_mode, log_meta
+from .summary import summarize
+
+#: File name of the report in a run's folder.
+REPORT_FILE = "report.md"
+
+#: File name of the baselines' summaries (``--baselines``).
+BASELINES_FILE = "baselines.json"
+
+#: Baseline controllers compared with the paper's law (issue #5), in the report's order.
+BASELINE_KINDS = ("no_robust", "no_adaptation", "computed_torque")
+
+#: Window (s) of the centred moving average that isolates the slow part of λ̃ and z.
+LOW_PASS_WINDOW = 0.25
+
+#: What the paper's Figs. 2–6 show, from its text extraction (axis ticks and curve labels).
+PAPER_FIGURE_TEXT = {
+    "fig2_position": (
+        "Fig. 2, joint-1 position: q1(t) against q1d(t) = π/4 + ½ sin t over 0–10 s. The "
+        "extraction keeps rad ticks 0, 0.2, …, 1 (q1d itself spans 0.29–1.29 rad)."
+    ),
+    "fig3_velocity": (
+        "Fig. 3, joint-1 velocity: q̇1(t) against q̇1d(t); axis −1.5 … 3 rad/s, with q̇1 "
+        "labelled near the top: a peak of about 3 rad/s at the start."
+    ),
+    "fig4_force_error": (
+        "Fig. 4, force tracking error λ̃(t); axis −2 … 3 N. The text: \"the abrupt impulses "
+        "arise mainly due to the disturbance of friction force\"."
+    ),
+    "fig5_estimates": (
+        "Fig. 5, estimated parameters; axis 0 … 3.5. θ̂4 and θ̂1 are labelled at the top "
+        "(≈ 3–3.5), θ̂2 near 1, θ̂3 near 0.5, θ̂6 and θ̂5 at the bottom."
+    ),
+    "fig6_torques": (
+        "Fig. 6, control inputs, joint 1 solid and joint 2 dashed; axis −50 … 150 N·m."
+    ),
+}
+
+
+# --- numbers of a run --------------------------------------------------------------------------
+
+
+def _gains(meta: Mapping) -> dict:
+    """The resolved gains of the run's controller, else the scenario's ``controller.gains``."""
+    ctrl = meta.get("controller")
+    describe = ctrl.get("describe") if isinstance(ctrl, Mapping) else None
+    if isinstance(describe, Mapping) and isinstance(describe.get("gains"), Mapping):
+        return dict(describe["gains"])
+    scn = meta.get("scenario")
+    section = scn.get("controller", {}) if isinstance(scn, Mapping) else {}
+    gains = section.get("gains") if isinstance(section, Mapping) else None
+    return dict(gains) if isinstance(gains, Mapping) else {}
+
+
+def _options(meta: Mapping) -> dict:
+    ctrl = meta.get("controller")
+    describe = ctrl.get("describe") if isinstance(ctrl, Mapping) else None
+    return dict(describe.get("options", {})) if isinstance(describe, Mapping) else {}
+
+
+def _scalar(x) -> float | None:
+    if x is None:
+        return None
+    arr = np.asarray(x, dtype=float)
+    return float(arr.reshape(-1)[0]) if arr.size else None
+
+
+def _moving_average(x: np.ndarray, t: np.ndarray, window: float) -> np.ndarray:
+    """Centred moving average of each column over ``window`` seconds (valid part: NaN at ends)."""
+    dt = float(np.median(np.diff(t)))
+    k = max(1, round(window / dt))
+    kernel = np.ones(k) / k
+    out = np.full_like(x, np.nan, dtype=float)
+    if len(t) < k:  # shorter than the window: no valid part
+        return out
+    half = (k - 1) // 2
+    for j in range(x.shape[1]):
+        valid = np.convolve(x[:, j], kernel, mode="valid")
+        out[half : half + len(valid), j] = valid
+    return out
+
+
+def lemma3_force_gain(log, transient: float = 1.0) -> dict[str, Any] | None:
+    """λ̃ against z = λ̃ + kf e_f of (21): Lemma 3's ρ⁻¹, the exact static gain, the measured one.
+
+    Lemma 3 reads λ̃ ≈ ρ⁻¹ z with ρ = (λmin(Λf) + kf)/λmax(Λf); from (5) the exact relation is
+    λ̃ = (D + a)/(D + a + kf) z, a = (1 + γ²)Λf, whose static gain is a/(a + kf). The
+    measured gain is the least-squares ratio of the slow parts (moving average over
+    :data:`LOW_PASS_WINDOW`) after the transient. ``None`` without a force filter (e_f).
+    """
+    meta = log_meta(log)
+    g = _gains(meta)
+    e_f = np.asarray(log.e_f, dtype=float)
+    if e_f.shape[1] == 0 or not np.any(e_f) or not g:
+        return None
+    kf, gamma = float(g["kf"]), float(g["gamma"])
+    Lf = np.atleast_2d(np.asarray(g["Lambda_f"], dtype=float))
+    eig = np.linalg.eigvalsh(0.5 * (Lf + Lf.T))
+    rho = (eig[0] + kf) / eig[-1]
+    a = (1.0 + gamma**2) * eig
+    static = a / (a + kf)
+    t = np.asarray(log.t, dtype=float)
+    lam_tilde = np.asarray(log.lam_d, dtype=float) - np.asarray(log.lam, dtype=float)
+    z = lam_tilde + kf * e_f
+    after = t >= t[0] + transient
+    lt_lp = _moving_average(lam_tilde, t, LOW_PASS_WINDOW)
+    z_lp = _moving_average(z, t, LOW_PASS_WINDOW)
+    ok = after & np.isfinite(lt_lp).all(axis=1)
+    if ok.sum() < 2:
+        return None
+    fitted = [
+        float(np.dot(lt_lp[ok, j], z_lp[ok, j]) / np.dot(z_lp[ok, j], z_lp[ok, j]))
+        for j in range(z.shape[1])
+    ]
+    return {
+        "rho": float(rho),
+        "rho_inverse": float(1.0 / rho),
+        "static_gain": static.tolist(),
+        "fitted_gain": fitted,
+        "max_z_after": float(np.max(np.abs(z[after]))),
+        "max_lam_err_after": float(np.max(np.abs(lam_tilde[after]))),
+        "rms_ratio_after": float(
+            np.sqrt(np.mean(lam_tilde[after] ** 2)) / np.sqrt(np.mean(z[after] ** 2))
+        ),
+    }
+
+
+def paper_claims(log, criterion=None, transient: float | None = None) -> dict[str, Any]:
+    """The paper's claims measured on a run (JSON-able).
+
+    * ``motion``: e_m(t0), max and RMS of |e_m| after the transient and over the last 2 s;
+    * ``force``: max/RMS of |λ̃| after the transient, and :func:`lemma3_force_gain`;
+    * ``projection``: max_t |θ̂_i| against M_i and the variant's guarantee (M_i + ε for (11),
+      M_i plus one sample's change for Remark 2's);
+    * ``constraint``: max |φ_true| over the run and after the transient;
+    * ``figures``: the numbers matching the paper's figures (peak q̇1, λ̃ range, θ̂(T), τ);
+    * ``criterion``: the L2 criterion's summary (when ``criterion`` is given).
+    """
+    meta = log_meta(log)
+    t = np.asarray(log.t, dtype=float)
+    if len(t) < 2:
+        raise LogError("the report needs a log with at least 2 samples")
+    if transient is None:
+        transient = float(meta.get("transient", 1.0))
+    e_m = np.asarray(log.e_m, dtype=float)
+    lam_tilde = np.asarray(log.lam_d, dtype=float) - np.asarray(log.lam, dtype=float)
+    after = t >= t[0] + transient
+    last = t >= t[-1] - 2.0
+
+    def mx(x, mask):
+        return float(np.max(np.abs(x[mask]))) if mask.any() and x.size else None
+
+    def rms(x, mask):
+        return float(np.sqrt(np.mean(np.sum(x[mask] ** 2, axis=1)))) if mask.any() else None
+
+    g = _gains(meta)
+    options = _options(meta)
+    theta = np.asarray(log.theta_hat, dtype=float)
+    projection = None
+    bounds = meta.get("theta_bounds")
+    if theta.shape[1] and bounds is not None:
+        M = np.asarray(bounds, dtype=float)
+        eps = float(g.get("epsilon", 0.0))
+        peak = np.max(np.abs(theta), axis=0)
+        kind = options.get("projection", "pomet_praly")
+        # (11) guarantees M_i + ε; Remark 2 stops a component after the step that crosses M_i,
+        # so its bound is M_i plus the largest one-sample change of θ̂_i
+        step = np.max(np.abs(np.diff(theta, axis=0)), axis=0) if len(theta) > 1 else 0.0
+        limit = M + (eps if kind == "pomet_praly" else step)
+        projection = {
+            "kind": kind,
+            "M": M.tolist(),
+            "epsilon": eps,
+            "max_abs": peak.tolist(),
+            "exceeds_M": [i + 1 for i in range(len(M)) if peak[i] > M[i]],
+            "bound": limit.tolist(),
+            "max_ratio_to_bound": float(np.max(peak / limit)),
+            "holds": bool(np.all(peak < limit)) if kind != "none" else None,
+        }
+    q1 = np.asarray(log.q, dtype=float)[:, _q1(meta)]
+    dq1 = np.asarray(log.dq, dtype=float)[:, _q1(meta)]
+    tau = np.asarray(log.tau, dtype=float)
+    i_dq = int(np.argmax(np.abs(dq1[:, 0])))
+    claims = {
+        "transient": transient,
+        "motion": {
+            "e_m0": float(np.max(np.abs(e_m[0]))),
+            "max_after": mx(e_m, after),
+            "rms_after": rms(e_m, after),
+            "max_last_2s": mx(e_m, last),
+            "rms_last_2s": rms(e_m, last),
+        },
+        "force": {
+            "max_after": mx(lam_tilde, after),
+            "rms_after": rms(lam_tilde, after),
+            "max_last_2s": mx(lam_tilde, last),
+            "lemma3": lemma3_force_gain(log, transient),
+        },
+        "projection": projection,
+        "constraint": {
+            "max_phi": mx(np.asarray(log.phi, dtype=float), np.ones(len(t), dtype=bool)),
+            "max_phi_after": mx(np.asarray(log.phi, dtype=float), after),
+        },
+        "figures": {
+            "q1_range": [float(q1.min()), float(q1.max())],
+            "peak_dq1": float(dq1[i_dq, 0]),
+            "peak_dq1_time": float(t[i_dq]),
+            "lam_err_range": [float(lam_tilde.min()), float(lam_tilde.max())],
+            "lam_err_range_after": (
+                [float(lam_tilde[after].min()), float(lam_tilde[after].max())]
+                if after.any() else None
+            ),
+            "theta_final": theta[-1].tolist() if theta.shape[1] else [],
+            "theta_range": (
+                [theta.min(axis=0).tolist(), theta.max(axis=0).tolist()] if theta.shape[1] else []
+            ),
+            "tau_min": tau.min(axis=0).tolist(),
+            "tau_max": tau.max(axis=0).tolist(),
+            "tau_peak_time": [
+                float(t[int(np.argmax(np.abs(tau[:, j])))]) for j in range(tau.shape[1])
+            ],
+            "tau_range_after": (
+                [tau[after].min(axis=0).tolist(), tau[after].max(axis=0).tolist()]
+                if after.any() else None
+            ),
+        },
+        "criterion": criterion.summary() if criterion is not None else None,
+    }
+    return claims
+
+
+def _q1(meta: Mapping) -> list[int]:
+    part = meta.get("partition")
+    if isinstance(part, Mapping) and "q1" in part:
+        return [int(i) for i in part["q1"]]
+    return [0]
+
+
+def reconstruction_choices(log) -> list[tuple[str, str, str]]:
+    """(choice, value in this run, how to switch it) for the PAPER_MATH.md §4 ambiguities."""
+    meta = log_meta(log)
+    scn = meta.get("scenario") if isinstance(meta.get("scenario"), Mapping) else {}
+    choices = meta.get("choices") if isinstance(meta.get("choices"), Mapping) else {}
+    options = _options(meta)
+    g = _gains(meta)
+    initial = meta.get("initial") if isinstance(meta.get("initial"), Mapping) else {}
+    plant = scn.get("plant", {}) if isinstance(scn, Mapping) else {}
+    tf = plant.get("tangential_friction", {}) if isinstance(plant, Mapping) else {}
+    five = options.get("five_reading", "rho4")
+    direction = choices.get("tangential_friction_direction") or tf.get("direction", "tangent")
+    projected = initial.get("projected", choices.get("project_initial_state"))
+    kappa = choices.get("kappa")
+    rows = [
+        (
+            "printed \"= 5\" (§4 item 1)",
+            "ρ4 = 5 (δ not printed)" if five == "rho4" else "δ = 5",
+            '`controller.options.five_reading = "rho4" | "delta"`',
+        ),
+        ("δ, bound on ‖ΔJ2‖ in (13)", _fmt(g.get("delta")), "`controller.gains.delta`"),
+        ("ρ4 (4th block of P)", _fmt(g.get("rho4")), "`controller.gains.rho4`"),
+        (
+            "wall friction ϑ3, ϑ4 (§4 item 6)",
+            "along the wall (paper y, tangent)" if direction == "tangent"
+            else "along the normal (paper x, the printed vector order; with ẋ)"
+            if direction == "normal"
+            else "none",
+            '`plant.tangential_friction.direction = "tangent" | "normal"`',
+        ),
+        (
+            "initial state (§4 item 7)",
+            (
+                f"projected onto the true wall: q {_fmt(initial.get('q_given'))} → "
+                f"{_fmt(initial.get('q0'))}, q̇ → {_fmt(initial.get('dq0'))}"
+                if projected
+                else f"not projected: q(0) = {_fmt(initial.get('q0'))}, |φ(0)| = "
+                f"{_fmt(initial.get('phi0'))} (Baumgarte pulls it onto the wall)"
+            ),
+            "`plant.initial.project = true | false` (with false also "
+            "`simulation.project_every_step = false`)",
+        ),
+        (
+            "M*, C*, F*, A* evaluated at (§4 item 8)",
+            options.get("evaluate_at", "measured"),
+            '`controller.options.evaluate_at = "measured" | "nominal_manifold"`',
+        ),
+        (
+            "J*, J̇* evaluated at",
+            options.get("jacobian_at", "nominal_manifold"),
+            '`controller.options.jacobian_at`',
+        ),
+        (
+            "projection (§4 item 9)",
+            f"{options.get('projection', 'pomet_praly')}, ε = {_fmt(g.get('epsilon'))}",
+            '`controller.options.projection = "pomet_praly" | "simplified" | "none"`',
+        ),
+        ("θ̂(0) (not printed)", _fmt(g.get("theta0")), "`controller.gains.theta0`"),
+        ("M_i (not printed)", _fmt(g.get("M")), "`controller.gains.M`"),
+        (
+            "nominal model factor κ (§4 item 4)",
+            _fmt(kappa),
+            "`robot.parameterization.kappa`",
+        ),
+        ("e_f(0), sign(0)", "0, 0", "—"),
+    ]
+    return rows
+
+
+def _fmt(x, digits: int = 6) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, bool):
+        return str(x).lower()
+    if isinstance(x, int | float | np.floating):
+        return f"{float(x):.{digits}g}"
+    if isinstance(x, Sequence) and not isinstance(x, str):
+        return "[" + ", ".join(_fmt(v, digits) for v in x) + "]"
+    return str(x)
+
+
+# --- baselines ---------------------------------------------------------------------------------
+
+
+def run_baselines(
+    log,
+    kinds: Sequence[str] = BASELINE_KINDS,
+    overrides: Mapping[str, Any] | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> dict[str, dict]:
+    """Run the same scenario as ``log`` with each baseline controller; their summaries.
+
+    The scenario is rebuilt from ``log.meta["scenario"]`` with ``controller.kind`` replaced
+    (and ``overrides``); a baseline that diverges is reported by its partial log's summary,
+    with ``diverged`` set.
+    """
+    from ..exceptions import DivergenceError
+    from ..simulation import build_simulation, scenario_from_dict
+
+    meta = log_meta(log)
+    data = meta.get("scenario")
+    if not isinstance(data, Mapping):
+        raise LogError("the log's meta has no 'scenario' to run the baselines on")
+    out = {}
+    for kind in kinds:
+        if progress is not None:
+            progress(kind)
+        scn = scenario_from_dict(data, {**dict(overrides or {}), "controller.kind": kind})
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sim = build_simulation(scn)
+        try:
+            blog = sim.run()
+        except DivergenceError as exc:
+            if exc.log is None:
+                out[kind] = {"diverged": {"time": exc.time, "message": str(exc)}}
+                continue
+            blog = exc.log
+        out[kind] = {**summarize(blog), "criterion_lhs": criterion_lhs(blog)}
+    return out
+
+
+def criterion_lhs(log) -> float | None:
+    """γ² ∫ eᵀQe of (6) with the run's γ (e_f = 0 for laws without a force filter)."""
+    from .criterion import _cumtrapz, criterion_error
+
+    g = _gains(log_meta(log))
+    gamma = g.get("gamma")
+    if gamma is None:
+        return None
+    e_f = np.asarray(log.e_f, dtype=float)
+    if e_f.shape[1] == 0:
+        e_f = np.zeros((len(log.t), np.asarray(log.lam).shape[1]))
+    e = criterion_error(log.s, log.e_m, e_f, float(gamma))
+    if not np.isfinite(e).all():
+        return None
+    Q = g.get("Q")
+    Q = np.eye(e.shape[1]) if Q is None else np.asarray(Q, dtype=float)
+    if Q.ndim == 0:
+        Q = float(Q) * np.eye(e.shape[1])
+    rate = float(gamma) ** 2 * np.einsum("ni,ij,nj->n", e, Q, e)
+    return float(_cumtrapz(rate, np.asarray(log.t, dtype=float))[-1])
+
+
+# --- the markdown ------------------------------------------------------------------------------
+
+
+def _num(x, unit: str = "", digits: int = 4) -> str:
+    if x is None:
+        return "n/a"
+    if isinstance(x, Sequence) and not isinstance(x, str):
+        return "[" + ", ".join(_num(v, "", digits) for v in x) + "]" + (f" {unit}" if unit else "")
+    if not math.isfinite(float(x)):
+        return str(x)
+    return f"{float(x):.{digits}g}" + (f" {unit}" if unit else "")
+
+
+def _figure_rows(claims: dict, summary: dict) -> list[tuple[str, str]]:
+    f, mo, fo = claims["figures"], claims["motion"], claims["force"]
+    n_tau = len(f["tau_max"])
+    tau_text = "; ".join(
+        f"τ{j + 1} ∈ [{_num(f['tau_min'][j])}, {_num(f['tau_max'][j])}] N·m "
+        f"(peak at t = {_num(f['tau_peak_time'][j], 's', 3)})"
+        for j in range(n_tau)
+    )
+    if f.get("tau_range_after"):
+        lo, hi = f["tau_range_after"]
+        tau_text += "; after the transient " + ", ".join(
+            f"τ{j + 1} ∈ [{_num(lo[j], '', 3)}, {_num(hi[j], '', 3)}]" for j in range(n_tau)
+        )
+    lam_after = f.get("lam_err_range_after")
+    return [
+        (
+            "fig2_position",
+            f"q1 ∈ [{_num(f['q1_range'][0])}, {_num(f['q1_range'][1])}] rad; e_m(0) = "
+            f"{_num(mo['e_m0'], 'rad')}, max |e_m| after {claims['transient']:g} s = "
+            f"{_num(mo['max_after'], 'rad')}, over the last 2 s = {_num(mo['max_last_2s'], 'rad')}",
+        ),
+        (
+            "fig3_velocity",
+            f"peak q̇1 = {_num(f['peak_dq1'], 'rad/s')} at t = {_num(f['peak_dq1_time'], 's', 3)}",
+        ),
+        (
+            "fig4_force_error",
+            f"λ̃ ∈ [{_num(f['lam_err_range'][0])}, {_num(f['lam_err_range'][1])}] N over the run"
+            + (
+                f", [{_num(lam_after[0])}, {_num(lam_after[1])}] N after the transient; RMS "
+                f"{_num(fo['rms_after'], 'N')}"
+                if lam_after else ""
+            ),
+        ),
+        (
+            "fig5_estimates",
+            f"θ̂(T) = {_num(f['theta_final'], '', 4)}; range min {_num(f['theta_range'][0], '', 3)},"
+            f" max {_num(f['theta_range'][1], '', 3)}" if f["theta_final"] else "no estimates",
+        ),
+        ("fig6_torques", tau_text),
+    ]
+
+
+def _row(*cells) -> str:
+    """One markdown table row; a "|" inside a cell is escaped (GFM)."""
+    return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
+
+
+def _claims_section(claims: dict) -> list[str]:
+    mo, fo, pr, co, cr = (
+        claims["motion"], claims["force"], claims["projection"], claims["constraint"],
+        claims["criterion"],
+    )  # fmt: skip
+    T = claims["transient"]
+    rows = [
+        (
+            "motion error converges to a small residual (< 5 % of e_m(0) over the last 2 s)",
+            f"e_m(0) = {_num(mo['e_m0'], 'rad')}; after {T:g} s max {_num(mo['max_after'], 'rad')}"
+            f", RMS {_num(mo['rms_after'], 'rad')}; last 2 s max {_num(mo['max_last_2s'], 'rad')},"
+            f" RMS {_num(mo['rms_last_2s'], 'rad')}",
+            _verdict(mo["max_last_2s"] is not None and mo["max_last_2s"] < 0.05 * mo["e_m0"]),
+        )
+    ]
+    l3 = fo.get("lemma3")
+    force = f"max |λ̃| after {T:g} s {_num(fo['max_after'], 'N')}, RMS {_num(fo['rms_after'], 'N')}"
+    if l3:
+        rows.append(
+            (
+                "force error bounded, of the size Lemma 3 predicts",
+                f"{force}; z = λ̃ + kf e_f of (21): max |z| {_num(l3['max_z_after'], 'N')}; "
+                f"slow-part gain λ̃/z = {_num(l3['fitted_gain'], '', 3)} against the exact static "
+                f"gain (1+γ²)Λf/((1+γ²)Λf+kf) = {_num(l3['static_gain'], '', 3)} and Lemma 3's "
+                f"ρ⁻¹ = {_num(l3['rho_inverse'], '', 3)}",
+                "bounded; the gain is the exact static one, not ρ⁻¹",
+            )
+        )
+    else:
+        rows.append(("force error bounded", force, "(no force filter: Lemma 3 does not apply)"))
+    if pr:
+        rows.append(
+            (
+                "estimates bounded by the projection (|θ̂_i| < M_i + ε for (11))",
+                f"max_t |θ̂_i| = {_num(pr['max_abs'], '', 4)} against M = {_num(pr['M'], '', 5)}, "
+                f"ε = {_num(pr['epsilon'])} ({pr['kind']}); above M_i: "
+                f"{pr['exceeds_M'] or 'none'}; largest |θ̂_i| / bound = "
+                f"{_num(pr['max_ratio_to_bound'], '', 4)}",
+                _verdict(pr["holds"]),
+            )
+        )
+    phi_after = co["max_phi_after"]
+    rows.append(
+        (
+            "the constraint holds (|φ_true| < 1 µm after the transient)",
+            f"max |φ_true| = {_num(co['max_phi'], 'm', 3)} over the run, "
+            f"{_num(phi_after, 'm', 3)} after {T:g} s",
+            _verdict(None if phi_after is None else phi_after < 1e-6),
+        )
+    )
+    if cr:
+        rows.append(
+            (
+                f"L2 criterion (24) for γ = {_num(cr['gamma'])}, for every T",
+                f"γ²∫eᵀQe = {_num(cr['lhs'])} ≤ V(t0) + ∫(1/kθ)‖θ̃‖² + ∫‖λ̃‖²/(4ρ4γ²) = "
+                f"{_num(cr['V0'])} + {_num(cr['theta_term'])} + {_num(cr['force_term'])} = "
+                f"{_num(cr['rhs'])} (d1 = {_num(cr['d1'])}); smallest margin over T "
+                f"{_num(cr['min_margin'])}; ratio at T {_num(cr['ratio'], '', 3)}",
+                _verdict(cr["holds"]),
+            )
+        )
+    lines = ["## The paper's claims on this run", "", _row("claim", "measured", "verdict")]
+    lines += ["|---|---|---|", *(_row(*r) for r in rows), ""]
+    if cr:
+        lines += [
+            "The L2 criterion is computed with d1 = 0, the smallest right-hand side the paper "
+            "allows (d1 bounds the disturbance part of sᵀE1ᵀw through a-priori bounds that it "
+            "does not print), so a non-negative margin shows (24) for any d1. θ̃ = θ − θ̂ with θ "
+            "the printed true parameters (Y θ = the κ-model of the true arm; the unstructured "
+            "(1 − κ) part stays in w, as in the paper's proof). The integrated dissipation "
+            "inequality (23), which keeps V(T) = "
+            f"{_num(cr['V_final'])}: V(T) − V(t0) + γ²∫eᵀQe − ∫(1/kθ)‖θ̃‖² − ∫‖λ̃‖²/(4ρ4γ²) = "
+            f"{_num(cr['dissipation_final'])} (largest over T: {_num(cr['dissipation_max'])}); "
+            "where positive it is the energy ∫d1² the disturbance must supply. Pointwise, (23) "
+            f"needs d1(t)² ≥ V̇ + γ²eᵀQe − (1/kθ)‖θ̃‖² − ‖λ̃‖²/(4ρ4γ²) at "
+            f"{100 * cr['fraction_d1_needed']:.1f} % of the samples; the smallest constant d1 "
+            f"for all of them is {_num(cr['d1_needed'])}.",
+            "",
+        ]
+        ideal = claims.get("criterion_ideal")
+        if ideal:
+            lines += [
+                "With the *ideal* θ instead (Y θ = the true arm itself, (5/4)θ for the inertial "
+                f"part, which breaks |θ_i| ≤ M_i): right-hand side {_num(ideal['rhs'])}, smallest "
+                f"margin {_num(ideal['min_margin'])} ({_verdict(ideal['holds'])}).",
+                "",
+            ]
+    return lines
+
+
+def _verdict(ok) -> str:
+    return "n/a" if ok is None else ("holds" if ok else "**fails**")
+
+
+BASELINE_COLUMNS = (
+    ("rms_e_m_after", "RMS e_m after (rad)"),
+    ("max_e_m_after", "max e_m after (rad)"),
+    ("rms_lam_err_after", "RMS λ̃ after (N)"),
+    ("max_lam_err_after", "max λ̃ after (N)"),
+    ("peak_tau", "peak τ (N·m)"),
+    ("max_phi", "max φ (m)"),
+    ("criterion_lhs", "γ²∫eᵀQe"),
+)
+
+
+def baseline_table(rows: Mapping[str, Mapping]) -> list[str]:
+    """A markdown table of summaries, one row per controller (the paper's law first)."""
+    lines = [
+        "| controller | " + " | ".join(label for _, label in BASELINE_COLUMNS) + " |",
+        "|---|" + "---|" * len(BASELINE_COLUMNS),
+    ]
+    for kind, s in rows.items():
+        cells = []
+        for key, _ in BASELINE_COLUMNS:
+            cells.append(_num(s.get(key), "", 4))
+        note = " (diverged)" if s.get("diverged") else ""
+        lines.append(_row(f"{kind}{note}", *cells))
+    return lines
+
+
+def build_report(
+    log,
+    summary: Mapping | None = None,
+    claims: Mapping | None = None,
+    baselines: Mapping[str, Mapping] | None = None,
+    figures: Sequence[str] = PAPER_FIGURES,
+) -> str:
+    """The markdown text of ``report.md``; figures are linked by name (``fig2_position.png``)."""
+    meta = log_meta(log)
+    summary = dict(summary) if summary is not None else summarize(log)
+    claims = dict(claims) if claims is not None else paper_claims(log)
+    sim = meta.get("simulation", {}) if isinstance(meta.get("simulation"), Mapping) else {}
+    name = meta.get("scenario_name") or "run"
+    ctrl = meta.get("controller", {}) if isinstance(meta.get("controller"), Mapping) else {}
+    lines = [
+        f"# {name}: Chiu, Lian & Wu (2004), Section 4",
+        "",
+        f"Scenario `{meta.get('scenario_path') or '<scenario>'}`"
+        + (f" with overrides `{json.dumps(meta['overrides'])}`" if meta.get("overrides") else "")
+        + f"; controller `{ctrl.get('kind', '?')}`; {_num(summary.get('duration'), 's')} simulated "
+        f"with {sim.get('integrator', '?')} at h = {_num(sim.get('step'), 's')}"
+        + (
+            f" in {_num(summary.get('wall_time'), 's', 3)} of wall time"
+            if summary.get("wall_time") else ""
+        )
+        + ". The reconstruction of the paper is PAPER_MATH.md; rfc/0007-validation.md says what "
+        "is validated and how.",
+        "",
+        "## Reconstruction choices of this run",
+        "",
+        "| choice (PAPER_MATH.md) | this run | switch |",
+        "|---|---|---|",
+    ]
+    lines += [_row(a, b, c) for a, b, c in reconstruction_choices(log)]
+    lines += [
+        "",
+        "## Figures 2–6 beside the paper's",
+        "",
+        "| this run | the paper's figure | this run's numbers |",
+        "|---|---|---|",
+    ]
+    for fig, numbers in _figure_rows(claims, summary):
+        if fig not in figures:
+            continue
+        lines.append(_row(f"![{fig}]({fig}.png)", PAPER_FIGURE_TEXT[fig], numbers))
+    lines += ["", "## Metrics (summary.json)", "", "| metric | value |", "|---|---|"]
+    for key in (
+        "rms_e_m", "max_e_m", "rms_e_m_after", "max_e_m_after", "rms_lam_err", "max_lam_err",
+        "rms_lam_err_after", "max_lam_err_after", "peak_tau", "peak_tau_per_joint",
+        "theta_hat_final", "max_phi", "realtime_factor",
+    ):  # fmt: skip
+        lines.append(_row(key, _num(summary.get(key), "", 5)))
+    lines.append("")
+    lines += _claims_section(claims)
+    lines += ["## Baselines on the same scenario", ""]
+    if baselines:
+        paper_row = {**summary, "criterion_lhs": (claims.get("criterion") or {}).get("lhs")}
+        lines += baseline_table({ctrl.get("kind", "paper"): paper_row, **baselines})
+        lines += [
+            "",
+            "no_robust: v_a = 0 in (9); no_adaptation: θ̂ = θ̂(0); computed_torque: reduced-order "
+            "computed torque on the nominal physical arm with integral force feedback "
+            "(holoforce/control/baselines.py). \"after\" = after the transient.",
+        ]
+    else:
+        lines.append("Not run (use `holoforce run --baselines`).")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def write_text(text: str, path: str | Path) -> Path:
+    """Write text atomically (temporary file in the same folder, then ``os.replace``)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.chmod(tmp, file_mode())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_paper_report(
+    log,
+    out_dir: str | Path,
+    summary: Mapping | None = None,
+    baselines: Mapping[str, Mapping] | None = None,
+    simulation=None,
+    criterion: bool = True,
+) -> list[Path]:
+    """Write ``report.md`` (and ``baselines.json`` when baselines are given) into ``out_dir``.
+
+    The L2 criterion needs the run's true plant: ``simulation`` or, by default, the one rebuilt
+    from the log's scenario. Only the paper's law (and its no_robust / no_adaptation variants)
+    gets a criterion row.
+    """
+    from ..control import RobustAdaptiveController
+    from .criterion import l2_criterion_of_run, reduced_inertia_along, simulation_of
+
+    out = Path(out_dir)
+    crit = ideal = None
+    if criterion:
+        sim = simulation if simulation is not None else simulation_of(log)
+        if isinstance(sim.controller, RobustAdaptiveController):
+            M_r = reduced_inertia_along(log, sim.plant)
+            crit = l2_criterion_of_run(log, sim, M_r=M_r)
+            ideal = l2_criterion_of_run(log, sim, convention="ideal", M_r=M_r)
+    claims = paper_claims(log, crit)
+    if ideal is not None:
+        claims["criterion_ideal"] = ideal.summary()
+    written = [write_text(build_report(log, summary, claims, baselines), out / REPORT_FILE)]
+    if baselines:
+        text = json.dumps(baselines, indent=2, allow_nan=True) + "\n"
+        written.append(write_text(text, out / BASELINES_FILE))
+    return written

@@ -1,0 +1,72 @@
+"""The framework's side of the validation: the paper's scenario and its smooth variant, built
+through holoforce's public API (``load_scenario``, ``build_simulation``, ``make_controller``,
+``ClosedLoop``, ``run``). The closed-form side is ``paper_closed_form`` (no holoforce import).
+"""
+
+from __future__ import annotations
+
+from holoforce.control import make_controller
+from holoforce.models import PaperTwoLinkParameterization
+from holoforce.robot import CustomParameterization
+from holoforce.simulation import ClosedLoop, build_simulation, load_scenario, run
+
+#: Overrides that remove every discontinuous or fast term of the paper's plant (PAPER_MATH.md
+#: §3.2): Coulomb and Stribeck joint friction, Coulomb friction on the wall, d0 = 0.2 sin 200t.
+#: Viscous friction (joint and wall) and the moving wall stay.
+SMOOTH_PLANT = {
+    "plant.friction.coulomb": 0.0,
+    "plant.friction.stribeck_magnitude": 0.0,
+    "plant.tangential_friction.coulomb": 0.0,
+    "plant.disturbance": 0.0,
+}
+
+#: Baselines of the controller issue, run on the same scenario as the paper's law.
+BASELINES = ("no_robust", "no_adaptation", "computed_torque")
+
+
+def paper_scenario(overrides=None):
+    """examples/paper_two_link.toml with dotted-key overrides."""
+    return load_scenario(None, overrides=overrides)
+
+
+def smooth_parameterization(kappa: float = 0.8) -> CustomParameterization:
+    """The paper's regressor with its sign(q̇) column set to zero (a smooth law, θ̂6 frozen)."""
+    paper = PaperTwoLinkParameterization(kappa=kappa)
+
+    def regressor(q, dq, u, du):
+        Y = paper.regressor(q, dq, u, du)
+        Y[:, 5] = 0.0
+        return Y
+
+    return CustomParameterization(regressor, paper.parameters(), paper.names, nv=2)
+
+
+def build_smooth(overrides=None):
+    """The paper's scenario, smooth plant, with the sign column removed from the law's Y.
+
+    Returns ``(simulation, loop)``: the framework's Simulation (plant, constraint, signals)
+    and a ClosedLoop whose controller is the generic law on the smooth regressor.
+    """
+    sim = build_simulation(paper_scenario({**SMOOTH_PLANT, **(overrides or {})}))
+    section = sim.scenario.section("controller")
+    controller = make_controller(
+        "paper",
+        robot=sim.robot,
+        parameterization=smooth_parameterization(sim.scenario.get("robot.parameterization.kappa")),
+        constraint=sim.constraint.nominal,
+        q1d=sim.q1d,
+        lambda_d=sim.lambda_d,
+        gains=dict(section["gains"]),
+        options=dict(section["options"]) or None,
+    )
+    loop = ClosedLoop(sim.plant, controller, sim.q1d, sim.lambda_d)
+    return sim, loop
+
+
+def run_smooth(step: float, duration: float = 10.0, log_every: int = 1):
+    """The framework's smooth closed loop (see :func:`build_smooth`) at a given step."""
+    sim, loop = build_smooth(
+        {"simulation.step": step, "simulation.duration": duration,
+         "simulation.log_every": log_every}
+    )  # fmt: skip
+    return run(loop, sim.q0, sim.dq0, sim.options, meta=sim.meta)
