@@ -12,9 +12,10 @@ from holoforce.sweep.runner import CaseRunner
 class ToyRunner(CaseRunner):
     """Stands in for the simulation: the same constructor, a closed form per case."""
 
-    def __init__(self, scenario, *, transient=None):
+    def __init__(self, scenario, *, transient=None, metrics=()):
         self.scenario = scenario
         self.transient = transient
+        self.metrics = tuple(metrics)
 
     def validate(self, cases):
         unknown = [k for k in cases[0].overrides if not k.startswith(("robot.", "simulation."))]

@@ -52,7 +52,9 @@ if TYPE_CHECKING:
     from .robot import Robot
 
 #: Default folder of perturbed URDFs (one file per distinct content).
-DEFAULT_CACHE_DIR = Path(tempfile.gettempdir()) / "holoforce" / "perturbed_urdf"
+# "holoforce-cache", not "holoforce": a folder named like the package in /tmp would shadow it
+# for any script run from /tmp.
+DEFAULT_CACHE_DIR = Path(tempfile.gettempdir()) / "holoforce-cache" / "perturbed_urdf"
 
 _PARALLEL_TOL = 1e-9
 

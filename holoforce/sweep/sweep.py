@@ -18,6 +18,7 @@ from tqdm.auto import tqdm
 from ..exceptions import ScenarioError
 from ..simulation.scenario import scenario_path
 from .engines import Engine, LocalEngine
+from .metrics import l2_margin
 from .report import write_report
 from .results import ResultStore, SweepMismatchError
 from .runner import DIVERGED, FAILED, OK, CaseRunner, SimulationRunner
@@ -185,7 +186,7 @@ def sweep_scenario(
         text = path.read_bytes()
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {path}: {exc}") from exc
-    runner = SimulationRunner(path)
+    runner = SimulationRunner(path, metrics=[l2_margin])
     description = {
         "scenario": str(path.resolve()),
         "scenario_sha256": hashlib.sha256(text).hexdigest(),

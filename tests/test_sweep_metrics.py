@@ -1,0 +1,32 @@
+"""The sweep's L2-criterion metric: defined for the paper's law, NaN for other controllers."""
+
+import math
+import warnings
+
+import pytest
+
+from holoforce.simulation import simulate
+from holoforce.sweep.metrics import l2_margin
+
+
+@pytest.fixture(scope="module")
+def short_paper_log():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return simulate("paper_two_link", overrides={"simulation.duration": 0.3})
+
+
+def test_l2_margin_of_the_paper_law_is_finite_and_nonnegative(short_paper_log):
+    margin = l2_margin(short_paper_log)["l2_margin"]
+    assert math.isfinite(margin)
+    assert margin >= 0.0
+
+
+def test_l2_margin_is_nan_for_a_controller_without_estimates():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        log = simulate(
+            "paper_two_link",
+            overrides={"simulation.duration": 0.05, "controller.kind": "computed_torque"},
+        )
+    assert math.isnan(l2_margin(log)["l2_margin"])
