@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
+from holoforce.atomic import file_mode
 from holoforce.cli import main
 from holoforce.exceptions import LogError
 from holoforce.outputs import plots
@@ -150,7 +151,7 @@ def test_plot_run_writes_every_png_and_leaves_no_temporary_file(tmp_path):
     for p in written:
         assert p.read_bytes()[:8] == PNG_MAGIC and p.stat().st_size > 5000
     assert sorted(os.listdir(tmp_path)) == sorted(p.name for p in written)
-    assert {stat.S_IMODE(p.stat().st_mode) for p in written} == {plots.file_mode()}
+    assert {stat.S_IMODE(p.stat().st_mode) for p in written} == {file_mode()}
 
 
 def test_paper_figures_are_figs_2_to_6(tmp_path):

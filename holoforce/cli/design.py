@@ -19,9 +19,7 @@ Examples::
 from __future__ import annotations
 
 import argparse
-import os
 import re
-import tempfile
 import tomllib
 import warnings
 from pathlib import Path
@@ -29,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..atomic import write_text
 from ..control import (
     Gains,
     certify,
@@ -194,7 +193,7 @@ def run(args) -> int:
     _report(path, gains, result, k_bar, d3_bar)
     if args.write:
         new_text = set_gains(text, result, k_bar, d3_bar)
-        _atomic_write(path, new_text)
+        write_text(path, new_text)
         print(f"wrote K, Pm, Lambda_f, k_bar, d3_bar into {path} [controller.gains]")
     return 0
 
@@ -333,15 +332,3 @@ def _check_rewrite(old: str, new: str, values: dict) -> None:
 def _compact_array(v: Any) -> np.ndarray:
     c = _compact(np.atleast_2d(np.asarray(v, dtype=float)))
     return np.asarray(c, dtype=float)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise

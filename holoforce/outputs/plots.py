@@ -15,8 +15,6 @@ pyplot state), saved as PNG atomically (a temporary file in the same folder, the
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +23,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..atomic import atomic_open
 from ..exceptions import LogError
 
 #: Arrays every log has (RFC 0001, "Simulation → outputs").
@@ -302,35 +301,14 @@ def _torque_unit(unit: str) -> str:
     return "N·m" if unit == "rad" else "N"
 
 
-def file_mode() -> int:
-    """The mode a new file gets (0o666 less the process umask, read without changing it)."""
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith("Umask:"):
-                    return 0o666 & ~int(line.split()[1], 8)
-    except (OSError, ValueError):
-        pass
-    return 0o644
-
-
 def save_figure(fig: Figure, path: str | Path) -> Path:
     """Write a figure as PNG atomically: a temporary file in the same folder, then os.replace.
 
     The file gets the usual mode of a new file (``mkstemp`` alone would make it 0600).
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png.tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=_DPI)
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "wb") as fh:
+        fig.savefig(fh, format="png", dpi=_DPI)
     return path
 
 

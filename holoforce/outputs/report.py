@@ -19,8 +19,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import warnings
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
@@ -28,8 +26,9 @@ from typing import Any
 
 import numpy as np
 
+from .. import atomic
 from ..exceptions import LogError
-from .plots import PAPER_FIGURES, file_mode, log_meta
+from .plots import PAPER_FIGURES, log_meta
 from .summary import summarize
 
 #: File name of the report in a run's folder.
@@ -664,18 +663,7 @@ def build_report(
 
 def write_text(text: str, path: str | Path) -> Path:
     """Write text atomically (temporary file in the same folder, then ``os.replace``)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic.write_text(path, text)
 
 
 def write_paper_report(

@@ -17,12 +17,11 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import write_text
 from ..exceptions import LogError
 
 #: Transient (s) used when neither the caller nor the log's meta gives one.
@@ -102,20 +101,7 @@ def summarize(log, transient: float | None = None) -> dict:
 
 def write_summary(summary: dict, path: str | Path) -> Path:
     """Write a summary as JSON atomically (temporary file in the same folder, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    text = json.dumps(summary, indent=2, allow_nan=True) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return write_text(path, json.dumps(summary, indent=2, allow_nan=True) + "\n")
 
 
 def format_summary(summary: dict) -> str:

@@ -22,11 +22,9 @@ import html
 import io
 import json
 import math
-import os
 import selectors
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -40,9 +38,10 @@ import zmq
 from meshcat.animation import Animation
 from meshcat.servers.tree import SceneTree, find_node, walk
 
+from .. import atomic
 from ..exceptions import HoloforceError, LogError, ViewerError
 from ..robot import Robot
-from .plots import file_mode, log_meta, run_title
+from .plots import log_meta, run_title
 from .scene import (
     DESIRED_FORCE_COLOR,
     FORCE_COLOR,
@@ -281,18 +280,7 @@ def render_html(scene: RunScene, *, fps: float = DEFAULT_FPS, speed: float = 1.0
 
 def write_text_atomic(path: str | Path, text: str) -> Path:
     """Write ``text`` to ``path``: a temporary file in the same folder, then os.replace."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.chmod(tmp, file_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic.write_text(path, text)
 
 
 def write_html(

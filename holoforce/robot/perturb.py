@@ -37,6 +37,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from ..atomic import atomic_open
 from ..exceptions import (
     MalformedURDFError,
     PerturbationError,
@@ -336,18 +337,13 @@ def _write_atomic(urdf: yourdfpy.URDF, stem: str, out_dir: Path) -> Path:
     path = out_dir / f"{stem}-{digest}.urdf"
     if path.is_file():
         return path
-    fd, tmp = tempfile.mkstemp(prefix=f".{stem}-", suffix=".urdf.tmp", dir=out_dir)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(text)
-        try:
-            pin.buildModelFromUrdf(tmp)
-        except (RuntimeError, ValueError) as exc:
-            raise MalformedURDFError(
-                f"the perturbed URDF does not load in Pinocchio: {exc}"
-            ) from exc
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_open(path, "wb", check=_check_loads) as f:
+        f.write(text)
     return path
+
+
+def _check_loads(urdf_file: str) -> None:
+    try:
+        pin.buildModelFromUrdf(urdf_file)
+    except (RuntimeError, ValueError) as exc:
+        raise MalformedURDFError(f"the perturbed URDF does not load in Pinocchio: {exc}") from exc

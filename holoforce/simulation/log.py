@@ -25,14 +25,13 @@ Any other array (``lam_meas``, a controller's ``v_a``, ...) is kept in :attr:`Lo
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..atomic import atomic_open
 from ..exceptions import LogError
 
 #: Arrays every log holds, in this order.
@@ -131,16 +130,8 @@ class Log:
         arrays = {name: getattr(self, name) for name in REQUIRED}
         arrays.update({_EXTRA_PREFIX + k: v for k, v in self.extra.items()})
         arrays[_META_KEY] = np.array(json.dumps(self.meta))
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **arrays)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_open(path, "wb") as fh:
+            np.savez(fh, **arrays)
         return path
 
     @classmethod

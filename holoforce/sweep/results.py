@@ -25,12 +25,12 @@ import csv
 import io
 import json
 import os
-import tempfile
 import time
 import warnings
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
+from ..atomic import atomic_open, atomic_path
 from ..exceptions import OutputExistsError, ScenarioError
 from .runner import CaseResult
 from .spec import Case
@@ -85,18 +85,8 @@ def columns_of(rows: Iterable[Mapping], params: Iterable[str]) -> list[str]:
 
 def atomic_write(path: Path, write: Callable[[io.TextIOBase], None]) -> None:
     """Write a text file through a temporary file in the same folder, then ``os.replace``."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as f:
-            write(f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with atomic_open(path, "w", newline="") as f:
+        write(f)
 
 
 def write_csv(path: Path, rows: list[Mapping], columns: list[str]) -> None:
@@ -154,15 +144,8 @@ def write_parquet(path: Path, rows: list[Mapping], columns: list[str]) -> bool:
         table = pa.table(
             {c: [None if v is None else str(v) for v in values] for c, values in data.items()}
         )
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         pq.write_table(table, tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
     return True
 
 
