@@ -27,11 +27,16 @@ from __future__ import annotations
 
 import math
 import statistics
-import timeit
-from collections.abc import Callable
+import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import cycle as _cycle
+from common import format_table as _format_rows
+from common import make_row, measure_pair, per_call_us
 
 from holoforce.constraints import load_constraint
 from holoforce.robot import Configuration, Robot
@@ -44,22 +49,6 @@ DT = 1e-3
 STEPS = 2000
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-def _per_call_us(fn: Callable[[], object], number: int) -> float:
-    return timeit.timeit(fn, number=number) / number * 1e6
-
-
-def measure(
-    fn: Callable[[], object], floor: Callable[[], object], number: int, repeat: int
-) -> tuple[float, float]:
-    """Median µs per call of ``fn`` and of ``floor``, repeats interleaved."""
-    fn(), floor()  # warm up
-    times, floors = [], []
-    for _ in range(repeat):
-        times.append(_per_call_us(fn, number))
-        floors.append(_per_call_us(floor, number))
-    return statistics.median(times), statistics.median(floors)
 
 
 def trajectory(constraint, steps: int = STEPS, dt: float = DT, amplitude: float = 0.1):
@@ -83,19 +72,6 @@ def trajectory(constraint, steps: int = STEPS, dt: float = DT, amplitude: float 
         states.append((q, J @ dq1 + v, t, q1))
     constraint.reset_warm_start()
     return states
-
-
-def _cycle(states):
-    """A function that returns the next state on each call, forever."""
-    index = [0]
-    count = len(states)
-
-    def next_state():
-        k = index[0]
-        index[0] = k + 1 if k + 1 < count else 0
-        return states[k]
-
-    return next_state
 
 
 def step_function(constraint, states):
@@ -153,27 +129,24 @@ def _cases():
     yield "constraint_step/paper_two_link/m=1", load_constraint("paper_vertical_line", paper).true
 
 
-def run(number: int = 2000, repeat: int = 15) -> list[dict]:
-    """Rows ``{name, median_us, floor_us, ratio, target_us, met, psi_evaluations}``."""
+def run(number: int = 2000, repeat: int = 15, quick: bool = False, only=None) -> list[dict]:
+    """Rows ``{name, median_us, floor_us, ratio, target_us, met, psi_evaluations}``.
+
+    ``quick``: fewer calls per repeat; ``only(name)`` skips the cases it rejects.
+    """
+    if quick:
+        number, repeat = max(number // 4, 200), 7
     rows = []
     for name, constraint in _cases():
+        if only is not None and not only(name):
+            continue
         states = trajectory(constraint)
         evaluations = psi_evaluations(constraint, states)
         fn = step_function(constraint, states)
         floor = floor_function(constraint, states, round(evaluations))
-        median_us, floor_us = measure(fn, floor, number, repeat)
+        median_us, floor_us = measure_pair(fn, floor, number, repeat)
         target = PANDA_TARGET_US if name.endswith("panda/m=1") else None
-        rows.append(
-            {
-                "name": name,
-                "median_us": median_us,
-                "floor_us": floor_us,
-                "ratio": median_us / floor_us,
-                "target_us": target,
-                "met": None if target is None else median_us <= target,
-                "psi_evaluations": evaluations,
-            }
-        )
+        rows.append(make_row(name, median_us, floor_us, target, psi_evaluations=evaluations))
     return rows
 
 
@@ -210,12 +183,14 @@ def breakdown(number: int = 2000, repeat: int = 9) -> list[tuple[str, float]]:
     for label, fn in parts.items():
         c.reset_warm_start()
         fn()
-        out.append((label, statistics.median(_per_call_us(fn, number) for _ in range(repeat))))
+        out.append((label, statistics.median(per_call_us(fn, number) for _ in range(repeat))))
     return out
 
 
 def format_table(rows: list[dict]) -> str:
-    """A plain-text table of :func:`run`'s rows."""
+    """A plain-text table of :func:`run`'s rows (with the ψ evaluations per step)."""
+    if rows and "psi_evaluations" not in rows[0]:
+        return _format_rows(rows)
     lines = [
         f"{'name':38s} {'median µs':>10s} {'floor µs':>10s} {'ratio':>6s} {'ψ evals':>8s}  target"
     ]

@@ -13,14 +13,15 @@ interleaved) on a separate ``pin.Data``:
   is closed-form, no Pinocchio call);
 * the constraint kinematics: ``computeJointJacobiansTimeVariation`` +
   ``updateFramePlacements`` + ``getFrameJacobian`` + ``getFrameJacobianTimeVariation``;
-* with ``jacobian_at="nominal_manifold"`` (the default: the paper's J*(q1) at
-  q2 = ψ*(q1, t)) also one ``computeFrameJacobian`` per ψ* evaluation, one for J*(q_m) and
-  one for A*(q) at the measured q.
+* one ``computeFrameJacobian`` per ``constraint.residual`` call the step makes, counted
+  during the run (:func:`residual_calls`): with ``jacobian_at="nominal_manifold"`` (the
+  default: the paper's J*(q1) at q2 = ψ*(q1, t)) ψ*'s Newton evaluations, whose first is
+  A*(q) at the measured q, plus A*(q_m) when Newton's last step was certified without one.
 
 Rows: ``controller_step/<robot>/m=<m>`` (default options) and
 ``controller_step_measured/<robot>/m=<m>`` (``jacobian_at="measured"``: J* at the measured q,
 no ψ* solve), each with ``median_us``, ``floor_us``, ``ratio``. The target is ≤ 40 µs for
-the Panda on a plane (m = 1).
+the Panda on a plane (m = 1), i.e. within 3× of its floor (``target_ratio``).
 
 Run ``python benchmarks/bench_controller.py``; :func:`run` returns the rows.
 """
@@ -29,11 +30,15 @@ from __future__ import annotations
 
 import math
 import statistics
-import timeit
-from collections.abc import Callable
+import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import cycle as _cycle
+from common import format_table, make_row, measure_pair, per_call_us
 
 from holoforce.constraints import load_constraint
 from holoforce.control import Gains, RobustAdaptiveController
@@ -42,26 +47,13 @@ from holoforce.robot import Robot
 from holoforce.robot.parameters import StandardParameterization
 from holoforce.signals import Sinusoid
 
-#: Target for one step of the law on the Panda with a plane (µs).
+#: Target for one step of the law on the Panda with a plane (µs), and as a multiple of its floor.
 PANDA_TARGET_US = 40.0
+PANDA_TARGET_RATIO = 3.0
 
 DT = 1e-3
 STEPS = 2000
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-def _per_call_us(fn: Callable[[], object], number: int) -> float:
-    return timeit.timeit(fn, number=number) / number * 1e6
-
-
-def measure(fn, floor, number: int, repeat: int) -> tuple[float, float]:
-    """Median µs per call of ``fn`` and of ``floor``, repeats interleaved."""
-    fn(), floor()
-    times, floors = [], []
-    for _ in range(repeat):
-        times.append(_per_call_us(fn, number))
-        floors.append(_per_call_us(floor, number))
-    return statistics.median(times), statistics.median(floors)
 
 
 def trajectory(constraint, steps: int = STEPS, dt: float = DT, amplitude: float = 0.1):
@@ -81,17 +73,6 @@ def trajectory(constraint, steps: int = STEPS, dt: float = DT, amplitude: float 
         out.append((t, q, J @ dq1 + v, q1))
     constraint.reset_warm_start()
     return out
-
-
-def _cycle(states):
-    index = [0]
-
-    def nxt():
-        k = index[0]
-        index[0] = k + 1 if k + 1 < len(states) else 0
-        return states[k]
-
-    return nxt
 
 
 def _cases():
@@ -167,34 +148,65 @@ def psi_evaluations(ctl, states) -> float:
     return float(np.mean(counts))
 
 
-def run(number: int = 1000, repeat: int = 11) -> list[dict]:
-    """Rows ``{name, median_us, floor_us, ratio, target_us, met}``."""
+def residual_calls(ctl, states) -> float:
+    """Mean ``constraint.residual`` calls (one ``computeFrameJacobian`` each) per step.
+
+    Counts every φ evaluation the step makes outside the Configuration pass: ψ*'s Newton
+    iterations and the law's own A*(q) or A*(q_m).
+    """
+    c = ctl.constraint
+    original = c.residual
+    count = [0]
+
+    def counted(q, t):
+        count[0] += 1
+        return original(q, t)
+
+    c.residual = counted
+    try:
+        step = step_function(ctl, states)
+        for _ in range(len(states)):
+            step()
+    finally:
+        del c.residual
+    return count[0] / len(states)
+
+
+def run(number: int = 1000, repeat: int = 11, quick: bool = False, only=None) -> list[dict]:
+    """Rows ``{name, median_us, floor_us, ratio, target_us, met, frame_jacobians}``.
+
+    ``quick``: fewer calls per repeat; ``only(name)`` skips the cases it rejects.
+    """
+    if quick:
+        number, repeat = max(number // 4, 200), 7
     rows = []
     for case, robot, param, constraint in _cases():
-        states = trajectory(constraint)
+        states = None
         for prefix, options in (
             ("controller_step", {}),
             ("controller_step_measured", {"jacobian_at": "measured"}),
         ):
+            name = f"{prefix}/{case}"
+            if only is not None and not only(name):
+                continue
+            states = states or trajectory(constraint)
             ctl = make_controller(robot, param, constraint, options)
-            extra = 0
-            if not options:
-                extra = round(psi_evaluations(ctl, states)) + 2  # ψ*, J*(q_m), A*(q)
+            extra = round(residual_calls(ctl, states))  # ψ* Newton + A*(q) / A*(q_m)
             fn = step_function(ctl, states)
             floor = floor_function(robot, param, constraint, states, extra)
-            median_us, floor_us = measure(fn, floor, number, repeat)
-            name = f"{prefix}/{case}"
-            target = PANDA_TARGET_US if case == "panda/m=1" else None
-            rows.append(
-                {
-                    "name": name,
-                    "median_us": median_us,
-                    "floor_us": floor_us,
-                    "ratio": median_us / floor_us,
-                    "target_us": target,
-                    "met": None if target is None else median_us <= target,
-                }
+            median_us, floor_us = measure_pair(fn, floor, number, repeat)
+            panda_plane = case == "panda/m=1" and prefix == "controller_step"
+            row = make_row(
+                name,
+                median_us,
+                floor_us,
+                PANDA_TARGET_US if panda_plane else None,
+                frame_jacobians=extra,
             )
+            if panda_plane:
+                row["target_ratio"] = PANDA_TARGET_RATIO
+                row["met"] = bool(row["met"] and row["ratio"] <= PANDA_TARGET_RATIO)
+            rows.append(row)
     return rows
 
 
@@ -228,20 +240,8 @@ def breakdown(number: int = 1000, repeat: int = 7) -> list[tuple[str, float]]:
     result = []
     for label, fn in parts.items():
         fn()
-        result.append((label, statistics.median(_per_call_us(fn, number) for _ in range(repeat))))
+        result.append((label, statistics.median(per_call_us(fn, number) for _ in range(repeat))))
     return result
-
-
-def format_table(rows: list[dict]) -> str:
-    lines = [f"{'name':42s} {'median µs':>10s} {'floor µs':>10s} {'ratio':>6s}  target"]
-    for r in rows:
-        target = "" if r["target_us"] is None else f"≤ {r['target_us']:g} µs: "
-        verdict = "" if r["met"] is None else ("met" if r["met"] else "NOT met")
-        lines.append(
-            f"{r['name']:42s} {r['median_us']:10.2f} {r['floor_us']:10.2f} "
-            f"{r['ratio']:6.2f}  {target}{verdict}"
-        )
-    return "\n".join(lines)
 
 
 def main() -> None:

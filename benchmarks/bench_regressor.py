@@ -1,9 +1,14 @@
 """Benchmark: time per call of the Slotine–Li regressor Y(q, q̇, u, u̇).
 
-Each row is measured beside its floor, one ``pin.computeJointTorqueRegressor`` call on the
-same robot in the same run (repeats interleaved, so load on the machine hits both alike).
-The standard regressor needs two such calls (see
-:class:`holoforce.robot.parameters.StandardParameterization`), so its ratio cannot go below 2.
+Each row is measured beside its floor, the raw Pinocchio calls it makes on the same robot in
+the same run (repeats interleaved, so load on the machine hits both alike): the standard
+regressor makes two ``pin.computeJointTorqueRegressor`` calls (the polarised Coriolis term of
+:class:`holoforce.robot.parameters.StandardParameterization`), so its floor is those two
+calls and ``one_call_us`` is one of them alone (issue #2 prints it beside the regressor).
+The paper's six-parameter regressor is closed-form: it makes no Pinocchio call (no floor).
+
+Rows: ``regressor/<robot>`` (checked, the public call), ``regressor_unchecked/panda`` and
+``paper_regressor/paper_two_link``. Target: ``regressor/panda`` ≤ 15 µs.
 
 Run ``python benchmarks/bench_regressor.py``; :func:`run` returns the rows for
 ``holoforce bench``.
@@ -11,12 +16,14 @@ Run ``python benchmarks/bench_regressor.py``; :func:`run` returns the rows for
 
 from __future__ import annotations
 
-import statistics
-import timeit
-from collections.abc import Callable
+import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import format_table, make_row, measure
 
 from holoforce.models import PaperTwoLinkParameterization
 from holoforce.robot import Robot
@@ -25,46 +32,32 @@ from holoforce.robot import Robot
 PANDA_TARGET_US = 15.0
 
 
-def _per_call_us(fn: Callable[[], object], number: int) -> float:
-    return timeit.timeit(fn, number=number) / number * 1e6
-
-
-def measure(
-    fn: Callable[[], object], floor: Callable[[], object], number: int, repeat: int
-) -> tuple[float, float]:
-    """Median µs per call of ``fn`` and of ``floor``, repeats interleaved."""
-    fn(), floor()  # warm up
-    times, floors = [], []
-    for _ in range(repeat):
-        times.append(_per_call_us(fn, number))
-        floors.append(_per_call_us(floor, number))
-    return statistics.median(times), statistics.median(floors)
-
-
 def _cases(seed: int = 0):
+    """(name, function, floor (or None), one-call function, target) per timed function."""
     rng = np.random.default_rng(seed)
     for robot_name in ("panda", "paper_two_link"):
         robot = Robot.load(robot_name)
         q = robot.random_configuration(rng)
         dq, u, du = rng.normal(size=(3, robot.nv))
-        data = robot.model.createData()
+        model, data = robot.model, robot.model.createData()
 
-        def floor(m=robot.model, d=data, q=q, v=dq, a=du):
-            return pin.computeJointTorqueRegressor(m, d, q, v, a)
+        def one(m=model, d=data, q=q, v=dq, a=du, reg=pin.computeJointTorqueRegressor):
+            return reg(m, d, q, v, a)
+
+        def two(m=model, d=data, q=q, v=dq, a=du, reg=pin.computeJointTorqueRegressor):
+            reg(m, d, q, v, a)
+            return reg(m, d, q, v, a)
 
         p = robot.parameterization
         target = PANDA_TARGET_US if robot_name == "panda" else None
-        yield (
-            f"regressor/{robot_name}",
-            lambda p=p, s=(q, dq, u, du): p.regressor(*s),
-            floor,
-            target,
-        )
+        checked = lambda p=p, s=(q, dq, u, du): p.regressor(*s)  # noqa: E731
+        yield f"regressor/{robot_name}", checked, two, one, target
         if robot_name == "panda":
             yield (
                 f"regressor_unchecked/{robot_name}",
                 lambda p=p, s=(q, dq, u, du): p.regressor_unchecked(*s),
-                floor,
+                two,
+                one,
                 None,
             )
         else:
@@ -72,44 +65,31 @@ def _cases(seed: int = 0):
             yield (
                 f"paper_regressor/{robot_name}",
                 lambda p=paper, s=(q, dq, u, du): p.regressor(*s),
-                floor,
+                None,
+                one,
                 None,
             )
 
 
-def run(number: int = 2000, repeat: int = 15) -> list[dict]:
-    """Rows ``{name, median_us, floor_us, ratio, target_us, met}``, one per timed function.
+def run(number: int = 2000, repeat: int = 15, quick: bool = False, only=None) -> list[dict]:
+    """Rows ``{name, median_us, floor_us, ratio, target_us, met, one_call_us}``.
 
-    ``floor_us`` is one ``pin.computeJointTorqueRegressor`` call on the same robot;
-    ``met`` is ``None`` where no target is set.
+    ``floor_us`` is the two ``pin.computeJointTorqueRegressor`` calls the standard regressor
+    makes (``None`` for the closed-form paper regressor); ``one_call_us`` is one such call.
+    ``only(name)`` skips the cases it rejects.
     """
+    if quick:
+        number, repeat = max(number // 4, 200), 7
     rows = []
-    for name, fn, floor, target in _cases():
-        median_us, floor_us = measure(fn, floor, number, repeat)
-        rows.append(
-            {
-                "name": name,
-                "median_us": median_us,
-                "floor_us": floor_us,
-                "ratio": median_us / floor_us,
-                "target_us": target,
-                "met": None if target is None else median_us <= target,
-            }
-        )
+    for name, fn, floor, one, target in _cases():
+        if only is not None and not only(name):
+            continue
+        fns = [fn, one] if floor is None else [fn, floor, one]
+        times = measure(fns, number, repeat)
+        median_us, one_us = times[0], times[-1]
+        floor_us = None if floor is None else times[1]
+        rows.append(make_row(name, median_us, floor_us, target, one_call_us=one_us))
     return rows
-
-
-def format_table(rows: list[dict]) -> str:
-    """A plain-text table of :func:`run`'s rows."""
-    lines = [f"{'name':34s} {'median µs':>10s} {'floor µs':>10s} {'ratio':>6s}  target"]
-    for r in rows:
-        target = "" if r["target_us"] is None else f"≤ {r['target_us']:g} µs: "
-        verdict = "" if r["met"] is None else ("met" if r["met"] else "NOT met")
-        lines.append(
-            f"{r['name']:34s} {r['median_us']:10.2f} {r['floor_us']:10.2f} "
-            f"{r['ratio']:6.2f}  {target}{verdict}"
-        )
-    return "\n".join(lines)
 
 
 def main() -> None:

@@ -286,10 +286,35 @@ class Constraint(ABC):
             q.put(part.q1, q1)
             q.put(part.q2, q2)
         q, _, A, phi_t = self._newton(q, t, part.q2, "psi", q1)
-        q2 = q.take(part.q2)
+        return self._solved(q, t, A, phi_t).copy()
+
+    def _solved(self, q: np.ndarray, t: float, A, phi_t) -> np.ndarray:
+        """Remember a ψ solution q (and its tangent) for the next warm start; returns q2."""
+        q2 = q.take(self.partition.q2)
         self._q2_last = q2
         self._remember_tangent(q, t, A, phi_t)
-        return q2.copy()
+        return q2
+
+    def psi_from_state(self, q: np.ndarray, t: float):
+        """ψ by Newton from a measured q = (q1, q2): ``(q_m, at_q, at_q_m)``.
+
+        ``q_m = (q1, ψ(q1, t))`` is what ``on_manifold(q1, t, q2_guess=q2)`` returns;
+        ``at_q`` = (φ, A, ∂φ/∂t) at the measured q (Newton's first evaluation) and
+        ``at_q_m`` = (φ, A, ∂φ/∂t) at q_m (Newton's last evaluation, or one more
+        :meth:`residual` when the last step was certified without one). A controller that
+        needs A at both points (the paper's J*(q1) at q_m, A* at the measured q) gets them
+        without evaluating φ again. ``q`` must be a validated float vector (not re-checked);
+        like :meth:`psi`, the solution becomes the next warm start.
+
+        Raises:
+            ProjectionError, SingularPartitionError: as :meth:`psi`.
+        """
+        part = self.partition
+        first: list = []
+        q_m, phi, A, phi_t = self._newton(q.copy(), t, part.q2, "psi", q, first)
+        self._solved(q_m, t, A, phi_t)
+        at_q_m = (phi, A, phi_t) if phi is not None else self.residual(q_m, t)
+        return q_m, first[0], at_q_m
 
     def _check_q1(self, q1, t):
         """Validated (q1, t), with a fast path for float64 vectors of the right size."""
@@ -315,13 +340,13 @@ class Constraint(ABC):
         q.put(part.q1, q1)
         dq = q - q_last
         dt = t - t_last
-        if not (np.dot(dq, dq) <= PREDICTOR_REACH**2 and abs(dt) <= PREDICTOR_REACH):
+        if not (dq.dot(dq) <= PREDICTOR_REACH**2 and abs(dt) <= PREDICTOR_REACH):
             return None  # a linear prediction over a far jump may cross to another branch
-        rhs = np.dot(A, dq) + phi_t * dt
+        rhs = A.dot(dq) + phi_t * dt
         if self.m == 1:  # A a row vector, φ_t and inv = 1/a2 floats
             q[part.single_q2] -= rhs * inv
         else:
-            q[part.q2] -= np.dot(inv, rhs)
+            q[part.q2] -= inv.dot(rhs)
         return q
 
     def _remember_tangent(self, q, t, A, phi_t) -> None:
@@ -347,19 +372,21 @@ class Constraint(ABC):
         idx = np.asarray(self.partition.q2 if joints is None else joints, dtype=int)
         return self._newton(q, as_time(t), idx, "projection", q)[0]
 
-    def _newton(self, q: np.ndarray, t: float, idx: np.ndarray, what: str, where):
-        """Newton/Gauss–Newton on φ(q, t) = 0 in q[idx]; returns (q, φ, A, ∂φ/∂t) at the root."""
+    def _newton(self, q: np.ndarray, t: float, idx: np.ndarray, what: str, where, first=None):
+        """Newton/Gauss–Newton on φ(q, t) = 0 in q[idx]; returns (q, φ, A, ∂φ/∂t) at the root.
+
+        φ is ``None`` when the last step was certified without evaluating φ (A, ∂φ/∂t are
+        then from before it). ``first``, a list, receives (φ, A, ∂φ/∂t) at the start q.
+        """
         phi, A, phi_t = self.residual(q, t)
+        if first is not None:
+            first.append((phi, A, phi_t))
         evaluations = 1
         err = _norm(phi)
         square = len(idx) == self.m
         single = int(idx[0]) if square and self.m == 1 else None
         # A step this short has a certified residual ≤ newton_tol / 10 (see curvature_bound).
-        L = self.curvature_bound
-        if L is None or not square:
-            certified = -1.0  # never: always evaluate φ after a step
-        else:
-            certified = 0.2 * self.newton_tol / (math.sqrt(self.m) * L) if L > 0 else math.inf
+        certified = self._certified_step_squared(square)
         for _ in range(self.newton_max_iter):
             if err <= self.newton_tol:
                 break
@@ -370,7 +397,7 @@ class Constraint(ABC):
                     f"{self.name}: A2 = ∂φ/∂q2 is singular during {what} at q = "
                     f"{np.round(q, 4).tolist()}, t = {t:g}; choose another partition"
                 )
-            if (step * step if single is not None else float(step @ step)) <= certified:
+            if (step * step if single is not None else step.dot(step)) <= certified:
                 q = q.copy()
                 if single is not None:
                     q[single] += step
@@ -404,6 +431,20 @@ class Constraint(ABC):
             f"t = {t:g}: ‖φ‖ = {err:.3g} after {evaluations} evaluations (is the surface "
             "within reach from there?)"
         )
+
+    def _certified_step_squared(self, square: bool) -> float:
+        """‖δ‖² below which a Newton step's residual is certified ≤ newton_tol / 10 (cached)."""
+        key = (self.curvature_bound, self.newton_tol, self.m, square)
+        cached = getattr(self, "_certified_cache", None)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        L = self.curvature_bound
+        if L is None or not square:
+            value = -1.0  # never: always evaluate φ after a step
+        else:
+            value = 0.2 * self.newton_tol / (math.sqrt(self.m) * L) if L > 0 else math.inf
+        self._certified_cache = (key, value)
+        return value
 
     def on_manifold(self, q1, t: float, q2_guess=None) -> np.ndarray:
         """q = (q1, ψ(q1, t)) in the user's joint order (eq. (1))."""
@@ -452,7 +493,7 @@ def _newton_step(A: np.ndarray, phi: np.ndarray, idx, single, square: bool):
         inv = inverse_small(A2)
         if inv is None:
             return None
-        step = -(inv @ phi)
+        step = -(inv.dot(phi))
     else:
         step = -np.linalg.lstsq(A2, phi, rcond=None)[0]
     return step if np.isfinite(step).all() else None

@@ -32,6 +32,7 @@ from .geometry import finite_vector, point_transform, skew
 from .motion import Motion
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_frame_jacobian = pin.computeFrameJacobian
 
 
 class FrameConstraint(Constraint):
@@ -55,8 +56,6 @@ class FrameConstraint(Constraint):
         self._has_offset = bool(np.any(self.local_point))
         self._constant_gradient = type(self)._rates is FrameConstraint._rates
         self._reference_point: np.ndarray | None = None
-        self._data = None  # the pin.Data that _placement refers into (see residual)
-        self._placement = None
         self.reach = reach_bound(robot, self.frame_id, self.local_point)
         # Rows of G have unit norm and ‖∂²p/∂q2²‖ ≤ reach per pair of joints, so a step δ in
         # the m joints q2 has |φᵢ − linear| ≤ ½ (m · reach) ‖δ‖² (a kind may override).
@@ -77,8 +76,8 @@ class FrameConstraint(Constraint):
 
         A kind whose G depends on p overrides this (adding Ġ J_p and the curvature term).
         """
-        A_dot = np.dot(G, Jdp)
-        drift = np.dot(A_dot, dq)
+        A_dot = G.dot(Jdp)
+        drift = A_dot.dot(dq)
         h_tt = self._h_tt(t)
         return A_dot, (drift if h_tt is None else drift + h_tt)
 
@@ -100,15 +99,15 @@ class FrameConstraint(Constraint):
         p = config.frame_position(fid)
         if not self._has_offset:
             return p, Jf[:3], (config.frame_jacobian_dot(fid)[:3] if rates else None)
-        r = np.dot(config.frame_rotation(fid), self.local_point)
+        r = config.frame_rotation(fid).dot(self.local_point)
         B = point_transform(r)  # [I  −[r]×]: J_p = B J_f
-        Jp = np.dot(B, Jf)
+        Jp = B.dot(Jf)
         if not rates:
             return p + r, Jp, None
         Jw = Jf[3:]
-        rdot = np.dot(B[:, 3:], np.dot(Jw, config.dq))  # ṙ = ω × r = −[r]× ω
+        rdot = B[:, 3:].dot(Jw.dot(config.dq))  # ṙ = ω × r = −[r]× ω
         # J̇_p = B J̇_f − [ṙ]× J_ω
-        Jdp = np.dot(B, config.frame_jacobian_dot(fid)) - np.dot(skew(rdot), Jw)
+        Jdp = B.dot(config.frame_jacobian_dot(fid)) - skew(rdot).dot(Jw)
         return p + r, Jp, Jdp
 
     # --- the Constraint interface -----------------------------------------------------------
@@ -125,12 +124,12 @@ class FrameConstraint(Constraint):
             Jp = config.frame_jacobian(fid)[:3]
             Jdp = config.frame_jacobian_dot(fid)[:3] if rates else None
         phi, G, phi_t = self._residual(p, t)
-        A = np.dot(G, Jp)
+        A = G.dot(Jp)
         if not rates:
             return ConstraintValues(phi, A, phi_t, None, None)
         if self._constant_gradient:  # Ȧ = G J̇_p
-            A_dot = np.dot(G, Jdp)
-            drift = np.dot(A_dot, dq)
+            A_dot = G.dot(Jdp)
+            drift = A_dot.dot(dq)
             h_tt = self._h_tt(t)
             if h_tt is not None:
                 drift += h_tt
@@ -141,21 +140,16 @@ class FrameConstraint(Constraint):
     def residual(self, q: np.ndarray, t: float):
         """(φ, A, ∂φ/∂t) from one ``computeFrameJacobian`` (the inner loop of ψ's Newton)."""
         robot = self.robot
-        data = robot.data
-        Jf = pin.computeFrameJacobian(robot.model, data, q, self.frame_id, _LWA)
+        Jf = _frame_jacobian(robot.model, robot.data, q, self.frame_id, _LWA)
         robot._kinematics_owner = None  # the shared data no longer holds any Configuration's
-        if data is not self._data:  # a reference into data.oMf, kept with the data it lives in
-            self._data, self._placement = data, data.oMf[self.frame_id]
-        oMf = self._placement
+        translation, rotation = robot._frame_views(self.frame_id)  # views into data.oMf
         if self._has_offset:
-            r = np.dot(oMf.rotation, self.local_point)
-            p = oMf.translation + r
-            Jp = np.dot(point_transform(r), Jf)
-        else:
-            p = oMf.translation  # a view into data, used at once by _residual
-            Jp = Jf[:3]
-        phi, G, phi_t = self._residual(p, t)
-        return phi, np.dot(G, Jp), phi_t
+            r = rotation.dot(self.local_point)
+            p = translation + r
+            phi, G, phi_t = self._residual(p, t)
+            return phi, G.dot(point_transform(r)).dot(Jf), phi_t  # G J_p = (G B) J_f
+        phi, G, phi_t = self._residual(translation, t)  # the view is used at once
+        return phi, G.dot(Jf[:3]), phi_t
 
     def value(self, q, t: float) -> np.ndarray:
         return self.residual(self.robot.check_q(q), float(t))[0]

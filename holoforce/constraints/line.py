@@ -82,9 +82,9 @@ class LineConstraint(FrameConstraint):
     def _residual(self, p, t):
         G = self._G
         if self.motion is None:
-            return np.dot(G, p) - self._c, G, np.zeros(2)
+            return G.dot(p) - self._c, G, np.zeros(2)
         c, dc, _ = self.motion(t)
-        return np.dot(G, p - c) - self._c, G, -np.dot(G, dc)
+        return G.dot(p - c) - self._c, G, -G.dot(dc)
 
     def _h_tt(self, t):
         return None if self.motion is None else -np.dot(self._G, self.motion(t)[2])

@@ -82,9 +82,9 @@ class PlaneConstraint(FrameConstraint):
     def _residual(self, p, t):
         G = self._G
         if self.motion is None:
-            return np.dot(G, p) - self.offset, G, _ZERO1
+            return G.dot(p) - self.offset, G, _ZERO1
         c, phi_t, _ = self._at(t)
-        return np.dot(G, p) - c, G, phi_t
+        return G.dot(p) - c, G, phi_t
 
     def _h_tt(self, t):
         return None if self.motion is None else self._at(t)[2]

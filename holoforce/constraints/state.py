@@ -109,7 +109,7 @@ class ConstrainedState:
         if k is not None:  # m = 1: scalars, no LAPACK
             a2 = A.item(k)
             row = A[0]
-            cond = math.sqrt(np.dot(row, row)) / abs(a2) if a2 != 0.0 else math.inf
+            cond = math.sqrt(row.dot(row)) / abs(a2) if a2 != 0.0 else math.inf
             if not cond < constraint.max_condition:
                 raise _singular(constraint, part, A, cond, config)
             J[k] = row.take(part.q1) * (-1.0 / a2)
@@ -120,9 +120,9 @@ class ConstrainedState:
         cond = math.inf if inv is None else condition(A, A2)
         if not cond < constraint.max_condition:
             raise _singular(constraint, part, A, cond, config)
-        A2_inv_A1 = inv @ A[:, part.q1]
+        A2_inv_A1 = inv.dot(A[:, part.q1])
         J[part.q2] = -A2_inv_A1
-        v[part.q2] = -(inv @ values.phi_t)
+        v[part.q2] = -(inv.dot(values.phi_t))
         return cls(constraint, config, t, values, part, inv, A2_inv_A1, J, v, cond)
 
     # --- the paper's symbols -----------------------------------------------------------------
@@ -216,11 +216,11 @@ class ConstrainedState:
             self._need_dq()
             Jd = np.zeros(self.J.shape)
             if self._a2 is not None:
-                Jd[self.partition.single_q2] = np.dot(self.values.A_dot[0], self.J) * (
+                Jd[self.partition.single_q2] = self.values.A_dot[0].dot(self.J) * (
                     -1.0 / self._a2
                 )
             else:
-                Jd[self.partition.q2] = -(self.A2_inv @ (self.values.A_dot @ self.J))
+                Jd[self.partition.q2] = -(self.A2_inv.dot(self.values.A_dot.dot(self.J)))
             self._J_dot = Jd
         return self._J_dot
 
@@ -229,18 +229,18 @@ class ConstrainedState:
         """v̇ = −E2 A2⁻¹ (Ȧ v + d/dt ∂φ/∂t), with d/dt ∂φ/∂t = drift − Ȧ q̇."""
         if self._v_dot is None:
             dq = self._need_dq()
-            rhs = self.values.A_dot @ (self.v - dq) + self.values.drift
+            rhs = self.values.A_dot.dot(self.v - dq) + self.values.drift
             vd = np.zeros(self.constraint.n)
             if self._a2 is not None:
                 vd[self.partition.single_q2] = -rhs.item(0) / self._a2
             else:
-                vd[self.partition.q2] = -(self.A2_inv @ rhs)
+                vd[self.partition.q2] = -(self.A2_inv.dot(rhs))
             self._v_dot = vd
         return self._v_dot
 
     def phi_dot(self) -> np.ndarray:
         """φ̇ = A q̇ + ∂φ/∂t."""
-        return self.values.A @ self._need_dq() + self.values.phi_t
+        return self.values.A.dot(self._need_dq()) + self.values.phi_t
 
     def __repr__(self) -> str:
         return (

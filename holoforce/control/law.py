@@ -41,7 +41,6 @@ from ..robot import Configuration, Robot
 from ..robot.validation import as_vector
 from ..signals import Signal, Sinusoid, signal_from_spec
 from .controller import Controller, ControlOutput
-from .errors import motion_errors
 from .force_filter import filter_gain
 from .gains import Gains
 from .options import LawOptions
@@ -70,13 +69,64 @@ def _triplet(signal: Signal):
         return signal.__call__
     o, a, w, p = signal.offset, signal.amplitude, signal.omega, signal.phase
     aw, aww = a * w, a * w * w
+    sin, cos = np.sin, np.cos
 
     def sinusoid(t: float):
         angle = w * t + p
-        sin = np.sin(angle)
-        return o + a * sin, aw * np.cos(angle), -aww * sin
+        s = sin(angle)
+        return o + a * s, aw * cos(angle), -aww * s
 
     return sinusoid
+
+
+def _value(signal: Signal):
+    """t ↦ x(t), with one ``sin`` for a :class:`~holoforce.signals.Sinusoid` (same numbers)."""
+    if type(signal) is not Sinusoid:
+        return signal.value
+    o, a, w, p = signal.offset, signal.amplitude, signal.omega, signal.phase
+    sin = np.sin
+
+    def sinusoid(t: float):
+        return o + a * sin(w * t + p)
+
+    return sinusoid
+
+
+def _references(q1d: Signal, lambda_d: Signal):
+    """t ↦ (q1d, q̇1d, q̈1d, λd), with one sin and one cos for both when both are sinusoids.
+
+    The same element-wise operations as :func:`_triplet` and :func:`_value` (the same numbers),
+    on the stacked offsets, amplitudes, frequencies and phases.
+    """
+    if type(q1d) is not Sinusoid or type(lambda_d) is not Sinusoid:
+        triplet, value = _triplet(q1d), _value(lambda_d)
+
+        def separate(t: float):
+            x, dx, ddx = triplet(t)
+            return x, dx, ddx, value(t)
+
+        return separate
+    n1 = q1d.size
+    o, a, w, p = (
+        np.concatenate((getattr(q1d, k), getattr(lambda_d, k)))
+        for k in ("offset", "amplitude", "omega", "phase")
+    )
+    aw, aww = a * w, a * w * w
+    sin, cos = np.sin, np.cos
+
+    def stacked(t: float):
+        angle = w * t + p
+        s = sin(angle)
+        x = o + a * s
+        return x[:n1], (aw * cos(angle))[:n1], (-aww * s)[:n1], x[n1:]
+
+    return stacked
+
+
+def _diagonal(M: np.ndarray) -> np.ndarray | None:
+    """The diagonal of a square matrix that has nothing off it (then ``M @ x == d * x``)."""
+    d = np.diag(M).copy()
+    return None if np.any(M - np.diag(d)) else d
 
 
 def nominal_constraint(constraint: Any) -> Constraint:
@@ -147,10 +197,13 @@ class MotionForceController(Controller):
         self.q1d = signal_from_spec(q1d, self.n1, "desired motion q1d")
         self.lambda_d = signal_from_spec(lambda_d, self.m, "desired force lambda_d")
         self._q1d_triplet = _triplet(self.q1d)
+        self._lambda_d_value = _value(self.lambda_d)
+        self._references = _references(self.q1d, self.lambda_d)
         self.options = LawOptions.from_dict(options)
         self.partition = self.constraint.partition
         self._q1_idx = self.partition.q1
         self._q2_idx = self.partition.q2
+        self._single_q2 = self.partition.single_q2  # m = 1: scalar A2 (no 1×1 matrices)
         self._J_template = np.zeros((self.n, self.n1))
         self._J_template[self._q1_idx, np.arange(self.n1)] = 1.0
         g = Gains.from_dict(gains)
@@ -189,30 +242,52 @@ class MotionForceController(Controller):
         opts = self.options
         if opts.jacobian_at == "measured" and opts.evaluate_at == "measured":
             return self._kinematics(q, dq, t, q, dq)
-        q1 = q[self._q1_idx]
         try:
             # Newton from the measured q2, not from the last call: the law stays a function of
-            # (t, q, q̇, x) (no history, the same branch of ψ* as the robot is on).
-            q_m = c.on_manifold(q1, t, q2_guess=q[self._q2_idx])
+            # (t, q, q̇, x) (no history, the same branch of ψ* as the robot is on). Newton's
+            # first evaluation is A*(q) at the measured q, its last A*(q_m).
+            q_m, at_q, (_, A_m, phi_t_m) = c.psi_from_state(q, t)
         except ConstraintError as exc:
+            q1 = q[self._q1_idx]
             raise ControlError(
                 f"no q2 = ψ*(q1, t) on the nominal constraint {c.name!r} for the measured "
                 f"q1 = {np.round(q1, 6).tolist()} at t = {t:g} (needed for J*(q1)): {exc}"
             ) from exc
-        _, A_m, phi_t_m = c.residual(q_m, t)
-        inv = self._A2_inverse(A_m, q_m, t)
-        J0 = self._J_template.copy()
-        J0[self._q2_idx, :] = -(inv @ A_m[:, self._q1_idx])
-        v0 = np.zeros(self.n)
-        v0[self._q2_idx] = -(inv @ phi_t_m)
-        dq_m = J0 @ dq[self._q1_idx] + v0
+        J0, v0, inv = self._velocity_map(A_m, phi_t_m, q_m, t)
+        dq_m = J0.dot(dq[self._q1_idx]) + v0
         if opts.evaluate_at == "nominal_manifold":
             if opts.jacobian_at == "nominal_manifold":
                 return self._kinematics(q_m, dq_m, t, q_m, dq_m, (J0, v0, inv))
             nom = self._kinematics(q, dq, t, q_m, dq_m)  # J* at the measured q
             return nom._replace(A=A_m)
         nom = self._kinematics(q_m, dq_m, t, q, dq, (J0, v0, inv))
-        return nom._replace(A=c.residual(q, t)[1])  # A* at the measured q
+        return nom._replace(A=at_q[1])  # A* at the measured q
+
+    def _velocity_map(self, A, phi_t, q, t):
+        """(J, v, A2⁻¹) of eq. (2) from A, ∂φ/∂t at q: J = E1 − E2A2⁻¹A1, v = −E2A2⁻¹∂φ/∂t.
+
+        For m = 1, A2⁻¹ is returned as the float 1/a2 (no 1×1 matrices on the hot path).
+        """
+        J = self._J_template.copy()
+        v = np.zeros(self.n)
+        k = self._single_q2
+        if k is not None:
+            a2 = A.item(k)
+            row = A[0]
+            cond = math.sqrt(row.dot(row)) / abs(a2) if a2 != 0.0 else math.inf
+            if not cond < self.constraint.max_condition:
+                self._A2_inverse(A, q, t)  # raises with the details
+                raise SingularPartitionError(
+                    f"{self.constraint.name}: A2 is singular at q = {np.round(q, 4).tolist()}"
+                )
+            inv = 1.0 / a2
+            J[k] = row[self._q1_idx] * -inv
+            v[k] = -(inv * phi_t.item(0))
+            return J, v, inv
+        inv = self._A2_inverse(A, q, t)
+        J[self._q2_idx, :] = -(inv.dot(A[:, self._q1_idx]))
+        v[self._q2_idx] = -(inv.dot(phi_t))
+        return J, v, inv
 
     def _A2_inverse(self, A, q, t):
         A2 = A[:, self._q2_idx]
@@ -230,29 +305,32 @@ class MotionForceController(Controller):
         One ``evaluate`` on a fresh :class:`~holoforce.robot.Configuration`, and the formulas
         of :class:`~holoforce.constraints.ConstrainedState` (J = E1 − E2A2⁻¹A1,
         v = −E2A2⁻¹∂φ/∂t, J̇ = −E2A2⁻¹ȦJ, v̇ = −E2A2⁻¹(Ȧ(v − q̇) + drift)) without building
-        one: this is the law's hot path. ``known`` = (J, v, A2⁻¹) already computed at q.
-        ``q_y``, ``dq_y`` are recorded as where Y is evaluated.
+        one: this is the law's hot path. ``known`` = (J, v, A2⁻¹) already computed at q
+        (A2⁻¹ a float when m = 1). ``q_y``, ``dq_y`` are recorded as where Y is evaluated.
         """
         c = self.constraint
         values = c.evaluate(Configuration(c.robot, q, dq, check=False), t)
         A, A_dot = values.A, values.A_dot
-        q2 = self._q2_idx
         if known is None:
-            inv = self._A2_inverse(A, q, t)
-            J = self._J_template.copy()
-            J[q2, :] = -(inv @ A[:, self._q1_idx])
-            v = None
+            J, v, inv = self._velocity_map(A, values.phi_t, q, t)
         else:
             J, v, inv = known
         Jd = np.zeros_like(J)
-        Jd[q2, :] = -(inv @ (A_dot @ J))
+        k = self._single_q2
+        if k is not None:
+            Jd[k] = A_dot[0].dot(J) * -inv
+        else:
+            Jd[self._q2_idx, :] = -(inv.dot(A_dot.dot(J)))
         vd = None
         if self.needs_v_dot:
-            if v is None:
-                v = np.zeros(self.n)
-                v[q2] = -(inv @ values.phi_t)
-            vd = np.zeros(self.n)
-            vd[q2] = -(inv @ (A_dot @ (v - dq) + values.drift))
+            if k is not None:
+                vd = np.zeros(self.n)
+                vd[k] = -(inv * (A_dot[0].dot(v - dq) + values.drift.item(0)))
+            else:
+                vd = np.zeros(self.n)
+                vd[self._q2_idx] = -(inv.dot(A_dot.dot(v - dq) + values.drift))
+        elif known is None:
+            v = None
         return NominalTerms(J, Jd, A, q_y, dq_y, v, vd)
 
     def _check_q(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
@@ -264,15 +342,14 @@ class MotionForceController(Controller):
             and dq.dtype == np.float64
             and q.shape == (n,)
             and dq.shape == (n,)
-            and math.isfinite(float(q.sum()) + float(dq.sum()))
+            and math.isfinite(sum(q.tolist()) + sum(dq.tolist()))  # NaN/inf: a non-finite sum
         ):
             return q, dq
         return self.robot.check_q(q), self.robot.check_dq(dq)
 
     def references(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(q1d, q̇1d, q̈1d, λd) at t."""
-        q1d, dq1d, ddq1d = self._q1d_triplet(t)
-        return q1d, dq1d, ddq1d, self.lambda_d.value(t)
+        return self._references(t)
 
     def check_trajectory(self, t_grid: Sequence[float]) -> np.ndarray:
         """Check that the desired motion stays in the nominal constraint's feasible region.
@@ -321,13 +398,13 @@ class MotionForceController(Controller):
             type(lam) is np.ndarray
             and lam.dtype == np.float64
             and lam.shape == (self.m,)
-            and math.isfinite(float(lam.sum()))
+            and math.isfinite(sum(lam.tolist()))
         ):
             return lam
         return self.constraint.check_lambda(lam)
 
     def _check_tau(self, tau: np.ndarray, t: float) -> np.ndarray:
-        if not math.isfinite(float(tau.sum())):
+        if not math.isfinite(sum(tau.tolist())):
             raise NonFiniteError(
                 f"{type(self).__name__}: the torque is not finite at t = {t:g}: {tau}"
             )
@@ -381,8 +458,13 @@ class RobustAdaptiveController(MotionForceController):
         self._Lm = g.Lambda_m
         self._K = g.K
         self._Pm2 = 2.0 * g.Pm
+        # Diagonal gains (the usual scalar·I) act element-wise: the same numbers, fewer calls.
+        self._Lm_diag = _diagonal(self._Lm)
+        self._K_diag = _diagonal(self._K)
+        self._Pm2_diag = _diagonal(self._Pm2)
         self._kf = g.kf
         self._filter = filter_gain(g.Lambda_f, g.gamma)
+        self._filter_diag = _diagonal(self._filter)
         self._Gamma_diag = np.diag(g.Gamma).copy()
         self._Gamma_is_diag = not np.any(g.Gamma - np.diag(self._Gamma_diag))
         self._Gamma = g.Gamma
@@ -418,28 +500,47 @@ class RobustAdaptiveController(MotionForceController):
         r = self.r
         theta_hat = x[:r]
         e_f = x[r:]
-        q1d, dq1d, ddq1d = self._q1d_triplet(t)
-        lam_d = self.lambda_d.value(t)
+        q1d, dq1d, ddq1d, lam_d = self._references(t)
         q1 = q_e[self._q1_idx]  # = the measured q1 in both evaluation modes
         dq1 = dq_e[self._q1_idx]
-        e_m, _, q_a, dq_a, s = motion_errors(q1, dq1, q1d, dq1d, ddq1d, self._Lm)
+        # §2.1 (motion_errors, with a diagonal Λm applied element-wise)
+        e_m = q1d - q1
+        Lm = self._Lm_diag
+        if Lm is not None:
+            q_a = Lm * e_m + dq1d
+            dq_a = Lm * (dq1d - dq1) + ddq1d
+        else:
+            q_a = self._Lm.dot(e_m) + dq1d
+            dq_a = self._Lm.dot(dq1d - dq1) + ddq1d
+        s = q_a - dq1
         J = nom.J
-        u = J @ q_a  # u = J* q_a
-        du = nom.J_dot @ q_a + J @ dq_a  # u̇ = J̇* q_a + J* q̇_a
+        u = J.dot(q_a)  # u = J* q_a
+        du = nom.J_dot.dot(q_a) + J.dot(dq_a)  # u̇ = J̇* q_a + J* q̇_a
         Y = self._regressor(q_e, dq_e, u, du)
-        tau = Y @ theta_hat - nom.A.T @ (lam_d + self._kf * e_f)  # (9), first terms
-        motion = self._K @ s
+        force = lam_d + self._kf * e_f
+        if self._single_q2 is not None:  # m = 1: A*ᵀ w = A*[0] w
+            tau = Y.dot(theta_hat) - nom.A[0] * force.item(0)  # (9), first terms
+        else:
+            tau = Y.dot(theta_hat) - nom.A.T.dot(force)  # (9), first terms
+        motion = self._K_diag * s if self._K_diag is not None else self._K.dot(s)
         if self.use_robust:
-            y2_sq = y2_norm_squared(Y, self._q2_idx) if self._y2_fixed is None else self._y2_fixed
-            gain = self._robust_coef * y2_sq + self._km * float(e_m @ e_m)
-            v_a = self._Pm2 @ e_m + gain * s  # (13)
+            if self._y2_fixed is not None:
+                y2_sq = self._y2_fixed
+            elif self._single_q2 is not None:
+                row = Y[self._single_q2]
+                y2_sq = row.dot(row)
+            else:
+                y2_sq = y2_norm_squared(Y, self._q2_idx)
+            gain = self._robust_coef * y2_sq + self._km * e_m.dot(e_m)
+            Pm2 = self._Pm2_diag
+            v_a = (Pm2 * e_m if Pm2 is not None else self._Pm2.dot(e_m)) + gain * s  # (13)
             motion = motion + v_a
         else:
             v_a = np.zeros(self.n1)
-        tau[self._q1_idx] += motion  # + E1 (K s + v_a)
+        tau += self._J_template.dot(motion)  # + E1 (K s + v_a): E1 is J's template
         if self.adapt:
-            g = Y.T @ (J @ s)  # Yᵀ J* s
-            rho = self._Gamma_diag * g if self._Gamma_is_diag else self._Gamma @ g  # (10)
+            g = Y.T.dot(J.dot(s))  # Yᵀ J* s
+            rho = self._Gamma_diag * g if self._Gamma_is_diag else self._Gamma.dot(g)  # (10)
         else:
             rho = None
         self._check_tau(tau, t)
@@ -460,7 +561,9 @@ class RobustAdaptiveController(MotionForceController):
         """ẋ_c = [Proj(θ̂, ρ) (10)–(11); λ̃ − (1 + γ²) Λf e_f (5)]."""
         lam = self._check_lam(lam)
         sig = out.signals
-        de_f = (sig["lam_d"] - lam) - self._filter @ sig["e_f"]  # (5)
+        fd = self._filter_diag
+        e_f = sig["e_f"]
+        de_f = (sig["lam_d"] - lam) - (fd * e_f if fd is not None else self._filter.dot(e_f))  # (5)
         rho = out.cache["rho"]
         dtheta = self._zero_r if rho is None else self.projection(sig["theta_hat"], rho)
         return np.concatenate((dtheta, de_f))  # [θ̂̇ (10)–(11); ė_f]

@@ -59,10 +59,15 @@ class Projection:
         self.eps = float(eps)
         self._M2 = M * M
         self._inv_den = 1.0 / (self.eps**2 + 2.0 * self.eps * M)
+        self._small = len(M) <= 16
+        self._M2_list = self._M2.tolist()
+        self._inv_list = self._inv_den.tolist()
 
     def __call__(self, theta_hat: np.ndarray, rho: np.ndarray) -> np.ndarray:
         """θ̂̇ = Proj(θ̂, ρ)."""
         if self.kind == "pomet_praly":
+            if self._small:  # the same float operations as below, without NumPy's overhead
+                return self._pomet_praly_small(theta_hat, rho)
             sq = theta_hat * theta_hat
             if (sq <= self._M2).all():  # every ℓ(θ̂_i) ≤ 0: the first case of (11)
                 return rho
@@ -72,6 +77,23 @@ class Projection:
         if self.kind == "simplified":
             return np.where(np.abs(theta_hat) <= self.M, rho, 0.0)
         return rho
+
+    def _pomet_praly_small(self, theta_hat: np.ndarray, rho: np.ndarray) -> np.ndarray:
+        """(11) element by element in Python floats (few parameters: fewer calls than NumPy)."""
+        out = None
+        values = zip(theta_hat.tolist(), self._M2_list, self._inv_list, strict=True)
+        for i, (th, m2, inv) in enumerate(values):
+            sq = th * th
+            if sq <= m2:
+                continue
+            ell = (sq - m2) * inv
+            if ell > 0.0:
+                r = rho.item(i)
+                if th * r > 0.0:
+                    if out is None:
+                        out = rho.copy()
+                    out[i] = (1.0 - ell) * r
+        return rho if out is None else out
 
     @property
     def bound(self) -> np.ndarray:

@@ -74,10 +74,14 @@ class PaperTwoLinkParameterization(Parameterization):
     def regressor(self, q, dq, u, du) -> np.ndarray:
         """Y(q, q̇, u, u̇) (2×6) of §3.3; ``sign(0) = 0``."""
         q, dq, u, du = check_state(2, 2, q, dq, u, du)
-        q1, q2 = float(q[0]), float(q[1])
-        dq1, dq2 = float(dq[0]), float(dq[1])
-        u1, u2 = float(u[0]), float(u[1])
-        du1, du2 = float(du[0]), float(du[1])
+        return self.regressor_unchecked(q, dq, u, du)
+
+    def regressor_unchecked(self, q, dq, u, du) -> np.ndarray:
+        """:meth:`regressor` without checks: float64 vectors of size 2 only."""
+        q1, q2 = q.tolist()
+        dq1, dq2 = dq.tolist()
+        u1, u2 = u.tolist()
+        du1, du2 = du.tolist()
         k, g = self.kappa, self.g
         c2, s2 = math.cos(q2), math.sin(q2)
         gc1, gc12 = g * math.cos(q1), g * math.cos(q1 + q2)

@@ -14,6 +14,11 @@ import pinocchio as pin
 from .robot import Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_get_jacobian = pin.getFrameJacobian
+_get_jacobian_dot = pin.getFrameJacobianTimeVariation
+_joint_jacobians = pin.computeJointJacobians
+_joint_jacobians_rates = pin.computeJointJacobiansTimeVariation
+_frame_placements = pin.updateFramePlacements
 
 
 class Configuration:
@@ -39,13 +44,14 @@ class Configuration:
         self._compute()
 
     def _compute(self) -> None:
-        model, data = self.robot.model, self.robot.data
+        robot = self.robot
+        model, data = robot.model, robot.data
         if self.dq is None:
-            pin.computeJointJacobians(model, data, self.q)
+            _joint_jacobians(model, data, self.q)
         else:
-            pin.computeJointJacobiansTimeVariation(model, data, self.q, self.dq)
-        pin.updateFramePlacements(model, data)
-        self.robot._kinematics_owner = self
+            _joint_jacobians_rates(model, data, self.q, self.dq)
+        _frame_placements(model, data)
+        robot._kinematics_owner = self
 
     def _data(self) -> pin.Data:
         # Another Configuration (or a Robot method) may have used the shared data since.
@@ -62,25 +68,32 @@ class Configuration:
         """World position of a frame's origin (3,)."""
         fid = frame if isinstance(frame, int) else self.robot.frame_id(frame)
         key = ("p", fid)
-        if key not in self._cache:
-            self._cache[key] = self._data().oMf[fid].translation.copy()
-        return self._cache[key]
+        p = self._cache.get(key)
+        if p is None:
+            if self.robot._kinematics_owner is not self:
+                self._compute()
+            p = self._cache[key] = self.robot._frame_views(fid)[0].copy()
+        return p
 
     def frame_rotation(self, frame: str | int) -> np.ndarray:
         """World orientation of a frame (3×3)."""
         fid = frame if isinstance(frame, int) else self.robot.frame_id(frame)
         key = ("R", fid)
-        if key not in self._cache:
-            self._cache[key] = self._data().oMf[fid].rotation.copy()
-        return self._cache[key]
+        R = self._cache.get(key)
+        if R is None:
+            if self.robot._kinematics_owner is not self:
+                self._compute()
+            R = self._cache[key] = self.robot._frame_views(fid)[1].copy()
+        return R
 
     def frame_jacobian(self, frame: str | int) -> np.ndarray:
         """Frame Jacobian (6×nv, linear rows first, LOCAL_WORLD_ALIGNED)."""
         fid = frame if isinstance(frame, int) else self.robot.frame_id(frame)
         key = ("J", fid)
-        if key not in self._cache:
-            self._cache[key] = pin.getFrameJacobian(self.robot.model, self._data(), fid, _LWA)
-        return self._cache[key]
+        J = self._cache.get(key)
+        if J is None:
+            J = self._cache[key] = _get_jacobian(self.robot.model, self._data(), fid, _LWA)
+        return J
 
     def frame_jacobian_dot(self, frame: str | int) -> np.ndarray:
         """Time variation of :meth:`frame_jacobian` along q̇ (6×nv, LOCAL_WORLD_ALIGNED)."""
@@ -88,8 +101,7 @@ class Configuration:
             raise ValueError("frame_jacobian_dot needs a Configuration built with dq")
         fid = frame if isinstance(frame, int) else self.robot.frame_id(frame)
         key = ("dJ", fid)
-        if key not in self._cache:
-            self._cache[key] = pin.getFrameJacobianTimeVariation(
-                self.robot.model, self._data(), fid, _LWA
-            )
-        return self._cache[key]
+        dJ = self._cache.get(key)
+        if dJ is None:
+            dJ = self._cache[key] = _get_jacobian_dot(self.robot.model, self._data(), fid, _LWA)
+        return dJ

@@ -51,24 +51,25 @@ def check_state(
     """Validate ``(q, q̇, u, u̇)``: finite float vectors of sizes (nq, nv, nv, nv).
 
     Float64 arrays of the right shapes pass with attribute checks and one finiteness test,
-    on ``xᵀx`` with ``x = [q; q̇; u; u̇]`` (a NaN or an infinity makes it non-finite, without
-    a floating-point warning). Anything else, and any failure, goes through
+    on the sum of their entries (a NaN or an infinity makes it non-finite, without a
+    floating-point warning; ``tolist`` + ``sum`` beats NumPy reductions on vectors this
+    small). Anything else, and any failure, goes through
     :func:`holoforce.robot.validation.as_vector`, which raises :class:`DimensionError` or
     :class:`NonFiniteError` naming the argument (a mere overflow of the sum passes).
     """
-    if not (
-        type(q) is np.ndarray and q.dtype is _F64 and q.shape == (nq,)
-        and type(dq) is np.ndarray and dq.dtype is _F64 and dq.shape == (nv,)
-        and type(u) is np.ndarray and u.dtype is _F64 and u.shape == (nv,)
-        and type(du) is np.ndarray and du.dtype is _F64 and du.shape == (nv,)
+    if (
+        type(q) is np.ndarray and type(dq) is np.ndarray
+        and type(u) is np.ndarray and type(du) is np.ndarray
+        and q.dtype is _F64 and dq.dtype is _F64 and u.dtype is _F64 and du.dtype is _F64
+        and q.shape == (nq,) and dq.shape == (nv,) and u.shape == (nv,) and du.shape == (nv,)
     ):  # fmt: skip
-        return (as_vector(q, nq, "q"), as_vector(dq, nv, "dq"), as_vector(u, nv, "u"),
-                as_vector(du, nv, "du"))  # fmt: skip
-    x = _concatenate((q, dq, u, du))
-    if not math.isfinite(x.dot(x)):
+        if math.isfinite(sum(q.tolist()) + sum(dq.tolist()) + sum(u.tolist()) + sum(du.tolist())):
+            return q, dq, u, du
         for x, size, name in ((q, nq, "q"), (dq, nv, "dq"), (u, nv, "u"), (du, nv, "du")):
             as_vector(x, size, name)
-    return q, dq, u, du
+        return q, dq, u, du
+    return (as_vector(q, nq, "q"), as_vector(dq, nv, "dq"), as_vector(u, nv, "u"),
+            as_vector(du, nv, "du"))  # fmt: skip
 
 
 class Parameterization(ABC):
@@ -187,19 +188,21 @@ class StandardParameterization(Parameterization):
         self._w2 = np.empty(self.nv)
         self._zero = np.zeros(self.nv)
         self._returns_buffer = _returns_buffer(self.model, self.data)
-        # Views into the flattened regressor: column c of row i is at index i·r + c, so a
-        # diagonal block starting at column c is the slice c : c + nv(r+1) : r+1 and a shared
-        # column is c :: r.
-        step = r + 1 if friction == "joint" else r
+        # Views into the flattened block of the extra columns (nv × e, e = r − 10nb, appended
+        # to the inertial columns): column c of row i is at index i·e + c, so a diagonal block
+        # starting at column c is the slice c : c + nv(e+1) : e+1 and a shared column c :: e.
+        e = r - self.n_inertial
+        step = e + 1 if friction == "joint" else e
         self._viscous = self._coulomb = self._armature = None
         if n_fric:
-            self._viscous = slice(self._viscous_start, self._viscous_start + self.nv * step, step)
-            self._coulomb = slice(self._coulomb_start, self._coulomb_start + self.nv * step, step)
+            self._viscous = slice(0, self.nv * step, step)
+            self._coulomb = slice(n_fric, n_fric + self.nv * step, step)
         if self.armature:
-            end = self._armature_start + self.nv * (r + 1)
-            self._armature = slice(self._armature_start, end, r + 1)
+            start = 2 * n_fric
+            self._armature = slice(start, start + self.nv * (e + 1), e + 1)
         self._shape = (self.nv, r)
-        self._extra_columns = r > self.n_inertial
+        self._extra_columns = e > 0
+        self._extra_template = np.zeros((self.nv, e))
 
     def _make_names(self, with_friction: bool) -> tuple[str, ...]:
         names = [
@@ -218,33 +221,38 @@ class StandardParameterization(Parameterization):
 
     def regressor(self, q, dq, u, du) -> np.ndarray:
         """Y(q, q̇, u, u̇) (nv×r): Y θ = M(q) u̇ + C(q, q̇) u + g(q) + F_v q̇ + F_c sign(q̇)."""
-        q, dq, u, du = check_state(self.nq, self.nv, q, dq, u, du)
-        return self.regressor_unchecked(q, dq, u, du)
+        nq, nv = self.nq, self.nv
+        if (
+            type(q) is np.ndarray and type(dq) is np.ndarray
+            and type(u) is np.ndarray and type(du) is np.ndarray
+            and q.dtype is _F64 and dq.dtype is _F64 and u.dtype is _F64 and du.dtype is _F64
+            and q.shape == (nq,) and dq.shape == (nv,) and u.shape == (nv,) and du.shape == (nv,)
+        ) and math.isfinite(
+            sum(q.tolist()) + sum(dq.tolist()) + sum(u.tolist()) + sum(du.tolist())
+        ):  # fmt: skip
+            return self.regressor_unchecked(q, dq, u, du)  # check_state's fast path, inlined
+        return self.regressor_unchecked(*check_state(nq, nv, q, dq, u, du))
 
     def regressor_unchecked(
         self, q: np.ndarray, dq: np.ndarray, u: np.ndarray, du: np.ndarray
     ) -> np.ndarray:
         """:meth:`regressor` without checks: float64 vectors of the right sizes only."""
-        w1, w2, data = self._w1, self._w2, self.data
-        np.add(dq, u, out=w1)
+        w1 = dq + u
         w1 *= 0.5  # (q̇ + u)/2
-        np.subtract(dq, w1, out=w2)  # (q̇ − u)/2
-        Y = np.zeros(self._shape)
-        first = _RNEA_REGRESSOR(self._model_2g, data, q, w1, du)
+        first = _RNEA_REGRESSOR(self._model_2g, self.data, q, w1, du)
         if self._returns_buffer:  # pragma: no cover - Pinocchio returns fresh arrays
             first = first.copy()
-        second = _RNEA_REGRESSOR(self.model, data, q, w2, self._zero)
-        if self._extra_columns:
-            np.subtract(first, second, out=Y[:, : self.n_inertial])
-            flat = Y.reshape(-1)
-            if self._viscous is not None:
-                flat[self._viscous] = dq
-                np.sign(dq, out=flat[self._coulomb])
-            if self._armature is not None:
-                flat[self._armature] = du
-        else:
-            np.subtract(first, second, out=Y)
-        return Y
+        first -= _RNEA_REGRESSOR(self.model, self.data, q, dq - w1, self._zero)  # (q̇ − u)/2
+        if not self._extra_columns:
+            return first
+        extra = self._extra_template.copy()  # friction and armature columns (nv × (r − 10nb))
+        flat = extra.reshape(-1)
+        if self._viscous is not None:
+            flat[self._viscous] = dq
+            np.sign(dq, out=flat[self._coulomb])
+        if self._armature is not None:
+            flat[self._armature] = du
+        return _concatenate((first, extra), axis=1)
 
     def parameters(self) -> np.ndarray:
         """θ (r,) from the model: inertias, ``damping`` (F_v), ``friction`` (F_c), armature.
@@ -337,6 +345,11 @@ class BaseParameterization(Parameterization):
     def regressor(self, q, dq, u, du) -> np.ndarray:
         """Y_b(q, q̇, u, u̇) = Y[:, idx_1] (nv×b)."""
         return self.standard.regressor(q, dq, u, du)[:, self.independent]
+
+    def regressor_unchecked(self, q, dq, u, du) -> np.ndarray:
+        """:meth:`regressor` without checks when ``standard`` has an unchecked path."""
+        full = getattr(self.standard, "regressor_unchecked", self.standard.regressor)
+        return full(q, dq, u, du).take(self.independent, axis=1)
 
     def parameters(self) -> np.ndarray:
         """θ_b of the model: :meth:`to_base` of ``standard.parameters()``."""

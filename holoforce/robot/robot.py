@@ -73,6 +73,8 @@ class Robot:
         self._parameterization: StandardParameterization | None = None
         # Which Configuration's kinematics are currently in self.data (see Configuration).
         self._kinematics_owner: object | None = None
+        # Per frame: (data, translation, rotation) views into data.oMf[fid] (see _frame_views).
+        self._views: dict[int, tuple] = {}
 
     # --- construction -----------------------------------------------------------------------
 
@@ -193,6 +195,20 @@ class Robot:
             )
         self._frame_ids[frame] = self.model.getFrameId(frame)
         return self._frame_ids[frame]
+
+    def _frame_views(self, fid: int) -> tuple[np.ndarray, np.ndarray]:
+        """(translation, rotation) of ``data.oMf[fid]`` as views that follow the data.
+
+        Reading ``data.oMf[fid].translation`` builds a Python SE3 and an array each time (about
+        a microsecond); these views are built once per data and read whatever Pinocchio wrote
+        last. Copy them before keeping them.
+        """
+        entry = self._views.get(fid)
+        data = self.data
+        if entry is None or entry[0] is not data:
+            placement = data.oMf[fid]
+            entry = self._views[fid] = (data, placement.translation, placement.rotation)
+        return entry[1], entry[2]
 
     def joint_id(self, joint: str) -> int:
         """Index of a joint in ``model.joints`` or :class:`UnknownJointError`."""

@@ -39,6 +39,9 @@ from .plant import TruePlant
 #: progress(t, t_end), called about 200 times per run.
 Progress = Callable[[float, float], None]
 
+#: The references a controller of holoforce.control logs (reused by the log rows).
+_REFERENCES = frozenset({"q1d", "dq1d", "lam_d"})
+
 #: Signals of a ControlOutput that the simulator computes itself from the true state.
 _SIMULATOR_SIGNALS = frozenset({"e_m", "q1d", "dq1d", "lam_d", "lam", "phi", "tau"})
 
@@ -170,6 +173,13 @@ class ClosedLoop:
         self._sl_xc = slice(2 * n, 2 * n + self.nc)
         self._sl_ls = slice(2 * n + self.nc, self.size)
         self._zero_noise = NoiseSample(np.zeros(n), np.zeros(n), np.zeros(m))
+        self._tau_shape = (n,)
+        # The paper's law and its baselines log q1d, q̇1d, λd of these very signals.
+        self._shared_references = (
+            getattr(controller, "q1d", None) is q1d
+            and getattr(controller, "lambda_d", None) is lambda_d
+            and type(controller).__module__.startswith("holoforce.control.")
+        )
         self.measurement_noise = self._zero_noise  # current (held) draw
         self._held: ControlOutput | None = None  # zero-order hold
 
@@ -193,10 +203,12 @@ class ClosedLoop:
     # --- the right-hand side ----------------------------------------------------------------
 
     def _control(self, t: float, q: np.ndarray, dq: np.ndarray, xc: np.ndarray) -> ControlOutput:
-        nz = self.measurement_noise
-        out = self.controller.compute(t, q + nz.q, dq + nz.dq, xc)
+        if self.noise is not None:
+            nz = self.measurement_noise
+            q, dq = q + nz.q, dq + nz.dq
+        out = self.controller.compute(t, q, dq, xc)
         tau = out.tau
-        if getattr(tau, "shape", None) != (self.n,):
+        if getattr(tau, "shape", None) != self._tau_shape:
             raise SimulationError(
                 f"controller {type(self.controller).__name__} returned tau of shape "
                 f"{np.shape(tau)}, expected ({self.n},)"
@@ -205,23 +217,26 @@ class ClosedLoop:
 
     def rhs(self, t: float, X: np.ndarray, held: bool = False) -> tuple[np.ndarray, _Eval]:
         """Ẋ and the evaluation at (t, X); ``held`` uses the zero-order-hold output."""
-        q, dq, xc, lam_s = self.unpack(X)
+        n = self.n
+        q, dq = X[:n], X[n : 2 * n]
         if held:
             assert self._held is not None
             out = self._held
         else:
-            out = self._control(t, q, dq, xc)
+            out = self._control(t, q, dq, X[self._sl_xc])
         sol = self.plant.solve(t, q, dq, out.tau)
-        lam_sensor = lam_s if self.nl else sol.lam
-        lam_meas = lam_sensor + self.measurement_noise.lam
+        lam = sol.lam
+        lam_meas = X[self._sl_ls] if self.nl else lam
+        if self.noise is not None:
+            lam_meas = lam_meas + self.measurement_noise.lam
         dX = np.empty(self.size)
-        dX[self._sl_q] = dq
-        dX[self._sl_dq] = sol.ddq
+        dX[:n] = dq
+        dX[n : 2 * n] = sol.ddq
         if self.nc:
             dX[self._sl_xc] = 0.0 if held else self.controller.derivative(out, lam_meas)
         if self.nl:
-            dX[self._sl_ls] = self.force_sensor.derivative(lam_s, sol.lam)
-        return dX, _Eval(out, sol.lam, lam_meas, sol.phi)
+            dX[self._sl_ls] = self.force_sensor.derivative(X[self._sl_ls], lam)
+        return dX, _Eval(out, lam, lam_meas, sol.phi)
 
     def sample(self, t: float, X: np.ndarray, period: float) -> np.ndarray:
         """Zero-order hold at a control sample: τ from the state, then x_c ← x_c + T ẋ_c."""
@@ -241,14 +256,18 @@ class ClosedLoop:
         q, dq, _, _ = self.unpack(X)
         part = self.plant.constraint.partition
         sig = ev.out.signals
-        q1d, dq1d = self.q1d.value(t), self.q1d.first(t)
+        if self._shared_references and ev.out.t == t and sig.keys() >= _REFERENCES:
+            # The controller evaluated the same signal objects at this t (the same numbers).
+            q1d, dq1d, lam_d = sig["q1d"], sig["dq1d"], sig["lam_d"]
+        else:
+            q1d, dq1d, lam_d = self.q1d.value(t), self.q1d.first(t), self.lambda_d.value(t)
         n1 = self.n - self.m
         row = {
             "t": t,
             "q": q,
             "dq": dq,
             "lam": ev.lam,
-            "lam_d": self.lambda_d.value(t),
+            "lam_d": lam_d,
             "q1d": q1d,
             "dq1d": dq1d,
             "tau": ev.out.tau,
@@ -272,14 +291,27 @@ def _signal(signals: dict, name: str, size: int | None) -> np.ndarray:
     return np.zeros(0) if size is None else np.full(size, np.nan)
 
 
+def _finite(x: np.ndarray) -> bool:
+    """Whether every entry is finite: a sum test (NaN or ±inf make it non-finite), then exact."""
+    return math.isfinite(sum(x.tolist())) or bool(np.isfinite(x).all())
+
+
+def _max_abs(x: np.ndarray) -> float:
+    """max |x_i| (NaN if an entry is NaN), without NumPy's reduction overhead on small x."""
+    values = x.tolist()
+    if values and math.isfinite(sum(values)):
+        return max(map(abs, values))
+    return float(np.max(np.abs(x)))
+
+
 def _problem(first: np.ndarray, ev: _Eval, options: SimulationOptions) -> str | None:
     """Why the state at the start of a step counts as diverged (None if it does not)."""
-    if not np.isfinite(first).all() or not np.isfinite(ev.lam).all():
+    if not _finite(first) or not _finite(ev.lam):
         return "the accelerations or λ are not finite"
-    resid = float(np.max(np.abs(ev.phi)))
+    resid = _max_abs(ev.phi)
     if not resid <= options.max_residual:
         return f"|φ_true| = {resid:.3g} exceeds max_residual = {options.max_residual:g}"
-    peak = float(np.max(np.abs(ev.out.tau)))
+    peak = _max_abs(ev.out.tau)
     if not peak <= options.max_torque:
         return f"|τ| = {peak:.3g} exceeds max_torque = {options.max_torque:g}"
     return None
@@ -342,7 +374,7 @@ def run(
     try:
         while True:
             t = t0 + k * h
-            if not np.isfinite(X).all():
+            if not _finite(X):
                 raise fail("the state is not finite (NaN or infinity)")
             held = per_sample > 0
             if held and k % per_sample == 0 and k < n_steps:
@@ -363,7 +395,7 @@ def run(
                 lambda s, x, held=held: loop.rhs(s, x, held=held), t, X, h, first
             )
             k += 1
-            if options.project_every_step and np.isfinite(X).all():
+            if options.project_every_step and _finite(X):
                 q, dq, _, _ = loop.unpack(X)
                 X[loop._sl_q], X[loop._sl_dq] = plant.project(q, dq, t0 + k * h)
             if progress is not None and k % report_every == 0:

@@ -78,6 +78,7 @@ class JointFriction:
             )
         vs = np.where(self.stribeck_velocity > 0, self.stribeck_velocity, 1.0)
         self._inv_vs = 1.0 / vs
+        self._neg_inv_vs = -self._inv_vs
         self._has_stribeck = bool(np.any(self.stribeck_magnitude != 0))
 
     @property
@@ -88,9 +89,15 @@ class JointFriction:
     def torque(self, dq: np.ndarray) -> np.ndarray:
         """f(q̇) (n,): F_v q̇ + F_c sign q̇ + F_s sign q̇ exp(−|q̇|/v_s), with sign(0) = 0."""
         sgn = np.sign(dq)
-        f = self.viscous * dq + self.coulomb * sgn
+        f = self.viscous * dq
+        f += self.coulomb * sgn
         if self._has_stribeck:
-            f += self.stribeck_magnitude * sgn * np.exp(-np.abs(dq) * self._inv_vs)
+            e = np.abs(dq)
+            e *= self._neg_inv_vs  # −|q̇|/v_s
+            np.exp(e, out=e)
+            e *= self.stribeck_magnitude
+            e *= sgn  # F_s sign(q̇) exp(−|q̇|/v_s): sign is ±1 or 0, so the order is exact
+            f += e
         return f
 
 
@@ -160,17 +167,17 @@ class TangentialFriction:
         Jf = config.frame_jacobian(self.frame)
         if not self._has_offset:
             return Jf[:3]
-        r = config.frame_rotation(self.frame) @ self.local_point
-        Jw = Jf[3:]
-        # J_v − [r]× J_ω, row by row: [r]× J_ω = r × (columns of J_ω)
-        return Jf[:3] - np.cross(r, Jw, axis=0)
+        r0, r1, r2 = config.frame_rotation(self.frame).dot(self.local_point).tolist()
+        # J_v − [r]× J_ω: [r]× J_ω = r × (columns of J_ω)
+        skew = np.array([[0.0, -r2, r1], [r2, 0.0, -r0], [-r1, r0, 0.0]])
+        return Jf[:3] - skew.dot(Jf[3:])
 
     def sliding_velocity(
         self, config: Configuration, A: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """(w, J_p): the frame's velocity component along the chosen direction, and J_p (3×n)."""
         Jp = self.point_jacobian(config)
-        pdot = Jp @ config.dq
+        pdot = Jp.dot(config.dq)
         pn = self._normal_part(pdot, Jp, A)
         w = pn if self.direction == "normal" else pdot - pn
         return w, Jp
@@ -178,7 +185,7 @@ class TangentialFriction:
     def _normal_part(self, pdot: np.ndarray, Jp: np.ndarray, A: np.ndarray) -> np.ndarray:
         """The projection of ṗ onto the span of the surface normals."""
         if self.normal is not None:
-            return self.normal * float(self.normal @ pdot)
+            return self.normal * self.normal.dot(pdot)
         N = cartesian_normals(Jp, A)
         if N.shape[0] > 1:
             return np.linalg.pinv(N) @ (N @ pdot)
@@ -188,9 +195,9 @@ class TangentialFriction:
     def torque(self, config: Configuration, A: np.ndarray) -> np.ndarray:
         """f_t = J_pᵀ (ϑ3 w/‖w‖ + ϑ4 w) (n,), with w/‖w‖ = 0 at w = 0."""
         w, Jp = self.sliding_velocity(config, A)
-        norm = math.sqrt(float(w @ w))
+        norm = math.sqrt(w.dot(w))
         gain = self.viscous + (self.coulomb / norm if norm > 0.0 else 0.0)
-        return Jp.T @ (gain * w)
+        return Jp.T.dot(gain * w)
 
 
 def cartesian_normals(Jp: np.ndarray, A: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ on φ(·, t) = 0 (least-norm Gauss–Newton in all joints) and q̇ ← q̇ − A
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -45,10 +46,32 @@ _ONE_STEP = 1e-10
 
 
 def _solve_spd(S: np.ndarray, r: np.ndarray) -> np.ndarray:
-    """S⁻¹ r for a small symmetric positive definite S (m×m; a division for m = 1)."""
-    if S.shape[0] == 1:
+    """S⁻¹ r for a small symmetric positive definite S (m×m).
+
+    A division for m = 1 and Cramer's rule for m = 2 (``np.linalg.solve`` costs more than
+    the rest of a plant step on systems this small); LAPACK ``dposv`` beyond.
+    """
+    m = S.shape[0]
+    if m == 1:
         return r / S[0, 0]
-    return np.linalg.solve(S, r)
+    if m == 2:
+        (a, b), (c, d) = S.tolist()
+        r0, r1 = r.tolist()
+        det = a * d - b * c
+        if det != 0.0:
+            return np.array([(d * r0 - b * r1) / det, (a * r1 - c * r0) / det])
+    _, x, info = _dposv(S, r)
+    if info != 0:
+        return np.linalg.solve(S, r)  # not SPD: LinAlgError if singular
+    return x
+
+
+def _max_abs(x: np.ndarray) -> float:
+    """max |x_i| of a small vector (NaN if an entry is NaN)."""
+    values = x.tolist()
+    if math.isfinite(sum(values)):
+        return max(map(abs, values))
+    return float(np.max(np.abs(x)))
 
 
 class InitialStateWarning(UserWarning):
@@ -169,6 +192,8 @@ class TruePlant:
         self.unstructured = unstructured
         self.alpha = float(baumgarte_alpha)
         self.beta = float(baumgarte_beta)
+        self._two_alpha = 2.0 * self.alpha
+        self._beta_sq = self.beta**2
         self.solver = solver
         self._data = robot.model.createData()  # dynamics; kinematics stay in robot.data
         self._shares_robot = constraint.robot is robot
@@ -197,7 +222,7 @@ class TruePlant:
         nle = pin.nonLinearEffects(model, data, q, dq)
         u = self.unstructured
         if u.coriolis == u.gravity:
-            return (1.0 + u.coriolis) * nle if u.coriolis else nle.copy()
+            return (1.0 + u.coriolis) * nle if u.coriolis else nle  # Pinocchio returns a copy
         g = pin.computeGeneralizedGravity(model, data, q)
         return (1.0 + u.coriolis) * (nle - g) + (1.0 + u.gravity) * g
 
@@ -212,30 +237,37 @@ class TruePlant:
     def external_forces(self, config: Configuration, A: np.ndarray, t: float) -> np.ndarray:
         """Friction, surface friction and disturbance: the part of F beyond gravity (n,)."""
         q, dq = config.q, config.dq
-        f = np.zeros(self.n)
+        f = None
         if self.friction is not None:
-            f += self.friction.torque(dq)
+            f = self.friction.torque(dq)  # a fresh array
         if self.tangential_friction is not None:
-            f += self.tangential_friction.torque(config, A)
+            ft = self.tangential_friction.torque(config, A)
+            f = ft if f is None else f.__iadd__(ft)
         if self.disturbance is not None:
-            f += self.disturbance.torque(t, q, dq)
-        return f
+            d = self.disturbance.torque(t, q, dq)
+            f = d + f if f is not None else np.array(d, dtype=float)
+        return np.zeros(self.n) if f is None else f
 
     def solve(self, t: float, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> PlantSolution:
         """q̈ and λ at (t, q, q̇) under τ (float64 arrays of size n; not re-validated)."""
         config, values = self._kinematics(q, dq, t)
         A, phi = values.A, values.phi
-        phi_dot = A @ dq + values.phi_t
-        # Acceleration-level constraint A q̈ = γ with Baumgarte stabilisation.
-        gamma = -values.drift - 2.0 * self.alpha * phi_dot - self.beta**2 * phi
         extra = self.external_forces(config, A, t)
         bias = self._bias(q, dq)
+        if self.m == 1 and self.solver == "kkt":
+            return self._solve_single(q, dq, tau, values, extra, bias)
+        phi_dot = A.dot(dq) + values.phi_t
+        # Acceleration-level constraint A q̈ = γ with Baumgarte stabilisation.
+        gamma = -values.drift - self._two_alpha * phi_dot - self._beta_sq * phi
         if self.solver == "pinocchio":
             ddq = pin.forwardDynamics(self.robot.model, self._data, q, dq, tau - extra, A, -gamma)
             ddq = np.array(ddq)
             lam = np.array(self._data.lambda_c)
         else:
-            M = self.mass_matrix(q)
+            # CRBA fills the upper triangle of M, which is all that dposv (lower=0) reads.
+            M = pin.crba(self.robot.model, self._data, q)
+            if self.unstructured.mass:
+                M *= 1.0 + self.unstructured.mass
             rhs = np.empty((self.n, 1 + self.m))
             rhs[:, 0] = tau - bias - extra
             rhs[:, 1:] = A.T
@@ -244,11 +276,43 @@ class TruePlant:
                 raise np.linalg.LinAlgError(
                     f"the true mass matrix is not positive definite at q = {q.tolist()}"
                 )
-            S = A @ X[:, 1:]  # A M⁻¹ Aᵀ (m×m)
-            r = gamma - A @ X[:, 0]
+            b = X[:, 0]
+            S = A.dot(X[:, 1:])  # A M⁻¹ Aᵀ (m×m)
+            r = gamma - A.dot(b)
             lam = _solve_spd(S, r)
-            ddq = X[:, 0] + X[:, 1:] @ lam
+            ddq = b + X[:, 1:].dot(lam)
         return PlantSolution(ddq=ddq, lam=lam, phi=phi, phi_dot=phi_dot, bias=bias, external=extra)
+
+    def _solve_single(self, q, dq, tau, values, extra, bias) -> PlantSolution:
+        """:meth:`solve`'s KKT for m = 1, in scalars: λ = (γ − a M⁻¹b) / (a M⁻¹aᵀ)."""
+        a = values.A[0]
+        phi_dot = a.dot(dq) + values.phi_t.item(0)
+        gamma = (
+            -values.drift.item(0) - self._two_alpha * phi_dot - self._beta_sq * values.phi.item(0)
+        )
+        # CRBA fills the upper triangle of M, which is all that dposv (lower=0) reads.
+        M = pin.crba(self.robot.model, self._data, q)
+        if self.unstructured.mass:
+            M *= 1.0 + self.unstructured.mass
+        rhs = np.empty((self.n, 2))
+        rhs[:, 0] = tau - bias - extra
+        rhs[:, 1] = a
+        _, X, info = _dposv(M, rhs)  # Cholesky of M: M⁻¹[b, aᵀ]
+        if info != 0:
+            raise np.linalg.LinAlgError(
+                f"the true mass matrix is not positive definite at q = {q.tolist()}"
+            )
+        b, x_a = X[:, 0], X[:, 1]
+        lam = (gamma - a.dot(b)) / a.dot(x_a)
+        ddq = b + x_a * lam
+        return PlantSolution(
+            ddq=ddq,
+            lam=np.array([lam]),
+            phi=values.phi,
+            phi_dot=np.array([phi_dot]),
+            bias=bias,
+            external=extra,
+        )
 
     def residual(self, q: np.ndarray, t: float) -> np.ndarray:
         """φ_true(q, t)."""
@@ -271,8 +335,15 @@ class TruePlant:
         """
         q = q.copy()
         values = self._static_values(q, t)
-        err = float(np.max(np.abs(values.phi)))
-        if self.projection_tol < err <= _ONE_STEP:  # the usual case after a step
+        err = _max_abs(values.phi)
+        if self.m == 1 and err <= _ONE_STEP:  # the usual case after a step: scalar A Aᵀ
+            a = values.A[0]
+            aa = a.dot(a)
+            if self.projection_tol < err:
+                q -= a * (values.phi.item(0) / aa)
+            r = a.dot(dq) + values.phi_t.item(0)
+            return q, dq - a * (r / aa)
+        if self.projection_tol < err <= _ONE_STEP:
             q -= values.A.T @ _solve_spd(values.A @ values.A.T, values.phi)
         else:
             for _ in range(self.projection_iterations):
@@ -280,7 +351,7 @@ class TruePlant:
                     break
                 q -= values.A.T @ _solve_spd(values.A @ values.A.T, values.phi)
                 values = self._static_values(q, t)
-                err = float(np.max(np.abs(values.phi)))
+                err = _max_abs(values.phi)
             if err > self.projection_tol:
                 raise ProjectionError(
                     f"{self.constraint.name}: projection onto the true constraint did not "
