@@ -206,3 +206,15 @@ def test_state_without_velocity_refuses_rates(circle):
 
     with pytest.raises(ConstraintError, match="without q̇"):
         st.J_dot  # noqa: B018
+
+
+def test_psi_stays_on_its_branch_after_far_jumps():
+    """Random far jumps in q1 must not switch ψ to the other elbow (regression)."""
+    import holoforce as hf
+
+    arm = hf.Robot.load("paper_two_link")
+    wall = hf.load_constraint("paper_vertical_line", arm).nominal
+    rng = np.random.default_rng(0)
+    for q1 in rng.uniform(0.3, 1.2, size=60):
+        exact = np.arccos(1 - np.cos(q1)) - q1  # Ω*(q1), PAPER_MATH.md §3.1
+        assert wall.psi([q1], 0.0)[0] == pytest.approx(exact, abs=1e-9)

@@ -31,6 +31,7 @@ import numpy as np
 
 from ..exceptions import (
     ConstraintDefinitionError,
+    ConstraintError,
     ProjectionError,
     SingularPartitionError,
     format_choices,
@@ -47,6 +48,8 @@ DEFAULT_MAX_CONDITION = 1e8
 #: ψ's tangent predictor is used for calls within this distance of the last solution
 #: (‖q1 − q1'‖₂ in rad or m, and |t − t'| in s); farther calls start from the last solution.
 PREDICTOR_REACH = 0.1
+#: Longest walk (in steps of PREDICTOR_REACH / 2) that ψ takes along its branch after a far jump.
+MAX_CONTINUATION_STEPS = 400
 
 
 @dataclass(slots=True)
@@ -274,7 +277,10 @@ class Constraint(ABC):
         q1, t = self._check_q1(q1, t)
         q = None
         if q2_guess is None and self._tangent is not None:
-            q = self._predict(q1, t)  # None for a far jump: then the last solution as is
+            q = self._predict(q1, t)
+            if q is None:  # a far jump: walk there along the solution branch
+                self._continue_towards(q1, t)
+                q = self._predict(q1, t)
         if q is None:
             if q2_guess is not None:
                 q2 = as_vector(q2_guess, self.m, "q2_guess")
@@ -348,6 +354,36 @@ class Constraint(ABC):
         else:
             q[part.q2] -= inv.dot(rhs)
         return q
+
+    def _continue_towards(self, q1: np.ndarray, t: float) -> None:
+        """Follow the branch of the last ψ solution to within reach of (q1, t).
+
+        A far jump warm-started from the last solution may converge to another branch of ψ
+        (the other elbow of the paper's arm). Instead, march on the straight line from the
+        last (q1', t') in steps of half :data:`PREDICTOR_REACH`, each a predictor step plus
+        Newton, so that every start lies on the tangent of a solution of the same branch.
+        Gives up silently (the caller then starts from the last solution) past
+        :data:`MAX_CONTINUATION_STEPS` steps or when an intermediate point has no solution.
+        """
+        q_last, t_last = self._tangent[0], self._tangent[1]
+        part = self.partition
+        q1_last = q_last.take(part.q1)
+        dist = max(float(np.linalg.norm(q1 - q1_last)), abs(t - t_last))
+        steps = math.ceil(dist / (0.5 * PREDICTOR_REACH))
+        if steps > MAX_CONTINUATION_STEPS:
+            return
+        for k in range(1, steps):
+            s = k / steps
+            q1_k = q1_last + s * (q1 - q1_last)
+            t_k = t_last + s * (t - t_last)
+            q_k = self._predict(q1_k, t_k)
+            if q_k is None:
+                return
+            try:
+                q_k, _, A, phi_t = self._newton(q_k, t_k, part.q2, "psi", q1_k)
+            except ConstraintError:
+                return
+            self._solved(q_k, t_k, A, phi_t)
 
     def _remember_tangent(self, q, t, A, phi_t) -> None:
         part = self.partition
