@@ -85,7 +85,14 @@ class Sinusoid(Signal):
         return self.amplitude * self.omega * np.cos(self.omega * t + self.phase)
 
     def second(self, t: float) -> np.ndarray:
-        return -self.amplitude * self.omega**2 * np.sin(self.omega * t + self.phase)
+        return -(self.amplitude * self.omega * self.omega) * np.sin(self.omega * t + self.phase)
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(x, ẋ, ẍ) at t with one sine and one cosine (the same numbers as the three calls)."""
+        angle = self.omega * t + self.phase
+        s = np.sin(angle)
+        aw = self.amplitude * self.omega
+        return self.offset + self.amplitude * s, aw * np.cos(angle), -(aw * self.omega) * s
 
 
 class Polynomial(Signal):

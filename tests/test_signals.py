@@ -85,3 +85,12 @@ def test_wrong_size_is_reported():
 def test_spline_rejects_unsorted_times():
     with pytest.raises(TrajectoryError):
         Spline([0.0, 2.0, 1.0], [0.0, 1.0, 2.0])
+
+
+def test_sinusoid_call_fuses_value_and_derivatives():
+    sig = Sinusoid([0.3, -1.0], [0.5, 2.0], [1.0, 3.0], [0.0, 0.4])
+    for t in (0.0, 0.7, 2.9):
+        x, dx, ddx = sig(t)
+        np.testing.assert_allclose(x, sig.value(t), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(dx, sig.first(t), rtol=0, atol=1e-15)
+        np.testing.assert_allclose(ddx, sig.second(t), rtol=0, atol=1e-14)

@@ -73,15 +73,7 @@ def _compile(sig: Signal, scalar: bool):
                 return o + a * s, aw * math.cos(arg), -aw2 * s
 
             return sinusoid_scalar
-        o, a, w, ph = sig.offset, sig.amplitude, sig.omega, sig.phase
-        aw, aw2 = a * w, a * w * w
-
-        def sinusoid(t):
-            arg = w * t + ph
-            s, c = np.sin(arg), np.cos(arg)
-            return o + a * s, aw * c, -aw2 * s
-
-        return sinusoid
+        return sig.__call__  # one sine and one cosine (Sinusoid.__call__)
     if isinstance(sig, Sum):
         fa, fb = _compile(sig.a, scalar), _compile(sig.b, scalar)
 

@@ -63,43 +63,14 @@ class NominalTerms(NamedTuple):
     v_dot: np.ndarray | None  #: v̇* (n,) (only for controllers with ``needs_v_dot``)
 
 
-def _triplet(signal: Signal):
-    """t ↦ (x, ẋ, ẍ); for a :class:`~holoforce.signals.Sinusoid` with one sin and one cos."""
-    if type(signal) is not Sinusoid:
-        return signal.__call__
-    o, a, w, p = signal.offset, signal.amplitude, signal.omega, signal.phase
-    aw, aww = a * w, a * w * w
-    sin, cos = np.sin, np.cos
-
-    def sinusoid(t: float):
-        angle = w * t + p
-        s = sin(angle)
-        return o + a * s, aw * cos(angle), -aww * s
-
-    return sinusoid
-
-
-def _value(signal: Signal):
-    """t ↦ x(t), with one ``sin`` for a :class:`~holoforce.signals.Sinusoid` (same numbers)."""
-    if type(signal) is not Sinusoid:
-        return signal.value
-    o, a, w, p = signal.offset, signal.amplitude, signal.omega, signal.phase
-    sin = np.sin
-
-    def sinusoid(t: float):
-        return o + a * sin(w * t + p)
-
-    return sinusoid
-
-
 def _references(q1d: Signal, lambda_d: Signal):
     """t ↦ (q1d, q̇1d, q̈1d, λd), with one sin and one cos for both when both are sinusoids.
 
-    The same element-wise operations as :func:`_triplet` and :func:`_value` (the same numbers),
-    on the stacked offsets, amplitudes, frequencies and phases.
+    The same element-wise operations as :meth:`Sinusoid.__call__` (the same numbers), on the
+    stacked offsets, amplitudes, frequencies and phases.
     """
     if type(q1d) is not Sinusoid or type(lambda_d) is not Sinusoid:
-        triplet, value = _triplet(q1d), _value(lambda_d)
+        triplet, value = q1d.__call__, lambda_d.value
 
         def separate(t: float):
             x, dx, ddx = triplet(t)
@@ -196,8 +167,6 @@ class MotionForceController(Controller):
             nominal_theta = np.zeros(0)
         self.q1d = signal_from_spec(q1d, self.n1, "desired motion q1d")
         self.lambda_d = signal_from_spec(lambda_d, self.m, "desired force lambda_d")
-        self._q1d_triplet = _triplet(self.q1d)
-        self._lambda_d_value = _value(self.lambda_d)
         self._references = _references(self.q1d, self.lambda_d)
         self.options = LawOptions.from_dict(options)
         self.partition = self.constraint.partition
