@@ -10,6 +10,8 @@ BIN := $(VENV)/bin
 PACKAGING := pyproject.toml setup.py
 RUN_ARGS ?=
 PYTEST_ARGS ?=
+# One pytest worker per core; a test file stays on one worker (its module fixtures run once).
+PYTEST_WORKERS ?= auto
 export MPLBACKEND ?= Agg
 
 .PHONY: run test setup setup-test chromium
@@ -20,7 +22,7 @@ run: setup
 
 ## test: the whole suite (unit, validation, Dask and browser tests), as CI runs it
 test: setup-test chromium
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 setup: $(VENV)/.installed-run
 setup-test: $(VENV)/.installed-test
