@@ -11,6 +11,7 @@ PACKAGING := pyproject.toml setup.py
 RUN_ARGS ?=
 PYTEST_ARGS ?=
 # One pytest worker per core; a test file stays on one worker (its module fixtures run once).
+# PYTEST_WORKERS=0 runs the suite in this one process.
 PYTEST_WORKERS ?= auto
 export MPLBACKEND ?= Agg
 
