@@ -100,3 +100,79 @@ def test_the_floor_is_under_everything_and_the_camera_frames_the_drawn_surface(n
     for p in extent:
         d = (p - eye) / np.linalg.norm(p - eye)
         assert np.degrees(np.arccos(d @ axis)) < cam.fov / 2
+
+
+# --- a unilateral contact: the measured force arrow goes away during a lift-off ----------------
+
+
+@pytest.fixture(scope="module")
+def lift_off_scene(scene):
+    """The run above with a lift-off over 0.6 ≤ t < 1.2 s (λ = 0 there, as MuJoCo logs it)."""
+    contact = ((scene.t < 0.6) | (scene.t >= 1.2)).astype(float)
+    lam = scene.lam[:, 0] * contact
+    return RunScene(scene.robot, scene.t, scene.q, lam, scene.lam_d, scene.true_constraint,
+                    scene.nominal_constraint, contact=contact)  # fmt: skip
+
+
+class _Visibility:
+    """A painter that keeps the last visibility set per path (poses are dropped)."""
+
+    def __init__(self) -> None:
+        self.visible: dict[str, bool] = {}
+
+    def set_pose(self, path, matrix, scale=None) -> None:
+        return None
+
+    def set_visible(self, path: str, visible: bool) -> None:
+        self.visible[path] = visible
+
+
+def test_a_lift_off_has_no_measured_force_and_the_desired_one_stays(lift_off_scene):
+    on, off = lift_off_scene.state(0.3), lift_off_scene.state(0.9)
+    assert on.touching is True and off.touching is False
+    assert np.linalg.norm(on.force) > 1.0
+    np.testing.assert_array_equal(off.force, np.zeros(3))
+    assert np.linalg.norm(off.desired_force) > 1.0
+    # between the last contact sample (0.575) and the first without (0.6), nearer the latter:
+    # no force blended from the contact sample
+    edge = lift_off_scene.state(0.595)
+    assert edge.touching is False
+    np.testing.assert_array_equal(edge.force, np.zeros(3))
+    assert lift_off_scene.state(1.5).touching is True
+
+
+def test_the_measured_arrow_is_hidden_during_a_lift_off_only(lift_off_scene, scene):
+    from holoforce.outputs.items import DESIRED_FORCE_PATH, FORCE_PATH
+
+    drawing = lift_off_scene.build(meshcat.Visualizer(window=SceneRecorder()))
+    seen = []
+    for t in (0.3, 0.9, 1.5):
+        painter = _Visibility()
+        drawing.pose(painter, lift_off_scene.state(t))
+        seen.append(painter.visible.get(FORCE_PATH))
+        assert DESIRED_FORCE_PATH not in painter.visible  # λd is always drawn
+    assert seen == [True, False, True]
+    # a bilateral constraint (no contact state) never touches the arrow's visibility
+    painter = _Visibility()
+    scene.build(meshcat.Visualizer(window=SceneRecorder())).pose(painter, scene.state(0.9))
+    assert painter.visible == {}
+
+
+def test_the_animation_keys_the_arrow_visibility(lift_off_scene):
+    from holoforce.outputs.items import FORCE_PATH
+    from holoforce.outputs.recording import build_animation
+
+    vis = meshcat.Visualizer(window=SceneRecorder())
+    drawing = lift_off_scene.build(vis)
+    anim = build_animation(lift_off_scene, drawing, vis, fps=10)
+    clip = next(c for p, c in anim.clips.items() if p.lower().endswith(FORCE_PATH))
+    track = clip.tracks["visible"]
+    times = np.asarray(track.frames) / 10.0
+    expected = (times < 0.6 - 1e-9) | (times >= 1.2 - 1e-9)
+    assert list(track.values) == list(expected) and not all(expected)
+
+
+def test_a_contact_state_of_the_wrong_length_is_refused(scene):
+    with pytest.raises(LogError, match="log contact has shape"):
+        RunScene(scene.robot, scene.t, scene.q, scene.lam, scene.lam_d, scene.true_constraint,
+                 contact=np.ones(len(scene.t) - 1))  # fmt: skip

@@ -444,5 +444,7 @@ class SceneDrawing:
             self.nominal_surface.pose(painter, state.nominal_surface)
         if self.force is not None and state.force is not None:
             self.force.pose(painter, state.contact, self.force_scale * state.force)
+            if state.touching is not None:  # a unilateral contact: no arrow during lift-off
+                painter.set_visible(self.force.path, state.touching)
         if self.desired_force is not None and state.desired_force is not None:
             self.desired_force.pose(painter, state.contact, self.force_scale * state.desired_force)

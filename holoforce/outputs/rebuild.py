@@ -115,6 +115,7 @@ def scene_from_log(log, robot=None, show_robot: bool = True, constraint=None):
         nominal_constraint=run.nominal_constraint,
         show_robot=show_robot,
         title=run.title,
+        contact=getattr(log, "extra", {}).get("contact"),
     )
 
 

@@ -20,6 +20,10 @@ Surfaces come from the constraint: ``constraint.surface(t)`` describes a kind's 
 (:func:`~holoforce.constraints.level_set.sampled_surface`: a curve, or a cloud of points),
 once, at the run's first time. The path and the force arrows need only a contact point: a
 ``contact_point(q)`` method or a ``frame`` attribute of the constraint.
+
+A unilateral contact (the MuJoCo engine) logs whether the tool touches (``extra.contact``).
+During a lift-off the state's measured force is zero and the measured force arrow is hidden;
+the desired force λd stays drawn (what the controller asks for).
 """
 
 from __future__ import annotations
@@ -145,6 +149,9 @@ class SceneState:
     desired_force: np.ndarray | None = None  #: desired f_d = Gᵀλd (3,), N
     true_surface: SurfaceGeometry | None = None
     nominal_surface: SurfaceGeometry | None = None
+    #: the tool touches the surface (a unilateral contact's log, e.g. the MuJoCo engine's);
+    #: ``None``: the constraint is bilateral and always holds (the ideal plant)
+    touching: bool | None = None
 
 
 @dataclass
@@ -160,6 +167,10 @@ class RunScene:
             the contact point and the force directions); ``None`` draws the robot only.
         nominal_constraint: the constraint the controller saw (draws the nominal surface).
         show_robot: draw the robot (off for a reference picture of the scene without it).
+        contact: the log's contact state (N,) or (N, m), 1 where the tool touches a normal's
+            surface (the MuJoCo engine's ``extra.contact``); ``None`` for a bilateral
+            constraint. Where no normal touches, the state's force is zero and the measured
+            force arrow is hidden (a lift-off).
     """
 
     robot: Robot
@@ -171,6 +182,7 @@ class RunScene:
     nominal_constraint: object | None = None
     show_robot: bool = True
     title: str = ""
+    contact: np.ndarray | None = None
     _robot_item: RobotItem | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -196,6 +208,16 @@ class RunScene:
                 raise LogError(f"log {name} has shape {arr.shape}, expected ({n}, m)")
             # a diverged run may end on a non-finite force: drawn as no arrow
             setattr(self, name, np.where(np.isfinite(arr), arr, 0.0))
+        if self.contact is not None:
+            contact = _array(self.contact, "contact")
+            if contact.ndim == 1 and contact.size == n:
+                contact = contact.reshape(n, 1)
+            if contact.ndim != 2 or contact.shape[0] != n or not np.isfinite(contact).all():
+                raise LogError(
+                    f"log contact has shape {contact.shape} (or non-finite values), expected "
+                    f"({n}, m) of 0/1"
+                )
+            self.contact = contact.max(axis=1)  # touching any normal's surface
         for c in (self.true_constraint, self.nominal_constraint):
             if c is not None and getattr(c, "m", self.lam.shape[1]) != self.lam.shape[1]:
                 raise LogError(
@@ -239,10 +261,14 @@ class RunScene:
         contact = self._contact(q)
         G = self._force_map(q, t, contact)
         lam, lam_d = self._interp(self.lam, t), self._interp(self.lam_d, t)
+        touching = self.touching(t)
+        if touching is False:  # lift-off: no contact force (λ between two samples would blend)
+            lam = np.zeros_like(lam)
         return SceneState(
             t,
             q,
             contact=contact,
+            touching=touching,
             force=None if G is None else G.T @ lam,
             desired_force=None if G is None else G.T @ lam_d,
             true_surface=_surface(true_c, t) or self._sampled["true"],
@@ -250,6 +276,14 @@ class RunScene:
             if nom_c is None
             else _surface(nom_c, t) or self._sampled["nominal"],
         )
+
+    def touching(self, t: float) -> bool | None:
+        """Whether the tool touches the surface at t (the nearest logged sample), ``None``
+        without a logged contact state (a bilateral constraint always holds)."""
+        if self.contact is None:
+            return None
+        k = int(np.argmin(np.abs(self.t - t)))
+        return bool(self.contact[k] > 0.5)
 
     def _contact(self, q: np.ndarray, constraint=None) -> np.ndarray | None:
         """The contact point of ``constraint`` (default: the true one) at q, or ``None``."""
