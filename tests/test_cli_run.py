@@ -288,3 +288,32 @@ def test_a_python_phi_that_raises_mid_run_keeps_the_partial_log(tmp_path, capsys
     assert "flaky.py" in err and "partial log written" in err and "Traceback" not in err
     log = Log.load(out / "log.npz")
     assert 0.01 < log.t[-1] <= 0.021
+
+
+@pytest.mark.parametrize(
+    ("name", "duration"), [("paper_two_link", 0.3), ("panda_slot_line", 0.05)]
+)
+def test_the_mujoco_engine_writes_the_usual_outputs_and_the_contact_statistics(
+    tmp_path, capsys, name, duration
+):
+    """``holoforce run NAME --set plant.engine=mujoco`` (issue #16's done-when)."""
+    pytest.importorskip("mujoco")
+    out = tmp_path / name
+    args = ["run", name, "--set", 'plant.engine="mujoco"', "--set",
+            f"simulation.duration={duration}", "--out", str(out), "--no-progress"]  # fmt: skip
+    assert main(args) == 0
+    files = {p.name for p in out.iterdir()}
+    assert {"log.npz", "summary.json", "report.md", "view.html"} <= files
+    assert any(f.endswith(".png") for f in files) or any(
+        f.endswith(".png") for f in (p.name for p in out.rglob("*.png"))
+    )
+    log = Log.load(out / "log.npz")
+    assert log.extra["contact"].shape == log.lam.shape
+    contact = json.loads((out / "summary.json").read_text())["contact"]
+    assert contact["first_contact"] is not None and contact["first_contact"] < 0.01
+    for key in ("lift_offs", "impacts", "lift_off_times", "impact_times",
+                "time_without_contact"):  # fmt: skip
+        assert key in contact
+    report = (out / "report.md").read_text()
+    assert "## Contact (MuJoCo engine)" in report and "lift-offs" in report
+    assert "lift-offs" in capsys.readouterr().out  # the terminal summary's contact line

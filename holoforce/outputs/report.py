@@ -345,6 +345,7 @@ def build_report(
         lines.append(_row(key, _num(summary.get(key), "", 5)))
     lines.append("")
     lines += _claims_section(claims)
+    lines += contact_section(summary.get("contact"))
     note = (
         "no_robust: v_a = 0 in (9); no_adaptation: θ̂ = θ̂(0); computed_torque: reduced-order "
         "computed torque on the nominal physical arm with integral force feedback "
@@ -476,7 +477,7 @@ def contact_section(contact: Mapping | None) -> list[str]:
         "## Contact (MuJoCo engine)",
         "",
         "The plant's contact is unilateral: the tool may lift off the true surface. λ is then 0",
-        "and the force arrows of the 3-D view vanish.",
+        "and the 3-D view hides the measured force arrow (the desired force's stays).",
         "",
         "| | value |",
         "|---|---|",
