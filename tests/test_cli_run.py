@@ -299,7 +299,7 @@ def test_the_mujoco_engine_writes_the_usual_outputs_and_the_contact_statistics(
     """``holoforce run NAME --set plant.engine=mujoco`` (issue #16's done-when)."""
     pytest.importorskip("mujoco")
     out = tmp_path / name
-    args = ["run", name, "--set", 'plant.engine="mujoco"', "--set",
+    args = ["run", name, "--set", "plant.engine=mujoco", "--set",
             f"simulation.duration={duration}", "--out", str(out), "--no-progress"]  # fmt: skip
     assert main(args) == 0
     files = {p.name for p in out.iterdir()}
