@@ -104,3 +104,16 @@ def test_the_printed_rms_and_max_are_of_the_same_norm_with_units():
     assert summarize(Log(**{k: getattr(log, k) for k in REQUIRED}, meta=meta))["e_m_unit"] == (
         "rad, m"
     )
+
+
+def test_the_contact_line_says_when_the_tool_first_touched():
+    """A run that leaves the surface at once and touches it late (the paper example on MuJoCo
+    with λd = 1 N) must not read as "0.03 s without contact" alone."""
+    s = summarize(synthetic())
+    late = {"first_contact": 0.971, "lift_offs": 1, "impacts": 0, "lift_off_times": [0.974],
+            "impact_times": [], "time_without_contact": 0.026}  # fmt: skip
+    text = format_summary({**s, "contact": late})
+    assert "contact: first at 0.971 s, then 1 lift-offs, 0 impacts, 0.026 s" in text
+    never = {**late, "first_contact": None}
+    assert "contact: never touched the surface" in format_summary({**s, "contact": never})
+    assert "contact" not in format_summary(s)  # the ideal plant: no contact line

@@ -190,9 +190,12 @@ def format_summary(summary: dict) -> str:
     ]
     c = summary.get("contact")
     if c is not None:
+        first = c.get("first_contact")
         lines.append(
-            f"contact: {c['lift_offs']} lift-offs, {c['impacts']} impacts, "
-            f"{c['time_without_contact']:.3g} s without contact"
+            "contact: never touched the surface"
+            if first is None
+            else f"contact: first at {first:.3g} s, then {c['lift_offs']} lift-offs, "
+            f"{c['impacts']} impacts, {c['time_without_contact']:.3g} s without contact"
         )
     if summary.get("wall_time") is not None:
         rtf = summary.get("realtime_factor")
