@@ -4,10 +4,13 @@
 for 2 s on both engines at the default contact (solref 2 ms); metrics after the 1 s
 transient. The band is the issue's for the paper example, 25 % of the ideal plant's value, on
 RMS e_m, RMS λ̃ and peak τ. Why it is expected to hold: on these surfaces the law presses
-throughout (λd ≥ 8 N), so the contact never opens and MuJoCo differs from the ideal plant only
-by the contact's compliance (µm of penetration) and by the joint friction's model (MuJoCo's
-frictionloss at the break-away level F_c + F_s against Karnopp's stick-slip with a Stribeck
-term). In the 10 s runs of rfc/0013 the engines differ by at most 12 % on these metrics.
+throughout (|λd| ≥ 3 N on every normal), so the contact never opens and MuJoCo differs from the
+ideal plant only by the contact's compliance (µm of penetration) and by the joint friction's
+model (MuJoCo's frictionloss at the break-away level F_c + F_s against Karnopp's stick-slip
+with a Stribeck term). In the 10 s runs of rfc/0013 the engines differ by at most 0.6 % on
+these metrics (the largest force error, not tested here, by up to 30 %: single stick-slip or
+grazing events). The band is wide against 0.6 % so that it catches a broken engine (a wrong
+force sign or mapping, a lost contact, a wrong robot), not the friction models' detail.
 And the tool stays on the surface: no lift-off after the first contact, penetration < 10 µm.
 """
 
