@@ -21,19 +21,28 @@ from holoforce.scenario import load_scenario
 from holoforce.simulation import build_simulation
 
 
-@pytest.fixture(scope="module")
-def integral_run():
-    """The paper's example for 1.5 s at h = 2 ms with the integral extension."""
+def _short_run(extension: str):
+    """The paper's example for 1.5 s at h = 2 ms with a force extension."""
     overrides = {
         "simulation.duration": 1.5,
         "simulation.step": 2e-3,
         "simulation.transient": 0.5,
-        "controller.force_extension": "integral",
+        "controller.force_extension": extension,
     }
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sim = build_simulation(load_scenario(None, overrides=overrides))
         return sim, sim.run()
+
+
+@pytest.fixture(scope="module")
+def integral_run():
+    return _short_run("integral")
+
+
+@pytest.fixture(scope="module")
+def normal_run():
+    return _short_run("normal_adaptive")
 
 
 def test_the_split_is_exact(integral_run):
@@ -67,6 +76,22 @@ def test_sources_shares_sum_to_one_and_the_loop_predicts_the_force_error(integra
     assert numbers["predicted_rms"] == pytest.approx(numbers["rms_lam_err"], rel=0.05)
     text = "\n".join(plain_reading(numbers))
     assert "static gain 0" in text and "Largest source" in text
+
+
+def test_normal_adaptive_feedforward_is_in_the_commanded_force_and_the_split_stays_exact(
+    normal_run,
+):
+    """f = λd + kf e_f + η with η = −Y_n(θ̂_n − θ̂) logged; z = f − λ still splits exactly, and
+    the paper's loop run on z − η predicts the measured λ̃."""
+    sim, log = normal_run
+    eta = log.extra["normal_feedforward"]
+    np.testing.assert_array_equal(commanded_force(log), log.lam_d + 20.0 * log.e_f + eta)
+    split = normal_error_split(log, sim, max_samples=200)
+    assert np.max(np.abs(split["residual"])) < 1e-9 * np.max(np.abs(split["z"]))
+    numbers = force_error_sources(log, sim)
+    assert numbers["force_extension"] == "normal_adaptive"
+    assert numbers["predicted_rms"] == pytest.approx(numbers["rms_lam_err"], rel=0.05)
+    assert "z − η" in "\n".join(plain_reading(numbers))
 
 
 def _meta(extension: str) -> SimpleNamespace:

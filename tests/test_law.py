@@ -667,6 +667,42 @@ def test_composite_extension_drives_the_update_with_the_normal_error(paper):
     )
 
 
+def test_normal_adaptive_extension_changes_only_the_normal_rows(paper):
+    """τ − τ_paper = −A*ᵀη, η = −Y_n(θ̂_n − θ̂), along A*ᵀ only (the motion rows are the paper's);
+    ẋ_c's [θ̂̇; ė_f] is the paper's and θ̂̇_n = Proj(θ̂_n, −kc Γ Y_nᵀ z_n/N), z_n = λ̃ + kf e_f."""
+    robot, wall, param = paper
+    gains = Gains.paper().replace(kc=4.0)
+    ctl = RobustAdaptiveController(
+        robot, param, wall, *paper_refs(), gains, {"force_extension": "normal_adaptive"}
+    )
+    plain = RobustAdaptiveController(robot, param, wall, *paper_refs(), gains)
+    r = plain.r
+    assert ctl.state_size == 2 * r + 1
+    assert ctl.state_labels()[-1].startswith("theta_hat_normal[")
+    x0 = ctl.initial_state()
+    np.testing.assert_array_equal(x0, np.concatenate([plain.initial_state(), ctl.gains.theta0]))
+    assert ctl.describe()["force_extension"] == {"kind": "normal_adaptive", "kc": 4.0}
+    rng = np.random.default_rng(9)
+    for t, q, dq in random_states(5, rng):
+        x = plain.initial_state() + rng.normal(0, 0.05, r + 1)
+        theta_n = x[:r] + rng.normal(0, 0.3, r)
+        out, ref = ctl.compute(t, q, dq, np.concatenate([x, theta_n])), plain.compute(t, q, dq, x)
+        Y_n = out.cache["Y_n"]
+        A = out.cache["nominal"].A
+        np.testing.assert_allclose(Y_n, out.cache["Y"][[1]] / A[0, 1], rtol=1e-12)  # q2 = joint 2
+        eta = -Y_n @ (theta_n - x[:r])
+        np.testing.assert_allclose(out.signals["normal_feedforward"], eta, rtol=1e-12)
+        np.testing.assert_allclose(out.tau, ref.tau - A.T @ eta, rtol=1e-12, atol=1e-12)
+        J_q = np.array([1.0, -A[0, 0] / A[0, 1]])  # the null space of A* where A* is taken
+        assert abs(J_q @ (out.tau - ref.tau)) < 1e-12  # the torque change is along A*ᵀ only
+        lam = np.array([4.0])
+        xdot, ref_dot = ctl.derivative(out, lam), plain.derivative(ref, lam)
+        np.testing.assert_array_equal(xdot[: r + 1], ref_dot)
+        z_n = out.signals["lam_d"] - lam + 20.0 * x[r]
+        expected = ctl.projection(theta_n, -4.0 * 0.5 * Y_n.T @ z_n / (1.0 + np.sum(Y_n**2)))
+        np.testing.assert_allclose(xdot[r + 1 :], expected, rtol=1e-12)
+
+
 def test_extension_options_are_checked(paper):
     robot, wall, param = paper
     with pytest.raises(ControlError, match="force_extension"):

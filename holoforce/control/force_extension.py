@@ -1,11 +1,11 @@
-"""Extensions of the force loop beyond the paper: integral action and composite adaptation.
+"""Extensions of the force loop beyond the paper: integral action, composite and normal adaptation.
 
 The paper's force loop is the filter (5), ė_f = λ̃ − (1 + γ²)Λf e_f, fed back as −A*ᵀ kf e_f in
 (9). Along the normal the closed loop reads (21): λ̃ = −kf e_f + z, where z collects the
 normal-direction model error (A2⁻ᵀ E2ᵀ of the parametric error −Y θ̃, of w and of the motion
 terms). With a = (1 + γ²)Λf, λ̃ = (D + a)(D + a + kf)⁻¹ z: a *proportional* correction whose
 static gain a/(a + kf) leaves most of a slowly varying z in λ̃ (Lemma 3 bounds λ̃; it does not
-make it vanish). Two options remove that bias; ``force_extension = "none"`` is the paper's law.
+make it vanish). Three options remove that bias; ``force_extension = "none"`` is the paper's law.
 
 **Integral** (:class:`ForceIntegral`): a state η ∈ Rᵐ (N) added to the commanded normal force,
 
@@ -49,7 +49,42 @@ A2⁻ᵀE2ᵀ(M̄E1ṡ + C̄E1 s), kf ΔAᵀe_f, the non-parametric w and the A2
   β1…β3 of (19); that bound is not computed here. Only measured: the convergence rate, the
   final λ̃ and stability over the swept uncertainty set (rfc/0015-force-extensions.md).
 
-Both classes are used by :class:`~holoforce.control.law.RobustAdaptiveController` when its
+* Where the argument breaks (rfc/0015): r contains M̄E1ṡ, and by (20) ṡ contains
+  M_r⁻¹JᵀYθ̃, K s and v_a (whose gains grow with ‖Y2‖² and ‖e_m‖²). So (kc/2)‖r‖²/N adds to V̇
+  positive terms in ‖s‖² with state-dependent gains that (19)'s −β1‖s‖² must dominate: a bound
+  kc < β1/(…) exists only on a bounded set of states, and on the Panda plane (19) has no
+  computed β1 to spend. The measured cost is in motion: the learning moves θ̂ along Y_nᵀ, in
+  directions that J*ᵀY (the motion rows) also see.
+
+**Normal adaptive** (:class:`NormalAdaptation`): the composite's learning, but in an estimate
+θ̂_n of its own that only the normal rows use. The feedforward of the normal rows is Y_n θ̂_n
+instead of Y_n θ̂; the motion rows keep Y θ̂ of (10):
+
+    τ = Y θ̂ − A*ᵀ (λd + kf e_f + η) + E1 (K s + v_a),   η = −Y_n (θ̂_n − θ̂),
+    θ̂̇_n = Proj(θ̂_n, −kc Γ Y_nᵀ z_n / (1 + ‖Y_n‖²)),   z_n = λ̃ + kf e_f,   θ̂_n(t0) = θ̂(t0),
+
+with x_c = [θ̂; e_f; θ̂_n]. The added torque −A*ᵀη = Π Y(θ̂_n − θ̂), Π = A*ᵀA2*⁻ᵀE2ᵀ, is the
+model's torque change projected onto the normal: J*ᵀΠ = 0, so the motion rows J*ᵀτ are those of
+the paper's law (the tangent error cannot see what θ̂_n learns). By (21) with this torque,
+z_n = −Y_n θ̃_n + r (θ̃_n = θ − θ̂_n, r as above): a static linear error model in θ̃_n alone.
+
+* Proven: (a) |θ̂_i|, |θ̂_n,i| < M_i + ε (property (a) of (11)); (b) with V_n = ½θ̃_nᵀ(kcΓ)⁻¹θ̃_n
+  and property (c), V̇_n ≤ −‖Y_nθ̃_n‖²/N + (Y_nθ̃_n)ᵀr/N ≤ −½‖Y_nθ̃_n‖²/N + ½‖r‖²/N, so
+  ∫‖Y_nθ̃_n‖²/N dt ≤ θ̃_n(t0)ᵀ(kcΓ)⁻¹θ̃_n(t0) + ∫‖r‖²/N dt for every kc > 0, whatever the
+  motion does (a normalised-gradient estimator, independent of V); (c) with A* = A the
+  motion channel (20) and V of Lemma 1 are the paper's exactly (Jᵀ A*ᵀ = 0): (17)–(19) and the
+  L2 criterion (24) hold as proven, the new λ̃ entering d as in the paper. So the closed loop is
+  a cascade, stable for every kc > 0: the Lyapunov argument sets no bound on kc. With ΔA ≠ 0
+  (20) gets −JᵀΔAᵀη, ‖η‖ ≤ ‖Y_n‖·‖θ̂_n − θ̂‖ ≤ 2‖Y_n‖·‖M + ε‖: by Young, kf‖ΔAJ‖²-type terms in
+  (14) and ¼ sup‖η‖² in d1², bounded wherever Y_n is (bounded references and errors), as for
+  the integral's η; (d) the force loop is the paper's, fed by z_n: λ̃ = (D + a)(D + a + kf)⁻¹z_n,
+  a filter of gain ≤ 1 at every frequency, so ‖λ̃‖_L2 ≤ ‖z_n‖_L2 + a transient.
+* Only measured: whether Y_nθ̃_n becomes small pointwise (not only in L2; this needs r small
+  and the arm's motion to excite Y_n), the size of r (friction, motion terms, constraint
+  error), and the discrete-time limit: explicit RK4 with step h needs the estimator's rate,
+  at most kc λmax(Γ), below ≈ 2.78/h.
+
+The classes are used by :class:`~holoforce.control.law.RobustAdaptiveController` when its
 ``LawOptions.force_extension`` says so; with ``"none"`` (default) the law is the paper's.
 """
 
@@ -62,7 +97,7 @@ from .operator import GainOperator
 from .projection import Projection
 
 #: The force-loop variants of ``controller.force_extension``: the paper's law, or one extension.
-FORCE_EXTENSIONS = ("none", "integral", "composite")
+FORCE_EXTENSIONS = ("none", "integral", "composite", "normal_adaptive")
 
 #: ε of the integral's anti-windup projection, as a fraction of ``integral_limit``.
 INTEGRAL_EPSILON = 0.1
@@ -146,3 +181,33 @@ class CompositeAdaptation:
 
     def __repr__(self) -> str:
         return f"CompositeAdaptation(kc={self.kc:g})"
+
+
+class NormalAdaptation:
+    """θ̂̇_n = Proj(θ̂_n, −kc Γ Y_nᵀ z_n / (1 + ‖Y_n‖²)) and η = −Y_n (θ̂_n − θ̂).
+
+    Args:
+        kc: the estimator's gain kc > 0 (its rate is at most kc λmax(Γ)).
+        Gamma: the adaptation gain Γ (r×r) of (10), or its :class:`GainOperator`.
+        projection: the projection (11) of the law (the same bounds M, ε bound θ̂_n).
+
+    θ̂_n is an estimate of θ that only the normal rows of the torque use, through the commanded
+    normal force η; z_n = λ̃ + kf e_f is its prediction error (z_n = −Y_n θ̃_n + r). See the
+    module docstring for what is proven and what is only measured.
+    """
+
+    def __init__(self, kc: float, Gamma: np.ndarray | GainOperator, projection: Projection) -> None:
+        self._gradient = CompositeAdaptation(kc, Gamma)  # the same normalised gradient
+        self.kc = self._gradient.kc
+        self.projection = projection
+
+    def force(self, Y_n: np.ndarray, theta_n: np.ndarray, theta_hat: np.ndarray) -> np.ndarray:
+        """η = −Y_n (θ̂_n − θ̂) (m,): the normal force that makes the normal rows Y_n θ̂_n."""
+        return Y_n.dot(theta_hat - theta_n)
+
+    def rate(self, theta_n: np.ndarray, Y_n: np.ndarray, z_n: np.ndarray) -> np.ndarray:
+        """θ̂̇_n = Proj(θ̂_n, −kc Γ Y_nᵀ z_n / (1 + ‖Y_n‖²_F)) (r,)."""
+        return self.projection(theta_n, self._gradient.rate(Y_n, z_n))
+
+    def __repr__(self) -> str:
+        return f"NormalAdaptation(kc={self.kc:g})"

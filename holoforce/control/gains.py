@@ -21,7 +21,7 @@ A :class:`Gains` holds every constant of the law (9), (10), (11), (13), (5):
 | ``theta0`` | θ̂(0) | r, abs(θ̂_i(0)) < M_i | not printed (docs/example.md#initial-state) |
 | ``ki_f`` | ki_f | > 0, integral force gain (``force_extension = "integral"``) | — (kf) |
 | ``integral_limit`` | L | > 0, anti-windup bound of the force integral (N) | — (100) |
-| ``kc`` | kc | > 0, composite adaptation gain (``force_extension = "composite"``) | — (5/λmax(Γ)) |
+| ``kc`` | kc | > 0, gain of ``"composite"`` and ``"normal_adaptive"`` | — (5/λmax(Γ)) |
 
 plus the design inputs ``k_bar`` (k̄ of (14)), ``d3_bar`` (d̄3 of (15)) and ``Q`` (criterion (6)),
 and the gains ``Kp``, ``Kd``, ``ki`` of the computed-torque baseline (default Λm², 2Λm, kf).

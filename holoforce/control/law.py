@@ -14,8 +14,9 @@ and the internal state evolves by
     ė_f = λ̃ − (1 + γ²) Λf e_f,  λ̃ = λd − λ                                         (5)
 
 ``LawOptions.force_extension`` adds an integral force state η (x_c = [θ̂; e_f; η], τ gets
-−A*ᵀ η) or a composite term in ρ (:mod:`holoforce.control.force_extension`); ``"none"`` is the
-law above exactly.
+−A*ᵀ η), a composite term in ρ, or a normal-direction estimate θ̂_n (x_c = [θ̂; e_f; θ̂_n], τ
+gets −A*ᵀ η with η = −Y_n(θ̂_n − θ̂)) (:mod:`holoforce.control.force_extension`); ``"none"`` is
+the law above exactly.
 
 J*, J̇*, A*, E1, E2 and the partition come from the nominal constraint's
 :class:`~holoforce.constraints.ConstrainedState`; E1 (K s + v_a) adds to the rows of the
@@ -50,7 +51,12 @@ from ..robot.validation import as_vector
 from ..signals import Signal, Sinusoid, signal_from_spec
 from .controller import Controller, ControlOutput
 from .errors import force_error, motion_errors
-from .force_extension import CompositeAdaptation, ForceIntegral, normal_regressor
+from .force_extension import (
+    CompositeAdaptation,
+    ForceIntegral,
+    NormalAdaptation,
+    normal_regressor,
+)
 from .force_filter import filter_gain, force_filter_rate
 from .gains import Gains
 from .operator import GainOperator
@@ -346,7 +352,9 @@ class RobustAdaptiveController(MotionForceController):
     With ``options.force_extension = "integral"`` the state is x_c = [θ̂; e_f; η] and τ gets
     −A*ᵀ η (:class:`~holoforce.control.force_extension.ForceIntegral`, gains ``ki_f``,
     ``integral_limit``); with ``"composite"`` ρ of (10) gets the force-driven term of
-    :class:`~holoforce.control.force_extension.CompositeAdaptation` (gain ``kc``).
+    :class:`~holoforce.control.force_extension.CompositeAdaptation` (gain ``kc``); with
+    ``"normal_adaptive"`` the state is x_c = [θ̂; e_f; θ̂_n] and τ gets −A*ᵀ η, η = −Y_n(θ̂_n − θ̂)
+    (:class:`~holoforce.control.force_extension.NormalAdaptation`, gain ``kc``).
 
     Args:
         robot: the *nominal* robot (for sizes, joint names and checks).
@@ -405,6 +413,9 @@ class RobustAdaptiveController(MotionForceController):
         self._integral, self._composite = self._force_extension(g)
         if self._integral is not None:
             self.state_size += self.m
+        self._normal = self._normal_adaptation(g)
+        if self._normal is not None:
+            self.state_size += self.r
 
     def _force_extension(self, g: Gains):
         """(integral, composite) of ``options.force_extension``; ``(None, None)`` for "none".
@@ -418,19 +429,40 @@ class RobustAdaptiveController(MotionForceController):
             limit = DEFAULT_INTEGRAL_LIMIT if g.integral_limit is None else g.integral_limit
             return ForceIntegral(ki_f, limit, self.m), None
         if kind == "composite" and self.adapt:
-            kc = COMPOSITE_RATE / float(np.linalg.eigvalsh(g.Gamma)[-1]) if g.kc is None else g.kc
-            return None, CompositeAdaptation(kc, self._Gamma)
+            return None, CompositeAdaptation(self._composite_gain(g), self._Gamma)
         return None, None
 
+    def _normal_adaptation(self, g: Gains) -> NormalAdaptation | None:
+        """The normal-direction estimator of ``"normal_adaptive"`` (None otherwise).
+
+        It is the extension's own estimator, not the update (10): the no_adaptation baseline
+        keeps it (as it keeps the integral).
+        """
+        if self.options.force_extension != "normal_adaptive":
+            return None
+        return NormalAdaptation(self._composite_gain(g), self._Gamma, self.projection)
+
+    @staticmethod
+    def _composite_gain(g: Gains) -> float:
+        """kc, or COMPOSITE_RATE / λmax(Γ) when unset (so that kc Γ ≤ 5 /s)."""
+        return COMPOSITE_RATE / float(np.linalg.eigvalsh(g.Gamma)[-1]) if g.kc is None else g.kc
+
     def _needs_diagonal_gamma(self) -> bool:
-        return self.adapt and self.options.projection != "none"
+        if self.options.projection == "none":
+            return False
+        return self.adapt or self.options.force_extension == "normal_adaptive"
 
     # --- state --------------------------------------------------------------------------------
 
     def initial_state(self) -> np.ndarray:
-        """x_c(t0) = [θ̂(0); e_f(0) = 0; η(0) = 0] (docs/reconstruction.md#item-2: e_f(0) = 0)."""
+        """x_c(t0) = [θ̂(0); e_f(0) = 0; η(0) = 0] (docs/reconstruction.md#item-2: e_f(0) = 0).
+
+        With ``"normal_adaptive"`` the last block is θ̂_n(0) = θ̂(0), so that η(0) = 0.
+        """
         if self._integral is not None:
             return np.concatenate([self.gains.theta0, np.zeros(self.m), np.zeros(self.m)])
+        if self._normal is not None:
+            return np.concatenate([self.gains.theta0, np.zeros(self.m), self.gains.theta0])
         return np.concatenate([self.gains.theta0, np.zeros(self.m)])
 
     def state_labels(self) -> list[str]:
@@ -438,6 +470,8 @@ class RobustAdaptiveController(MotionForceController):
         labels = [f"theta_hat[{n}]" for n in names] + [f"e_f[{i}]" for i in range(self.m)]
         if self._integral is not None:
             labels += [f"force_integral[{i}]" for i in range(self.m)]
+        if self._normal is not None:
+            labels += [f"theta_hat_normal[{n}]" for n in names]
         return labels
 
     # --- the law ------------------------------------------------------------------------------
@@ -464,6 +498,12 @@ class RobustAdaptiveController(MotionForceController):
         if self._integral is not None:
             eta = x[r + self.m :]
             force = force + eta  # λd + kf e_f + η: the integral's normal force
+        Y_n = None
+        if self._normal is not None:
+            Y_n = normal_regressor(Y, nom.A, self._q2_idx)
+            theta_n = x[r + self.m :]
+            eta = self._normal.force(Y_n, theta_n, theta_hat)  # η = −Y_n (θ̂_n − θ̂)
+            force = force + eta  # the normal rows get Y_n θ̂_n
         if self._single_q2 is not None:  # m = 1: A*ᵀ w = A*[0] w
             tau = Y.dot(theta_hat) - nom.A[0] * force.item(0)  # (9), first terms
         else:
@@ -492,7 +532,12 @@ class RobustAdaptiveController(MotionForceController):
         }
         if self._integral is not None:
             signals["force_integral"] = eta.copy()
+        if self._normal is not None:
+            signals["normal_feedforward"] = eta
+            signals["theta_hat_normal"] = theta_n.copy()
         cache = {"rho": rho, "Y": Y, "nominal": nom}
+        if Y_n is not None:
+            cache["Y_n"] = Y_n
         return ControlOutput(tau, t, x, signals, cache)
 
     def derivative(self, out: ControlOutput, lam: np.ndarray) -> np.ndarray:
@@ -509,6 +554,10 @@ class RobustAdaptiveController(MotionForceController):
         if self._integral is not None:
             deta = self._integral.rate(sig["force_integral"], lam_tilde)
             return np.concatenate((dtheta, de_f, deta))  # [θ̂̇; ė_f; η̇]
+        if self._normal is not None:  # z_n = λ̃ + kf e_f, the normal estimate's prediction error
+            z_n = lam_tilde + self._kf * sig["e_f"]
+            dtheta_n = self._normal.rate(sig["theta_hat_normal"], out.cache["Y_n"], z_n)
+            return np.concatenate((dtheta, de_f, dtheta_n))  # [θ̂̇; ė_f; θ̂̇_n]
         return np.concatenate((dtheta, de_f))  # [θ̂̇ (10)–(11); ė_f]
 
     # --- analysis -----------------------------------------------------------------------------
@@ -559,4 +608,6 @@ class RobustAdaptiveController(MotionForceController):
             return {"force_extension": {"kind": "integral", "ki_f": i.ki_f, "limit": i.limit}}
         if self._composite is not None:
             return {"force_extension": {"kind": "composite", "kc": self._composite.kc}}
+        if self._normal is not None:
+            return {"force_extension": {"kind": "normal_adaptive", "kc": self._normal.kc}}
         return {}

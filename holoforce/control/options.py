@@ -25,8 +25,8 @@ here, with the reconstruction's choice as default:
   ``"bound"``, a constant ``y2_bound``.
 
 Beyond the paper, ``force_extension`` (a scenario's ``controller.force_extension``) picks the
-force loop: ``"none"`` (default: the paper's law exactly), ``"integral"`` or ``"composite"``
-(:mod:`holoforce.control.force_extension`).
+force loop: ``"none"`` (default: the paper's law exactly), ``"integral"``, ``"composite"`` or
+``"normal_adaptive"`` (:mod:`holoforce.control.force_extension`).
 
 The gains' own ``M`` and ``theta0`` win over these defaults when they are set; so does their
 ``delta`` under ``five_reading = "rho4"``.

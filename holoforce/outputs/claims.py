@@ -36,6 +36,10 @@ THETA_KNOWN_RESIDUAL = 1e-6
 # --- numbers of a run --------------------------------------------------------------------------
 
 
+#: The log signal of the normal_adaptive extension's estimate θ̂_n (bounded like θ̂).
+NORMAL_ESTIMATE = ("theta_hat_normal",)
+
+
 def _gains(meta: Mapping) -> dict:
     """The resolved gains of the run's controller, else the scenario's ``controller.gains``."""
     ctrl = meta.get("controller")
@@ -157,11 +161,16 @@ def paper_claims(log, criterion=None, transient: float | None = None) -> dict[st
     if theta.shape[1] and bounds is not None:
         M = np.asarray(bounds, dtype=float)
         eps = float(g.get("epsilon", 0.0))
-        peak = np.max(np.abs(theta), axis=0)
+        # θ̂ and, with the normal_adaptive extension, θ̂_n: the same projection bounds both
+        extra = getattr(log, "extra", {}) or {}
+        estimates = [theta] + [np.asarray(extra[k], float) for k in NORMAL_ESTIMATE if k in extra]
+        peak = np.max([np.max(np.abs(x), axis=0) for x in estimates], axis=0)
         kind = options.get("projection", "pomet_praly")
         # (11) guarantees M_i + ε; Remark 2 stops a component after the step that crosses M_i,
         # so its bound is M_i plus the largest one-sample change of θ̂_i
-        step = np.max(np.abs(np.diff(theta, axis=0)), axis=0) if len(theta) > 1 else 0.0
+        step = 0.0
+        if len(theta) > 1:
+            step = np.max([np.max(np.abs(np.diff(x, axis=0)), axis=0) for x in estimates], axis=0)
         limit = M + (eps if kind == "pomet_praly" else step)
         projection = {
             "kind": kind,

@@ -5,10 +5,11 @@ The dependent-joint rows E2ᵀ of the plant M q̈ + C q̇ + F = τ + Aᵀλ read
     A2ᵀ λ = E2ᵀ (M q̈ + C q̇ + g + F_ext − τ),      A2 = A E2,   F_ext = friction + disturbance.
 
 The law's τ has E2ᵀ τ = E2ᵀ τ_ff − A2*ᵀ f, where f is the normal force it commands (λd + kf e_f
-for the paper's law, + η with the integral extension, λd + ki ∫λ̃ for the computed-torque
-baseline) and τ_ff = τ + A*ᵀ f its feedforward (E2ᵀτ_ff = E2ᵀ Y θ̂ for the paper's law: the
-motion feedback E1(K s + v_a) has no E2 rows). So the normal error the force feedback must
-cover, z = f − λ (= λ̃ + kf e_f of (21) for the paper's law), splits exactly into
+for the paper's law, + η with the integral extension or the normal_adaptive one's feedforward
+η = −Y_n(θ̂_n − θ̂), λd + ki ∫λ̃ for the computed-torque baseline) and τ_ff = τ + A*ᵀ f its
+feedforward (E2ᵀτ_ff = E2ᵀ Y θ̂ for the paper's law: the motion feedback E1(K s + v_a) has no
+E2 rows). So the normal error the force feedback must cover, z = f − λ (= λ̃ + kf e_f of (21)
+for the paper's law), splits exactly into
 
     z = −A2⁻ᵀE2ᵀ[(M q̈ + C q̇ + g)_true − (M q̈ + C q̇ + g)_nominal]     rigid-body model error
         −A2⁻ᵀE2ᵀ F_ext                                                friction, disturbance
@@ -23,9 +24,10 @@ tends to minus the first two. Noise on the measured λ does not enter z; it ente
 the filter, and :func:`force_error_sources` reports its size beside the split.
 
 The force loop turns z into λ̃: λ̃ = (D + a)(D + a + kf)⁻¹ z for the paper's law
-(a = (1 + γ²)Λf, static gain a/(a + kf)), and with the integral extension a loop of static
-gain 0 (:mod:`holoforce.control.force_extension`). :func:`force_loop_prediction` runs that
-linear loop on the measured z.
+(a = (1 + γ²)Λf, static gain a/(a + kf)), with the integral extension a loop of static
+gain 0 (:mod:`holoforce.control.force_extension`), and with the normal_adaptive one the paper's
+loop fed by z − η, what the learned feedforward η leaves of z. :func:`force_loop_prediction`
+runs that linear loop on the measured z.
 """
 
 from __future__ import annotations
@@ -46,6 +48,10 @@ SOURCES = {
     "estimate": "the controller's feedforward Y θ̂ vs the nominal model",
     "constraint": "constraint error (force applied along A* instead of A)",
 }
+
+#: The extensions' logged parts of the commanded normal force f: the integral's η, the
+#: normal_adaptive extension's feedforward −Y_n(θ̂_n − θ̂).
+NORMAL_FORCES = ("force_integral", "normal_feedforward")
 
 #: Most samples the split evaluates (the log is strided to this many).
 MAX_SAMPLES = 1000
@@ -77,8 +83,9 @@ def commanded_force(log) -> np.ndarray:
         return lam_d + float(g.get("ki", g.get("kf", 0.0))) * z
     e_f = np.asarray(log.e_f, dtype=float)
     f = lam_d + float(g.get("kf", 0.0)) * e_f if e_f.shape[1] else lam_d.copy()
-    if "force_integral" in extra:
-        f = f + np.asarray(extra["force_integral"], dtype=float)
+    for name in NORMAL_FORCES:
+        if name in extra:
+            f = f + np.asarray(extra[name], dtype=float)
     return f
 
 
@@ -134,7 +141,8 @@ def force_loop_prediction(log, z: np.ndarray, t: np.ndarray) -> np.ndarray | Non
     """λ̃ that the linear force loop makes of ``z`` (N × m), from the run's gains.
 
     * paper's law (and "composite"): ė_f = λ̃ − a e_f, λ̃ = z − kf e_f;
-    * "integral": also η̇ = ki_f λ̃, λ̃ = z − kf e_f − η (the anti-windup clamp left out).
+    * "integral": also η̇ = ki_f λ̃, λ̃ = z − kf e_f − η (the anti-windup clamp left out);
+    * "normal_adaptive": the paper's loop on z − η, η the logged feedforward (at the times t).
 
     ``None`` when the run has no force filter (no kf, Λf, γ in its gains).
     """
@@ -153,6 +161,10 @@ def force_loop_prediction(log, z: np.ndarray, t: np.ndarray) -> np.ndarray | Non
         C = np.hstack([-kf * eye, -eye])
     else:
         A, B, C = -(a + kf * eye), eye, -kf * eye
+    if force_extension_of(meta) == "normal_adaptive":
+        extra = getattr(log, "extra", {}) or {}
+        eta = np.asarray(extra["normal_feedforward"], dtype=float)
+        z = z - eta[np.searchsorted(np.asarray(log.t, dtype=float), t)]
     if len(t) < 2:
         return z.copy()
     _, y, _ = sps.lsim(sps.StateSpace(A, B, C, eye), z, t - t[0])
@@ -263,6 +275,12 @@ def plain_reading(numbers: Mapping[str, Any]) -> list[str]:
             lines.append(
                 "With the composite extension the adaptation learns the parametric part of z: "
                 "the \"feedforward vs nominal\" source then cancels the model-error sources."
+            )
+        if ext == "normal_adaptive":
+            lines.append(
+                "With the normal_adaptive extension the commanded force also holds the learned "
+                "feedforward η = −Y_n(θ̂_n − θ̂), which cancels the parametric part of z; the "
+                "prediction above is the loop's on z − η, what that feedforward leaves."
             )
     if numbers.get("noise_rms"):
         lines.append(

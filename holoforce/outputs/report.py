@@ -261,6 +261,8 @@ def _force_verdict(extension: str) -> str:
         return "bounded; Lemma 3 is the paper's loop: the integral loop's static gain is 0"
     if extension == "composite":
         return "bounded; the static gain is the paper's, z itself is learned"
+    if extension == "normal_adaptive":
+        return "bounded; the paper's static gain, on what the learned normal feedforward leaves"
     return "bounded; the gain is the exact static one, not ρ⁻¹"
 
 

@@ -18,8 +18,9 @@ class ControllerSpec(Part):
     ``gains`` (:class:`~holoforce.control.gains.Gains` by field name) and ``options``
     (:class:`~holoforce.control.options.LawOptions`). Gains and options are checked here, by
     the classes that own them; their sizes when the controller is built on its robot.
-    ``force_extension`` goes beyond the paper: ``"none"`` (its law exactly), ``"integral"``
-    or ``"composite"`` (:mod:`holoforce.control.force_extension`); it is passed to the law as
+    ``force_extension`` goes beyond the paper: ``"none"`` (its law exactly), ``"integral"``,
+    ``"composite"`` or ``"normal_adaptive"`` (:mod:`holoforce.control.force_extension`); it is
+    passed to the law as
     :attr:`LawOptions.force_extension` (:meth:`law_options`)."""
 
     kind: str = key(choice(CONTROLLER_KINDS), doc="the controller", required=True)
@@ -27,7 +28,8 @@ class ControllerSpec(Part):
     options: dict = key(table(), {}, "the reconstruction choices (LawOptions fields)")
     force_extension: str = key(
         choice(FORCE_EXTENSIONS), "none",
-        "the force loop beyond the paper: none (the paper's law), integral, composite",
+        "the force loop beyond the paper: none (the paper's law), integral, composite, "
+        "normal_adaptive",
     )  # fmt: skip
 
     def law_options(self) -> dict | None:

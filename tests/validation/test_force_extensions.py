@@ -1,7 +1,7 @@
 """The force extensions' targets (issue #18, rfc/0015-force-extensions.md) on the Panda plane.
 
-* panda_plane with the integral (or composite) extension: RMS λ̃ after 1 s ≤ 0.5 N (the paper's
-  law leaves ≈ 7 N), with RMS e_m ≤ 1.5× the paper law's;
+* panda_plane with the integral or the normal_adaptive extension: RMS λ̃ after 1 s ≤ 0.5 N (the
+  paper's law leaves ≈ 7 N), with RMS e_m ≤ 1.5× the paper law's (composite: only its λ̃);
 * no divergence at the worst corner of the swept uncertainty set;
 * ``force_extension = "none"``: every log array bit-identical to the run made without the key.
 
@@ -43,7 +43,7 @@ def run(scenario, overrides):
 def panda_runs():
     return {
         ext: run(PANDA, {"simulation.duration": DURATION, "controller.force_extension": ext})
-        for ext in ("none", "integral", "composite")
+        for ext in ("none", "integral", "composite", "normal_adaptive")
     }
 
 
@@ -59,9 +59,10 @@ def test_the_paper_law_leaves_the_normal_model_error_in_the_force(panda_runs):
     assert e_m < 5e-3
 
 
-def test_integral_meets_the_targets(panda_runs):
+@pytest.mark.parametrize("extension", ["integral", "normal_adaptive"])
+def test_extension_meets_the_targets(panda_runs, extension):
     e_m0, _ = metrics(panda_runs["none"])
-    e_m, lam = metrics(panda_runs["integral"])
+    e_m, lam = metrics(panda_runs[extension])
     assert lam <= 0.5, f"RMS λ̃ after 1 s = {lam:.3g} N"
     assert e_m <= 1.5 * e_m0, f"RMS e_m = {e_m:.3g} rad against the paper law's {e_m0:.3g}"
 
@@ -76,7 +77,19 @@ def test_composite_learns_the_normal_error_at_a_cost_in_motion(panda_runs):
     assert e_m < 5.0 * e_m0
 
 
-@pytest.mark.parametrize("extension", ["integral", "composite"])
+def test_normal_adaptive_keeps_its_estimate_inside_the_projection(panda_runs):
+    """θ̂_n stays inside |θ̂_n,i| < M_i + ε, and its feedforward η carries the normal error
+    that the paper's law leaves in the force (≈ 10 N of the mass and payload errors)."""
+    log = panda_runs["normal_adaptive"]
+    meta = log.meta
+    M = np.asarray(meta["theta_bounds"], dtype=float)
+    eps = meta["controller"]["describe"]["gains"]["epsilon"]
+    assert np.all(np.max(np.abs(log.extra["theta_hat_normal"]), axis=0) < M + eps)
+    eta = log.extra["normal_feedforward"][log.t >= 1.0]
+    assert 5.0 < np.mean(np.abs(eta)) < 20.0
+
+
+@pytest.mark.parametrize("extension", ["integral", "composite", "normal_adaptive"])
 def test_no_divergence_at_the_worst_corner_of_the_swept_set(extension):
     log = run(PANDA, {"simulation.duration": 2.0, "controller.force_extension": extension,
                       **CORNER})  # fmt: skip
