@@ -1,9 +1,10 @@
 """What each force extension buys: the paper's example and every showcase, per option.
 
-For each scenario and each ``controller.force_extension`` ("none", "integral", "composite")
-one run of ``--duration`` seconds (default 4; the scenarios' own 10 s cost ≈ 90 CPU-s per
-Panda run), and its metrics after the 1 s transient: RMS and max of ‖e_m‖ and |λ̃|, peak |τ|,
-the largest |θ̂_i|/(M_i + ε) (≤ 1 is the projection's guarantee) and max |η| of the integral.
+For each scenario and each ``controller.force_extension`` ("none", "integral", "composite",
+"normal_adaptive") one run of ``--duration`` seconds (default 4; the scenarios' own 10 s cost
+≈ 90 CPU-s per Panda run), and its metrics after the 1 s transient: RMS and max of ‖e_m‖ and
+|λ̃|, peak |τ|, the largest |θ̂_i|/(M_i + ε) over θ̂ and θ̂_n (≤ 1 is the projection's
+guarantee) and max |η| (the integral's, or the normal_adaptive feedforward's).
 Writes ``OUT/force_extensions.json`` and ``OUT/force_extensions.md`` (a markdown table)::
 
     PYTHONPATH=. python benchmarks/force_extensions.py --duration 4 --workers 2 --out runs/fx
@@ -48,8 +49,10 @@ def measure(scenario: str, extension: str, duration: float) -> dict:
     s = summarize(log)
     g = sim.controller.gains
     theta = np.asarray(log.theta_hat)
+    if "theta_hat_normal" in log.extra:
+        theta = np.vstack([theta, log.extra["theta_hat_normal"]])
     ratio = float(np.max(np.max(np.abs(theta), axis=0) / (g.M + g.epsilon))) if theta.size else None
-    eta = log.extra.get("force_integral")
+    eta = log.extra.get("force_integral", log.extra.get("normal_feedforward"))
     return {
         "scenario": Path(scenario).stem,
         "extension": extension,
@@ -99,8 +102,12 @@ def main(argv=None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="runs/force_extensions")
     parser.add_argument("--scenario", action="append", help="only these scenarios")
+    parser.add_argument(
+        "--extension", action="append", choices=FORCE_EXTENSIONS, help="only these options"
+    )
     args = parser.parse_args(argv)
-    jobs = [(s, e) for s in (args.scenario or SCENARIOS) for e in FORCE_EXTENSIONS]
+    extensions = args.extension or FORCE_EXTENSIONS
+    jobs = [(s, e) for s in (args.scenario or SCENARIOS) for e in extensions]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         futures = [pool.submit(measure, s, e, args.duration) for s, e in jobs]
         rows = [f.result() for f in futures]

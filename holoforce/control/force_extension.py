@@ -64,21 +64,24 @@ instead of Y_n θ̂; the motion rows keep Y θ̂ of (10):
     θ̂̇_n = Proj(θ̂_n, −kc Γ Y_nᵀ z_n / (1 + ‖Y_n‖²)),   z_n = λ̃ + kf e_f,   θ̂_n(t0) = θ̂(t0),
 
 with x_c = [θ̂; e_f; θ̂_n]. The added torque −A*ᵀη = Π Y(θ̂_n − θ̂), Π = A*ᵀA2*⁻ᵀE2ᵀ, is the
-model's torque change projected onto the normal: J*ᵀΠ = 0, so the motion rows J*ᵀτ are those of
-the paper's law (the tangent error cannot see what θ̂_n learns). By (21) with this torque,
-z_n = −Y_n θ̃_n + r (θ̃_n = θ − θ̂_n, r as above): a static linear error model in θ̃_n alone.
+model's torque change projected onto the normal: J*ᵀΠ = 0 where J* and A* are taken at one
+point, so the motion rows J*ᵀτ are those of the paper's law (the tangent error cannot see what
+θ̂_n learns); in the plant's (20) it appears as −JᵀΔAᵀη (JᵀA*ᵀ = −JᵀΔAᵀ). By (21) with this
+torque, z_n = −Y_n θ̃_n + r (θ̃_n = θ − θ̂_n, r as above): a static linear error model in θ̃_n
+alone.
 
 * Proven: (a) |θ̂_i|, |θ̂_n,i| < M_i + ε (property (a) of (11)); (b) with V_n = ½θ̃_nᵀ(kcΓ)⁻¹θ̃_n
   and property (c), V̇_n ≤ −‖Y_nθ̃_n‖²/N + (Y_nθ̃_n)ᵀr/N ≤ −½‖Y_nθ̃_n‖²/N + ½‖r‖²/N, so
   ∫‖Y_nθ̃_n‖²/N dt ≤ θ̃_n(t0)ᵀ(kcΓ)⁻¹θ̃_n(t0) + ∫‖r‖²/N dt for every kc > 0, whatever the
   motion does (a normalised-gradient estimator, independent of V); (c) with A* = A the
-  motion channel (20) and V of Lemma 1 are the paper's exactly (Jᵀ A*ᵀ = 0): (17)–(19) and the
-  L2 criterion (24) hold as proven, the new λ̃ entering d as in the paper. So the closed loop is
-  a cascade, stable for every kc > 0: the Lyapunov argument sets no bound on kc. With ΔA ≠ 0
-  (20) gets −JᵀΔAᵀη, ‖η‖ ≤ ‖Y_n‖·‖θ̂_n − θ̂‖ ≤ 2‖Y_n‖·‖M + ε‖: by Young, kf‖ΔAJ‖²-type terms in
-  (14) and ¼ sup‖η‖² in d1², bounded wherever Y_n is (bounded references and errors), as for
-  the integral's η; (d) the force loop is the paper's, fed by z_n: λ̃ = (D + a)(D + a + kf)⁻¹z_n,
-  a filter of gain ≤ 1 at every frequency, so ‖λ̃‖_L2 ≤ ‖z_n‖_L2 + a transient.
+  motion channel (20) and V of Lemma 1 are the paper's exactly: (17)–(19) and the L2
+  criterion (24) hold as proven, the new λ̃ entering d as in the paper. So the closed loop is a
+  cascade, stable for every kc > 0: the Lyapunov argument sets no bound on kc. With ΔA ≠ 0
+  (20) gets −JᵀΔAᵀη, ‖η‖ ≤ ‖Y_n‖·‖θ̂_n − θ̂‖ ≤ 2‖Y_n‖·‖M + ε‖ whatever kc; by Young
+  (≤ ‖ΔAJ‖²‖s‖² + ¼‖η‖²) a further ‖ΔAJ‖² in (14) and ¼ sup‖η‖² in d1², bounded wherever
+  Y_n is (bounded references and errors), as for the integral's η; (d) the force loop is the
+  paper's, fed by z_n: λ̃ = (D + a)(D + a + kf)⁻¹z_n, a filter of gain ≤ 1 at every frequency,
+  so ‖λ̃‖_L2 ≤ ‖z_n‖_L2 + a transient.
 * Only measured: whether Y_nθ̃_n becomes small pointwise (not only in L2; this needs r small
   and the arm's motion to excite Y_n), the size of r (friction, motion terms, constraint
   error), and the discrete-time limit: explicit RK4 with step h needs the estimator's rate,

@@ -39,12 +39,18 @@ def run(scenario, overrides):
         return build_simulation(scenario, overrides=overrides).run()
 
 
+class PandaRuns(dict):
+    """The 4 s panda_plane run of each extension, made when a test first asks for it (so that
+    ``-k normal_adaptive`` runs only that option and the paper's law)."""
+
+    def __missing__(self, ext: str):
+        self[ext] = run(PANDA, {"simulation.duration": DURATION, "controller.force_extension": ext})
+        return self[ext]
+
+
 @pytest.fixture(scope="module")
 def panda_runs():
-    return {
-        ext: run(PANDA, {"simulation.duration": DURATION, "controller.force_extension": ext})
-        for ext in ("none", "integral", "composite", "normal_adaptive")
-    }
+    return PandaRuns()
 
 
 def metrics(log):
