@@ -114,6 +114,28 @@ def test_write_report_plots_numeric_parameters_and_lists_worst_cases(tmp_path):
     assert "![plant.l1](plots/plant.l1.png)" in text
 
 
+def test_a_list_valued_parameter_groups_the_curves_of_a_numeric_one(tmp_path):
+    """A grid over a number and a list-valued key (a payload [link, mass, com]): the list
+    values are the curves' groups (they are not hashable as they are)."""
+    spec = SweepSpec(
+        [
+            parse_axis("plant.mass_scale=1.0,1.2"),
+            parse_axis('plant.payload=["hand",0.1,[0.0,0.0,0.1]],["hand",1.0,[0.0,0.0,0.1]]'),
+        ],
+        seed=1,
+    )
+    cases = spec.cases()
+    rows = [
+        make_row(c, CaseResult(c.index, "ok", metrics={"max_e_m_after": 0.01 * (c.index + 1)}))
+        for c in cases
+    ]
+    write_report(
+        tmp_path, rows, cases, scenario="ex.toml", params=spec.keys,
+        numeric_params=["plant.mass_scale"],
+    )  # fmt: skip
+    assert (tmp_path / PLOTS_DIR / "plant.mass_scale.png").is_file()
+
+
 def test_a_report_with_only_failures_still_writes(tmp_path):
     spec, cases, rows = _sweep()
     bad = [r for r in rows if r["status"] != "ok"]

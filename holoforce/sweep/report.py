@@ -151,7 +151,7 @@ def plot_parameter(
     bad = [r for r in rows if r.get("status") != OK and _is_number(r.get(param))]
     groups: dict[tuple, list] = {}
     for r in ok:
-        groups.setdefault(tuple(r.get(o) for o in others), []).append(r)
+        groups.setdefault(tuple(_hashable(r.get(o)) for o in others), []).append(r)
     curves = len(groups) <= MAX_CURVES
     if not curves:
         groups = {(): ok}
@@ -333,6 +333,13 @@ def _case_at(cases: Sequence[Case], index) -> Case | None:
         return None
     case = cases[index]
     return case if case.index == index else None
+
+
+def _hashable(value):
+    """A parameter value as a dictionary key: lists (a payload [link, mass, com]) as tuples."""
+    if isinstance(value, list | tuple):
+        return tuple(_hashable(v) for v in value)
+    return value
 
 
 def _cell(value) -> str:
