@@ -4,12 +4,12 @@ Two ``holoforce sweep`` grids per force extension, each case 2 s, the metrics af
 transient:
 
 * ``plant``: mass scale {1.0, 1.1, 1.2} × payload {0.1, 0.5, 1.0} kg on panda_link7, on the
-  worst constraint error of the set (plane offset +2 cm, extra tilt +4°);
+  largest constraint error of the set (plane offset +2 cm, extra tilt +4°);
 * ``corners``: the four corners of the constraint error, offset {0, 2} cm × extra tilt {0, 4}°,
-  on the worst plant of the set (mass × 1.2, 1 kg payload).
+  on the largest plant error of the set (mass × 1.2, 1 kg payload).
 
 The full 3 × 3 × 2 × 2 box costs 36 cases of ≈ 40 CPU-s per option; these 13 (9 + 4, one
-shared) cover its plant axes and its constraint corners at the worst of the others.
+shared) cover its plant axes and its constraint corners at the largest error of the others.
 
     python examples/panda_plane_sweep.py                          # every option, both grids
     python examples/panda_plane_sweep.py integral --grid corners  # one option, one grid
@@ -71,18 +71,22 @@ def sweep_arguments(option: str, grid: str, out: Path, workers: int, resume: boo
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("options", nargs="*", choices=OPTIONS, default=list(OPTIONS))
+    parser.add_argument("options", nargs="*", help=f"of {', '.join(OPTIONS)} (default: all)")
     parser.add_argument("--grid", choices=tuple(GRIDS), action="append", dest="grids")
     parser.add_argument("--out", type=Path, default=Path("runs/panda_plane_sweep"))
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--resume", action="store_true")
     parser.add_argument("--print", action="store_true", help="print the commands, run nothing")
     args = parser.parse_args(argv)
+    unknown = sorted(set(args.options) - set(OPTIONS))
+    if unknown:
+        parser.error(f"unknown option(s) {unknown}: choose from {list(OPTIONS)}")
     status = 0
+    out = args.out.resolve()  # from where the script was started
     os.chdir(ROOT)  # the scenario path of the commands is relative to the repository
-    for option in args.options:
+    for option in args.options or OPTIONS:
         for grid in args.grids or tuple(GRIDS):
-            command = sweep_arguments(option, grid, args.out.resolve(), args.workers, args.resume)
+            command = sweep_arguments(option, grid, out, args.workers, args.resume)
             print("holoforce " + shlex.join(command), flush=True)
             if not args.print:
                 status = max(status, holoforce(command))
