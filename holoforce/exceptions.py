@@ -59,6 +59,14 @@ class UnknownJointError(RobotModelError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class UnsupportedJointError(RobotModelError):
+    """A joint the framework cannot control: more than one coordinate, or nq ≠ nv."""
+
+
+class FloatingBaseError(RobotModelError):
+    """A robot meant to have a floating base was asked for without fixing its base on purpose."""
+
+
 class DimensionError(HoloforceError, ValueError):
     """An array has the wrong shape for the model it is used with."""
 

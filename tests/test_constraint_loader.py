@@ -12,7 +12,7 @@ from holoforce.constraints import (
     load_constraint,
 )
 from holoforce.exceptions import ConstraintDefinitionError, UnknownConstraintError
-from holoforce.robot import Robot
+from holoforce.robot import PROJECT_URDF_DIR, Robot
 
 SHIPPED = {
     "paper_vertical_line": ("paper_two_link", PlaneConstraint),
@@ -238,3 +238,14 @@ def test_bad_overrides(robots):
         load_constraint(
             "paper_vertical_line", robots["paper_two_link"], overrides={"nominal.colour": 1}
         )
+
+
+def test_a_robot_with_a_continuous_joint_has_one_coordinate_per_joint(tmp_path):
+    text = (PROJECT_URDF_DIR / "paper_two_link.urdf").read_text()
+    path = tmp_path / "paper_continuous.urdf"
+    path.write_text(text.replace('type="revolute"', 'type="continuous"'))
+    robot = Robot.load(path)
+    u = load_constraint("paper_vertical_line", robot)  # reference_q: 2 numbers, 2 joints
+    np.testing.assert_array_equal(u.nominal.reference_q, [0.524, 0.913])
+    with pytest.raises(ConstraintDefinitionError, match=r"a list of 2 numbers .*has 2 joints"):
+        load_constraint("paper_vertical_line", robot, overrides={"reference_q": [0.5, 0.9, 0.1]})

@@ -8,8 +8,10 @@ import pytest
 
 from holoforce.exceptions import (
     DimensionError,
+    FloatingBaseError,
     MalformedURDFError,
     NonFiniteError,
+    RobotModelError,
     UnknownFrameError,
     UnknownJointError,
     UnknownRobotError,
@@ -214,3 +216,28 @@ def test_nan_q(robots, call):
 def test_wrong_sized_dq(robots):
     with pytest.raises(DimensionError, match=r"^dq must have shape \(2,\)"):
         robots["paper_two_link"].friction(np.zeros(5))
+
+
+# --- joint types and bases -------------------------------------------------------------------
+
+
+def test_a_continuous_example_robot_loads_with_one_coordinate_per_joint():
+    robot = Robot.load("double_pendulum_continuous")
+    assert robot.nq == robot.nv == 2
+    assert np.isinf(robot.model.upperPositionLimit).all()
+
+
+@pytest.mark.parametrize("name", ["solo12", "anymal", "talos_reduced", "go2", "romeo"])
+def test_a_floating_base_example_is_refused_unless_its_base_is_fixed_on_purpose(name):
+    way_out = r'robot\.base = "fixed"'
+    with pytest.raises(FloatingBaseError, match=rf"{name!r}.*floating base.*{way_out}"):
+        Robot.load(name)
+    fixed = Robot.load(name, base="fixed")
+    assert fixed.nq == fixed.nv == len(fixed.joint_names) > 0
+
+
+def test_fixed_base_examples_are_not_marked_floating():
+    assert Robot.load("ur5").nq == 6
+    assert Robot.load("talos_left_arm").nq == Robot.load("talos_left_arm", base="fixed").nq
+    with pytest.raises(RobotModelError, match=r"base must be one of 'auto', 'fixed'"):
+        Robot.load("ur5", base="floating")

@@ -8,7 +8,7 @@ from holoforce.constraints.loader import load_constraint
 from holoforce.control.baselines import ComputedTorqueController
 from holoforce.control.controller import Controller, ControlOutput
 from holoforce.exceptions import DivergenceError, ScenarioError, SimulationError
-from holoforce.robot import Robot
+from holoforce.robot import PROJECT_URDF_DIR, Robot
 from holoforce.signals import Constant, Sinusoid
 from holoforce.simulation import (
     ClosedLoop,
@@ -374,3 +374,25 @@ def test_the_paper_scenario_runs_its_ten_seconds():
     assert np.abs(log.phi).max() < 1e-9
     bounds = np.array([4.3075, 1.05, 1.05, 3.15, 0.4, 1.0])
     assert np.all(np.abs(log.theta_hat) < bounds + 0.5)  # projection (11), property (a)
+
+
+def test_the_paper_arm_with_a_continuous_first_joint_runs_as_the_revolute_one(tmp_path):
+    text = (PROJECT_URDF_DIR / "paper_two_link.urdf").read_text()
+    first = text.index('<joint name="joint1" type="revolute">')
+    path = tmp_path / "paper_continuous.urdf"
+    path.write_text(text[:first] + text[first:].replace('type="revolute"', 'type="continuous"', 1))
+    short = {"simulation.duration": 0.05}
+    revolute = simulate(PAPER, overrides=short)
+    continuous = simulate(PAPER, overrides={**short, "robot.model": str(path)})
+    assert continuous.meta["joint_types"][0] == revolute.meta["joint_types"][0]
+    for name in ("q", "dq", "tau", "lam", "theta_hat"):
+        np.testing.assert_array_equal(continuous[name], revolute[name])
+
+
+def test_a_floating_base_robot_by_name_is_refused_unless_the_scenario_fixes_its_base():
+    with pytest.raises(ScenarioError, match=r"robot.model.*'solo12'.*robot.base = \"fixed\""):
+        build_simulation(PAPER, overrides={"robot.model": "solo12"})
+    with pytest.raises(ScenarioError, match=r"robot 'solo12' has 12 joints"):  # past the robot
+        build_simulation(PAPER, overrides={"robot.model": "solo12", "robot.base": "fixed"})
+    with pytest.raises(ScenarioError, match=r"robot.base.*'auto', 'fixed'"):
+        build_simulation(PAPER, overrides={"robot.base": "floating"})

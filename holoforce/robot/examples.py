@@ -2,6 +2,12 @@
 
 Its Python loader exists only up to version 4.3.0, so the URDF files are found from the
 package's installed file list (``importlib.metadata``), which works with every release.
+
+Legged robots, humanoids and aerial robots have a *floating* base: their URDFs have no joint
+between the world and the root link, and the loader adds a free-flyer joint. Loaded as they
+are they would be bolted to the world, so :attr:`ExampleRobot.floating` marks them: the
+description folders of the loader's ``free_flyer`` robots, and any folder whose SRDF gives a
+value to the free flyer (``root_joint``).
 """
 
 from __future__ import annotations
@@ -23,6 +29,8 @@ class ExampleRobot:
     package_dir: Path
     #: Joints locked by default (e.g. the Panda's fingers, which make it a 7-DOF arm).
     default_lock: tuple[str, ...] = ()
+    #: Whether the robot has a floating base (see the module docstring).
+    floating: bool = False
 
 
 # The loader's names for the common arms, as ``name: (relative urdf path, default locked joints)``.
@@ -46,6 +54,49 @@ _ALIASES: dict[str, tuple[str, tuple[str, ...]]] = {
     "so101": ("so_arm_description/urdf/so101.urdf", ()),
     "asr_twodof": ("asr_twodof_description/urdf/TwoDofs.urdf", ()),
 }
+
+#: Description folders of floating-base robots (example-robot-data's ``free_flyer`` loaders:
+#: quadrupeds, humanoids, aerial robots).
+_FLOATING_PACKAGES = frozenset(
+    {
+        "a1_description",
+        "alexander_description",
+        "anymal_b_simple_description",
+        "anymal_c_simple_description",
+        "b1_description",
+        "bolt_description",
+        "borinot_description",
+        "cassie_description",
+        "centauro_description",
+        "go1_description",
+        "go2_description",
+        "hector_description",
+        "hextilt_description",
+        "human_description",
+        "hyq_description",
+        "icub_description",
+        "iris_description",
+        "laikago_description",
+        "quadruped_description",
+        "romeo_description",
+        "simple_humanoid_description",
+        "solo_description",
+        "talos_data",
+    }
+)
+
+#: Fixed-base robots in those folders (the loader's ``free_flyer = False`` exceptions).
+_FIXED_ROBOTS = frozenset({"talos_left_arm"})
+
+
+def _floating(urdf: Path) -> bool:
+    """Whether the robot of an example URDF has a floating base (module docstring)."""
+    if urdf.stem in _FIXED_ROBOTS:
+        return False
+    package = urdf.parent.parent
+    if package.name in _FLOATING_PACKAGES:
+        return True
+    return any('name="root_joint"' in srdf.read_text() for srdf in package.glob("srdf/*.srdf"))
 
 
 @cache
@@ -71,11 +122,11 @@ def _catalogue() -> dict[str, ExampleRobot]:
     root = robots_dir()
     found: dict[str, ExampleRobot] = {}
     for urdf in sorted(root.glob("*/*/*.urdf")):
-        found.setdefault(urdf.stem, ExampleRobot(urdf.stem, urdf, root))
+        found.setdefault(urdf.stem, ExampleRobot(urdf.stem, urdf, root, floating=_floating(urdf)))
     for name, (rel, lock) in _ALIASES.items():
         path = root / rel
         if path.is_file():
-            found[name] = ExampleRobot(name, path, root, lock)
+            found[name] = ExampleRobot(name, path, root, lock, floating=_floating(path))
     return found
 
 

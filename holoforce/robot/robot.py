@@ -17,7 +17,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import (
+    FloatingBaseError,
     MalformedURDFError,
+    RobotModelError,
     UnknownFrameError,
     UnknownJointError,
     UnknownRobotError,
@@ -26,6 +28,7 @@ from ..exceptions import (
 )
 from ..resources import data_dir, data_names
 from .examples import example_names, find_example
+from .joints import check_joints, one_coordinate_model
 from .meshes import check_meshes, geometry_urdf
 from .parameters import StandardParameterization
 from .validation import as_vector
@@ -61,6 +64,9 @@ def frame_views(views: dict, data: pin.Data, fid: int) -> tuple[np.ndarray, np.n
 class Robot:
     """A rigid manipulator with fixed base, as Pinocchio models it.
 
+    Every joint has one coordinate (nq = nv): revolute, prismatic, or continuous (a revolute
+    joint without limits, see :mod:`holoforce.robot.joints`); other joints are refused.
+
     Attributes:
         model: the Pinocchio model (public: use it for anything this class does not wrap).
         data: the Pinocchio data that every method of this object computes into.
@@ -79,6 +85,7 @@ class Robot:
         locked_joints: Sequence[str] = (),
         reference_q: np.ndarray | None = None,
     ) -> None:
+        check_joints(model, name or model.name)
         self.model = model
         self.data = model.createData()
         self.name = name or model.name
@@ -123,10 +130,7 @@ class Robot:
             package_dirs = [package_dirs]
         package_dirs = [Path(p) for p in package_dirs or ()]
         package_dirs += [p for p in (path.parent.parent, path.parent) if p not in package_dirs]
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise MalformedURDFError(f"cannot parse URDF {path}: {exc}") from exc
+        model = urdf_model(path)
         if model.nq == 0:
             raise MalformedURDFError(f"URDF {path} defines no movable joint")
         model.name = name or path.stem
@@ -150,6 +154,7 @@ class Robot:
         name: str,
         lock: Sequence[str] | None = None,
         package_dirs: Sequence[str | Path] | None = None,
+        base: str = "auto",
     ) -> Robot:
         """Build a robot of the installed ``example-robot-data`` by name ("panda", "ur5", ...).
 
@@ -157,8 +162,18 @@ class Robot:
             name: an example name; :func:`holoforce.robot.examples.example_names` lists them.
             lock: joints to lock. For ``"panda"`` the default locks both fingers, which leaves
                 the 7-DOF arm; pass ``lock=[]`` to keep them.
+            base: ``"auto"`` refuses a floating-base robot (a quadruped, a humanoid: see
+                :mod:`holoforce.robot.examples`) with :class:`FloatingBaseError`;
+                ``"fixed"`` bolts its root link to the world on purpose.
         """
         example = find_example(name)
+        if _check_base(base) == "auto" and example.floating:
+            raise FloatingBaseError(
+                f"robot {name!r} has a floating base (example-robot-data gives it a free-flyer "
+                "root joint) and holoforce controls fixed-base arms only; to study it with its "
+                'root link bolted to the world, set robot.base = "fixed" in the scenario '
+                '(Robot.load(name, base="fixed"))'
+            )
         if lock is None:
             lock = list(example.default_lock)
             if name.startswith("panda"):
@@ -172,13 +187,17 @@ class Robot:
         spec: str | Path,
         lock: Sequence[str] | None = None,
         package_dirs: Sequence[str | Path] | None = None,
+        base: str = "auto",
     ) -> Robot:
         """Load a robot from a URDF path, a name in the project's ``urdf/``, or an example name.
 
         The lookup order is: an existing file; ``urdf/<spec>.urdf`` of this project; an
         example-robot-data robot. An unknown name lists every valid one. ``package_dirs``:
         more folders that resolve the URDF's ``package://`` meshes (searched first).
+        ``base``: ``"fixed"`` loads a floating-base example robot bolted to the world, which
+        ``"auto"`` refuses (:meth:`from_example`); a URDF's root link is fixed in any case.
         """
+        _check_base(base)
         path = Path(spec)
         if path.suffix == ".urdf" or path.is_file():
             return cls.from_urdf(path, package_dirs, lock=lock)
@@ -186,7 +205,7 @@ class Robot:
         if project.is_file():
             return cls.from_urdf(project, package_dirs, lock=lock)
         try:
-            return cls.from_example(str(spec), lock=lock, package_dirs=package_dirs)
+            return cls.from_example(str(spec), lock=lock, package_dirs=package_dirs, base=base)
         except UnknownRobotError:
             raise UnknownRobotError(
                 f"unknown robot {str(spec)!r}: not a file, not in the project's urdf/ "
@@ -203,7 +222,7 @@ class Robot:
 
     @property
     def nv(self) -> int:
-        """Size of the velocity vector q̇ (equal to nq for the revolute/prismatic arms here)."""
+        """Size of the velocity vector q̇ (equal to nq: one coordinate per joint)."""
         return self.model.nv
 
     @property
@@ -381,7 +400,7 @@ class Robot:
         text = geometry_urdf(self.urdf_path, self.package_dirs)  # missing meshes left out
         if not self.locked_joints:
             return pin.buildGeomFromUrdfString(self.model, text, kind, None, dirs)
-        full = pin.buildModelFromUrdf(str(self.urdf_path))
+        full = urdf_model(self.urdf_path)
         geom = pin.buildGeomFromUrdfString(full, text, kind, None, dirs)
         ids = [full.getJointId(j) for j in self.locked_joints]
         _, reduced_geom = pin.buildReducedModel(full, geom, ids, self._reference_q_full)
@@ -409,6 +428,25 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv})"
+
+
+#: Values of ``base`` (Robot.load, the scenario key ``robot.base``).
+BASES = ("auto", "fixed")
+
+
+def _check_base(base: str) -> str:
+    if base not in BASES:
+        raise RobotModelError(f"base must be one of {format_choices(BASES)}, got {base!r}")
+    return base
+
+
+def urdf_model(path: Path) -> pin.Model:
+    """Pinocchio's model of a URDF, with continuous joints as revolute ones (robot.joints)."""
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except (RuntimeError, ValueError) as exc:
+        raise MalformedURDFError(f"cannot parse URDF {path}: {exc}") from exc
+    return one_coordinate_model(model)
 
 
 def _lock_joints(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..robot.robot import BASES
 from .fields import Part, choice, key, number, numbers, part, string, strings
 
 #: Regressor parameterisations (``[robot.parameterization] kind``).
@@ -37,5 +38,11 @@ class RobotSpec(Part):
     lock: list | None = key(strings(), None, "joint names to lock")
     package_dirs: list | None = key(
         strings(), None, "folders that hold the URDF's package:// meshes (relative: to the file)"
+    )
+    base: str = key(
+        choice(BASES),
+        "auto",
+        "fixed: bolt a floating-base example robot (a quadruped, a humanoid) to the world; "
+        "auto refuses one",
     )
     parameterization: ParameterizationSpec = part(ParameterizationSpec)

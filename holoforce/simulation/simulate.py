@@ -176,7 +176,9 @@ def _nominal_robot(scn: Scenario) -> Robot:
     base = Path(scn.base_dir) if scn.base_dir else Path.cwd()
     dirs = [base / d for d in spec.package_dirs] if spec.package_dirs else None
     return _guard(
-        scn, "robot.model", lambda: Robot.load(spec.model, lock=spec.lock, package_dirs=dirs)
+        scn,
+        "robot.model",
+        lambda: Robot.load(spec.model, lock=spec.lock, package_dirs=dirs, base=spec.base),
     )
 
 
