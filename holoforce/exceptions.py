@@ -120,6 +120,10 @@ class InfeasibleDesignError(ControlError):
     """The LMI (22) of the gain design has no solution for the given inputs."""
 
 
+class NumericalDesignError(ControlError):
+    """The LMI solver failed numerically (an inaccurate or unknown status): not infeasibility."""
+
+
 class TrajectoryError(ControlError, ValueError):
     """A desired trajectory is ill-defined or leaves the constraint's feasible region."""
 

@@ -115,3 +115,14 @@ def test_design_takes_a_scenario_name_and_set(capsys):
     assert "only changes the plant that k_bar and d3_bar are sampled from" in (
         capsys.readouterr().err
     )
+
+
+def test_huge_bounds_are_designed_not_called_infeasible(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0"))
+    assert main(["design", str(path), "--k-bar", "1e12", "--d3-bar", "1e12", "--write"]) == 0
+    out = capsys.readouterr().out
+    assert "infeasible" not in out and "λmin(P − γ²Q) = 1 (margin 1)" in out
+    gains = tomllib.loads(path.read_text())["controller"]["gains"]
+    assert gains["K"] - 1e12 == pytest.approx(5.0, abs=1e-3)  # k̄ + γ² + μ
+    assert gains["Lambda_f"] == 10.0

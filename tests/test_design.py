@@ -14,7 +14,7 @@ from holoforce.control import (
     lmi_matrix,
 )
 from holoforce.control.design import BLOCK_NAMES
-from holoforce.exceptions import ControlError, InfeasibleDesignError
+from holoforce.exceptions import ControlError, InfeasibleDesignError, NumericalDesignError
 
 
 def lmin(A):
@@ -143,3 +143,54 @@ def test_certified_gamma_is_the_boundary_of_22():
         P = lmi_matrix(g, 1.0, 2.0, n1, m)
         assert lmin(P - gam**2 * Q8) == pytest.approx(0.0, abs=1e-9 * np.abs(P).max())
         assert lmin(P - (1.001 * gam) ** 2 * Q8) < 0
+
+
+@pytest.mark.parametrize("bound", [1e3, 1e8, 1e12])
+def test_huge_bounds_give_the_same_design_above_them(bound):
+    """k̄ and d̄3 only shift blocks 1 and 2 of P: the design is (k̄ + γ² + μ, (d̄3 + γ² + μ)/2Λm,
+    max(kf/4, ρ4) + γ² + μ) at any size of the bounds (scalar closed form)."""
+    res = design_gains(10.0, 2.0, 5.0, 20.0, None, k_bar=bound, d3_bar=bound)
+    assert res.K[0, 0] - bound == pytest.approx(5.0, abs=1e-5)
+    assert 20.0 * res.Pm[0, 0] - bound == pytest.approx(5.0, abs=1e-4)
+    assert res.Lambda_f[0, 0] == pytest.approx(10.0, abs=1e-5)
+    assert res.min_eig >= 1.0 - 1e-6
+
+
+def test_huge_bounds_with_a_coupled_q_satisfy_22():
+    rng = np.random.default_rng(2)
+    n1, m = 2, 1
+    A = rng.normal(size=(n1, n1))
+    Lm = A @ A.T + np.eye(n1)
+    B = rng.normal(size=(2 * n1 + 2 * m, 2 * n1 + 2 * m))
+    Q = B @ B.T / 10
+    small = design_gains(Lm, 1.5, 4.0, 12.0, Q, k_bar=3.0, d3_bar=7.0)
+    huge = design_gains(Lm, 1.5, 4.0, 12.0, Q, k_bar=3e12, d3_bar=7e12)
+    # (22) in the shifted variables K − k̄ I: the same problem, so the same Λf and K − k̄ I
+    np.testing.assert_allclose(huge.Lambda_f, small.Lambda_f, rtol=1e-4)
+    np.testing.assert_allclose(huge.K - 3e12 * np.eye(n1), small.K - 3.0 * np.eye(n1), atol=1e-3)
+    # (22) holds to the precision of the stored gains: a few ulps of the bounds (64 ε d̄3)
+    assert huge.min_eig >= 1.0 - 64 * np.finfo(float).eps * 7e12
+    assert all(c.holds for c in huge.conditions)
+
+
+@pytest.mark.parametrize(
+    ("status", "caps", "match"),
+    [
+        ("infeasible_inaccurate", {}, r"numerical.*'infeasible_inaccurate'"),
+        ("infeasible", {}, r"no caps.*always has a solution.*numerical"),
+        ("unbounded_inaccurate", {"K_max": 50.0}, r"numerical.*'unbounded_inaccurate'"),
+    ],
+)
+def test_a_numerical_failure_of_the_solver_is_reported_as_numerical(
+    monkeypatch, status, caps, match
+):
+    import cvxpy as cp
+
+    def fails(self, *args, **kwargs):
+        self._status = status
+
+    monkeypatch.setattr(cp.Problem, "solve", fails)
+    with pytest.raises(NumericalDesignError, match=match) as info:
+        design_gains(10.0, 2.0, 5.0, 20.0, None, k_bar=15.0, d3_bar=95.0, **caps)
+    assert not isinstance(info.value, InfeasibleDesignError)
+    assert "check the caps" not in str(info.value)

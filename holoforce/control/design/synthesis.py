@@ -18,6 +18,10 @@ inputs and a unit margin this gives Λf = kf/4 + γ² + 1 = 10, the paper's valu
 solved again with one slack per block of P and :class:`~holoforce.exceptions.
 InfeasibleDesignError` names each block that falls short and by how much.
 
+The solver works in the shifted variables K − k̄ I and Pm − Pm0 (ΛmᵀPm0 + Pm0Λm = d̄3 I), so
+that the bounds, however large, do not enter its data. A solver that cannot decide the problem
+(an inaccurate status, an error) is a :class:`~holoforce.exceptions.NumericalDesignError`, as is
+an "infeasible" without caps (then (22) always has a solution): never an infeasibility.
 The solver's status is always checked, and (22) and (14)–(16) are checked again afterwards
 with eigenvalues (:func:`check_conditions`). :func:`certified_gamma` gives the largest γ that
 given gains certify (√5 for the paper's gains, docs/example.md#lmi).
@@ -31,7 +35,13 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from ...exceptions import ControlError, GainError, InfeasibleDesignError, format_choices
+from ...exceptions import (
+    ControlError,
+    GainError,
+    InfeasibleDesignError,
+    NumericalDesignError,
+    format_choices,
+)
 from ..gains import Gains
 from .analysis import (
     BLOCK_NAMES,
@@ -108,19 +118,34 @@ class DesignResult:
 
 
 def _solve(problem, solver: str | None) -> str:
+    """Solve with the first solver that decides the problem (optimal or infeasible).
+
+    Raises:
+        NumericalDesignError: every solver failed or returned an undecided status
+            (``infeasible_inaccurate``, ``unbounded_inaccurate``, ...): a numerical failure,
+            which says nothing about the feasibility of (22).
+    """
     import cvxpy as cp
 
     names = [solver] if solver else [s for s in SOLVERS if s in cp.installed_solvers()]
     if not names:
         raise ControlError(f"no LMI solver installed; need one of {format_choices(SOLVERS)}")
-    last_error = None
+    decided = (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.INFEASIBLE)
+    failures = []
     for name in names:
         try:
             problem.solve(solver=name)
-            return name
         except cp.error.SolverError as exc:
-            last_error = exc
-    raise ControlError(f"the LMI solver(s) {names} failed: {last_error}")
+            failures.append(f"{name}: {exc}")
+            continue
+        if problem.status in decided:
+            return name
+        failures.append(f"{name}: status {problem.status!r}")
+    raise NumericalDesignError(
+        f"the LMI solver failed numerically ({'; '.join(failures)}); this is not a proof that "
+        "(22) is infeasible. Bring the inputs (γ, kf, ρ4, Λm, Q, the caps) to moderate sizes "
+        "or try another solver"
+    )
 
 
 def design_gains(
@@ -191,27 +216,32 @@ def design_gains(
     if objective == "max_margin" and any(c is None for c in caps.values()):
         raise ControlError("objective 'max_margin' needs K_max, Pm_max and Lambda_f_max")
 
-    scale = max(
-        1.0,
-        float(k_bar),
-        float(d3_bar),
-        g2 * float(np.max(np.abs(Qm))),
-        float(kf),
-        float(rho4),
-        float(margin),
-    )
+    # k̄ and d̄3 only shift blocks 1 and 2 of P. The solver works in the shifted variables
+    # K̃ = K − k̄ I and P̃ = Pm − Pm0 with ΛmᵀPm0 + Pm0Λm = d̄3 I, so that no bound, however
+    # large, enters its data: blocks 1 and 2 are K̃ and ΛmᵀP̃ + P̃Λm, and the objective differs
+    # by a constant. The floors K, Pm ⪰ PD_FLOOR·I follow from (22) (K ⪰ k̄I, and P̃ ≻ 0 by
+    # Lyapunov, Pm0 ⪰ 0 as Λm ≻ 0) except for tiny bounds, where they are kept explicitly.
+    k_bar, d3_bar = float(k_bar), float(d3_bar)
+    Pm0 = _lyapunov(Lm, d3_bar)
+    scale = max(1.0, g2 * float(np.max(np.abs(Qm))), float(kf), float(rho4), float(margin))
     buffer = SOLVER_BUFFER * scale
 
-    Kv = cp.Variable((n1, n1), symmetric=True)
-    Pv = cp.Variable((n1, n1), symmetric=True)
+    Kv = cp.Variable((n1, n1), symmetric=True)  # K̃ = K − k̄ I
+    Pv = cp.Variable((n1, n1), symmetric=True)  # P̃ = Pm − Pm0
     Fv = cp.Variable((m, m), symmetric=True)
     I1, Im = np.eye(n1), np.eye(m)
     blocks = [
-        Kv - float(k_bar) * I1,
-        Lm.T @ Pv + Pv @ Lm - float(d3_bar) * I1,
+        Kv,
+        Lm.T @ Pv + Pv @ Lm,
         Fv - 0.25 * float(kf) * Im,
         Fv - float(rho4) * Im,
     ]
+    floors = [Fv >> PD_FLOOR * Im]
+    if k_bar < PD_FLOOR:
+        floors.append(Kv >> (PD_FLOOR - k_bar) * I1)
+    if float(np.linalg.eigvalsh(Pm0)[0]) < PD_FLOOR:
+        floors.append(Pv + Pm0 >> PD_FLOOR * I1)
+    upper = ((Kv + k_bar * I1, K_max), (Pv + Pm0, Pm_max), (Fv, Lambda_f_max))
 
     def lmi(slacks=None, mu=None):
         blks = (
@@ -228,11 +258,10 @@ def design_gains(
         lhs = 0.5 * (lhs + lhs.T)
         if mu is None:
             mu = max(margin, buffer)
-        cons = [lhs >> mu * np.eye(size)]
-        cons += [Kv >> PD_FLOOR * I1, Pv >> PD_FLOOR * I1, Fv >> PD_FLOOR * Im]
-        for var, cap in ((Kv, K_max), (Pv, Pm_max), (Fv, Lambda_f_max)):
+        cons = [lhs >> mu * np.eye(size), *floors]
+        for expr, cap in upper:
             if cap is not None:
-                cons.append(var << float(cap) * np.eye(var.shape[0]))
+                cons.append(expr << float(cap) * np.eye(expr.shape[0]))
         return cons
 
     if objective == "min_trace":
@@ -242,17 +271,35 @@ def design_gains(
         prob = cp.Problem(cp.Maximize(mu_v), [*lmi(mu=mu_v), mu_v >= buffer])
     used = _solve(prob, solver)
     status = prob.status
-    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+    if status == cp.INFEASIBLE:
+        if all(cap is None for cap in caps.values()):
+            raise NumericalDesignError(
+                f"the LMI solver {used} reported (22) infeasible, but with no caps on the gains "
+                "(22) always has a solution (large enough K, Pm, Λf): the failure is numerical. "
+                f"Inputs: γ = {gamma:g}, kf = {kf:g}, ρ4 = {rho4:g}, margin = {margin:g}, "
+                f"λ(Λm) in [{_eig_range(Lm)}], λ(Q) in [{_eig_range(Qm)}]"
+            )
         _raise_infeasible(lmi, used, n1, m, g2, margin)
-    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-        raise ControlError(f"the LMI solver {used} returned status {status!r}")
-    K = 0.5 * (Kv.value + Kv.value.T)
-    Pm = 0.5 * (Pv.value + Pv.value.T)
+    K = k_bar * I1 + 0.5 * (Kv.value + Kv.value.T)
+    Pm = Pm0 + 0.5 * (Pv.value + Pv.value.T)
     Lf = 0.5 * (Fv.value + Fv.value.T)
+    # the stored K, Pm round K̃ + k̄I, P̃ + Pm0: (22) holds to a few ulps of the bounds
+    buffer += 64 * np.finfo(float).eps * max(k_bar, d3_bar)
     target = max(margin, buffer) if objective == "min_trace" else buffer
-    given = _Givens(Lm, Qm, float(gamma), float(rho4), float(kf), float(k_bar), float(d3_bar))
+    given = _Givens(Lm, Qm, float(gamma), float(rho4), float(kf), k_bar, d3_bar)
     K, Pm, Lf = _polish(K, Pm, Lf, given, target - 0.5 * buffer)
     return _result(K, Pm, Lf, given, Q, used, status, objective, margin, buffer, n1, m)
+
+
+def _lyapunov(Lm: np.ndarray, d3_bar: float) -> np.ndarray:
+    """Pm0 with ΛmᵀPm0 + Pm0Λm = d̄3 I (block 2 of P at zero), symmetric."""
+    X = scipy.linalg.solve_continuous_lyapunov(Lm.T, d3_bar * np.eye(Lm.shape[0]))
+    return 0.5 * (X + X.T)
+
+
+def _eig_range(A: np.ndarray) -> str:
+    w = np.linalg.eigvalsh(0.5 * (A + A.T))
+    return f"{w[0]:.3g}, {w[-1]:.3g}"
 
 
 @dataclass(frozen=True)
@@ -279,15 +326,19 @@ def _round_significant(A: np.ndarray, digits: int) -> np.ndarray:
 
 
 def _polish(K, Pm, Lf, given: _Givens, floor: float):
-    """The solver's gains rounded to 6 (else 9) significant digits if they still satisfy
-    λmin(P − γ²Q) ≥ ``floor`` (so 19.99999997 prints and writes as 20)."""
-    for digits in (6, 9):
-        rounded = [_round_significant(A, digits) for A in (K, Pm, Lf)]
-        _, R = given.residual(*rounded)
-        pd = all(np.linalg.eigvalsh(A)[0] >= PD_FLOOR for A in rounded)
-        if pd and float(np.linalg.eigvalsh(0.5 * (R + R.T))[0]) >= floor:
-            return rounded
-    return K, Pm, Lf
+    """The solver's gains, each rounded to 6 (else 9) significant digits if they still satisfy
+    λmin(P − γ²Q) ≥ ``floor`` (so 19.99999997 prints and writes as 20). Each gain is rounded
+    on its own: K = k̄ + 5 with k̄ = 10¹² keeps its digits without keeping Λf's."""
+    gains = [K, Pm, Lf]
+    for i in range(3):
+        for digits in (6, 9):
+            trial = [*gains[:i], _round_significant(gains[i], digits), *gains[i + 1 :]]
+            _, R = given.residual(*trial)
+            pd = np.linalg.eigvalsh(trial[i])[0] >= PD_FLOOR
+            if pd and float(np.linalg.eigvalsh(0.5 * (R + R.T))[0]) >= floor:
+                gains = trial
+                break
+    return tuple(gains)
 
 
 def _result(
@@ -299,7 +350,7 @@ def _result(
     block_eigs = tuple(float(np.linalg.eigvalsh(R[s, s])[0]) for s in slices)
     target = max(margin, buffer) if objective == "min_trace" else buffer
     if min_eig < target - 0.5 * buffer:
-        raise ControlError(
+        raise NumericalDesignError(
             f"the solver {solver} reported {status!r} but λmin(P − γ²Q) = {min_eig:.6g} < "
             f"{target:g}: the solution does not satisfy (22)"
         )
@@ -345,10 +396,11 @@ def _raise_infeasible(lmi, solver: str, n1: int, m: int, g2: float, margin: floa
     t = cp.Variable(4, nonneg=True)
     prob = cp.Problem(cp.Minimize(cp.sum(t)), lmi(slacks=[t[j] for j in range(4)]))
     _solve(prob, solver)
-    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-        raise InfeasibleDesignError(
-            f"LMI (22) is infeasible (solver {solver}), and the diagnostic problem with one "
-            f"slack per block of P returned {prob.status!r}; check the caps on the gains"
+    if prob.status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):  # slacks make it feasible
+        raise NumericalDesignError(
+            f"the LMI solver {solver} reported (22) infeasible within the caps, but the "
+            f"diagnostic problem with one slack per block of P (always feasible) returned "
+            f"{prob.status!r}: the failure is numerical"
         )
     gaps = np.asarray(t.value, dtype=float)
     tol = 1e-5 * max(1.0, float(np.max(np.abs(gaps))))
