@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from holoforce.exceptions import UnsupportedJointError
+from holoforce.exceptions import MalformedURDFError, UnsupportedJointError
 from holoforce.robot import Robot
 from holoforce.robot.joints import one_coordinate_model
 
@@ -165,3 +165,22 @@ def test_a_model_with_pinocchios_unbounded_joints_is_refused_with_the_way_out(co
         Robot(pin.buildModelFromUrdf(str(continuous_urdf)))
     robot = Robot(one_coordinate_model(pin.buildModelFromUrdf(str(continuous_urdf))))
     assert robot.nq == robot.nv == 3
+
+
+@pytest.mark.parametrize(
+    ("limit", "match"),
+    [
+        ("", r"joint 'j2' is revolute without <limit>.*type=\"continuous\""),
+        ('<limit lower="-1" upper="1" velocity="2"/>', r"joint 'j2'.*<limit> has no 'effort'"),
+        ('<limit lower="-1" upper="1" effort="2"/>', r"joint 'j2'.*<limit> has no 'velocity'"),
+        (
+            '<limit lower="-inf" upper="1" effort="2" velocity="2"/>',
+            r"joint 'j2'.*lower = '-inf' is not a finite number",
+        ),
+    ],
+)
+def test_a_revolute_joint_with_a_missing_or_bad_limit_is_named(tmp_path, limit, match):
+    path = tmp_path / "arm.urdf"
+    path.write_text(urdf_text(j2="revolute", j2_limit=limit))
+    with pytest.raises(MalformedURDFError, match=rf"arm\.urdf.*{match}"):
+        Robot.from_urdf(path)

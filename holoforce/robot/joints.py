@@ -9,13 +9,20 @@ Pinocchio models it as an *unbounded* revolute joint (``RUB*``), whose configura
 unbounded joint replaced by the revolute joint of the same axis, with the same placement,
 inertia, frames, effort, velocity, damping and friction, and position limits ±∞.
 
+A URDF ``revolute`` or ``prismatic`` joint needs a ``<limit>`` with ``effort`` and
+``velocity`` (and finite ``lower``, ``upper``); :func:`limit_problem` names a joint without one,
+which Pinocchio's parser only reports as "not a valid URDF model".
+
 Every other joint (a ``floating`` joint, Pinocchio's ``FreeFlyer``: nq = 7, nv = 6; ``planar``;
 spherical, translation, ...) is refused by :func:`check_joints`, which names it.
 """
 
 from __future__ import annotations
 
+import math
+import xml.etree.ElementTree as ET
 from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -144,3 +151,44 @@ def check_joints(model: pin.Model, robot: str) -> None:
             f"robot {robot!r}: joint {name!r} is {written}Pinocchio's {kind} "
             f"(nq = {joint.nq}, nv = {joint.nv}): {way_out}"
         )
+
+
+def _not_finite(value: str | None) -> bool:
+    try:
+        return value is not None and not math.isfinite(float(value))
+    except ValueError:
+        return True
+
+
+def limit_problem(path: Path) -> str | None:
+    """What is wrong with the ``<limit>`` of a revolute or prismatic joint of a URDF, if any.
+
+    For the error message of a URDF that Pinocchio cannot parse; ``None`` when the limits
+    are well formed (or the file is not XML: the parser's own message stands).
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return None
+    for joint in root.iter("joint"):
+        name, kind = joint.get("name"), joint.get("type")
+        if kind not in ("revolute", "prismatic"):
+            continue
+        limit = joint.find("limit")
+        if limit is None:
+            hint = ' (a revolute joint without limits is type="continuous")'
+            return (
+                f"joint {name!r} is {kind} without <limit>: a {kind} joint needs "
+                f'<limit lower="…" upper="…" effort="…" velocity="…"/>'
+                + (hint if kind == "revolute" else "")
+            )
+        for attribute in ("effort", "velocity"):
+            if limit.get(attribute) is None:
+                return f"joint {name!r}: its <limit> has no {attribute!r} (URDF requires it)"
+        for attribute in ("lower", "upper", "effort", "velocity"):
+            if _not_finite(limit.get(attribute)):
+                return (
+                    f"joint {name!r}: <limit> {attribute} = {limit.get(attribute)!r} is not a "
+                    "finite number"
+                )
+    return None

@@ -28,7 +28,7 @@ from ..exceptions import (
 )
 from ..resources import data_dir, data_names
 from .examples import example_names, find_example
-from .joints import check_joints, one_coordinate_model
+from .joints import check_joints, limit_problem, one_coordinate_model
 from .meshes import check_meshes, geometry_urdf
 from .parameters import StandardParameterization
 from .validation import as_vector
@@ -445,7 +445,7 @@ def urdf_model(path: Path) -> pin.Model:
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:
-        raise MalformedURDFError(f"cannot parse URDF {path}: {exc}") from exc
+        raise MalformedURDFError(f"cannot parse URDF {path}: {limit_problem(path) or exc}") from exc
     return one_coordinate_model(model)
 
 
