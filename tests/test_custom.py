@@ -59,3 +59,25 @@ def test_bad_callables(paper):
         c.value(np.zeros(2), 2.0)
     with pytest.raises(ConstraintDefinitionError, match="AdditiveUncertainty"):
         c.perturbed(offset=0.1)
+
+
+def _phi_forgets_return_late(q, t):
+    if t < 0.5:
+        return _phi(q, t)
+    np.cos(q[0])  # no return: None
+
+
+def test_a_callable_returning_none_is_named_not_reported_as_nan(paper):
+    c = CustomConstraint(
+        paper, 1, _phi_forgets_return_late, partition=["joint2"], reference_q=[0.524, 0.913]
+    )
+    q = np.array([0.6, 0.8])
+    where = r"_phi_forgets_return_late\(\) at .*test_custom\.py:\d+"
+    with pytest.raises(DimensionError, match=rf"phi.*{where} returned None") as info:
+        c.value(q, 1.0)
+    assert "NaN" not in str(info.value)
+    with pytest.raises(DimensionError, match=rf"{where} returned None"):
+        c.jacobian(q, 1.0)  # by finite differences of φ
+    none = lambda q, t: None  # noqa: E731
+    with pytest.raises(DimensionError, match=r"jacobian.*<lambda>\(\) at .*returned None"):
+        CustomConstraint(paper, 1, _phi, jacobian=none).jacobian(q, 0.0)

@@ -119,6 +119,17 @@ BAD_FILES = {
         "    def value(self, q, t):\n        return np.zeros(3)\n"
         "def f(robot):\n    return Wrong(robot, [[1.0, 0.0]])\n"
     ),
+    "none.py": (
+        "from holoforce.constraints import JointLinearConstraint\n"
+        "class Forgets(JointLinearConstraint):\n"
+        "    def value(self, q, t):\n        q + 1\n"
+        "def f(robot):\n    return Forgets(robot, [[1.0, 0.0]])\n"
+    ),
+    "phi_none.py": (
+        "from holoforce.constraints import CustomConstraint\n"
+        "def phi(q, t):\n    q + 1\n"
+        "def f(robot):\n    return CustomConstraint(robot, 1, phi)\n"
+    ),
 }
 
 
@@ -135,6 +146,8 @@ BAD_FILES = {
         ("size.py:f", {}, r"raised DimensionError.*phi"),
         ("other.py:f", {}, r"on the robot it is given"),
         ("shape.py:f", {}, r"φ of size m = 1 .*got 'φ of shape \(3,\)"),
+        ("none.py:f", {}, r"Forgets\.value\(q, t\) of the nominal .*got 'None \(is a return"),
+        ("phi_none.py:f", {}, r"raised DimensionError.*phi\(\) at .*phi_none.py:2 returned None"),
         ("returns.py", {}, r"'factory'.*FILE.py:FUNCTION"),
         ("no_such_pkg.mod:f", {}, r"'factory'.*importable module.*no_such_pkg"),
         ("numpy:asarray", {}, r"Constraint or UncertainConstraint.*ndarray"),

@@ -18,7 +18,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ..exceptions import ConstraintDefinitionError
+from ..exceptions import ConstraintDefinitionError, DimensionError
 from ..robot import Robot
 from ..robot.validation import as_matrix, as_vector
 from .constraint import Constraint
@@ -28,6 +28,14 @@ from .geometry import finite_vector
 H_FIRST = 1e-6
 #: Step of the second-order central difference (drift from φ).
 H_SECOND = 1e-4
+
+
+def describe_callable(fn: Callable) -> str:
+    """``name() at file:line`` of a user's function (its name alone for other callables)."""
+    name = getattr(fn, "__qualname__", None) or type(fn).__name__
+    code = getattr(fn, "__code__", None)
+    where = f" at {code.co_filename}:{code.co_firstlineno}" if code is not None else ""
+    return f"{name}(){where}"
 
 
 class CustomConstraint(Constraint):
@@ -108,8 +116,18 @@ class CustomConstraint(Constraint):
 
     # --- checked calls to the user functions ------------------------------------------------
 
+    def _user(self, fn: Callable, role: str, *args):
+        """``fn(*args)``; a ``None`` (a function without ``return``) named, not a NaN."""
+        value = fn(*args)
+        if value is None:
+            raise DimensionError(
+                f"{self.name}: {role} {describe_callable(fn)} returned None; it must return "
+                "an array (is a return statement missing?)"
+            )
+        return value
+
     def _call_phi(self, q, t) -> np.ndarray:
-        return as_vector(self._phi(q, t), self.m, f"{self.name}: phi(q, t)")
+        return as_vector(self._user(self._phi, "phi", q, t), self.m, f"{self.name}: phi(q, t)")
 
     def value(self, q, t: float) -> np.ndarray:
         return self._call_phi(self.robot.check_q(q), float(t))
@@ -117,7 +135,11 @@ class CustomConstraint(Constraint):
     def jacobian(self, q, t: float) -> np.ndarray:
         q, t = self.robot.check_q(q), float(t)
         if self._jac is not None:
-            return as_matrix(self._jac(q, t), (self.m, self.n), f"{self.name}: jacobian(q, t)")
+            return as_matrix(
+                self._user(self._jac, "jacobian", q, t),
+                (self.m, self.n),
+                f"{self.name}: jacobian(q, t)",
+            )
         A = np.empty((self.m, self.n))
         for j in range(self.n):
             e = np.zeros(self.n)
@@ -130,7 +152,11 @@ class CustomConstraint(Constraint):
         if self.time_invariant:
             return np.zeros(self.m)
         if self._phit is not None:
-            return as_vector(self._phit(q, t), self.m, f"{self.name}: time_derivative(q, t)")
+            return as_vector(
+                self._user(self._phit, "time_derivative", q, t),
+                self.m,
+                f"{self.name}: time_derivative(q, t)",
+            )
         h = H_FIRST
         return (self._call_phi(q, t + h) - self._call_phi(q, t - h)) / (2 * h)
 
@@ -140,7 +166,11 @@ class CustomConstraint(Constraint):
     def drift(self, q, dq, t: float) -> np.ndarray:
         q, dq, t = self.robot.check_q(q), self.robot.check_dq(dq), float(t)
         if self._drift is not None:
-            return as_vector(self._drift(q, dq, t), self.m, f"{self.name}: drift(q, dq, t)")
+            return as_vector(
+                self._user(self._drift, "drift", q, dq, t),
+                self.m,
+                f"{self.name}: drift(q, dq, t)",
+            )
         ht = 0.0 if self.time_invariant else 1.0
         if self._jac is not None and (self._phit is not None or self.time_invariant):
             h = H_FIRST
@@ -158,7 +188,9 @@ class CustomConstraint(Constraint):
         q, dq, t = self.robot.check_q(q), self.robot.check_dq(dq), float(t)
         if self._jdot is not None:
             return as_matrix(
-                self._jdot(q, dq, t), (self.m, self.n), f"{self.name}: jacobian_dot(q, dq, t)"
+                self._user(self._jdot, "jacobian_dot", q, dq, t),
+                (self.m, self.n),
+                f"{self.name}: jacobian_dot(q, dq, t)",
             )
         if self._jac is None:
             h = max(h, 1e-4)  # a difference of differences: a larger step against round-off

@@ -265,13 +265,22 @@ def _check_constraints(reader: TableReader, label: str, uc: UncertainConstraint,
     for part, c in (("nominal", uc.nominal), ("true", uc.true)):
         q = c.reference_q
         try:
-            phi = np.asarray(c.value(q, 0.0), dtype=float)
-            A = np.asarray(c.jacobian(q, 0.0), dtype=float)
+            raw = {"value": c.value(q, 0.0), "jacobian": c.jacobian(q, 0.0)}
         except Exception as exc:
             raise ConstraintDefinitionError(
                 f"{reader.source}: key 'factory': the {part} constraint of {label} fails at "
                 f"its reference_q {np.round(q, 4).tolist()}, t = 0: {type(exc).__name__}: {exc}"
             ) from exc
+        for method, out in raw.items():
+            if out is None:
+                reader.fail(
+                    "factory",
+                    f"arrays from {type(c).__name__}.{method}(q, t) of the {part} constraint "
+                    f"of {label}",
+                    "None (is a return statement missing?)",
+                )
+        phi = np.asarray(raw["value"], dtype=float)
+        A = np.asarray(raw["jacobian"], dtype=float)
         if phi.shape != (c.m,) or A.shape != (c.m, c.n):
             reader.fail(
                 "factory",
