@@ -396,3 +396,14 @@ def test_a_floating_base_robot_by_name_is_refused_unless_the_scenario_fixes_its_
         build_simulation(PAPER, overrides={"robot.model": "solo12", "robot.base": "fixed"})
     with pytest.raises(ScenarioError, match=r"robot.base.*'auto', 'fixed'"):
         build_simulation(PAPER, overrides={"robot.base": "floating"})
+
+
+def test_a_desired_motion_that_leaves_the_reachable_region_is_refused_before_the_run():
+    # x = cos q1 + cos(q1 + q2) = 1 needs cos q1 ≥ 0: q1d = 1.2 + 0.5 sin t passes π/2 at 0.9 s
+    leaves = {"kind": "sinusoid", "offset": 1.2, "amplitude": 0.5, "omega": 1.0}
+    with pytest.raises(
+        ScenarioError, match=r"desired.q1.*leaves the feasible region .*at t = 0\.84:"
+    ):
+        build_simulation(PAPER, overrides={"desired.q1": leaves, "simulation.duration": 2.0})
+    # within the region for the first 0.8 s: it runs
+    build_simulation(PAPER, overrides={"desired.q1": leaves, "simulation.duration": 0.8})

@@ -19,6 +19,7 @@ the key (:class:`ScenarioError`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,6 +126,7 @@ def build_simulation(
     q1d = _desired_q1(scn, nominal, n - m)
     lambda_d = _signal(scn, scn.desired.lambda_, "desired.lambda", m)
     controller = _controller(scn, robot, parameterization, nominal, q1d, lambda_d)
+    _check_desired(scn, controller)
     plant = _plant(scn, true)
     noise, sensor = _sensors(scn, n, m)
     loop = _guard(scn, "plant", lambda: ClosedLoop(plant, controller, q1d, lambda_d, noise, sensor))
@@ -265,6 +267,28 @@ def _controller(scn: Scenario, robot, parameterization, nominal, q1d, lambda_d) 
             options=spec.law_options(),
         ),
     )
+
+
+#: The desired motion is checked before the run at times this far apart (s), at most
+#: MAX_TRAJECTORY_CHECKS + 1 of them (then evenly spread: 50 ms apart over a 10 s run; the
+#: check costs about 0.1 s on the paper's arm).
+TRAJECTORY_CHECK_SPACING = 0.01
+MAX_TRAJECTORY_CHECKS = 200
+
+
+def _check_desired(scn: Scenario, controller) -> None:
+    """Refuse a desired motion that leaves the nominal constraint's feasible region.
+
+    The law's ``check_trajectory``: q2 = ψ*(q1d(t), t) exists and A2 is well conditioned at
+    evenly spaced times of the run (see TRAJECTORY_CHECK_SPACING). Without it such a run ends
+    in large force errors or a divergence far from the cause.
+    """
+    check = getattr(controller, "check_trajectory", None)
+    if check is None:
+        return
+    duration = scn.simulation.duration
+    count = min(MAX_TRAJECTORY_CHECKS, math.ceil(duration / TRAJECTORY_CHECK_SPACING)) + 1
+    _guard(scn, "desired.q1", lambda: check(np.linspace(0.0, duration, count)))
 
 
 def _plant(scn: Scenario, true) -> TruePlant:
