@@ -104,3 +104,16 @@ def test_the_printed_rms_and_max_are_of_the_same_norm_with_units():
     assert summarize(Log(**{k: getattr(log, k) for k in REQUIRED}, meta=meta))["e_m_unit"] == (
         "rad, m"
     )
+
+
+@pytest.mark.parametrize("transient", [4 * np.pi, 4 * np.pi - 1e-4])
+def test_a_run_no_longer_than_its_transient_has_no_after_metrics(transient):
+    """duration = transient (the last sample only is at t ≥ transient), or a transient that
+    leaves one sample: no metric is computed from a single sample."""
+    s = summarize(synthetic(), transient=transient)
+    after = [k for k in s if k.endswith("_after")]
+    assert len(after) == 6 and all(s[k] is None for k in after)
+    assert "whole run" in format_summary(s)
+    assert s["rms_e_m_after"] is None
+    two = summarize(synthetic(), transient=4 * np.pi - 0.005)  # the last two samples
+    assert two["max_e_m_after"] == pytest.approx(abs(np.sin(4 * np.pi - np.pi / 1000)), rel=1e-6)

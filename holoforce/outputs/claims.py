@@ -141,6 +141,8 @@ def paper_claims(log, criterion=None, transient: float | None = None) -> dict[st
     e_m = np.asarray(log.e_m, dtype=float)
     lam_tilde = np.asarray(log.lam_d, dtype=float) - np.asarray(log.lam, dtype=float)
     after = t >= t[0] + transient
+    if np.count_nonzero(after) < 2:  # a run no longer than its transient: no "after" numbers
+        after[:] = False
     last = t >= t[-1] - 2.0
 
     def mx(x, mask):

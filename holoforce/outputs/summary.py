@@ -73,7 +73,8 @@ def summarize(log, transient: float | None = None) -> dict:
         transient: seconds excluded from the ``*_after`` metrics (default: the scenario's
             ``simulation.transient`` stored in ``log.meta``, else 1 s).
 
-    A run no longer than the transient has ``None`` for the ``*_after`` metrics.
+    A run no longer than the transient (fewer than two samples at t ≥ t0 + transient) has
+    ``None`` for the ``*_after`` metrics.
 
     Raises:
         LogError: the log is empty, or the transient is negative.
@@ -89,7 +90,7 @@ def summarize(log, transient: float | None = None) -> dict:
     if not math.isfinite(transient) or transient < 0:
         raise LogError(f"transient must be a non-negative number of seconds, got {transient}")
     after = t >= t[0] + transient
-    has_after = bool(after.any())
+    has_after = int(np.count_nonzero(after)) >= 2  # never from a single sample
     e_m = np.asarray(log.e_m, dtype=float)
     lam_err = np.asarray(log.lam_d, dtype=float) - np.asarray(log.lam, dtype=float)
     tau = np.asarray(log.tau, dtype=float)

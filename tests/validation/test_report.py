@@ -198,3 +198,14 @@ def test_the_generic_report_of_a_run_with_an_extension(tmp_path):
     assert "force integral bounded by its anti-windup" in text
     assert "## Where the force error comes from" in text and "static gain 0" in text
     assert "paper (force_extension = none)" in text
+
+
+def test_a_run_no_longer_than_its_transient_has_no_after_numbers():
+    _, log = short_run({"simulation.transient": 0.1}, duration=0.1)  # one sample at t ≥ 0.1
+    claims = paper_claims(log)
+    assert claims["motion"]["max_after"] is None and claims["motion"]["rms_after"] is None
+    assert claims["force"]["max_after"] is None and claims["force"]["rms_after"] is None
+    assert claims["constraint"]["max_phi_after"] is None
+    assert claims["figures"]["tau_range_after"] is None
+    assert claims["figures"]["lam_err_range_after"] is None
+    assert "n/a" in build_report(log, claims=claims)
