@@ -25,7 +25,9 @@ def test_run_writes_a_valid_log_and_summary(tmp_path, capsys):
     for key in ("rms_e_m", "max_e_m_after", "rms_lam_err_after", "peak_tau_per_joint",
                 "theta_hat_final", "max_phi", "wall_time"):
         assert key in summary
-    assert sorted(p.name for p in out.iterdir()) == ["log.npz", "summary.json"]
+    # and the manifest of the run's files (holoforce.outputs.manifest)
+    assert sorted(p.name for p in out.iterdir()) == [".holoforce-files.json", "log.npz",
+                                                     "summary.json"]  # fmt: skip
     printed = capsys.readouterr().out
     assert "paper_two_link" in printed and "force error" in printed
     assert len(printed.splitlines()) < 12

@@ -45,3 +45,33 @@ def test_simulate_shows_a_progress_bar(capsys):
     log = hf.simulate("paper_two_link", progress=True, overrides=SHORT)
     assert len(log) > 1
     assert "0.02/0.02 s" in capsys.readouterr().err
+
+
+def test_a_forced_run_removes_the_files_of_the_run_before_it_and_nothing_else(tmp_path):
+    out = tmp_path / "run"
+    first = hf.run("paper_two_link", out=out, overrides=SHORT, format="svg", html=False,
+                   report=False)  # fmt: skip
+    assert (out / "tracking.svg").is_file()
+    (out / "notes.txt").write_text("mine")
+    (out / "my_force.svg").write_text("<svg/>")
+    (out / "sub").mkdir()
+    second = hf.run("paper_two_link", out=out, overrides=SHORT, force=True, html=False,
+                    report=False)  # fmt: skip
+    names = {p.name for p in out.iterdir()}
+    assert names == {p.name for p in second.files} | {"notes.txt", "my_force.svg", "sub"}
+    assert not any(p.suffix == ".svg" for p in second.files)
+    assert {p.name for p in first.files if p.suffix == ".svg"}.isdisjoint(names)
+
+
+def test_a_forced_run_in_a_folder_of_an_older_version_removes_its_known_files(tmp_path):
+    out = tmp_path / "old"
+    first = hf.run("paper_two_link", out=out, overrides=SHORT, format="pdf", html=False,
+                   report=False)  # fmt: skip
+    manifest = [p for p in first.files if p.name.startswith(".")]
+    assert len(manifest) == 1
+    manifest[0].unlink()  # a folder written before the manifest existed
+    (out / "notes.pdf").write_text("mine")
+    hf.run("paper_two_link", out=out, overrides=SHORT, force=True, html=False, report=False)
+    names = {p.name for p in out.iterdir()}
+    assert "tracking.pdf" not in names and "fig2_position.pdf" not in names
+    assert {"notes.pdf", "tracking.png", "log.npz"} <= names

@@ -4,8 +4,9 @@ The command is :func:`holoforce.run` (:mod:`holoforce.outputs.run`) with its fla
 ``DIR/log.npz`` and ``DIR/summary.json`` (each atomically), the plots and ``view.html``, and
 ``report.md``, then prints a short summary. ``DIR`` defaults to
 ``runs/<scenario name>`` and the overrides (``runs/paper_two_link+controller.kind=no_robust``);
-an existing non-empty ``DIR`` is refused before any work unless ``--force`` (which overwrites
-the files a run writes and deletes nothing else).
+an existing non-empty ``DIR`` is refused before any work unless ``--force``, which replaces
+the files of the run that wrote ``DIR`` before (its manifest ``.holoforce-files.json``: no older
+plot is left beside the new ones) and keeps every other file.
 
 Examples::
 
@@ -53,7 +54,10 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="output folder (default: runs/<name>, with +KEY=VALUE for each --set)",
     )  # fmt: skip
     parser.add_argument(
-        "--force", action="store_true", help="write into DIR even if it is not empty"
+        "--force",
+        action="store_true",
+        help="write into DIR even if it is not empty (the previous run's files there are "
+        "replaced, other files kept)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument(

@@ -12,8 +12,9 @@ One call builds the simulation, integrates it, and writes into ``out``:
 The command line (``holoforce run``) is this function with its flags: there is no second
 implementation. The folder is checked before any work: ``out`` defaults to
 :func:`default_out` (``runs/<name>``, and the overrides, so that runs with other settings do
-not collide), and a non-empty folder is refused unless ``force`` (which overwrites the files a
-run writes and deletes nothing else).
+not collide), and a non-empty folder is refused unless ``force``, which removes the files the
+folder's previous run wrote (:mod:`holoforce.outputs.manifest`: no older plot stays beside the
+new ones) once the new run is simulated, and nothing else.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from ..simulation.log import Log
 from ..simulation.progress import Progress
 from ..simulation.simulate import Simulation, build_simulation
 from .hooks import check_report_options, write_report, write_run_outputs
+from .manifest import remove_previous, write_manifest
 from .summary import summarize, write_summary
 
 LOGGER = logging.getLogger(__name__)
@@ -136,7 +138,8 @@ def run(
             paper's example).
         out: the folder (default :func:`default_out`).
         overrides: dotted-key overrides (``{"simulation.duration": 2.0}``).
-        force: write into a non-empty folder (rewrites the run's files, deletes nothing).
+        force: write into a non-empty folder: the files of the run that wrote it before are
+            removed (its manifest, :mod:`holoforce.outputs.manifest`), nothing else.
         progress: ``True`` shows a progress bar; or a callable ``progress(t, t_end)``.
         outputs: ``False`` writes only ``log.npz`` and ``summary.json``.
         plots, paper_figures, html, fps, speed: as
@@ -167,9 +170,12 @@ def run(
         log = sim.run(progress=progress)
     except (DivergenceError, RunInterrupted) as exc:  # keep what was simulated
         if exc.log is not None:
+            remove_previous(folder)
             paths = write_log_and_summary(exc.log, folder)[:2]
+            write_manifest(folder, paths)
             LOGGER.warning("partial log written: %s", ", ".join(map(str, paths)))
         raise
+    remove_previous(folder)  # a forced run: the older run's files (outputs.manifest)
     log_path, summary_path, summary = write_log_and_summary(log, folder)
     files = [log_path, summary_path]
     if outputs:
@@ -179,4 +185,5 @@ def run(
         )  # fmt: skip
         if report:
             files += write_report(log, folder, baselines=baselines, on_baseline=on_baseline)
+    files.append(write_manifest(folder, files))
     return RunResult(folder, log, summary, files, sim)
