@@ -117,3 +117,10 @@ def test_a_run_no_longer_than_its_transient_has_no_after_metrics(transient):
     assert s["rms_e_m_after"] is None
     two = summarize(synthetic(), transient=4 * np.pi - 0.005)  # the last two samples
     assert two["max_e_m_after"] == pytest.approx(abs(np.sin(4 * np.pi - np.pi / 1000)), rel=1e-6)
+
+
+def test_the_summary_has_exactly_its_declared_keys():
+    from holoforce.outputs.summary import SUMMARY_KEYS
+
+    keys = set(summarize(synthetic(), transient=1.0))
+    assert keys == set(SUMMARY_KEYS) - {"contact"}  # "contact": MuJoCo runs only

@@ -154,3 +154,14 @@ def test_a_sweep_of_few_but_long_cases_is_refused_by_its_time(tmp_path, capsys):
     err = _refused_quickly([*args, "--engine", "serial", "--out", str(tmp_path / "l")], capsys)
     assert "1,000 cases" not in err  # within max_cases
     assert "on 1 worker(s) (sweep.max_hours = 24)" in err
+
+
+def test_an_unknown_rank_by_metric_is_refused_before_any_run(tmp_path, capsys):
+    paper = Path(__file__).resolve().parents[1] / "examples" / "paper_two_link.toml"
+    out = tmp_path / "o"
+    args = ["sweep", str(paper), "--vary", "plant.l1=0.95,1.0", "--set",
+            "simulation.duration=0.02", "--out", str(out), "--no-progress"]  # fmt: skip
+    assert main([*args, "--rank-by", "max_error"]) == 2
+    err = capsys.readouterr().err
+    assert "--rank-by" in err and "'max_error'" in err and "max_e_m_after" in err
+    assert "l2_margin" in err and not out.exists()

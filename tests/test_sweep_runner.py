@@ -190,3 +190,15 @@ def test_a_worker_without_the_file_runs_the_scenario_from_its_text(tmp_path):
     there = runner(_cases(tiny)[0])
     assert here.status == there.status == OK, there.error
     assert here.metrics == there.metrics
+
+
+def test_a_simulation_runner_names_its_metrics_before_any_run():
+    from holoforce.outputs.summary import SUMMARY_KEYS
+    from holoforce.sweep.metrics import l2_margin
+    from holoforce.sweep.runner import SimulationRunner
+
+    paper = Path(__file__).resolve().parents[1] / "examples" / "paper_two_link.toml"
+    names = SimulationRunner(paper, metrics=[l2_margin]).metric_names()
+    assert "max_e_m_after" in names and "peak_tau_per_joint" in names and "l2_margin" in names
+    assert "wall_time" not in names  # volatile: not in the table
+    assert set(SimulationRunner.VOLATILE) <= set(SUMMARY_KEYS)

@@ -29,6 +29,36 @@ from ..exceptions import LogError
 #: Transient (s) used when neither the caller nor the log's meta gives one.
 DEFAULT_TRANSIENT = 1.0
 
+#: The keys of :func:`summarize` (``contact`` only for runs with contact events, MuJoCo's):
+#: what a sweep can rank by before any run (vectors and tables as ``key.0``, ``key.sub``).
+SUMMARY_KEYS = (
+    "scenario",
+    "duration",
+    "samples",
+    "transient",
+    "rms_e_m",
+    "max_e_m",
+    "rms_e_m_after",
+    "max_e_m_after",
+    "max_norm_e_m",
+    "max_norm_e_m_after",
+    "e_m_unit",
+    "rms_lam_err",
+    "max_lam_err",
+    "rms_lam_err_after",
+    "max_lam_err_after",
+    "max_norm_lam_err",
+    "max_norm_lam_err_after",
+    "peak_tau",
+    "peak_tau_per_joint",
+    "theta_hat_final",
+    "max_phi",
+    "wall_time",
+    "realtime_factor",
+    "diverged",
+    "contact",
+)
+
 
 def _rms(t: np.ndarray, x: np.ndarray) -> float:
     """sqrt( (1/T) ∫ ‖x(t)‖² dt ), trapezoidal; the plain mean for one sample."""

@@ -57,6 +57,11 @@ class CaseRunner(ABC):
         is not raised here: those cases are recorded as failed.
         """
 
+    def metric_names(self) -> frozenset[str] | None:
+        """The names of the metrics a case returns, known before any run (``None``: not known;
+        a vector metric ``v`` gives columns ``v.0``, ``v.1``, a table ``t`` gives ``t.key``)."""
+        return None
+
     def estimate(self, case: Case) -> float | None:
         """Estimated wall-clock seconds of one case (``None``: unknown), to size a sweep."""
         return None
@@ -188,6 +193,15 @@ class SimulationRunner(CaseRunner):
             raise TypeError(f"metrics must be callables log -> dict, got {metrics!r}")
         self.transient = transient
         self.metrics = tuple(metrics)
+
+    def metric_names(self) -> frozenset[str]:
+        """The summary's keys but :data:`VOLATILE`, and each extra metric's (its function name,
+        or its ``metric_names`` attribute)."""
+        from ..outputs.summary import SUMMARY_KEYS
+
+        extra = [getattr(m, "metric_names", (getattr(m, "__name__", ""),)) for m in self.metrics]
+        names = set(SUMMARY_KEYS) - set(self.VOLATILE)
+        return frozenset(names.union(*extra))
 
     def validate(self, cases: Sequence[Case]) -> None:
         """Load the scenario with the first case's overrides (an unknown or mistyped key is

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from ..exceptions import ResourceLimitError, ScenarioError
+from ..exceptions import ResourceLimitError, ScenarioError, format_choices
 from ..scenario import load_scenario, scenario_path
 from ..scenario.scenario import SweepDefaults
 from ..simulation.budget import format_duration
@@ -73,6 +73,7 @@ def run_sweep(
     anything is written, so an unknown key stops the sweep before any run. Finished cases
     are journaled one by one; with ``resume`` the cases already in ``out`` are not run again.
     """
+    check_rank_by(rank_by, runner.metric_names())
     cases = spec.cases()
     engine = engine if engine is not None else LocalEngine()
     check_size(
@@ -119,6 +120,23 @@ def run_sweep(
             worst=worst,
         )
     return SweepOutcome(directory, rows, ran=ran, skipped=skipped)
+
+
+def check_rank_by(rank_by: str | None, names: frozenset[str] | None) -> None:
+    """Refuse, before any run, a ``rank_by`` that no case's metrics can have.
+
+    ``names`` are the runner's metric names (:meth:`CaseRunner.metric_names`; ``None``: not
+    known, then the report warns after the runs). A name ``v.0`` (a vector's entry) or ``t.k``
+    (a table's) is accepted when ``v`` or ``t`` is a metric.
+    """
+    if rank_by is None or names is None:
+        return
+    if rank_by in names or rank_by.split(".", 1)[0] in names:
+        return
+    raise ScenarioError(
+        f"--rank-by (rank_by) {rank_by!r} is not a metric of the cases; they have "
+        f"{format_choices(names, limit=100)} (vectors as NAME.0, NAME.1, ...)"
+    )
 
 
 def check_size(
