@@ -126,3 +126,13 @@ def test_huge_bounds_are_designed_not_called_infeasible(tmp_path, capsys):
     gains = tomllib.loads(path.read_text())["controller"]["gains"]
     assert gains["K"] - 1e12 == pytest.approx(5.0, abs=1e-3)  # k̄ + γ² + μ
     assert gains["Lambda_f"] == 10.0
+
+
+@pytest.mark.parametrize("bounds", [["--k-bar", "15", "--d3-bar", "95"], []])
+@pytest.mark.parametrize("value", ["[[10.0, 0.0], [0.0, 10.0]]", "[10.0, 10.0]"])
+def test_a_wrongly_sized_lambda_m_is_refused_with_the_scenarios_sizes(capsys, bounds, value):
+    args = ["design", "paper_two_link", *bounds, "--set", f"controller.gains.Lambda_m={value}"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "controller.gains" in err and "Lambda_m" in err and "1×1" in err
+    assert "n − m = 1" in err and "paper_two_link" in err

@@ -131,11 +131,49 @@ def _estimate(scenario, gains: Gains, margin: float, samples: int):
     return est, n - m, m
 
 
-def _sizes(gains: Gains) -> tuple[int | None, int | None]:
+#: The design's gains and the size each must have: n − m ("n1"), m, or Q's 2(n − m) + 2m.
+_DESIGN_SIZES = {"Lambda_m": "n1", "K": "n1", "Pm": "n1", "Lambda_f": "m", "Q": "e"}
+
+
+def _scenario_sizes(path: Path, overrides, gains: Gains, *, bounds_given: bool):
+    """(n − m, m) of the scenario with the gains checked against them (:func:`_check_sizes`);
+    for a file that is not a whole scenario (a gains table), with both bounds given: the
+    gains' own sizes, unchecked against a robot (a note says so)."""
+    try:
+        scenario = load_scenario(path, overrides=overrides)
+    except ScenarioError as exc:
+        if not bounds_given:
+            raise
+        print(f"note: the gains' sizes are not checked against a robot ({exc})")
+        return _gain_sizes(gains)
+    return _check_sizes(path, scenario, gains)
+
+
+def _gain_sizes(gains: Gains) -> tuple[int | None, int | None]:
     n1 = next(
         (np.shape(a)[0] for a in (gains.Lambda_m, gains.K, gains.Pm) if np.ndim(a) == 2), None
     )
     m = np.shape(gains.Lambda_f)[0] if np.ndim(gains.Lambda_f) == 2 else None
+    return n1, m
+
+
+def _check_sizes(path: Path, scenario, gains: Gains) -> tuple[int, int]:
+    """(n − m, m) of the scenario's robot and constraint, and the gains checked against them."""
+    from ..simulation.simulate import nominal_problem
+
+    robot, constraint = nominal_problem(scenario)
+    n1, m = robot.nv - constraint.m, constraint.m
+    sizes = {"n1": n1, "m": m, "e": 2 * n1 + 2 * m}
+    for name, role in _DESIGN_SIZES.items():
+        arr = getattr(gains, name)
+        size = sizes[role]
+        if arr is not None and np.ndim(arr) > 0 and np.shape(arr)[0] != size:
+            raise ScenarioError(
+                f"{path}: key 'controller.gains.{name}': expected a scalar s (s·I), {size} "
+                f"numbers (a diagonal) or a {size}×{size} matrix, got size {np.shape(arr)[0]}: "
+                f"robot {robot.name!r} with constraint {constraint.name!r} has n = {robot.nv}, "
+                f"m = {m}, n − m = {n1}"
+            )
     return n1, m
 
 
@@ -157,7 +195,7 @@ def run(args) -> int:
         raise ScenarioError(f"{path}: key 'controller.gains': {exc}") from None
     k_bar = args.k_bar if args.k_bar is not None else gains.k_bar
     d3_bar = args.d3_bar if args.d3_bar is not None else gains.d3_bar
-    n1, m = _sizes(gains)
+    n1, m = _scenario_sizes(path, overrides, gains, bounds_given=None not in (k_bar, d3_bar))
     if plant_keys and k_bar is not None and d3_bar is not None:
         raise ScenarioError(
             f"--set {', '.join(plant_keys)}: outside [controller.gains], a key only changes "

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..constraints import build_constraint, load_constraint
+from ..constraints.constraint import Constraint
 from ..constraints.plane import PlaneConstraint
 from ..control.controller import Controller
 from ..control.factory import make_controller
@@ -148,6 +149,13 @@ def build_simulation(
 
 
 # --- the pieces ------------------------------------------------------------------------------
+
+
+def nominal_problem(scn: Scenario) -> tuple[Robot, Constraint]:
+    """The nominal robot and constraint of a scenario, and nothing else (no plant, no run):
+    their sizes n and m are what the gains must fit."""
+    robot = _nominal_robot(scn)
+    return robot, _constraint(scn, robot, None).nominal
 
 
 def budget(scn: Scenario, n: int, m: int, parameterization=None) -> Budget:
