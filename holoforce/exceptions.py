@@ -59,6 +59,14 @@ class UnknownJointError(RobotModelError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class UnsupportedJointError(RobotModelError):
+    """A joint the framework cannot control: more than one coordinate, or nq ≠ nv."""
+
+
+class FloatingBaseError(RobotModelError):
+    """A robot meant to have a floating base was asked for without fixing its base on purpose."""
+
+
 class DimensionError(HoloforceError, ValueError):
     """An array has the wrong shape for the model it is used with."""
 
@@ -110,6 +118,10 @@ class GainError(ControlError, ValueError):
 
 class InfeasibleDesignError(ControlError):
     """The LMI (22) of the gain design has no solution for the given inputs."""
+
+
+class NumericalDesignError(ControlError):
+    """The LMI solver failed numerically (an inaccurate or unknown status): not infeasibility."""
 
 
 class TrajectoryError(ControlError, ValueError):

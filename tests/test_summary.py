@@ -117,3 +117,23 @@ def test_the_contact_line_says_when_the_tool_first_touched():
     never = {**late, "first_contact": None}
     assert "contact: never touched the surface" in format_summary({**s, "contact": never})
     assert "contact" not in format_summary(s)  # the ideal plant: no contact line
+
+
+@pytest.mark.parametrize("transient", [4 * np.pi, 4 * np.pi - 1e-4])
+def test_a_run_no_longer_than_its_transient_has_no_after_metrics(transient):
+    """duration = transient (the last sample only is at t ≥ transient), or a transient that
+    leaves one sample: no metric is computed from a single sample."""
+    s = summarize(synthetic(), transient=transient)
+    after = [k for k in s if k.endswith("_after")]
+    assert len(after) == 6 and all(s[k] is None for k in after)
+    assert "whole run" in format_summary(s)
+    assert s["rms_e_m_after"] is None
+    two = summarize(synthetic(), transient=4 * np.pi - 0.005)  # the last two samples
+    assert two["max_e_m_after"] == pytest.approx(abs(np.sin(4 * np.pi - np.pi / 1000)), rel=1e-6)
+
+
+def test_the_summary_has_exactly_its_declared_keys():
+    from holoforce.outputs.summary import SUMMARY_KEYS
+
+    keys = set(summarize(synthetic(), transient=1.0))
+    assert keys == set(SUMMARY_KEYS) - {"contact"}  # "contact": MuJoCo runs only

@@ -29,6 +29,36 @@ from ..exceptions import LogError
 #: Transient (s) used when neither the caller nor the log's meta gives one.
 DEFAULT_TRANSIENT = 1.0
 
+#: The keys of :func:`summarize` (``contact`` only for runs with contact events, MuJoCo's):
+#: what a sweep can rank by before any run (vectors and tables as ``key.0``, ``key.sub``).
+SUMMARY_KEYS = (
+    "scenario",
+    "duration",
+    "samples",
+    "transient",
+    "rms_e_m",
+    "max_e_m",
+    "rms_e_m_after",
+    "max_e_m_after",
+    "max_norm_e_m",
+    "max_norm_e_m_after",
+    "e_m_unit",
+    "rms_lam_err",
+    "max_lam_err",
+    "rms_lam_err_after",
+    "max_lam_err_after",
+    "max_norm_lam_err",
+    "max_norm_lam_err_after",
+    "peak_tau",
+    "peak_tau_per_joint",
+    "theta_hat_final",
+    "max_phi",
+    "wall_time",
+    "realtime_factor",
+    "diverged",
+    "contact",
+)
+
 
 def _rms(t: np.ndarray, x: np.ndarray) -> float:
     """sqrt( (1/T) ∫ ‖x(t)‖² dt ), trapezoidal; the plain mean for one sample."""
@@ -73,7 +103,8 @@ def summarize(log, transient: float | None = None) -> dict:
         transient: seconds excluded from the ``*_after`` metrics (default: the scenario's
             ``simulation.transient`` stored in ``log.meta``, else 1 s).
 
-    A run no longer than the transient has ``None`` for the ``*_after`` metrics.
+    A run no longer than the transient (fewer than two samples at t ≥ t0 + transient) has
+    ``None`` for the ``*_after`` metrics.
 
     Raises:
         LogError: the log is empty, or the transient is negative.
@@ -89,7 +120,7 @@ def summarize(log, transient: float | None = None) -> dict:
     if not math.isfinite(transient) or transient < 0:
         raise LogError(f"transient must be a non-negative number of seconds, got {transient}")
     after = t >= t[0] + transient
-    has_after = bool(after.any())
+    has_after = int(np.count_nonzero(after)) >= 2  # never from a single sample
     e_m = np.asarray(log.e_m, dtype=float)
     lam_err = np.asarray(log.lam_d, dtype=float) - np.asarray(log.lam, dtype=float)
     tau = np.asarray(log.tau, dtype=float)
