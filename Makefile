@@ -1,13 +1,15 @@
 # Two commands on a fresh clone (README): `make run` runs the paper example, `make test` every test.
 # Each creates .venv when it is missing and installs the project (editable) with the extras it
-# needs. A stamp file in .venv per extras set records that install; it depends on pyproject.toml
-# and setup.py only, so a change to either reinstalls and nothing else does (rfc/0011-packaging.md).
+# needs. A stamp file in .venv per extras set records that install; it depends on pyproject.toml,
+# setup.py and the compiled core's sources, so a change to one of them reinstalls (and rebuilds
+# the extension) and nothing else does (rfc/0011-packaging.md, rfc/0008-performance.md).
 
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-# What a reinstall depends on (add a compiled core's sources here once there is one).
-PACKAGING := pyproject.toml setup.py
+# What a reinstall depends on: the packaging files and the compiled core's sources (cpp/), so
+# that a change to the C++ rebuilds the extension (rfc/0008-performance.md).
+PACKAGING := pyproject.toml setup.py $(wildcard cpp/*.cpp cpp/*.hpp)
 RUN_ARGS ?=
 PYTEST_ARGS ?=
 export MPLBACKEND ?= Agg

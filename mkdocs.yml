@@ -63,6 +63,7 @@ nav:
       - Sweeps, locally and on Dask: guides/sweeps.md
       - The law on a real robot: guides/real-robot.md
       - Reading a report: guides/report.md
+      - The compiled core and the Python path: guides/backends.md
   - Theory:
       - The paper's law: theory.md
       - The paper's Section 4 example: example.md

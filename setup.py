@@ -1,16 +1,25 @@
-"""The one build step pyproject.toml cannot state: the data folders go into the wheel.
+"""The build steps pyproject.toml cannot state: the data folders, and the optional compiled core.
 
 ``urdf/``, ``constraints/``, ``examples/`` and ``benchmarks/`` stay at the top of the checkout;
 a (non-editable) build copies them into the package as ``holoforce/_data/<folder>``, where
 :mod:`holoforce.resources` finds them. An editable install copies nothing: the package then
-reads the checkout's folders themselves. Everything else is in pyproject.toml
-(rfc/0011-packaging.md).
+reads the checkout's folders themselves (rfc/0011-packaging.md).
+
+The compiled core ``holoforce._core`` (``cpp/``, rfc/0008-performance.md) is built against the
+Pinocchio, Boost and Eigen of the build environment's cmeel wheels (``pin``, ``cmeel-eigen``).
+Its build is optional: any failure (no compiler, no headers) prints one warning line and the
+install goes on; the Python path then runs, and ``simulation.backend = "auto"`` says why.
+Set ``HOLOFORCE_NO_CORE=1`` to skip it. Everything else is in pyproject.toml.
 """
 
+import os
 import shutil
+import sys
+import time
 from pathlib import Path
 
-from setuptools import setup
+from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 
 HERE = Path(__file__).resolve().parent
@@ -34,4 +43,85 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
             shutil.copytree(source, target / folder, ignore=IGNORE)
 
 
-setup(cmdclass={"build_py": build_py_with_data})
+#: The compiled core's sources (also the Makefile's PACKAGING: a change reinstalls).
+CORE_SOURCES = ["cpp/core.cpp", "cpp/bindings.cpp"]
+CORE_HEADERS = ["cpp/core.hpp"]
+
+
+def cmeel_prefix() -> Path | None:
+    """The ``cmeel.prefix`` folder holding Pinocchio's headers (the ``pin`` wheel's), or None."""
+    for entry in sys.path:
+        prefix = Path(entry or ".") / "cmeel.prefix"
+        if (prefix / "include" / "pinocchio" / "config.hpp").is_file():
+            return prefix.resolve()
+    return None
+
+
+def core_extension() -> Extension:
+    """``holoforce._core``: one module, two translation units, -O2, no FMA contraction (the
+    compiled path must round as the Python one does)."""
+    prefix = cmeel_prefix()
+    include = [] if prefix is None else [str(prefix / "include"), str(prefix / "include/eigen3")]
+    libdir = [] if prefix is None else [str(prefix / "lib")]
+    try:
+        import pybind11
+
+        include.append(pybind11.get_include())
+    except ImportError:
+        pass
+    return Extension(
+        "holoforce._core",
+        sources=CORE_SOURCES,
+        depends=CORE_HEADERS,
+        include_dirs=include,
+        library_dirs=libdir,
+        libraries=["pinocchio_default", "boost_serialization"],
+        define_macros=[
+            ("PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION", None),
+            ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+            ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+            ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+            ("NDEBUG", None),
+        ],
+        extra_compile_args=["-std=c++17", "-O2", "-g0", "-ffp-contract=off", "-fvisibility=hidden",
+                            "-Wno-deprecated-declarations"],
+        # A wheel finds libpinocchio beside it in site-packages; an editable build where it was
+        # at build time; and either finds it already loaded once pinocchio is imported (the
+        # loader matches the soname), which holoforce.simulation.compiled does first.
+        extra_link_args=["-Wl,-rpath,$ORIGIN/../cmeel.prefix/lib"]
+        + [f"-Wl,-rpath,{d}" for d in libdir],
+        language="c++",
+    )
+
+
+class optional_build_ext(build_ext):  # noqa: N801 (a setuptools command's name)
+    """``build_ext`` that never fails the install: a failed core build is one warning line."""
+
+    def run(self):
+        if os.environ.get("HOLOFORCE_NO_CORE"):
+            self._skip("HOLOFORCE_NO_CORE is set")
+            return
+        if cmeel_prefix() is None:
+            self._skip("Pinocchio's headers (the pin wheel's cmeel.prefix) are not installed")
+            return
+        start = time.perf_counter()
+        try:
+            super().run()
+        except Exception as exc:  # CompileError, LinkError, a missing compiler, ...
+            self._skip(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
+            return
+        print(f"holoforce: compiled core built in {time.perf_counter() - start:.0f} s")
+
+    def _skip(self, reason: str) -> None:
+        self.extensions = []  # nothing for an editable or wheel build to copy
+        print(
+            f"WARNING: holoforce: the compiled core was not built ({reason}); the Python path "
+            "will be used",
+            file=sys.stderr,
+        )
+
+
+setup(
+    cmdclass={"build_py": build_py_with_data, "build_ext": optional_build_ext},
+    ext_modules=[core_extension()],
+)

@@ -157,6 +157,12 @@ class RunInterrupted(KeyboardInterrupt):
         self.time = time
 
 
+class BackendError(SimulationError):
+    """``simulation.backend = "compiled"`` and the compiled core cannot run the scenario (not
+    built, built against another Pinocchio, or a feature it does not compile; the message
+    names which)."""
+
+
 class ResourceLimitError(SimulationError):
     """A run or a sweep is larger than its limits (steps, log memory, wall time, cases); the
     message gives the numbers, the limit and how to raise it."""

@@ -22,7 +22,7 @@ from holoforce.scenario import scenario_path
 
 ROOT = Path(__file__).resolve().parents[1]
 SUFFIX = {"urdf": ".urdf", "constraints": ".toml", "examples": ".toml", "benchmarks": ".py"}
-SKIP = shutil.ignore_patterns("__pycache__", "*.py[cod]", ".*")
+SKIP = shutil.ignore_patterns("__pycache__", "*.py[cod]", ".*", "*.so")  # a clean checkout
 
 
 def checkout_files(folder: str) -> set[str]:

@@ -122,6 +122,7 @@ def summarize(log, transient: float | None = None) -> dict:
             duration / float(wall) if wall and duration > 0 else None
         ),
         "diverged": meta.get("diverged"),
+        "backend": meta.get("backend"),
     }
     contact = getattr(log, "extra", {}).get("contact")
     if contact is not None:
@@ -200,4 +201,8 @@ def format_summary(summary: dict) -> str:
             f"{summary['duration']:g} s simulated in {summary['wall_time']:.2f} s"
             + (f" (real-time factor {rtf:.2f})" if rtf else "")
         )
+    backend = summary.get("backend")
+    if isinstance(backend, dict) and backend.get("name"):
+        reason = backend.get("reason")
+        lines.append(f"backend: {backend['name']}" + (f" ({reason})" if reason else ""))
     return "\n".join(lines)

@@ -12,6 +12,9 @@ INTEGRATORS = ("rk4", "rk2", "semi_implicit_euler")
 #: How the true plant solves for q̈ and λ (``simulation.solver``).
 SOLVERS = ("kkt", "pinocchio")
 
+#: Which implementation runs the closed loop (``simulation.backend``; rfc/0008).
+BACKENDS = ("auto", "compiled", "python")
+
 
 @dataclass(frozen=True, kw_only=True)
 class LimitsSpec(Part):
@@ -45,4 +48,10 @@ class SimulationSpec(Part):
     baumgarte_alpha: float = key(number(nonneg=True), 20.0, "Baumgarte α (1/s)")
     baumgarte_beta: float = key(number(nonneg=True), 20.0, "Baumgarte β (1/s²)")
     solver: str = key(choice(SOLVERS), "kkt", "the plant's solver")
+    backend: str = key(
+        choice(BACKENDS),
+        "auto",
+        "the closed loop's implementation: 'compiled' (C++, holoforce._core), 'python' (the "
+        "reference) or 'auto' (compiled where the scenario allows it, else Python with the reason)",
+    )
     limits: LimitsSpec = part(LimitsSpec)

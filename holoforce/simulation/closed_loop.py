@@ -337,6 +337,18 @@ def user_function(exc: BaseException) -> str:
     return ""
 
 
+def run_meta(loop: ClosedLoop, options: SimulationOptions, meta: dict | None) -> dict:
+    """A copy of ``meta`` with the run's options, controller class, sizes and partition."""
+    meta = dict(meta or {})
+    meta.setdefault("simulation", options.to_dict())
+    meta.setdefault("controller_class", type(loop.controller).__name__)
+    meta.setdefault("n", loop.n)
+    meta.setdefault("m", loop.m)
+    part = loop.plant.constraint.partition
+    meta.setdefault("partition", {"q1": part.q1.tolist(), "q2": part.q2.tolist()})
+    return meta
+
+
 def run(
     loop: ClosedLoop,
     q0: np.ndarray,
@@ -362,13 +374,7 @@ def run(
         raise SimulationError(
             f"controller initial_state has shape {xc0.shape}, state_size is {loop.nc}"
         )
-    meta = dict(meta or {})
-    meta.setdefault("simulation", options.to_dict())
-    meta.setdefault("controller_class", type(loop.controller).__name__)
-    meta.setdefault("n", n)
-    meta.setdefault("m", loop.m)
-    part = plant.constraint.partition
-    meta.setdefault("partition", {"q1": part.q1.tolist(), "q2": part.q2.tolist()})
+    meta = run_meta(loop, options, meta)
 
     t0 = options.t0
     lam_s0 = None

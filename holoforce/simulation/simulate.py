@@ -11,7 +11,8 @@ From a :class:`~holoforce.scenario.Scenario` (validated once, by its typed parts
    robot, parameterisation and constraint only;
 5. the true plant (friction, surface friction, disturbance, unstructured terms), sensors
    (noise, force low-pass) and the initial state projected onto the true constraint;
-6. the integration (:func:`holoforce.simulation.closed_loop.run`).
+6. the integration (:func:`holoforce.simulation.closed_loop.run`, or the compiled core's
+   :func:`holoforce.simulation.compiled.run_compiled` per ``simulation.backend``).
 
 What needs the robot (sizes, frames, joint names) is checked here; errors name the file and
 the key (:class:`ScenarioError`).
@@ -38,6 +39,7 @@ from ..scenario import Scenario, load_scenario
 from ..signals import Signal, signal_from_spec
 from .budget import Budget
 from .closed_loop import ClosedLoop, SimulationOptions, run
+from .compiled import choose_backend, run_compiled
 from .disturbance import SignalDisturbance
 from .friction import JointFriction, TangentialFriction
 from .log import Log
@@ -73,11 +75,15 @@ class Simulation:
         ``progress(t, t_end)`` is called about 200 times.
         """
         callback = progress_callback(progress)
+        backend = choose_backend(self)  # BackendError for an impossible "compiled"
+        self.meta["backend"] = backend.to_dict()
         try:
             if self.engine is not None:
                 return self.engine.run(
                     self.loop, self.q0, self.dq0, self.options, callback, self.meta
                 )
+            if backend.name == "compiled":
+                return run_compiled(self, callback)
             return run(
                 self.loop, self.q0, self.dq0, self.options, progress=callback, meta=self.meta
             )

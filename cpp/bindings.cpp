@@ -1,0 +1,297 @@
+// holoforce._core: the Python module of the compiled core (pybind11). The objects are built by
+// holoforce/simulation/compiled.py from the Python ones; nothing here is a user-facing API.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/serialization.hpp>
+
+#include "core.hpp"
+
+namespace py = pybind11;
+using namespace hfcore;
+
+namespace {
+
+pinocchio::Model load_model(const std::string& text) {
+  // the Python side passes robot.model.saveToString(): locked joints, perturbed links included
+  pinocchio::Model model;
+  model.loadFromString(text);
+  return model;
+}
+
+py::dict values_dict(const Values& v) {
+  py::dict d;
+  d["phi"] = v.phi;
+  d["A"] = v.A;
+  d["phi_t"] = v.phi_t;
+  if (v.rates) {
+    d["A_dot"] = v.A_dot;
+    d["drift"] = v.drift;
+  }
+  return d;
+}
+
+py::dict output_dict(const ControlOutput& o) {
+  py::dict d;
+  d["t"] = o.t;
+  d["tau"] = o.tau;
+  d["e_m"] = o.e_m;
+  d["s"] = o.s;
+  d["q1d"] = o.q1d;
+  d["dq1d"] = o.dq1d;
+  d["lam_d"] = o.lam_d;
+  d["e_f"] = o.e_f;
+  d["theta_hat"] = o.theta_hat;
+  d["v_a"] = o.v_a;
+  if (o.has_rho) d["rho"] = o.rho;
+  return d;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_core, mod) {
+  mod.doc() = "holoforce's compiled core (rfc/0008-performance.md); Python is the reference";
+  mod.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;  // the headers it was compiled against
+
+  static py::exception<CoreError> core_error(mod, "CoreError");
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const CoreError& e) {
+      PyErr_SetObject(core_error.ptr(), py::make_tuple(e.kind, e.what()).ptr());
+    }
+  });
+
+  // M (symmetric), g, C q̇ + g, a frame's placement, Jacobian and its rate: the kinematics and
+  // dynamics agreement test's probe
+  mod.def("probe", [](const std::string& text, const Vec& q, const Vec& dq, int fid) {
+    Kinematics kin(load_model(text));
+    py::dict d;
+    pinocchio::crba(kin.model, kin.data, q);
+    Mat M = kin.data.M;
+    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    d["M"] = M;
+    d["g"] = Vec(pinocchio::computeGeneralizedGravity(kin.model, kin.data, q));
+    d["nle"] = Vec(pinocchio::nonLinearEffects(kin.model, kin.data, q, dq));
+    kin.configure(q, &dq);
+    d["translation"] = Vec3(kin.data.oMf[fid].translation());
+    d["rotation"] = Eigen::Matrix3d(kin.data.oMf[fid].rotation());
+    d["J"] = Mat(kin.frame_jacobian(fid));
+    d["J_dot"] = Mat(kin.frame_jacobian_dot(fid));
+    d["nq"] = kin.model.nq;
+    d["nframes"] = int(kin.model.nframes);
+    return d;
+  });
+
+  py::class_<Signal>(mod, "Signal")
+      .def(py::init<int>())
+      .def("add_constant",
+           [](Signal& s, const Vec& c) { s.terms.push_back({false, c, Vec(), Vec(), Vec()}); })
+      .def("add_sinusoid",
+           [](Signal& s, const Vec& o, const Vec& a, const Vec& w, const Vec& p) {
+             s.terms.push_back({true, o, a, w, p});
+           })
+      .def("__call__", [](const Signal& s, double t) {
+        Vec x, dx, ddx;
+        s.value(t, x, dx, ddx);
+        return py::make_tuple(x, dx, ddx);
+      });
+
+  py::class_<Constraint, std::shared_ptr<Constraint>>(mod, "Constraint")
+      .def(py::init([](const std::string& model_text) {
+        auto c = std::make_shared<Constraint>();
+        c->residual_kin = std::make_unique<Kinematics>(load_model(model_text));
+        c->n = c->residual_kin->model.nv;
+        return c;
+      }))
+      .def_readwrite("name", &Constraint::name)
+      .def_readwrite("kind", &Constraint::kind)
+      .def_readwrite("m", &Constraint::m)
+      .def_readwrite("q1", &Constraint::q1)
+      .def_readwrite("q2", &Constraint::q2)
+      .def_readwrite("frame_id", &Constraint::frame_id)
+      .def_readwrite("local_point", &Constraint::local_point)
+      .def_readwrite("has_offset", &Constraint::has_offset)
+      .def_readwrite("max_condition", &Constraint::max_condition)
+      .def_readwrite("newton_tol", &Constraint::newton_tol)
+      .def_readwrite("newton_max_iter", &Constraint::newton_max_iter)
+      .def_readwrite("curvature_bound", &Constraint::curvature_bound)
+      .def_readwrite("normal", &Constraint::normal)
+      .def_readwrite("offset", &Constraint::offset)
+      .def_readwrite("moving", &Constraint::moving)
+      .def_readwrite("motion", &Constraint::motion)
+      .def("residual",
+           [](const Constraint& c, const Vec& q, double t) {
+             Vec phi, phi_t;
+             Mat A;
+             c.residual(q, t, phi, A, phi_t);
+             return py::make_tuple(phi, A, phi_t);
+           })
+      .def("evaluate",
+           [](const Constraint& c, const Vec& q, std::optional<Vec> dq, double t) {
+             Kinematics kin(c.residual_kin->model);
+             kin.configure(q, dq ? &*dq : nullptr);
+             return values_dict(c.evaluate(kin, q, dq ? &*dq : nullptr, t, true));
+           })
+      .def("psi_from_state",
+           [](const Constraint& c, const Vec& q, double t) {
+             Vec q_m;
+             Values at_q, at_q_m;
+             c.psi_from_state(q, t, q_m, at_q, at_q_m);
+             return py::make_tuple(q_m, values_dict(at_q), values_dict(at_q_m));
+           })
+      .def("state",
+           [](const Constraint& c, const Vec& q, const Vec& dq, double t) {
+             // ConstrainedState's J, v, J̇, v̇ at (q, q̇, t)
+             Kinematics kin(c.residual_kin->model);
+             kin.configure(q, &dq);
+             const Values v = c.evaluate(kin, q, &dq, t, true);
+             const VelocityMap vm = c.velocity_map(v.A, v.phi_t, q);
+             py::dict d = values_dict(v);
+             d["J"] = vm.J;
+             d["v"] = vm.v;
+             d["J_dot"] = c.velocity_map_rate(vm.inv, v.A_dot, vm.J);
+             d["v_dot"] = c.velocity_drift_rate(vm.inv, v.A_dot, vm.v, dq, v.drift);
+             d["cond"] = vm.cond;
+             return d;
+           });
+
+  py::class_<Law, std::shared_ptr<Law>>(mod, "Law")
+      .def(py::init([](std::shared_ptr<Constraint> c, const std::string& model_text) {
+        auto law = std::make_shared<Law>();
+        law->constraint = c;
+        law->kin = std::make_unique<Kinematics>(load_model(model_text));
+        return law;
+      }))
+      .def_readwrite("n", &Law::n)
+      .def_readwrite("m", &Law::m)
+      .def_readwrite("n1", &Law::n1)
+      .def_readwrite("r", &Law::r)
+      .def_readwrite("use_robust", &Law::use_robust)
+      .def_readwrite("adapt", &Law::adapt)
+      .def_readwrite("jacobian_at_measured", &Law::jacobian_at_measured)
+      .def_readwrite("projection", &Law::projection)
+      .def_readwrite("M", &Law::M)
+      .def_readwrite("M2", &Law::M2)
+      .def_readwrite("inv_den", &Law::inv_den)
+      .def_readwrite("coefficient", &Law::coefficient)
+      .def_readwrite("km", &Law::km)
+      .def_readwrite("kf", &Law::kf)
+      .def_readwrite("y2_fixed", &Law::y2_fixed)
+      .def_readwrite("kappa", &Law::kappa)
+      .def_readwrite("g", &Law::g)
+      .def_readwrite("q1d", &Law::q1d)
+      .def_readwrite("lambda_d", &Law::lambda_d)
+      .def("set_gain",
+           [](Law& law, const std::string& which, const Mat& G) {
+             Gain* gain = which == "Lambda_m" ? &law.Lm
+                          : which == "K"      ? &law.K
+                          : which == "Gamma"  ? &law.Gamma
+                          : which == "two_Pm" ? &law.two_Pm
+                          : which == "filter" ? &law.filter
+                                              : nullptr;
+             if (gain == nullptr) throw std::invalid_argument("unknown gain " + which);
+             gain->set(G);
+           })
+      .def("regressor", &Law::regressor)
+      .def("compute",
+           [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x) {
+             return output_dict(law.compute(t, q, dq, x));
+           })
+      .def("derivative",
+           [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x, const Vec& lam) {
+             return law.derivative(law.compute(t, q, dq, x), lam);
+           });
+
+  py::class_<Plant, std::shared_ptr<Plant>>(mod, "Plant")
+      .def(py::init([](std::shared_ptr<Constraint> c, const std::string& model_text) {
+        auto p = std::make_shared<Plant>();
+        p->constraint = c;
+        const pinocchio::Model model = load_model(model_text);
+        p->kin = std::make_unique<Kinematics>(model);
+        p->dyn = std::make_unique<Kinematics>(model);
+        p->n = model.nv;
+        p->m = c->m;
+        return p;
+      }))
+      .def_readwrite("two_alpha", &Plant::two_alpha)
+      .def_readwrite("beta_sq", &Plant::beta_sq)
+      .def_readwrite("u_mass", &Plant::u_mass)
+      .def_readwrite("u_coriolis", &Plant::u_coriolis)
+      .def_readwrite("u_gravity", &Plant::u_gravity)
+      .def_readwrite("projection_tol", &Plant::projection_tol)
+      .def_readwrite("projection_iterations", &Plant::projection_iterations)
+      .def_readwrite("has_friction", &Plant::has_friction)
+      .def_readwrite("has_stribeck", &Plant::has_stribeck)
+      .def_readwrite("viscous", &Plant::viscous)
+      .def_readwrite("coulomb", &Plant::coulomb)
+      .def_readwrite("stribeck", &Plant::stribeck)
+      .def_readwrite("neg_inv_vs", &Plant::neg_inv_vs)
+      .def_readwrite("has_tangential", &Plant::has_tangential)
+      .def_readwrite("tangential_normal_dir", &Plant::tangential_normal_dir)
+      .def_readwrite("tangential_frame", &Plant::tangential_frame)
+      .def_readwrite("tangential_point", &Plant::tangential_point)
+      .def_readwrite("tangential_offset", &Plant::tangential_offset)
+      .def_readwrite("tangential_n", &Plant::tangential_n)
+      .def_readwrite("t_coulomb", &Plant::t_coulomb)
+      .def_readwrite("t_viscous", &Plant::t_viscous)
+      .def_readwrite("has_disturbance", &Plant::has_disturbance)
+      .def_readwrite("disturbance", &Plant::disturbance)
+      .def("solve",
+           [](Plant& p, double t, const Vec& q, const Vec& dq, const Vec& tau) {
+             const PlantSolution s = p.solve(t, q, dq, tau);
+             return py::make_tuple(s.ddq, s.lam, s.phi);
+           })
+      .def("external_forces", [](Plant& p, const Vec& q, const Vec& dq, double t) {
+             p.kin->configure(q, &dq);
+             return p.external_forces(q, dq, t);
+           })
+      .def("project", [](Plant& p, Vec q, Vec dq, double t) {
+        p.project(q, dq, t);
+        return py::make_tuple(q, dq);
+      });
+
+  py::class_<Run>(mod, "Run")
+      .def(py::init([](std::shared_ptr<Law> law, std::shared_ptr<Plant> plant, const Vec& X0) {
+        auto run = std::make_unique<Run>();
+        run->law = law;
+        run->plant = plant;
+        run->n = plant->n;
+        run->m = plant->m;
+        run->nc = law->r + law->m;
+        run->X = X0;
+        return run;
+      }))
+      .def("configure",
+           [](Run& run, double step, double t0, long n_steps, int per_sample, int log_every,
+              const std::string& integrator, double max_residual, double max_torque,
+              bool project_every_step) {
+             run.opt.step = step, run.opt.t0 = t0, run.opt.n_steps = n_steps;
+             run.opt.per_sample = per_sample, run.opt.log_every = log_every;
+             run.opt.integrator = integrator, run.opt.max_residual = max_residual;
+             run.opt.max_torque = max_torque, run.opt.project_every_step = project_every_step;
+             run.rows.reserve(size_t(n_steps / log_every + 2) * run.row_size());
+           })
+      .def("advance",
+           [](Run& run, long max_steps) {
+             py::gil_scoped_release release;
+             return run.advance(max_steps);
+           })
+      .def_readonly("done", &Run::done)
+      .def_readonly("status", &Run::status)
+      .def_readonly("message", &Run::message)
+      .def_readonly("k", &Run::k)
+      .def_readonly("t", &Run::t)
+      .def_readonly("n_rows", &Run::n_rows)
+      .def("rows", [](const Run& run) {
+        const int w = run.row_size();
+        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+            table(run.rows.data(), run.n_rows, w);
+        return Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>(table);
+      });
+}

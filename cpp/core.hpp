@@ -1,0 +1,232 @@
+// holoforce's compiled core: the closed loop of the paper's law and the true plant, written
+// against Pinocchio's C++ API. Python (holoforce/) is the reference: every function here names
+// the Python function it mirrors, and tests/test_core_*.py hold the two to the same numbers
+// (rfc/0008-performance.md, "The compiled core").
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <pinocchio/multibody.hpp>
+
+namespace hfcore {
+
+using Vec = Eigen::VectorXd;
+using Mat = Eigen::MatrixXd;
+using Vec3 = Eigen::Vector3d;
+using Idx = std::vector<int>;
+constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double Inf = std::numeric_limits<double>::infinity();
+
+// An error raised by a kernel; ``kind`` is the Python exception class the Python path raises
+// there (ProjectionError, SingularPartitionError, ControlError, NonFiniteError, LinAlgError).
+struct CoreError : std::runtime_error {
+  std::string kind;
+  CoreError(std::string k, const std::string& msg) : std::runtime_error(msg), kind(std::move(k)) {}
+};
+
+// x(t), ẋ(t), ẍ(t) of a signal: a sum of constants and sinusoids, element-wise
+// (holoforce.signals Constant, Sinusoid, Sum; constraints/motion.py::_compile).
+struct Signal {
+  struct Term {
+    bool sinusoid = false;
+    Vec offset, amplitude, omega, phase;  // a constant has its value in offset
+  };
+  int size = 0;
+  std::vector<Term> terms;
+  void value(double t, Vec& x, Vec& dx, Vec& ddx) const;
+  Vec value(double t) const;  // Sinusoid.value: offset + amplitude sin(ω t + φ)
+  Vec first(double t) const;  // Sinusoid.first: amplitude ω cos(ω t + φ)
+};
+
+// One robot model with its own pinocchio::Data (robot/configuration.py::Kinematics).
+struct Kinematics {
+  pinocchio::Model model;
+  pinocchio::Data data;
+  explicit Kinematics(const pinocchio::Model& m) : model(m), data(m) {}
+  // Configuration._compute: joint Jacobians (and their rates when dq is given), frame placements.
+  void configure(const Vec& q, const Vec* dq);
+  Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian(int fid);      // LOCAL_WORLD_ALIGNED
+  Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian_dot(int fid);  // LOCAL_WORLD_ALIGNED
+};
+
+// φ, A, ∂φ/∂t, Ȧ, drift at one state (constraints/constraint.py::ConstraintValues).
+struct Values {
+  Vec phi, phi_t, drift;
+  Mat A, A_dot;
+  bool rates = false;
+};
+
+// J, v of eq. (2) (constraints/state.py::VelocityMap); inv is A2⁻¹ (1×1 when m = 1).
+struct VelocityMap {
+  Mat J;
+  Vec v;
+  Mat inv;
+  double cond = 1.0;
+};
+
+// A frame point on a surface h(p, t) = 0 (constraints/frame_point.py::FrameConstraint) with
+// the ψ solver of constraints/psi.py::ManifoldSolver. The surface is a kind (plane, ...).
+struct Constraint {
+  std::string name, kind;
+  int n = 0, m = 0;
+  Idx q1, q2;
+  int frame_id = 0;
+  Vec3 local_point = Vec3::Zero();
+  bool has_offset = false;
+  double max_condition = 1e8, newton_tol = 1e-12;
+  int newton_max_iter = 50;
+  double curvature_bound = NaN;  // NaN: None
+  // plane (constraints/plane.py::PlaneConstraint): G = nᵀ, h = n·p − (c + d(t))
+  Vec3 normal = Vec3::UnitX();
+  double offset = 0.0;
+  bool moving = false;
+  Signal motion;
+  std::unique_ptr<Kinematics> residual_kin;  // the robot.data that residual() computes into
+
+  int single_q2() const { return m == 1 ? q2[0] : -1; }
+  // kind-specific: (h, G, ∂h/∂t) at p (FrameConstraint._residual) and ∂²h/∂t² (_h_tt)
+  void surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) const;
+  bool h_tt(double t, Vec& out) const;
+  // FrameConstraint.evaluate (from a configured Kinematics) and .residual (its own data)
+  Values evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t, bool need_rates) const;
+  void residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const;
+  // psi.py::ManifoldSolver._newton; returns false in ``phi_valid`` when the step was certified
+  struct Root {
+    Vec q, phi, phi_t;
+    Mat A;
+    bool phi_valid = true;
+  };
+  Root newton(Vec q, double t, const Idx& idx, const char* what, const Vec& where,
+              Values* first) const;
+  double certified_step_squared(bool square) const;
+  // psi.py::ManifoldSolver.psi_from_state: (q_m, at_q, at_q_m)
+  void psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q, Values& at_q_m) const;
+  // state.py::velocity_map, velocity_map_rate, velocity_drift_rate
+  VelocityMap velocity_map(const Mat& A, const Vec& phi_t, const Vec& q) const;
+  Mat velocity_map_rate(const Mat& inv, const Mat& A_dot, const Mat& J) const;
+  Vec velocity_drift_rate(const Mat& inv, const Mat& A_dot, const Vec& v, const Vec& dq,
+                          const Vec& drift) const;
+};
+
+// x ↦ G x, element-wise when G is diagonal (control/operator.py::GainOperator).
+struct Gain {
+  Mat matrix;
+  Vec diagonal;
+  bool is_diagonal = false;
+  void set(const Mat& G);
+  Vec operator()(const Vec& x) const;
+};
+
+// What the law computed at one (t, q, q̇, x_c) (control/controller.py::ControlOutput).
+struct ControlOutput {
+  double t = 0.0;
+  Vec tau, e_m, s, q1d, dq1d, lam_d, e_f, theta_hat, v_a, rho;
+  bool has_rho = false;
+};
+
+// The paper's law (9)–(13), (5), (10)–(11) (control/law.py::RobustAdaptiveController) and
+// its baselines no_robust / no_adaptation (control/baselines.py), paper_two_link regressor.
+struct Law {
+  std::shared_ptr<Constraint> constraint;  // the nominal constraint
+  std::unique_ptr<Kinematics> kin;         // the controller's own pin.Data
+  int n = 0, m = 0, n1 = 0, r = 0;
+  bool use_robust = true, adapt = true;
+  bool evaluate_at_measured = true, jacobian_at_measured = false;
+  std::string projection = "pomet_praly";
+  Vec M, M2, inv_den;
+  bool small = true;
+  Gain Lm, K, Gamma, two_Pm, filter;
+  double coefficient = 0.0, km = 0.0, kf = 0.0;
+  double y2_fixed = NaN;  // NaN: on line (y2_norm = "online")
+  double kappa = 0.8, g = 9.81;
+  Vec theta0;
+  Signal q1d, lambda_d;
+  // nominal_terms → (J, J̇, A, q_y, q̇_y) (MotionForceController.nominal_terms, _terms_at)
+  void nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A) const;
+  void terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* known, Mat& J, Mat& Jd,
+                Mat& A) const;
+  Mat regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const;
+  ControlOutput compute(double t, const Vec& q, const Vec& dq, const Vec& x) const;
+  Vec derivative(const ControlOutput& out, const Vec& lam) const;
+  Vec project(const Vec& theta_hat, const Vec& rho) const;  // control/projection.py::Projection
+};
+
+// q̈, λ, φ at one (t, q, q̇, τ) (simulation/plant.py::PlantSolution).
+struct PlantSolution {
+  Vec ddq, lam, phi;
+};
+
+// The true plant (simulation/plant.py::TruePlant) with joint friction
+// (friction.py::JointFriction, sign model), surface friction (friction.py::TangentialFriction
+// with a constant normal) and a signal disturbance (disturbance.py::SignalDisturbance).
+struct Plant {
+  std::shared_ptr<Constraint> constraint;  // the true constraint
+  std::unique_ptr<Kinematics> kin;         // TruePlant.kinematics
+  std::unique_ptr<Kinematics> dyn;         // TruePlant._data (M, C q̇ + g)
+  int n = 0, m = 0;
+  double two_alpha = 40.0, beta_sq = 400.0;
+  double u_mass = 0.0, u_coriolis = 0.0, u_gravity = 0.0;
+  double projection_tol = 1e-12;
+  int projection_iterations = 5;
+  bool has_friction = false, has_stribeck = false;
+  Vec viscous, coulomb, stribeck, neg_inv_vs;
+  bool has_tangential = false, tangential_normal_dir = false;
+  int tangential_frame = 0;
+  Vec3 tangential_point = Vec3::Zero(), tangential_n = Vec3::UnitX();
+  bool tangential_offset = false;
+  double t_coulomb = 0.0, t_viscous = 0.0;
+  bool has_disturbance = false;
+  Signal disturbance;
+  Vec friction_torque(const Vec& dq) const;                      // JointFriction.torque
+  Vec tangential_torque(const Vec& dq);                          // TangentialFriction.torque
+  Vec external_forces(const Vec& q, const Vec& dq, double t);    // TruePlant.external_forces
+  Vec bias(const Vec& q, const Vec& dq);                         // TruePlant._bias
+  PlantSolution solve(double t, const Vec& q, const Vec& dq, const Vec& tau);  // .solve
+  void project(Vec& q, Vec& dq, double t);                       // TruePlant.project
+};
+
+// Loop settings (simulation/closed_loop.py::SimulationOptions).
+struct Options {
+  double step = 1e-3, t0 = 0.0, max_residual = 0.1, max_torque = 1e4;
+  long n_steps = 0;
+  int per_sample = 0, log_every = 1;
+  std::string integrator = "rk4";
+  bool project_every_step = true;
+};
+
+// The closed loop and its integration (closed_loop.py::ClosedLoop and closed_loop.run), run in
+// chunks so that Python can report progress and take Ctrl-C between them.
+struct Run {
+  std::shared_ptr<Law> law;
+  std::shared_ptr<Plant> plant;
+  Options opt;
+  int n = 0, m = 0, nc = 0;
+  Vec X;
+  long k = 0;
+  double t = 0.0;
+  bool done = false;
+  ControlOutput held;
+  // status after advance(): "" running or finished, "diverged" (a _problem) or an error kind
+  std::string status, message;
+  std::vector<double> rows;  // the log, row after row (see row_layout)
+  long n_rows = 0;
+  struct Eval {
+    ControlOutput out;
+    Vec lam, lam_meas, phi;
+  };
+  Vec rhs(double t, const Vec& X, bool is_held, Eval& ev);  // ClosedLoop.rhs
+  Vec sample(double t, const Vec& X, double period);       // ClosedLoop.sample
+  void append_row(double t, const Vec& X, const Eval& ev);  // ClosedLoop.row
+  std::string problem(const Vec& first, const Eval& ev) const;  // closed_loop._problem
+  Vec step(double t, const Vec& X, double h, const Vec& first, bool is_held);  // integrator.py
+  long advance(long max_steps);  // closed_loop.run's loop, at most max_steps steps
+  int row_size() const;
+};
+
+}  // namespace hfcore

@@ -1,0 +1,184 @@
+"""holoforce.simulation.compiled: the backend choice and whole runs, compiled against Python.
+
+For every example the compiled path supports, the two logs agree over the whole (short) run to
+1e-9 in every array; the examples it does not support run in Python under ``auto`` with the
+reason; ``compiled`` then raises BackendError; divergence keeps a partial log on both paths.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from holoforce.exceptions import BackendError, DivergenceError
+from holoforce.resources import data_dir
+from holoforce.scenario import load_scenario
+from holoforce.simulation import build_simulation
+from holoforce.simulation.compiled import choose_backend, core_module, unsupported
+from holoforce.simulation.log import REQUIRED
+
+core, REASON = core_module()
+needs_core = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")
+
+#: Agreement of the compiled and Python logs over a whole run (every array, absolute).
+AGREEMENT = 1e-9
+
+#: The examples the compiled path does not run yet, and the reason ``auto`` gives.
+NOT_COMPILED = {
+    "panda_plane": "plant.friction.model = 'stick_slip'",
+    "panda_slot_line": "plant.friction.model = 'stick_slip'",
+    "panda_wipe_plane": "plant.friction.model = 'stick_slip'",
+    "paper_ellipse": "constraint kind CustomConstraint",
+    "ur5_sphere": "plant.friction.model = 'stick_slip'",
+}
+
+
+def examples() -> list[str]:
+    return sorted(p.stem for p in data_dir("examples").glob("*.toml"))
+
+
+def run_both(name: str, overrides: dict):
+    logs = {}
+    for backend in ("python", "compiled"):
+        sim = build_simulation(name, overrides={**overrides, "simulation.backend": backend})
+        logs[backend] = sim.run()
+    return logs["python"], logs["compiled"]
+
+
+def max_differences(a, b) -> dict[str, float]:
+    """max |a − b| per logged array (required and extra), after checking names and shapes."""
+    assert list(a.extra) == list(b.extra)
+    out = {}
+    for name in (*REQUIRED, *a.extra):
+        x, y = a[name], b[name]
+        assert x.shape == y.shape and x.dtype == y.dtype, name
+        out[name] = float(np.max(np.abs(x - y), initial=0.0))
+    return out
+
+
+def test_every_example_is_listed():
+    """Each example is compiled or listed with its reason (a new example must pick a side)."""
+    compiled = {"paper_two_link"}
+    assert set(examples()) == compiled | set(NOT_COMPILED)
+
+
+@pytest.mark.parametrize("name", sorted(NOT_COMPILED))
+def test_auto_falls_back_with_the_reason(name):
+    sim = build_simulation(name, overrides={"simulation.duration": 0.01})
+    backend = choose_backend(sim)
+    assert backend.name == "python"
+    assert NOT_COMPILED[name] in backend.reason if core is not None else backend.reason
+
+
+@pytest.mark.parametrize("name", sorted(NOT_COMPILED))
+def test_compiled_refuses_what_it_does_not_run(name):
+    sim = build_simulation(
+        name, overrides={"simulation.duration": 0.01, "simulation.backend": "compiled"}
+    )
+    with pytest.raises(BackendError, match=r"simulation\.backend = 'compiled' cannot run"):
+        sim.run()
+
+
+def test_python_backend_is_the_reference():
+    overrides = {"simulation.duration": 0.01, "simulation.backend": "python"}
+    sim = build_simulation("paper_two_link", overrides=overrides)
+    assert choose_backend(sim).name == "python"
+    log = sim.run()
+    assert log.meta["backend"]["name"] == "python"
+
+
+def test_backend_key_is_checked():
+    from holoforce.exceptions import ScenarioError
+
+    with pytest.raises(ScenarioError, match="auto"):
+        load_scenario("paper_two_link", overrides={"simulation.backend": "fortran"})
+
+
+@pytest.mark.parametrize(
+    "reason, overrides",
+    [
+        ("plant.noise", {"plant.noise.q": 1e-4}),
+        ("force low-pass", {"plant.noise.force_lowpass_hz": 50.0}),
+        ("controller.kind = 'computed_torque'", {"controller.kind": "computed_torque"}),
+        ("evaluate_at", {"controller.options.evaluate_at": "nominal_manifold"}),
+        ("force_extension", {"controller.force_extension": "integral"}),
+        ("simulation.solver", {"simulation.solver": "pinocchio"}),
+        ("stick_slip", {"plant.friction.model": "stick_slip"}),
+    ],
+)
+def test_unsupported_features_are_named(reason, overrides):
+    sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01, **overrides})
+    assert reason in (unsupported(sim) or "")
+
+
+@needs_core
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {},
+        {"simulation.control_rate": 500.0},  # the zero-order hold
+        {"controller.kind": "no_robust"},
+        {"controller.kind": "no_adaptation"},
+        {"controller.options.jacobian_at": "measured", "simulation.integrator": "rk2"},
+        {"plant.tangential_friction.direction": "normal", "simulation.log_every": 7,
+         "plant.unstructured.mass": 0.1, "plant.unstructured.coriolis": -0.2},
+    ],
+)  # fmt: skip
+def test_paper_run_agrees(overrides):
+    """The paper example, 0.3 s: every logged array within 1e-9 of the Python run."""
+    py, cc = run_both("paper_two_link", {"simulation.duration": 0.3, **overrides})
+    assert py.meta["backend"]["name"] == "python"
+    assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
+    diffs = max_differences(py, cc)
+    assert max(diffs.values()) <= AGREEMENT, diffs
+    assert len(cc) == len(py)
+
+
+@needs_core
+def test_auto_takes_the_compiled_path_and_says_so():
+    sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+    assert choose_backend(sim).name == "compiled"
+    from holoforce.outputs.summary import format_summary, summarize
+
+    log = sim.run()
+    assert "backend: compiled" in format_summary(summarize(log))
+
+
+@needs_core
+def test_divergence_keeps_a_partial_log_on_both():
+    """A torque bound hit at 0.05 s: the same exception, time and rows on both paths."""
+    errors = {}
+    for backend in ("python", "compiled"):
+        sim = build_simulation(
+            "paper_two_link",
+            overrides={"simulation.duration": 0.3, "simulation.max_torque": 30.0,
+                       "simulation.backend": backend},
+        )  # fmt: skip
+        with pytest.raises(DivergenceError) as err:
+            sim.run()
+        errors[backend] = err.value
+    py, cc = errors["python"], errors["compiled"]
+    assert str(py) == str(cc)
+    assert py.time == cc.time and py.log is not None and cc.log is not None
+    assert max(max_differences(py.log, cc.log).values()) <= AGREEMENT
+    assert cc.log.meta["diverged"]["message"] == py.log.meta["diverged"]["message"]
+
+
+@needs_core
+def test_a_plant_error_is_the_same_divergence():
+    """ψ* out of reach (a wall beyond the arm): ControlError inside the run on both paths."""
+    errors = {}
+    for backend in ("python", "compiled"):
+        sim = build_simulation(
+            "paper_two_link",
+            overrides={"simulation.duration": 0.3, "simulation.backend": backend,
+                       "desired.q1.amplitude": 3.0, "simulation.max_residual": 10.0,
+                       "simulation.max_torque": 1e9},
+        )  # fmt: skip
+        with pytest.raises(DivergenceError) as err:
+            sim.run()
+        errors[backend] = err.value
+    py, cc = errors["python"], errors["compiled"]
+    assert str(py).split(":")[1] == str(cc).split(":")[1]  # the same exception class name
+    assert py.time == cc.time
+    assert len(py.log) == len(cc.log)
