@@ -6,7 +6,8 @@ A benchmark and its floor are timed *interleaved* (repeat k of every function be
 k + 1 of any), so load on this shared machine hits both alike and their ratio stays meaningful.
 
 A row is a dict ``{"name": "<what>/<robot>/m=<m>", "median_us", "floor_us", "ratio",
-"target_us", "met"}`` (plus ``"realtime_factor"`` for simulations); :func:`format_table` prints
+"target_us", "met", "backend"}`` (plus ``"realtime_factor"`` for simulations; ``backend`` is
+"python" unless the row says "compiled", bench_backends.py); :func:`format_table` prints
 a list of them.
 """
 
@@ -93,6 +94,7 @@ def make_row(
         "met": None if target_us is None else bool(median_us <= target_us),
     }
     row.update(extra)
+    row.setdefault("backend", "python")  # which implementation ran ("compiled": holoforce._core)
     return row
 
 

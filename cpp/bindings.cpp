@@ -4,25 +4,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
-#include <pinocchio/algorithm/crba.hpp>
-#include <pinocchio/algorithm/frames.hpp>
-#include <pinocchio/algorithm/jacobian.hpp>
-#include <pinocchio/algorithm/rnea.hpp>
-#include <pinocchio/serialization.hpp>
-
-#include "core.hpp"
+#include "core.hpp"  // no Pinocchio header here: pybind11 and Eigen only (compile time)
 
 namespace py = pybind11;
 using namespace hfcore;
 
 namespace {
-
-pinocchio::Model load_model(const std::string& text) {
-  // the Python side passes robot.model.saveToString(): locked joints, perturbed links included
-  pinocchio::Model model;
-  model.loadFromString(text);
-  return model;
-}
 
 py::dict values_dict(const Values& v) {
   py::dict d;
@@ -56,7 +43,7 @@ py::dict output_dict(const ControlOutput& o) {
 
 PYBIND11_MODULE(_core, mod) {
   mod.doc() = "holoforce's compiled core (rfc/0008-performance.md); Python is the reference";
-  mod.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;  // the headers it was compiled against
+  mod.attr("PINOCCHIO_VERSION") = pinocchio_version();  // the headers it was compiled against
 
   static py::exception<CoreError> core_error(mod, "CoreError");
   py::register_exception_translator([](std::exception_ptr p) {
@@ -70,21 +57,10 @@ PYBIND11_MODULE(_core, mod) {
   // M (symmetric), g, C q̇ + g, a frame's placement, Jacobian and its rate: the kinematics and
   // dynamics agreement test's probe
   mod.def("probe", [](const std::string& text, const Vec& q, const Vec& dq, int fid) {
-    Kinematics kin(load_model(text));
+    const Probe p = probe(text, q, dq, fid);
     py::dict d;
-    pinocchio::crba(kin.model, kin.data, q);
-    Mat M = kin.data.M;
-    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
-    d["M"] = M;
-    d["g"] = Vec(pinocchio::computeGeneralizedGravity(kin.model, kin.data, q));
-    d["nle"] = Vec(pinocchio::nonLinearEffects(kin.model, kin.data, q, dq));
-    kin.configure(q, &dq);
-    d["translation"] = Vec3(kin.data.oMf[fid].translation());
-    d["rotation"] = Eigen::Matrix3d(kin.data.oMf[fid].rotation());
-    d["J"] = Mat(kin.frame_jacobian(fid));
-    d["J_dot"] = Mat(kin.frame_jacobian_dot(fid));
-    d["nq"] = kin.model.nq;
-    d["nframes"] = int(kin.model.nframes);
+    d["M"] = p.M, d["g"] = p.g, d["nle"] = p.nle, d["translation"] = p.translation;
+    d["rotation"] = p.rotation, d["J"] = p.J, d["J_dot"] = p.J_dot, d["nq"] = p.nq;
     return d;
   });
 
@@ -105,8 +81,8 @@ PYBIND11_MODULE(_core, mod) {
   py::class_<Constraint, std::shared_ptr<Constraint>>(mod, "Constraint")
       .def(py::init([](const std::string& model_text) {
         auto c = std::make_shared<Constraint>();
-        c->residual_kin = std::make_unique<Kinematics>(load_model(model_text));
-        c->n = c->residual_kin->model.nv;
+        c->residual_kin = make_kinematics(model_text);
+        c->n = kinematics_nv(*c->residual_kin);
         return c;
       }))
       .def_readwrite("name", &Constraint::name)
@@ -134,9 +110,7 @@ PYBIND11_MODULE(_core, mod) {
            })
       .def("evaluate",
            [](const Constraint& c, const Vec& q, std::optional<Vec> dq, double t) {
-             Kinematics kin(c.residual_kin->model);
-             kin.configure(q, dq ? &*dq : nullptr);
-             return values_dict(c.evaluate(kin, q, dq ? &*dq : nullptr, t, true));
+             return values_dict(c.evaluate_at(q, dq ? &*dq : nullptr, t));
            })
       .def("psi_from_state",
            [](const Constraint& c, const Vec& q, double t) {
@@ -148,9 +122,7 @@ PYBIND11_MODULE(_core, mod) {
       .def("state",
            [](const Constraint& c, const Vec& q, const Vec& dq, double t) {
              // ConstrainedState's J, v, J̇, v̇ at (q, q̇, t)
-             Kinematics kin(c.residual_kin->model);
-             kin.configure(q, &dq);
-             const Values v = c.evaluate(kin, q, &dq, t, true);
+             const Values v = c.evaluate_at(q, &dq, t);
              const VelocityMap vm = c.velocity_map(v.A, v.phi_t, q);
              py::dict d = values_dict(v);
              d["J"] = vm.J;
@@ -165,7 +137,7 @@ PYBIND11_MODULE(_core, mod) {
       .def(py::init([](std::shared_ptr<Constraint> c, const std::string& model_text) {
         auto law = std::make_shared<Law>();
         law->constraint = c;
-        law->kin = std::make_unique<Kinematics>(load_model(model_text));
+        law->kin = make_kinematics(model_text);
         return law;
       }))
       .def_readwrite("n", &Law::n)
@@ -212,10 +184,9 @@ PYBIND11_MODULE(_core, mod) {
       .def(py::init([](std::shared_ptr<Constraint> c, const std::string& model_text) {
         auto p = std::make_shared<Plant>();
         p->constraint = c;
-        const pinocchio::Model model = load_model(model_text);
-        p->kin = std::make_unique<Kinematics>(model);
-        p->dyn = std::make_unique<Kinematics>(model);
-        p->n = model.nv;
+        p->kin = make_kinematics(model_text);
+        p->dyn = copy_kinematics(*p->kin);
+        p->n = kinematics_nv(*p->kin);
         p->m = c->m;
         return p;
       }))
@@ -247,10 +218,7 @@ PYBIND11_MODULE(_core, mod) {
              const PlantSolution s = p.solve(t, q, dq, tau);
              return py::make_tuple(s.ddq, s.lam, s.phi);
            })
-      .def("external_forces", [](Plant& p, const Vec& q, const Vec& dq, double t) {
-             p.kin->configure(q, &dq);
-             return p.external_forces(q, dq, t);
-           })
+      .def("external_forces", &Plant::external_forces_at)
       .def("project", [](Plant& p, Vec q, Vec dq, double t) {
         p.project(q, dq, t);
         return py::make_tuple(q, dq);

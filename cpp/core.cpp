@@ -1,7 +1,7 @@
 // The kernels of holoforce's compiled core (see core.hpp). Each function names the Python
 // function it mirrors; the arithmetic follows the Python expressions term by term so that the
 // two paths agree to round-off (tests/test_core_kernels.py, tests/test_core_runs.py).
-#include "core.hpp"
+#include "kinematics.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -214,6 +214,19 @@ Vec Signal::first(double t) const {  // Sinusoid.first = (a ω) cos(ω t + φ)
 
 // --- kinematics ------------------------------------------------------------------------------
 
+Constraint::Constraint() = default;
+Constraint::~Constraint() = default;
+Law::Law() = default;
+Law::~Law() = default;
+Plant::Plant() = default;
+Plant::~Plant() = default;
+
+std::shared_ptr<Kinematics> copy_kinematics(const Kinematics& kin) {
+  return std::make_shared<Kinematics>(kin.model);
+}
+
+int kinematics_nv(const Kinematics& kin) { return kin.model.nv; }
+
 void Kinematics::configure(const Vec& q, const Vec* dq) {  // Configuration._compute
   if (dq == nullptr)
     pinocchio::computeJointJacobians(model, data, q);
@@ -416,6 +429,12 @@ void Constraint::psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q,
   } else {
     residual(q_m, t, at_q_m.phi, at_q_m.A, at_q_m.phi_t);
   }
+}
+
+Values Constraint::evaluate_at(const Vec& q, const Vec* dq, double t) const {
+  Kinematics kin(residual_kin->model);
+  kin.configure(q, dq);
+  return evaluate(kin, q, dq, t, true);
 }
 
 VelocityMap Constraint::velocity_map(const Mat& A, const Vec& phi_t, const Vec& q) const {
@@ -721,6 +740,11 @@ Vec Plant::external_forces(const Vec& q, const Vec& dq, double t) {
     any = true;
   }
   return any ? f : Vec::Zero(n);
+}
+
+Vec Plant::external_forces_at(const Vec& q, const Vec& dq, double t) {
+  kin->configure(q, &dq);
+  return external_forces(q, dq, t);
 }
 
 Vec Plant::bias(const Vec& q, const Vec& dq) {  // TruePlant._bias

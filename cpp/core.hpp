@@ -12,7 +12,6 @@
 #include <vector>
 
 #include <Eigen/Dense>
-#include <pinocchio/multibody.hpp>
 
 namespace hfcore {
 
@@ -44,16 +43,24 @@ struct Signal {
   Vec first(double t) const;  // Sinusoid.first: amplitude ω cos(ω t + φ)
 };
 
-// One robot model with its own pinocchio::Data (robot/configuration.py::Kinematics).
-struct Kinematics {
-  pinocchio::Model model;
-  pinocchio::Data data;
-  explicit Kinematics(const pinocchio::Model& m) : model(m), data(m) {}
-  // Configuration._compute: joint Jacobians (and their rates when dq is given), frame placements.
-  void configure(const Vec& q, const Vec* dq);
-  Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian(int fid);      // LOCAL_WORLD_ALIGNED
-  Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian_dot(int fid);  // LOCAL_WORLD_ALIGNED
+// One robot model with its own pinocchio::Data (robot/configuration.py::Kinematics); defined in
+// kinematics.hpp, so that only core.cpp and model.cpp include Pinocchio (compile time).
+struct Kinematics;
+// A Kinematics of the model serialised by Python's robot.model.saveToString() (model.cpp).
+std::shared_ptr<Kinematics> make_kinematics(const std::string& model_text);
+std::shared_ptr<Kinematics> copy_kinematics(const Kinematics& kin);
+int kinematics_nv(const Kinematics& kin);
+const char* pinocchio_version();  // PINOCCHIO_VERSION of the headers compiled against
+
+// M (symmetric), g, C q̇ + g, a frame's placement, J and J̇ (the model agreement test's probe)
+struct Probe {
+  Mat M, J, J_dot;
+  Vec g, nle;
+  Vec3 translation;
+  Eigen::Matrix3d rotation;
+  int nq = 0;
 };
+Probe probe(const std::string& model_text, const Vec& q, const Vec& dq, int fid);
 
 // φ, A, ∂φ/∂t, Ȧ, drift at one state (constraints/constraint.py::ConstraintValues).
 struct Values {
@@ -87,7 +94,9 @@ struct Constraint {
   double offset = 0.0;
   bool moving = false;
   Signal motion;
-  std::unique_ptr<Kinematics> residual_kin;  // the robot.data that residual() computes into
+  std::shared_ptr<Kinematics> residual_kin;  // the robot.data that residual() computes into
+  Constraint();
+  ~Constraint();
 
   int single_q2() const { return m == 1 ? q2[0] : -1; }
   // kind-specific: (h, G, ∂h/∂t) at p (FrameConstraint._residual) and ∂²h/∂t² (_h_tt)
@@ -108,6 +117,8 @@ struct Constraint {
   // psi.py::ManifoldSolver.psi_from_state: (q_m, at_q, at_q_m)
   void psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q, Values& at_q_m) const;
   // state.py::velocity_map, velocity_map_rate, velocity_drift_rate
+  // Constraint.evaluate / Constraint.state at (q, q̇, t) on a fresh Kinematics (for tests)
+  Values evaluate_at(const Vec& q, const Vec* dq, double t) const;
   VelocityMap velocity_map(const Mat& A, const Vec& phi_t, const Vec& q) const;
   Mat velocity_map_rate(const Mat& inv, const Mat& A_dot, const Mat& J) const;
   Vec velocity_drift_rate(const Mat& inv, const Mat& A_dot, const Vec& v, const Vec& dq,
@@ -134,7 +145,9 @@ struct ControlOutput {
 // its baselines no_robust / no_adaptation (control/baselines.py), paper_two_link regressor.
 struct Law {
   std::shared_ptr<Constraint> constraint;  // the nominal constraint
-  std::unique_ptr<Kinematics> kin;         // the controller's own pin.Data
+  std::shared_ptr<Kinematics> kin;         // the controller's own pin.Data
+  Law();
+  ~Law();
   int n = 0, m = 0, n1 = 0, r = 0;
   bool use_robust = true, adapt = true;
   bool evaluate_at_measured = true, jacobian_at_measured = false;
@@ -167,8 +180,10 @@ struct PlantSolution {
 // with a constant normal) and a signal disturbance (disturbance.py::SignalDisturbance).
 struct Plant {
   std::shared_ptr<Constraint> constraint;  // the true constraint
-  std::unique_ptr<Kinematics> kin;         // TruePlant.kinematics
-  std::unique_ptr<Kinematics> dyn;         // TruePlant._data (M, C q̇ + g)
+  std::shared_ptr<Kinematics> kin;         // TruePlant.kinematics
+  std::shared_ptr<Kinematics> dyn;         // TruePlant._data (M, C q̇ + g)
+  Plant();
+  ~Plant();
   int n = 0, m = 0;
   double two_alpha = 40.0, beta_sq = 400.0;
   double u_mass = 0.0, u_coriolis = 0.0, u_gravity = 0.0;
@@ -186,6 +201,7 @@ struct Plant {
   Vec friction_torque(const Vec& dq) const;                      // JointFriction.torque
   Vec tangential_torque(const Vec& dq);                          // TangentialFriction.torque
   Vec external_forces(const Vec& q, const Vec& dq, double t);    // TruePlant.external_forces
+  Vec external_forces_at(const Vec& q, const Vec& dq, double t);  // the same, kinematics first
   Vec bias(const Vec& q, const Vec& dq);                         // TruePlant._bias
   PlantSolution solve(double t, const Vec& q, const Vec& dq, const Vec& tau);  // .solve
   void project(Vec& q, Vec& dq, double t);                       // TruePlant.project

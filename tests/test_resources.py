@@ -105,7 +105,11 @@ def _can_build_without_isolation() -> str | None:
 
 @pytest.fixture(scope="module")
 def built_wheel(tmp_path_factory) -> Path:
-    """The wheel of a copy of this checkout's sources (the checkout itself is left clean)."""
+    """The wheel of a copy of this checkout's sources (the checkout itself is left clean).
+
+    The copy leaves out ``cpp/`` (and any built ``*.so``): the compiled core's build then fails,
+    which must leave a working wheel with the Python path (the CI builds the real one).
+    """
     reason = _can_build_without_isolation()
     if reason:
         pytest.skip(reason)
@@ -182,3 +186,6 @@ def test_the_installed_wheel_reads_its_own_data_from_another_folder(built_wheel,
     )  # fmt: skip
     assert run.returncode == 0, run.stderr
     assert (elsewhere / "runs" / "paper_two_link+simulation.duration=0.05" / "log.npz").is_file()
+    # The copied sources have no cpp/: the core's build failed, the install did not, and the
+    # run took the Python path and says why (rfc/0008-performance.md).
+    assert "backend: python (the compiled core is not built" in run.stdout, run.stdout

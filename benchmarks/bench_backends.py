@@ -1,0 +1,222 @@
+"""Benchmark: the compiled core beside the Python path and their floors, in one run.
+
+Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performance.md):
+
+* ``controller_step/<robot>/m=1`` (both backends; the paper example and ``panda_plane``): the
+  example's law, ``compute`` + ``derivative`` at states of a short run; floor: the Pinocchio
+  calls the step makes, called from Python (``computeFrameJacobian`` per ψ* evaluation,
+  counted, the kinematics with rates, the frame Jacobian and its rate, and two
+  ``computeJointTorqueRegressor`` for a Pinocchio regressor). The compiled row is one call into
+  ``holoforce._core``; for the Panda its target is ≤ 1.5× the floor;
+* ``plant_rhs/<robot>/m=1`` (both): ``TruePlant.solve`` / the core's ``Plant.solve``;
+  floor: kinematics with rates, ``crba``, ``nonLinearEffects``;
+* ``simulation/paper_two_link/m=1`` (both) — the paper example, ``duration`` s at 1 ms (RK4):
+  µs per step and real-time factor; the compiled row's target is RTF ≥ 50;
+* ``closed_form/paper_two_link/m=1`` (numpy): the independent closed-form model of
+  ``tests/validation/paper_closed_form.py`` (a checkout only) at the same step; its row's
+  ``ratio`` is its wall time over the compiled run's (target ≥ 3: the generic compiled path
+  beats the hand-written special case);
+* ``simulation/panda_wipe_plane/m=1`` — the default backend's run of the example (Python until
+  its stick–slip friction and base parameters are compiled; the row says which and why);
+  target RTF ≥ 5.
+
+Run ``python benchmarks/bench_backends.py [--duration S]``; :func:`run` returns the rows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import format_table, make_row, measure, time_once
+
+from holoforce.resources import data_dir
+from holoforce.simulation import build_simulation
+from holoforce.simulation.compiled import (
+    choose_backend,
+    core_law,
+    core_module,
+    core_plant,
+    unsupported,
+)
+
+EXAMPLES = data_dir("examples")
+PAPER = EXAMPLES / "paper_two_link.toml"
+WIPE = EXAMPLES / "panda_wipe_plane.toml"
+#: The closed-form model sits in the validation tests of a checkout (not in a wheel).
+CLOSED_FORM = Path(__file__).resolve().parents[1] / "tests" / "validation"
+
+TARGET_RTF_PAPER = 50.0
+TARGET_CLOSED_FORM_RATIO = 3.0
+TARGET_RTF_WIPE = 5.0
+#: controller_step/panda/m=1, compiled: within 1.5× its Pinocchio floor (issue #13)
+TARGET_STEP_RATIO = 1.5
+PANDA = EXAMPLES / "panda_plane.toml"
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def _build(path: Path, overrides: dict):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return build_simulation(path, overrides=overrides)
+
+
+def _states(sim, samples: int = 100):
+    log = _build(sim.scenario.path, {"simulation.duration": 0.2,
+                                     "simulation.backend": "python"}).run()  # fmt: skip
+    idx = np.linspace(0, len(log) - 1, samples).astype(int)
+    return [
+        (float(log.t[i]), log.q[i].copy(), log.dq[i].copy(), log.tau[i].copy(),
+         np.concatenate([log.theta_hat[i], log.e_f[i]]))
+        for i in idx
+    ]  # fmt: skip
+
+
+class _Cycle:
+    def __init__(self, states, fn) -> None:
+        self.states, self.fn, self.k = states, fn, 0
+
+    def __call__(self):
+        s = self.states[self.k]
+        self.k = (self.k + 1) % len(self.states)
+        return self.fn(*s)
+
+
+def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
+    """controller_step and plant_rhs of an example, Python and compiled, with their floors."""
+    core, reason = core_module()
+    sim = _build(path, {"simulation.duration": 0.01})
+    states = _states(sim)
+    ctrl, plant = sim.controller, sim.plant
+    lam = np.full(plant.m, 5.0)
+    nominal = ctrl.constraint.robot.model
+    nd, fid_n = nominal.createData(), ctrl.constraint.frame_id
+    true, td = plant.robot.model, plant.robot.model.createData()
+    fid_t = plant.constraint.frame_id
+    pinocchio_regressor = not hasattr(ctrl.parameterization, "kappa")
+    zero = np.zeros(plant.n)
+    evaluations = []
+    for t, q, dq, _, x in states:  # ψ*'s φ evaluations per step, counted
+        ctrl.compute(t, q, dq, x)
+        evaluations.append(ctrl.constraint.last_psi_evaluations)
+    calls = max(1, round(float(np.mean(evaluations))))
+
+    def py_step(t, q, dq, tau, x):
+        return ctrl.derivative(ctrl.compute(t, q, dq, x), lam)
+
+    def step_floor(t, q, dq, tau, x):  # ψ*'s evaluations, J̇* at q_m, the regressor
+        for _ in range(calls):
+            pin.computeFrameJacobian(nominal, nd, q, fid_n, _LWA)
+        pin.computeJointJacobiansTimeVariation(nominal, nd, q, dq)
+        pin.updateFramePlacements(nominal, nd)
+        pin.getFrameJacobian(nominal, nd, fid_n, _LWA)
+        pin.getFrameJacobianTimeVariation(nominal, nd, fid_n, _LWA)
+        if pinocchio_regressor:
+            pin.computeJointTorqueRegressor(nominal, nd, q, dq, zero)
+            pin.computeJointTorqueRegressor(nominal, nd, q, dq, zero)
+
+    def py_plant(t, q, dq, tau, x):
+        return plant.solve(t, q, dq, tau)
+
+    def plant_floor(t, q, dq, tau, x):
+        pin.computeJointJacobiansTimeVariation(true, td, q, dq)
+        pin.updateFramePlacements(true, td)
+        pin.getFrameJacobian(true, td, fid_t, _LWA)
+        pin.getFrameJacobianTimeVariation(true, td, fid_t, _LWA)
+        pin.crba(true, td, q)
+        pin.nonLinearEffects(true, td, q, dq)
+
+    fns = [py_step, step_floor, py_plant, plant_floor]
+    compiled = core is not None and not unsupported(sim)
+    if compiled:
+        law, cplant = core_law(core, ctrl), core_plant(core, plant)
+        fns += [lambda t, q, dq, tau, x: law.derivative(t, q, dq, x, lam),
+                lambda t, q, dq, tau, x: cplant.solve(t, q, dq, tau)]  # fmt: skip
+    medians = measure([_Cycle(states, f) for f in fns], number, repeat)
+    s, sf, p, pf = medians[:4]
+    extra = {"psi_evaluations": calls}
+    rows = [
+        make_row(f"controller_step/{name}/m=1", s, sf, backend="python", **extra),
+        make_row(f"plant_rhs/{name}/m=1", p, pf, backend="python"),
+    ]
+    if not compiled:
+        why = reason or unsupported(sim)
+        skipped = make_row(f"controller_step/{name}/m=1 (compiled)", float("nan"), sf,
+                           backend="compiled", skipped=why)  # fmt: skip
+        return [*rows, skipped]
+    cs, cp = medians[4:]
+    row = make_row(f"controller_step/{name}/m=1 (compiled)", cs, sf, backend="compiled",
+                   target_ratio=TARGET_STEP_RATIO, **extra)  # fmt: skip
+    row["met"] = bool(row["ratio"] <= TARGET_STEP_RATIO)
+    return [*rows, row, make_row(f"plant_rhs/{name}/m=1 (compiled)", cp, pf, backend="compiled")]
+
+
+def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float):
+    sim = _build(path, {"simulation.duration": duration, "simulation.backend": backend})
+    chosen = choose_backend(sim)
+    wall = time_once(sim.run)
+    rtf = duration / wall
+    label = f"simulation/{name}/m=1" + (" (compiled)" if chosen.name == "compiled" else "")
+    row = make_row(label, wall / sim.options.n_steps * 1e6, None, backend=chosen.name,
+                   backend_reason=chosen.reason, realtime_factor=rtf, step=sim.options.step,
+                   duration=duration, wall_s=wall, target_rtf=target)  # fmt: skip
+    row["met"] = bool(rtf >= target)
+    return row
+
+
+def simulation_rows(duration: float, wipe_duration: float) -> list[dict]:
+    """The paper example through both backends and the closed form; panda_wipe_plane (auto)."""
+    rows = [
+        _simulation_row(PAPER, "paper_two_link", duration, "python", TARGET_RTF_PAPER),
+        _simulation_row(PAPER, "paper_two_link", duration, "auto", TARGET_RTF_PAPER),
+    ]
+    compiled = rows[-1]
+    if (CLOSED_FORM / "paper_closed_form.py").is_file():
+        sys.path.insert(0, str(CLOSED_FORM))
+        import paper_closed_form as cf
+
+        wall = time_once(lambda: cf.simulate(duration=duration, h=1e-3))
+        steps = round(duration / 1e-3)
+        row = make_row("closed_form/paper_two_link/m=1", wall / steps * 1e6, None,
+                       backend="numpy", realtime_factor=duration / wall, wall_s=wall,
+                       target_ratio_vs_default=TARGET_CLOSED_FORM_RATIO)  # fmt: skip
+        # ratio: the closed form's wall time over the default (compiled) run's, ≥ 3 wanted
+        row["ratio"] = wall / compiled["wall_s"]
+        row["met"] = bool(compiled["backend"] == "compiled" and row["ratio"] >= 3.0)
+        rows.append(row)
+    rows.append(_simulation_row(WIPE, "panda_wipe_plane", wipe_duration, "auto", TARGET_RTF_WIPE))
+    return rows
+
+
+def run(duration: float = 10.0, number: int = 200, repeat: int = 7, quick: bool = False,
+        only=None) -> list[dict]:  # fmt: skip
+    """All rows (see the module docstring). ``quick``: 1 s simulations, fewer calls."""
+    wipe = 10.0
+    if quick:
+        duration, wipe, number = min(duration, 1.0), 0.5, max(number // 4, 50)
+    rows: list[dict] = []
+    for path, name in ((PAPER, "paper_two_link"), (PANDA, "panda")):
+        names = (f"controller_step/{name}/m=1", f"plant_rhs/{name}/m=1")
+        if only is None or any(only(n) for n in names):
+            rows += step_rows(path, name, number, repeat)
+    if only is None or only("simulation/paper_two_link/m=1") or only("closed_form"):
+        rows += simulation_rows(duration, wipe)
+    return [r for r in rows if only is None or only(r["name"])]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=10.0, help="simulated s (default 10)")
+    args = parser.parse_args()
+    print(format_table(run(duration=args.duration)))
+
+
+if __name__ == "__main__":
+    main()
