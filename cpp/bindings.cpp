@@ -159,6 +159,7 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("g", &Law::g)
       .def_readwrite("q1d", &Law::q1d)
       .def_readwrite("lambda_d", &Law::lambda_d)
+      .def("set_standard", &Law::set_standard)
       .def("set_gain",
            [](Law& law, const std::string& which, const Mat& G) {
              Gain* gain = which == "Lambda_m" ? &law.Lm
@@ -203,6 +204,10 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("coulomb", &Plant::coulomb)
       .def_readwrite("stribeck", &Plant::stribeck)
       .def_readwrite("neg_inv_vs", &Plant::neg_inv_vs)
+      .def_readwrite("stick_slip", &Plant::stick_slip)
+      .def_readwrite("stick_velocity", &Plant::stick_velocity)
+      .def_readwrite("stick_alpha", &Plant::stick_alpha)
+      .def_readwrite("breakaway", &Plant::breakaway)
       .def_readwrite("has_tangential", &Plant::has_tangential)
       .def_readwrite("tangential_normal_dir", &Plant::tangential_normal_dir)
       .def_readwrite("tangential_frame", &Plant::tangential_frame)

@@ -13,6 +13,19 @@
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
+// pinocchio/algorithm/regressor.hpp, declared only: its inline definition does not compile when
+// instantiated here (Pinocchio 4.1, the universal joint); libpinocchio_default exports the
+// explicit instantiation for VectorXd arguments, which this declaration links to.
+namespace pinocchio {
+template<typename Scalar, int Options, template<typename, int> class JointCollectionTpl,
+         typename ConfigVectorType, typename TangentVectorType1, typename TangentVectorType2>
+typename DataTpl<Scalar, Options, JointCollectionTpl>::MatrixXs& computeJointTorqueRegressor(
+    const ModelTpl<Scalar, Options, JointCollectionTpl>& model,
+    DataTpl<Scalar, Options, JointCollectionTpl>& data,
+    const Eigen::MatrixBase<ConfigVectorType>& q, const Eigen::MatrixBase<TangentVectorType1>& v,
+    const Eigen::MatrixBase<TangentVectorType2>& a);
+}  // namespace pinocchio
+
 namespace hfcore {
 
 namespace {
@@ -563,7 +576,50 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
   A = at_q.A;  // A* at the measured q
 }
 
+void Law::set_standard(const std::string& model_text, const std::string& fr, bool arm,
+                       const Idx& cols) {
+  regressor_kind = "standard";
+  reg = make_kinematics(model_text);
+  reg_2g = make_kinematics(model_text);
+  reg_2g->model.gravity.linear(2.0 * reg->model.gravity.linear());
+  reg_2g->model.gravity.angular(2.0 * reg->model.gravity.angular());
+  friction = fr, armature = arm, columns = cols;
+  const int nv = reg->model.nv;
+  n_inertial = 10 * (reg->model.njoints - 1);
+  const int n_fric = fr == "joint" ? nv : fr == "shared" ? 1 : 0;
+  n_standard = n_inertial + 2 * n_fric + (arm ? nv : 0);
+}
+
+Mat Law::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const {
+  // parameters.py::StandardParameterization.regressor_unchecked: two RNEA regressors,
+  // R_2g(q, (q̇+u)/2, u̇) − R_g(q, (q̇−u)/2, 0), then the friction and armature columns
+  const int nv = reg->model.nv;
+  Vec w1 = dq + u;
+  w1 *= 0.5;
+  Mat Y = Mat::Zero(nv, n_standard);
+  Y.leftCols(n_inertial) =
+      pinocchio::computeJointTorqueRegressor(reg_2g->model, reg_2g->data, q, w1, du);
+  const Vec w2 = dq - w1, zero = Vec::Zero(nv);  // VectorXd: the exported instantiation
+  Y.leftCols(n_inertial) -=
+      pinocchio::computeJointTorqueRegressor(reg->model, reg->data, q, w2, zero);
+  int col = n_inertial;
+  if (friction == "joint") {
+    for (int i = 0; i < nv; ++i) Y(i, col + i) = dq[i], Y(i, col + nv + i) = sign(dq[i]);
+    col += 2 * nv;
+  } else if (friction == "shared") {
+    for (int i = 0; i < nv; ++i) Y(i, col) = dq[i], Y(i, col + 1) = sign(dq[i]);
+    col += 2;
+  }
+  if (armature)
+    for (int i = 0; i < nv; ++i) Y(i, col + i) = du[i];
+  if (columns.empty()) return Y;
+  Mat base(nv, columns.size());  // BaseParameterization.regressor_unchecked: Y[:, idx_1]
+  for (size_t j = 0; j < columns.size(); ++j) base.col(j) = Y.col(columns[j]);
+  return base;
+}
+
 Mat Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const {
+  if (regressor_kind == "standard") return standard_regressor(q, dq, u, du);
   // models/paper_two_link.py::PaperTwoLinkParameterization.regressor_unchecked
   const double q1 = q[0], q2 = q[1], dq1 = dq[0], dq2 = dq[1], u1 = u[0], u2 = u[1],
                du1 = du[0], du2 = du[1];
@@ -682,8 +738,10 @@ Vec Law::derivative(const ControlOutput& out, const Vec& lam) const {
 Vec Plant::friction_torque(const Vec& dq) const {
   // friction.py::JointFriction.torque (model "sign")
   Vec f(n);
+  std::vector<bool> stuck(n, false);
+  for (int i : sticking(dq)) stuck[i] = true;
   for (int i = 0; i < n; ++i) {
-    const double sg = sign(dq[i]);
+    const double sg = stuck[i] ? 0.0 : sign(dq[i]);
     double fi = viscous[i] * dq[i];
     fi += coulomb[i] * sg;
     if (has_stribeck) {
@@ -698,6 +756,87 @@ Vec Plant::friction_torque(const Vec& dq) const {
   }
   return f;
 }
+
+Idx Plant::sticking(const Vec& dq) const {
+  // JointFriction.sticking: |q̇_i| < v_th with dry friction (stick_slip only)
+  Idx out;
+  if (!stick_slip) return out;
+  for (int i = 0; i < n; ++i)
+    if (std::abs(dq[i]) < stick_velocity && breakaway[i] > 0) out.push_back(i);
+  return out;
+}
+
+Mat Plant::mass_matrix(const Vec& q) {  // TruePlant.mass_matrix: symmetric, scaled
+  pinocchio::crba(dyn->model, dyn->data, q);
+  Mat M = dyn->data.M;
+  M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+  if (u_mass != 0.0) M *= 1.0 + u_mass;
+  return M;
+}
+
+namespace {
+
+// stiction.py::solve_sticking: (q̈, λ) with the stuck joints' rows q̈_i = −2α q̇_i, releasing
+// those whose stiction torque exceeds the break-away level
+void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, const Vec& dq,
+                    Idx free, const Vec& breakaway, double alpha, Vec& ddq, Vec& lam) {
+  const Eigen::Index n = M.rows(), m = A.rows();
+  Vec applied = Vec::Zero(n);
+  const Eigen::LLT<Mat> llt(M);
+  if (llt.info() != Eigen::Success) throw CoreError("LinAlgError", "Matrix is not positive definite");
+  while (true) {
+    const Eigen::Index k = free.size();
+    Mat rows = Mat::Zero(m + k, n);
+    rows.topRows(m) = A;
+    Vec rhs(m + k);
+    rhs.head(m) = gamma;
+    for (Eigen::Index j = 0; j < k; ++j) {
+      rows(m + j, free[j]) = 1.0;
+      rhs[m + j] = -2.0 * alpha * dq[free[j]];
+    }
+    Mat B(n, 1 + m + k);
+    B.col(0) = b + applied;
+    B.rightCols(m + k) = rows.transpose();
+    const Mat X = llt.solve(B);
+    const Mat S = rows * X.rightCols(m + k);
+    if (k) {
+      const Vec sv = Eigen::JacobiSVD<Mat>(S).singularValues();
+      const double cond = sv[0] / sv[sv.size() - 1];
+      if (cond > 1e10 || std::isnan(cond)) {
+        // release the stuck joint that moves the contact most along the normals
+        size_t best = 0;
+        double best_norm = -1.0;
+        for (size_t j = 0; j < free.size(); ++j) {
+          const double nrm = A.col(free[j]).norm();
+          if (nrm > best_norm) best_norm = nrm, best = j;
+        }
+        free.erase(free.begin() + best);
+        continue;
+      }
+    }
+    const Vec mult = S.partialPivLu().solve(Vec(rhs - rows * X.col(0)));
+    Idx keep;
+    bool slipped = false;
+    for (Eigen::Index j = 0; j < k; ++j) {
+      const int i = free[j];
+      const double f = mult[m + j];
+      if (std::abs(f) > breakaway[i]) {
+        applied[i] += breakaway[i] * sign(f);
+        slipped = true;
+      } else {
+        keep.push_back(i);
+      }
+    }
+    if (!slipped) {
+      ddq = X.col(0) + X.rightCols(m + k) * mult;
+      lam = mult.head(m);
+      return;
+    }
+    free = keep;
+  }
+}
+
+}  // namespace
 
 Vec Plant::tangential_torque(const Vec& dq) {
   // friction.py::TangentialFriction.torque with a constant normal (a plane)
@@ -760,6 +899,16 @@ PlantSolution Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau
   const Values values = constraint->evaluate(*kin, q, &dq, t, true);
   const Vec extra = external_forces(q, dq, t);
   const Vec b0 = bias(q, dq);
+  const Idx stuck = sticking(dq);
+  if (!stuck.empty()) {  // TruePlant._solve_stuck
+    PlantSolution sol;
+    sol.phi = values.phi;
+    const Vec phi_dot = values.A * dq + values.phi_t;
+    const Vec gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
+    solve_sticking(mass_matrix(q), tau - b0 - extra, values.A, gamma, dq, stuck, breakaway,
+                   stick_alpha, sol.ddq, sol.lam);
+    return sol;
+  }
   pinocchio::crba(dyn->model, dyn->data, q);  // fills the upper triangle
   Mat M = dyn->data.M;
   if (u_mass != 0.0) M *= 1.0 + u_mass;

@@ -158,6 +158,14 @@ struct Law {
   double coefficient = 0.0, km = 0.0, kf = 0.0;
   double y2_fixed = NaN;  // NaN: on line (y2_norm = "online")
   double kappa = 0.8, g = 9.81;
+  // regressor: "paper" (models/paper_two_link.py) or "standard" (parameters.py
+  // StandardParameterization, with ``columns`` of BaseParameterization when not empty)
+  std::string regressor_kind = "paper";
+  std::shared_ptr<Kinematics> reg, reg_2g;  // the model, and its copy with gravity 2g
+  std::string friction = "joint";
+  bool armature = false;
+  int n_inertial = 0, n_standard = 0;
+  Idx columns;
   Vec theta0;
   Signal q1d, lambda_d;
   // nominal_terms → (J, J̇, A, q_y, q̇_y) (MotionForceController.nominal_terms, _terms_at)
@@ -165,6 +173,9 @@ struct Law {
   void terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* known, Mat& J, Mat& Jd,
                 Mat& A) const;
   Mat regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const;
+  Mat standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const;
+  void set_standard(const std::string& model_text, const std::string& friction, bool armature,
+                    const Idx& columns);
   ControlOutput compute(double t, const Vec& q, const Vec& dq, const Vec& x) const;
   Vec derivative(const ControlOutput& out, const Vec& lam) const;
   Vec project(const Vec& theta_hat, const Vec& rho) const;  // control/projection.py::Projection
@@ -191,6 +202,10 @@ struct Plant {
   int projection_iterations = 5;
   bool has_friction = false, has_stribeck = false;
   Vec viscous, coulomb, stribeck, neg_inv_vs;
+  bool stick_slip = false;  // friction.model = "stick_slip" (stiction.py)
+  double stick_velocity = 0.01, stick_alpha = 20.0;
+  Vec breakaway;
+  Idx sticking(const Vec& dq) const;  // JointFriction.sticking
   bool has_tangential = false, tangential_normal_dir = false;
   int tangential_frame = 0;
   Vec3 tangential_point = Vec3::Zero(), tangential_n = Vec3::UnitX();
@@ -199,6 +214,7 @@ struct Plant {
   bool has_disturbance = false;
   Signal disturbance;
   Vec friction_torque(const Vec& dq) const;                      // JointFriction.torque
+  Mat mass_matrix(const Vec& q);                                 // TruePlant.mass_matrix
   Vec tangential_torque(const Vec& dq);                          // TangentialFriction.torque
   Vec external_forces(const Vec& q, const Vec& dq, double t);    // TruePlant.external_forces
   Vec external_forces_at(const Vec& q, const Vec& dq, double t);  // the same, kinematics first

@@ -25,11 +25,10 @@ AGREEMENT = 1e-9
 
 #: The examples the compiled path does not run yet, and the reason ``auto`` gives.
 NOT_COMPILED = {
-    "panda_plane": "plant.friction.model = 'stick_slip'",
-    "panda_slot_line": "plant.friction.model = 'stick_slip'",
-    "panda_wipe_plane": "plant.friction.model = 'stick_slip'",
+    "panda_slot_line": "constraint kind LineConstraint",
+    "panda_wipe_plane": "desired.q1 is a",
     "paper_ellipse": "constraint kind CustomConstraint",
-    "ur5_sphere": "plant.friction.model = 'stick_slip'",
+    "ur5_sphere": "constraint kind SphereConstraint",
 }
 
 
@@ -58,7 +57,7 @@ def max_differences(a, b) -> dict[str, float]:
 
 def test_every_example_is_listed():
     """Each example is compiled or listed with its reason (a new example must pick a side)."""
-    compiled = {"paper_two_link"}
+    compiled = {"paper_two_link", "panda_plane"}
     assert set(examples()) == compiled | set(NOT_COMPILED)
 
 
@@ -103,7 +102,6 @@ def test_backend_key_is_checked():
         ("evaluate_at", {"controller.options.evaluate_at": "nominal_manifold"}),
         ("force_extension", {"controller.force_extension": "integral"}),
         ("simulation.solver", {"simulation.solver": "pinocchio"}),
-        ("stick_slip", {"plant.friction.model": "stick_slip"}),
     ],
 )
 def test_unsupported_features_are_named(reason, overrides):
@@ -132,6 +130,19 @@ def test_paper_run_agrees(overrides):
     diffs = max_differences(py, cc)
     assert max(diffs.values()) <= AGREEMENT, diffs
     assert len(cc) == len(py)
+
+
+@needs_core
+@pytest.mark.parametrize(
+    "overrides",
+    [{}, {"robot.parameterization.kind": "standard"}, {"plant.friction.model": "sign"}],
+)
+def test_panda_plane_run_agrees(overrides):
+    """The Panda (base parameters, stick–slip friction, surface friction), 0.2 s, to 1e-9."""
+    py, cc = run_both("panda_plane", {"simulation.duration": 0.2, **overrides})
+    assert cc.meta["backend"]["name"] == "compiled"
+    diffs = max_differences(py, cc)
+    assert max(diffs.values()) <= AGREEMENT, diffs
 
 
 @needs_core

@@ -202,6 +202,40 @@ def test_law_options(options):
     close(law.derivative(0.2, q, dq, x, lam), ctrl.derivative(ctrl.compute(0.2, q, dq, x), lam))
 
 
+def test_standard_and_base_regressors(panda):
+    """Pinocchio's two-call regressor with friction columns, and its base columns."""
+    from holoforce.robot.parameters import BaseParameterization, StandardParameterization
+
+    robot, uc = panda
+    standard = StandardParameterization(robot, friction="joint")
+    base = BaseParameterization(standard)
+    rng = np.random.default_rng(8)
+    for param, columns in ((standard, []), (base, [int(i) for i in base.independent])):
+        law = core.Law(core_constraint(core, uc.nominal), robot.model.saveToString())
+        law.set_standard(robot.model.saveToString(), "joint", False, columns)
+        for _ in range(3):
+            q, dq, u, du = (rng.standard_normal(7) for _ in range(4))
+            close(law.regressor(q, dq, u, du), param.regressor(q, dq, u, du))
+
+
+def test_stick_slip_plant():
+    """The Panda example's plant with stuck joints (Karnopp rows in the KKT system)."""
+    sim = build_simulation("panda_plane", overrides={"simulation.duration": 0.01})
+    plant = sim.plant
+    p = core_plant(core, plant)
+    rng = np.random.default_rng(9)
+    for t in (0.0, 0.5):
+        q, _ = near_manifold(plant.constraint, rng, t, spread=0.02)
+        dq = 0.005 * rng.standard_normal(plant.n)  # inside the band |q̇| < 0.01
+        dq[:3] = rng.standard_normal(3)
+        assert plant.friction.sticking(dq).size
+        tau = rng.standard_normal(plant.n)
+        ddq, lam, _ = p.solve(t, q, dq, tau)
+        sol = plant.solve(t, q, dq, tau)
+        close(ddq, sol.ddq)
+        close(lam, sol.lam)
+
+
 def test_plant_kernels(paper):
     """q̈, λ, φ of the KKT solve, the external forces and the projection onto φ_true = 0."""
     plant = paper.plant

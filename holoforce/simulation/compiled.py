@@ -31,6 +31,7 @@ from ..control.baselines import NoAdaptationController, NoRobustController
 from ..control.law import RobustAdaptiveController
 from ..exceptions import BackendError, DivergenceError, RunInterrupted
 from ..models.paper_two_link import PaperTwoLinkParameterization
+from ..robot.parameters import BaseParameterization, StandardParameterization
 from ..signals import Constant, Signal, Sinusoid, Sum
 from .closed_loop import ClosedLoop, SimulationOptions, run_meta
 from .disturbance import SignalDisturbance
@@ -120,7 +121,6 @@ def unsupported(sim: Simulation) -> str | None:
             "measurement noise (plant.noise) is not compiled",
         ),
         (bool(plant.noise.force_lowpass_hz), "the force low-pass (plant.noise.force_lowpass_hz)"),
-        (plant.friction.model != "sign", f"plant.friction.model = {plant.friction.model!r}"),
         (scn.simulation.solver != "kkt", f"simulation.solver = {scn.simulation.solver!r}"),
         (
             ctrl.kind not in ("paper", "no_robust", "no_adaptation"),
@@ -135,9 +135,9 @@ def unsupported(sim: Simulation) -> str | None:
             f"controller.options.evaluate_at = {sim.controller.options.evaluate_at!r}",
         ),
         (
-            not isinstance(sim.parameterization, PaperTwoLinkParameterization),
-            f"robot.parameterization.kind = {scn.robot.parameterization.kind!r} "
-            "(only 'paper_two_link' is compiled)",
+            _standard(sim.parameterization) is None
+            and type(sim.parameterization) is not PaperTwoLinkParameterization,
+            f"the parameterisation {type(sim.parameterization).__name__}",
         ),
         (type(sim.controller) not in _COMPILED_LAWS, f"controller {type(sim.controller).__name__}"),
     )
@@ -166,6 +166,15 @@ def _objects_unsupported(sim: Simulation) -> str | None:
     for what, sig in (("desired.q1", sim.q1d), ("desired.lambda", sim.lambda_d)):
         if type(sig) not in (Sinusoid, Constant):
             return f"{what} is a {type(sig).__name__} signal (sinusoids and constants are compiled)"
+    return None
+
+
+def _standard(param) -> tuple[StandardParameterization, list[int]] | None:
+    """(the standard parameterisation, the base columns or []) of a standard or base one."""
+    if type(param) is StandardParameterization:
+        return param, []
+    if type(param) is BaseParameterization and type(param.standard) is StandardParameterization:
+        return param.standard, [int(i) for i in param.independent]
     return None
 
 
@@ -229,7 +238,12 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     law.coefficient, law.km, law.kf = ctrl._robust.coefficient, ctrl._robust.km, ctrl._kf
     law.y2_fixed = math.nan if ctrl._y2_fixed is None else ctrl._y2_fixed
     param = ctrl.parameterization
-    law.kappa, law.g = param.kappa, param.g
+    standard = _standard(param)
+    if standard is not None:  # Pinocchio's regressor of the model it was built on
+        std, columns = standard
+        law.set_standard(std.model.saveToString(), std.friction, std.armature, columns)
+    else:
+        law.kappa, law.g = param.kappa, param.g
     for name, op in (
         ("Lambda_m", ctrl._Lm),
         ("K", ctrl._K),
@@ -255,6 +269,9 @@ def core_plant(core: ModuleType, plant):
         p.has_friction, p.has_stribeck = True, bool(f._has_stribeck)
         p.viscous, p.coulomb, p.stribeck = f.viscous, f.coulomb, f.stribeck_magnitude
         p.neg_inv_vs = f._neg_inv_vs
+        p.stick_slip, p.stick_velocity = f.model == "stick_slip", f.stick_velocity
+        p.breakaway = f.breakaway
+        p.stick_alpha = plant.alpha if plant.alpha > 0 else 20.0  # TruePlant._solve_stuck
     tf = plant.tangential_friction
     if tf is not None:
         p.has_tangential, p.tangential_normal_dir = True, tf.direction == "normal"
