@@ -193,3 +193,32 @@ def test_a_plant_error_is_the_same_divergence():
     assert str(py).split(":")[1] == str(cc).split(":")[1]  # the same exception class name
     assert py.time == cc.time
     assert len(py.log) == len(cc.log)
+
+
+@needs_core
+def test_another_pinocchio_makes_the_core_unavailable(monkeypatch):
+    """ABI safety: a core compiled against another Pinocchio is not used, and auto says why."""
+    monkeypatch.setattr(core, "PINOCCHIO_VERSION", "0.0.1")
+    module, reason = core_module()
+    assert module is None and "built against Pinocchio 0.0.1" in reason
+    sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+    backend = choose_backend(sim)
+    assert backend.name == "python" and "0.0.1" in backend.reason
+
+
+def test_a_missing_core_falls_back_in_one_line(monkeypatch):
+    """No extension (a machine without a compiler): auto runs Python and says so."""
+    import sys
+
+    import holoforce
+
+    monkeypatch.delattr(holoforce, "_core", raising=False)
+    monkeypatch.setitem(sys.modules, "holoforce._core", None)  # the import fails
+    module, reason = core_module()
+    assert module is None and reason.startswith("the compiled core is not built")
+    assert "\n" not in reason
+    sim = build_simulation(
+        "paper_two_link", overrides={"simulation.duration": 0.01, "simulation.backend": "compiled"}
+    )
+    with pytest.raises(BackendError, match="not built"):
+        sim.run()
