@@ -152,9 +152,10 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
                            backend="compiled", skipped=why)  # fmt: skip
         return [*rows, skipped]
     cs, cp = medians[4:]
-    row = make_row(f"controller_step/{name}/m=1 (compiled)", cs, sf, backend="compiled",
-                   target_ratio=TARGET_STEP_RATIO, **extra)  # fmt: skip
-    row["met"] = bool(row["ratio"] <= TARGET_STEP_RATIO)
+    row = make_row(f"controller_step/{name}/m=1 (compiled)", cs, sf, backend="compiled", **extra)
+    if name == "panda":  # the target row
+        row["target_ratio"] = TARGET_STEP_RATIO
+        row["met"] = bool(row["ratio"] <= TARGET_STEP_RATIO)
     return [*rows, row, make_row(f"plant_rhs/{name}/m=1 (compiled)", cp, pf, backend="compiled")]
 
 
@@ -186,7 +187,7 @@ def simulation_rows(duration: float, wipe_duration: float) -> list[dict]:
         steps = round(duration / 1e-3)
         row = make_row("closed_form/paper_two_link/m=1", wall / steps * 1e6, None,
                        backend="numpy", realtime_factor=duration / wall, wall_s=wall,
-                       target_ratio_vs_default=TARGET_CLOSED_FORM_RATIO)  # fmt: skip
+                       target_speedup_of_default=TARGET_CLOSED_FORM_RATIO)  # fmt: skip
         # ratio: the closed form's wall time over the default (compiled) run's, ≥ 3 wanted
         row["ratio"] = wall / compiled["wall_s"]
         row["met"] = bool(compiled["backend"] == "compiled" and row["ratio"] >= 3.0)
