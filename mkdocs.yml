@@ -64,6 +64,7 @@ nav:
       - Real contact, the MuJoCo engine: guides/mujoco.md
       - The law on a real robot: guides/real-robot.md
       - Reading a report: guides/report.md
+      - The compiled core and the Python path: guides/backends.md
   - Theory:
       - The paper's law: theory.md
       - The paper's Section 4 example: example.md
