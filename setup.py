@@ -12,10 +12,14 @@ install goes on; the Python path then runs, and ``simulation.backend = "auto"`` 
 Set ``HOLOFORCE_NO_CORE=1`` to skip it. Everything else is in pyproject.toml.
 """
 
+import hashlib
 import os
 import shutil
+import subprocess
 import sys
+import sysconfig
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from setuptools import Extension, setup
@@ -58,8 +62,8 @@ def cmeel_prefix() -> Path | None:
 
 
 def core_extension() -> Extension:
-    """``holoforce._core``: one module, three translation units (only two include Pinocchio), -O2, no FMA contraction (the
-    compiled path must round as the Python one does)."""
+    """``holoforce._core``: one module, three translation units (only two include Pinocchio),
+    -O2, no FMA contraction (the compiled path must round as the Python one does)."""
     prefix = cmeel_prefix()
     include = [] if prefix is None else [str(prefix / "include"), str(prefix / "include/eigen3")]
     libdir = [] if prefix is None else [str(prefix / "lib")]
@@ -94,6 +98,36 @@ def core_extension() -> Extension:
     )
 
 
+#: Built cores by content key (build/ is ignored by git): a second build of the same sources with
+#: the same flags, Python, compiler and Pinocchio/Boost/Eigen headers copies the module instead
+#: of compiling it again (CI's wheel stage after `make test`, a reinstall after a pyproject edit).
+CORE_CACHE = HERE / "build" / "core-cache"
+
+#: Header files whose contents identify the versions compiled against (paths differ per build
+#: environment, so the key hashes contents, not folders).
+VERSION_HEADERS = (
+    "pinocchio/config.hpp",
+    "boost/version.hpp",
+    "eigen3/Eigen/src/Core/util/Macros.h",
+)
+
+
+def core_key(ext: Extension, compiler: list[str]) -> str:
+    """A hash of everything the compiled core depends on, but not of where it lies."""
+    digest = hashlib.sha256()
+    for name in sorted(ext.sources + ext.depends):
+        digest.update(name.encode() + (HERE / name).read_bytes())
+    prefix = cmeel_prefix()
+    for name in VERSION_HEADERS:
+        header = None if prefix is None else prefix / "include" / name
+        digest.update(name.encode() + (header.read_bytes() if header and header.is_file() else b""))
+    flags = (ext.define_macros, ext.extra_compile_args, ext.libraries, sys.version)
+    digest.update(repr(flags).encode() + sysconfig.get_config_var("EXT_SUFFIX").encode())
+    version = subprocess.run([compiler[0], "--version"], capture_output=True, text=True).stdout
+    digest.update(version.encode())
+    return digest.hexdigest()[:24]
+
+
 class optional_build_ext(build_ext):  # noqa: N801 (a setuptools command's name)
     """``build_ext`` that never fails the install: a failed core build is one warning line."""
 
@@ -111,6 +145,34 @@ class optional_build_ext(build_ext):  # noqa: N801 (a setuptools command's name)
             self._skip(f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
             return
         print(f"holoforce: compiled core built in {time.perf_counter() - start:.0f} s")
+
+    def build_extension(self, ext: Extension) -> None:
+        """The core from the build cache when its key is there, else compiled (its translation
+        units in parallel, one per core) and then cached."""
+        target = Path(self.get_ext_fullpath(ext.name))
+        cached = CORE_CACHE / (core_key(ext, self.compiler.compiler_so) + target.suffix)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if cached.is_file():
+            shutil.copy2(cached, target)
+            print(f"holoforce: compiled core taken from the build cache ({cached.name})")
+            return
+        compile_one = self.compiler.compile
+
+        def compile_parallel(sources, **kwargs):
+            workers = max(1, min(len(sources), os.cpu_count() or 1))
+            with ThreadPoolExecutor(workers) as pool:
+                parts = pool.map(lambda source: compile_one([source], **kwargs), sources)
+                return [obj for part in parts for obj in part]
+
+        self.compiler.compile = compile_parallel
+        try:
+            super().build_extension(ext)
+        finally:
+            self.compiler.compile = compile_one
+        CORE_CACHE.mkdir(parents=True, exist_ok=True)
+        partial = cached.with_suffix(".tmp")
+        shutil.copy2(target, partial)
+        partial.replace(cached)  # whole or not at all
 
     def _skip(self, reason: str) -> None:
         self.extensions = []  # nothing for an editable or wheel build to copy
