@@ -7,6 +7,8 @@ reason; ``compiled`` then raises BackendError; divergence keeps a partial log on
 
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 
@@ -16,6 +18,9 @@ from holoforce.scenario import load_scenario
 from holoforce.simulation import build_simulation
 from holoforce.simulation.compiled import choose_backend, core_module, unsupported
 from holoforce.simulation.log import REQUIRED
+
+#: The module (holoforce.simulation.simulate is also the name of its function).
+simulate_module = importlib.import_module("holoforce.simulation.simulate")
 
 core, REASON = core_module()
 needs_core = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")
@@ -176,8 +181,13 @@ def test_divergence_keeps_a_partial_log_on_both():
 
 
 @needs_core
-def test_a_plant_error_is_the_same_divergence():
-    """ψ* out of reach (a wall beyond the arm): ControlError inside the run on both paths."""
+def test_a_plant_error_is_the_same_divergence(monkeypatch):
+    """ψ* out of reach (a wall beyond the arm): ControlError inside the run on both paths.
+
+    build_simulation refuses this desired motion before the run (its check of q1d at spaced
+    times, tested in test_simulate.py); the check is switched off here to reach the run-time
+    path, which a motion leaving the region between two check times still takes."""
+    monkeypatch.setattr(simulate_module, "_check_desired", lambda scn, controller: None)
     errors = {}
     for backend in ("python", "compiled"):
         sim = build_simulation(

@@ -22,6 +22,12 @@ from holoforce.scenario import scenario_path
 
 ROOT = Path(__file__).resolve().parents[1]
 SUFFIX = {"urdf": ".urdf", "constraints": ".toml", "examples": ".toml", "benchmarks": ".py"}
+#: The checkout's editable install (setuptools' finder on sys.meta_path) would find the
+#: checkout's own compiled core as ``holoforce._core`` even for the wheel's package: drop it.
+WITHOUT_EDITABLE = (
+    "import sys; sys.meta_path[:] = [f for f in sys.meta_path "
+    "if not getattr(f, '__module__', '').startswith('__editable__')]; "
+)
 SKIP = shutil.ignore_patterns("__pycache__", "*.py[cod]", ".*", "*.so")  # a clean checkout
 
 
@@ -180,7 +186,8 @@ def test_the_installed_wheel_reads_its_own_data_from_another_folder(built_wheel,
     assert Path(found["robot"]) == data / "urdf" / "paper_two_link.urdf"
     assert Path(found["benchmarks"]) == data / "benchmarks"
     run = subprocess.run(
-        [sys.executable, "-c", "from holoforce.cli import main; main()", "run", "--log-only",
+        [sys.executable, "-c", WITHOUT_EDITABLE + "from holoforce.cli import main; main()",
+         "run", "--log-only",
          "--no-progress", "--set", "simulation.duration=0.05"],
         cwd=elsewhere, env=env, capture_output=True, text=True,
     )  # fmt: skip

@@ -33,6 +33,7 @@ DEFAULT_TRANSIENT = 1.0
 #: what a sweep can rank by before any run (vectors and tables as ``key.0``, ``key.sub``).
 SUMMARY_KEYS = (
     "scenario",
+    "backend",
     "duration",
     "samples",
     "transient",
