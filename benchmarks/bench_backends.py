@@ -36,15 +36,11 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import format_table, make_row, measure, time_once
 
+from holoforce.compiled import core_module
+from holoforce.control.compiled import core_law
 from holoforce.resources import data_dir
 from holoforce.simulation import build_simulation
-from holoforce.simulation.compiled import (
-    choose_backend,
-    core_law,
-    core_module,
-    core_plant,
-    unsupported,
-)
+from holoforce.simulation.compiled import choose_backend, core_plant, unsupported
 
 EXAMPLES = data_dir("examples")
 PAPER = EXAMPLES / "paper_two_link.toml"

@@ -12,11 +12,12 @@ import importlib
 import numpy as np
 import pytest
 
+from holoforce.compiled import core_module
 from holoforce.exceptions import BackendError, DivergenceError
 from holoforce.resources import data_dir
 from holoforce.scenario import load_scenario
 from holoforce.simulation import build_simulation
-from holoforce.simulation.compiled import choose_backend, core_module, unsupported
+from holoforce.simulation.compiled import choose_backend, unsupported
 from holoforce.simulation.log import REQUIRED
 
 #: The module (holoforce.simulation.simulate is also the name of its function).

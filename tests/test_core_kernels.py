@@ -12,17 +12,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from holoforce.compiled import core_module, core_signal
 from holoforce.constraints import load_constraint
+from holoforce.constraints.compiled import core_constraint
+from holoforce.control.compiled import core_law
 from holoforce.robot import Configuration, Robot
 from holoforce.signals import signal_from_spec
 from holoforce.simulation import build_simulation
-from holoforce.simulation.compiled import (
-    core_constraint,
-    core_law,
-    core_module,
-    core_plant,
-    core_signal,
-)
+from holoforce.simulation.compiled import core_plant
 
 core, REASON = core_module()
 pytestmark = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")

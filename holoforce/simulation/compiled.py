@@ -18,7 +18,6 @@ runs.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from types import ModuleType
@@ -26,13 +25,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..constraints.plane import PlaneConstraint
-from ..control.baselines import NoAdaptationController, NoRobustController
-from ..control.law import RobustAdaptiveController
+from ..compiled import core_module, core_signal, flat_terms
+from ..constraints.compiled import constraint_unsupported, core_constraint
+from ..control.compiled import core_law, law_unsupported
 from ..exceptions import BackendError, DivergenceError, RunInterrupted
-from ..models.paper_two_link import PaperTwoLinkParameterization
-from ..robot.parameters import BaseParameterization, StandardParameterization
-from ..signals import Constant, Signal, Sinusoid, Sum
 from .closed_loop import ClosedLoop, SimulationOptions, run_meta
 from .disturbance import SignalDisturbance
 from .log import Log
@@ -42,30 +38,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: Values of ``simulation.backend``.
 BACKENDS = ("auto", "compiled", "python")
-
-#: The controllers the compiled law mirrors (exact classes: a user's subclass runs in Python).
-_COMPILED_LAWS = (RobustAdaptiveController, NoRobustController, NoAdaptationController)
-
-
-def core_module() -> tuple[ModuleType | None, str]:
-    """``(holoforce._core, "")`` when the compiled core can be used, else ``(None, reason)``.
-
-    Pinocchio is imported first: the core links the ``pin`` wheel's libpinocchio, which the
-    dynamic loader then finds already loaded. The core records the Pinocchio version it was
-    compiled against; another version at run time makes it unavailable (ABI safety).
-    """
-    try:
-        import pinocchio
-
-        from .. import _core  # type: ignore[attr-defined]
-    except ImportError as exc:
-        return None, f"the compiled core is not built ({exc}); pip install -e . builds it"
-    if pinocchio.__version__ != _core.PINOCCHIO_VERSION:
-        return None, (
-            f"the compiled core was built against Pinocchio {_core.PINOCCHIO_VERSION}, this is "
-            f"Pinocchio {pinocchio.__version__}: reinstall holoforce to rebuild it"
-        )
-    return _core, ""
 
 
 @dataclass(frozen=True)
@@ -126,34 +98,19 @@ def unsupported(sim: Simulation) -> str | None:
             ctrl.kind not in ("paper", "no_robust", "no_adaptation"),
             f"controller.kind = {ctrl.kind!r}",
         ),
-        (
-            sim.controller.options.force_extension != "none",
-            f"controller.force_extension = {sim.controller.options.force_extension!r}",
-        ),
-        (
-            sim.controller.options.evaluate_at != "measured",
-            f"controller.options.evaluate_at = {sim.controller.options.evaluate_at!r}",
-        ),
-        (
-            _standard(sim.parameterization) is None
-            and type(sim.parameterization) is not PaperTwoLinkParameterization,
-            f"the parameterisation {type(sim.parameterization).__name__}",
-        ),
-        (type(sim.controller) not in _COMPILED_LAWS, f"controller {type(sim.controller).__name__}"),
     )
     for failed, reason in checks:
         if failed:
             return reason
-    return _objects_unsupported(sim)
+    return _objects_unsupported(sim) or law_unsupported(sim.controller)
 
 
 def _objects_unsupported(sim: Simulation) -> str | None:
     """The part of :func:`unsupported` that reads the built constraint, plant and signals."""
     for label, c in (("nominal", sim.constraint.nominal), ("true", sim.constraint.true)):
-        if type(c) is not PlaneConstraint:
-            return f"the {label} constraint kind {type(c).__name__} (only 'plane' is compiled)"
-        if c.motion is not None and _flat_terms(c.motion.signal) is None:
-            return f"the {label} constraint's motion signal {type(c.motion.signal).__name__}"
+        reason = constraint_unsupported(c, label)
+        if reason:
+            return reason
     plant = sim.plant
     if plant.constraint.robot is not plant.robot:
         return "the true constraint is written on another robot than the plant's"
@@ -161,100 +118,9 @@ def _objects_unsupported(sim: Simulation) -> str | None:
     if tf is not None and tf.normal is None:
         return "surface friction without a constant normal"
     d = plant.disturbance
-    if d is not None and (type(d) is not SignalDisturbance or _flat_terms(d.signal) is None):
+    if d is not None and (type(d) is not SignalDisturbance or flat_terms(d.signal) is None):
         return f"the disturbance {type(d).__name__}"
-    for what, sig in (("desired.q1", sim.q1d), ("desired.lambda", sim.lambda_d)):
-        if type(sig) not in (Sinusoid, Constant):
-            return f"{what} is a {type(sig).__name__} signal (sinusoids and constants are compiled)"
     return None
-
-
-def _standard(param) -> tuple[StandardParameterization, list[int]] | None:
-    """(the standard parameterisation, the base columns or []) of a standard or base one."""
-    if type(param) is StandardParameterization:
-        return param, []
-    if type(param) is BaseParameterization and type(param.standard) is StandardParameterization:
-        return param.standard, [int(i) for i in param.independent]
-    return None
-
-
-def _flat_terms(sig: Signal) -> list[Signal] | None:
-    """The constants and sinusoids a signal sums (None when it has another kind)."""
-    if type(sig) in (Sinusoid, Constant):
-        return [sig]
-    if type(sig) is Sum:
-        a, b = _flat_terms(sig.a), _flat_terms(sig.b)
-        return None if a is None or b is None else a + b
-    return None
-
-
-# --- the compiled objects, from the Python ones -----------------------------------------------
-
-
-def core_signal(core: ModuleType, sig: Signal, size: int):
-    """A ``_core.Signal`` with the terms of a constant, sinusoid or sum of them."""
-    out = core.Signal(size)
-    for term in _flat_terms(sig) or ():
-        if type(term) is Constant:
-            out.add_constant(np.broadcast_to(term.c, (size,)).astype(float))
-        else:
-            o, a, w, p = (
-                np.broadcast_to(getattr(term, k), (size,)).astype(float)
-                for k in ("offset", "amplitude", "omega", "phase")
-            )
-            out.add_sinusoid(o, a, w, p)
-    return out
-
-
-def core_constraint(core: ModuleType, c: PlaneConstraint):
-    """A ``_core.Constraint`` with the plane's parameters and the robot's serialised model."""
-    cc = core.Constraint(c.robot.model.saveToString())
-    cc.name, cc.kind, cc.m = c.name, c.kind, c.m
-    part = c.partition
-    cc.q1, cc.q2 = part.q1.tolist(), part.q2.tolist()
-    cc.frame_id = c.frame_id
-    cc.local_point = np.asarray(c.local_point, dtype=float)
-    cc.has_offset = bool(c._has_offset)
-    cc.max_condition, cc.newton_tol = c.max_condition, c.newton_tol
-    cc.newton_max_iter = c.newton_max_iter
-    cc.curvature_bound = math.nan if c.curvature_bound is None else float(c.curvature_bound)
-    cc.normal, cc.offset = np.asarray(c.normal, dtype=float), float(c.offset)
-    cc.moving = c.motion is not None
-    if c.motion is not None:
-        cc.motion = core_signal(core, c.motion.signal, 1)
-    return cc
-
-
-def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
-    """A ``_core.Law`` with the controller's resolved gains (its own GainOperators' matrices)."""
-    model = ctrl.constraint.robot.model.saveToString()  # the controller's Kinematics' robot
-    law = core.Law(core_constraint(core, ctrl.constraint), model)
-    law.n, law.m, law.n1, law.r = ctrl.n, ctrl.m, ctrl.n1, ctrl.r
-    law.use_robust, law.adapt = bool(ctrl.use_robust), bool(ctrl.adapt)
-    law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
-    proj = ctrl.projection
-    law.projection = proj.kind
-    law.M, law.M2, law.inv_den = proj.M, proj._M2, proj._inv_den
-    law.coefficient, law.km, law.kf = ctrl._robust.coefficient, ctrl._robust.km, ctrl._kf
-    law.y2_fixed = math.nan if ctrl._y2_fixed is None else ctrl._y2_fixed
-    param = ctrl.parameterization
-    standard = _standard(param)
-    if standard is not None:  # Pinocchio's regressor of the model it was built on
-        std, columns = standard
-        law.set_standard(std.model.saveToString(), std.friction, std.armature, columns)
-    else:
-        law.kappa, law.g = param.kappa, param.g
-    for name, op in (
-        ("Lambda_m", ctrl._Lm),
-        ("K", ctrl._K),
-        ("Gamma", ctrl._Gamma),
-        ("two_Pm", ctrl._robust.two_Pm),
-        ("filter", ctrl._filter),
-    ):
-        law.set_gain(name, op.matrix)
-    law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
-    law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
-    return law
 
 
 def core_plant(core: ModuleType, plant):

@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from framework_runs import paper_scenario
 
+from holoforce.compiled import core_module
 from holoforce.simulation import build_simulation
-from holoforce.simulation.compiled import core_module
 from holoforce.simulation.log import REQUIRED
 
 core, REASON = core_module()

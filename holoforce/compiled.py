@@ -1,0 +1,63 @@
+"""The compiled core ``holoforce._core``: loading it, and the signals every layer passes to it.
+
+``holoforce._core`` (C++, Pinocchio's C++ API; rfc/0008-performance.md, "The compiled core")
+mirrors the Python functions one to one; Python is the reference. The objects it is built from
+live in their own layers: :mod:`holoforce.constraints.compiled` (the constraint kinds),
+:mod:`holoforce.control.compiled` (the law) and :mod:`holoforce.simulation.compiled` (the
+plant, the run and the backend choice). This module is a utility below all of them: it loads the
+core and translates signals, which every layer uses.
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+import numpy as np
+
+from .signals import Constant, Signal, Sinusoid, Sum
+
+
+def core_module() -> tuple[ModuleType | None, str]:
+    """``(holoforce._core, "")`` when the compiled core can be used, else ``(None, reason)``.
+
+    Pinocchio is imported first: the core links the ``pin`` wheel's libpinocchio, which the
+    dynamic loader then finds already loaded. The core records the Pinocchio version it was
+    compiled against; another version at run time makes it unavailable (ABI safety).
+    """
+    try:
+        import pinocchio
+
+        from . import _core  # type: ignore[attr-defined]
+    except ImportError as exc:
+        return None, f"the compiled core is not built ({exc}); pip install -e . builds it"
+    if pinocchio.__version__ != _core.PINOCCHIO_VERSION:
+        return None, (
+            f"the compiled core was built against Pinocchio {_core.PINOCCHIO_VERSION}, this is "
+            f"Pinocchio {pinocchio.__version__}: reinstall holoforce to rebuild it"
+        )
+    return _core, ""
+
+
+def flat_terms(sig: Signal) -> list[Signal] | None:
+    """The constants and sinusoids a signal sums (None when it has another kind)."""
+    if type(sig) in (Sinusoid, Constant):
+        return [sig]
+    if type(sig) is Sum:
+        a, b = flat_terms(sig.a), flat_terms(sig.b)
+        return None if a is None or b is None else a + b
+    return None
+
+
+def core_signal(core: ModuleType, sig: Signal, size: int):
+    """A ``_core.Signal`` with the terms of a constant, sinusoid or sum of them."""
+    out = core.Signal(size)
+    for term in flat_terms(sig) or ():
+        if type(term) is Constant:
+            out.add_constant(np.broadcast_to(term.c, (size,)).astype(float))
+        else:
+            o, a, w, p = (
+                np.broadcast_to(getattr(term, k), (size,)).astype(float)
+                for k in ("offset", "amplitude", "omega", "phase")
+            )
+            out.add_sinusoid(o, a, w, p)
+    return out
