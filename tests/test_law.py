@@ -711,3 +711,27 @@ def test_extension_options_are_checked(paper):
         )
     with pytest.raises(GainError, match="kc"):
         Gains.paper().replace(kc=0.0)
+
+
+def test_the_resolved_law_is_exported_read_only(paper):
+    """The properties the compiled core reads: the gains' operators, (13)'s and (5)'s constants."""
+    robot, wall, param = paper
+    ctrl = RobustAdaptiveController(robot, param, wall, *paper_refs(), Gains.paper())
+    g = ctrl.gains
+    np.testing.assert_array_equal(ctrl.Lambda_m.matrix, g.Lambda_m)
+    np.testing.assert_array_equal(ctrl.K.matrix, g.K)
+    np.testing.assert_array_equal(ctrl.Gamma.matrix, g.Gamma)
+    np.testing.assert_array_equal(ctrl.robust_term.two_Pm.matrix, 2.0 * g.Pm)
+    assert ctrl.robust_term.coefficient == 0.25 * g.k_theta * g.delta**2
+    np.testing.assert_allclose(ctrl.filter_gain.matrix, (1.0 + g.gamma**2) * g.Lambda_f, rtol=1e-15)
+    assert ctrl.kf == g.kf and ctrl.y2_bound_squared is None
+    assert ctrl.force_integral is ctrl.composite_adaptation is ctrl.normal_adaptation is None
+    with pytest.raises(AttributeError):
+        ctrl.K = None
+    gains = Gains.paper().replace(ki_f=12.0, integral_limit=30.0)
+    ext = RobustAdaptiveController(
+        robot, param, wall, *paper_refs(), gains, {"force_extension": "integral"}
+    )
+    assert ext.force_integral.ki_f == 12.0
+    np.testing.assert_array_equal(ext.force_integral.clamp.M_squared, [900.0])
+    assert ext.force_integral.clamp.eps == 3.0  # INTEGRAL_EPSILON · L

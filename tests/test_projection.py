@@ -96,3 +96,15 @@ def test_bad_projection_arguments():
     with pytest.raises(GainError, match="epsilon"):
         Projection("pomet_praly", np.ones(2), 0.0)
     assert np.allclose(Projection("pomet_praly", np.ones(2), 0.5).bound, 1.5)
+
+
+def test_the_exported_constants_are_those_of_eq_11():
+    """M_i² and 1/(ε² + 2εM_i): ℓ(θ̂_i) = (θ̂_i² − M_i²) · inverse_denominator_i."""
+    M, eps = np.array([0.5, 2.0, 7.0]), 0.3
+    p = Projection("pomet_praly", M, eps)
+    np.testing.assert_array_equal(p.M_squared, M * M)
+    np.testing.assert_allclose(p.inverse_denominator * (eps**2 + 2 * eps * M), 1.0, rtol=1e-15)
+    theta, rho = np.array([0.6, 0.0, -7.2]), np.array([1.0, 1.0, -2.0])
+    ell = (theta**2 - p.M_squared) * p.inverse_denominator
+    expected = np.where((ell > 0) & (theta * rho > 0), (1 - ell) * rho, rho)
+    np.testing.assert_allclose(p(theta, rho), expected, rtol=1e-15)

@@ -138,6 +138,11 @@ class ForceIntegral:
         return self._clamp(eta, self.ki_f * lam_tilde)
 
     @property
+    def clamp(self) -> Projection:
+        """Proj_η: the projection (11) with M_i = L, ε = :data:`INTEGRAL_EPSILON` L."""
+        return self._clamp
+
+    @property
     def bound(self) -> float:
         """The guaranteed bound on |η_i|: L (1 + ε/L)."""
         return float(self._clamp.bound[0])
@@ -176,6 +181,11 @@ class CompositeAdaptation:
             raise GainError(f"gain kc (composite adaptation gain) must be finite and > 0, got {kc}")
         self.kc = float(kc)
         self._Gamma = Gamma if isinstance(Gamma, GainOperator) else GainOperator(Gamma)
+
+    @property
+    def Gamma(self) -> GainOperator:
+        """Γ of (10), as the update's GainOperator."""
+        return self._Gamma
 
     def rate(self, Y_n: np.ndarray, z: np.ndarray) -> np.ndarray:
         """ρ_c = −kc Γ Y_nᵀ z / (1 + ‖Y_n‖²_F) (r,)."""

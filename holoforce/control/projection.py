@@ -84,6 +84,16 @@ class Projection:
         return rho if out is None else out
 
     @property
+    def M_squared(self) -> np.ndarray:
+        """M_i² (r,), the threshold of ℓ(θ̂_i) ≤ 0 in (11)."""
+        return self._M2
+
+    @property
+    def inverse_denominator(self) -> np.ndarray:
+        """1 / (ε² + 2 ε M_i) (r,), the scale of ℓ(θ̂_i) = (θ̂_i² − M_i²) / (ε² + 2 ε M_i)."""
+        return self._inv_den
+
+    @property
     def bound(self) -> np.ndarray:
         """The guaranteed bound on |θ̂_i|: M_i + ε for (11), M_i (up to one step) for Remark 2."""
         return self.M + (self.eps if self.kind == "pomet_praly" else 0.0)
