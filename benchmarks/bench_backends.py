@@ -8,6 +8,10 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   counted, the kinematics with rates, the frame Jacobian and its rate, and two
   ``computeJointTorqueRegressor`` for a Pinocchio regressor). The compiled row is one call into
   ``holoforce._core``; for the Panda its target is ≤ 1.5× the floor;
+* ``controller_step/<robot>/m=1 (compiled controller)``: the public API a real robot calls,
+  ``compile_controller(ctrl).step(measurement, t, dt)`` (input checks, then τ and the
+  forward-Euler update of x_c in one call into the core), against the same floor; for the
+  Panda its target is ≤ 1.5× the floor;
 * ``plant_rhs/<robot>/m=1`` (both): ``TruePlant.solve`` / the core's ``Plant.solve``;
   floor: kinematics with rates, ``crba``, ``nonLinearEffects``;
 * ``simulation/paper_two_link/m=1`` (both) — the paper example, ``duration`` s at 1 ms (RK4):
@@ -37,7 +41,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import format_table, make_row, measure, time_once
 
 from holoforce.compiled import core_module
-from holoforce.control.compiled import core_law
+from holoforce.control import Measurement
+from holoforce.control.compiled import compile_controller, core_law
 from holoforce.resources import data_dir
 from holoforce.simulation import build_simulation
 from holoforce.simulation.compiled import choose_backend, core_plant, unsupported
@@ -133,8 +138,15 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
     compiled = core is not None and not unsupported(sim)
     if compiled:
         law, cplant = core_law(core, ctrl), core_plant(core, plant)
+        fast = compile_controller(ctrl)
+        fast.reset()
+        measurements = {id(s[1]): Measurement(s[1], s[2], lam) for s in states}
+
+        def fast_step(t, q, dq, tau, x):  # the public API: check, τ, x_c += dt ẋ_c
+            return fast.step(measurements[id(q)], t, 1e-3)
+
         fns += [lambda t, q, dq, tau, x: law.derivative(t, q, dq, x, lam),
-                lambda t, q, dq, tau, x: cplant.solve(t, q, dq, tau)]  # fmt: skip
+                lambda t, q, dq, tau, x: cplant.solve(t, q, dq, tau), fast_step]  # fmt: skip
     medians = measure([_Cycle(states, f) for f in fns], number, repeat)
     s, sf, p, pf = medians[:4]
     extra = {"psi_evaluations": calls}
@@ -147,12 +159,16 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         skipped = make_row(f"controller_step/{name}/m=1 (compiled)", float("nan"), sf,
                            backend="compiled", skipped=why)  # fmt: skip
         return [*rows, skipped]
-    cs, cp = medians[4:]
+    cs, cp, cc = medians[4:]
     row = make_row(f"controller_step/{name}/m=1 (compiled)", cs, sf, backend="compiled", **extra)
-    if name == "panda":  # the target row
-        row["target_ratio"] = TARGET_STEP_RATIO
-        row["met"] = bool(row["ratio"] <= TARGET_STEP_RATIO)
-    return [*rows, row, make_row(f"plant_rhs/{name}/m=1 (compiled)", cp, pf, backend="compiled")]
+    api = make_row(f"controller_step/{name}/m=1 (compiled controller)", cc, sf,
+                   backend="compiled", **extra)  # fmt: skip
+    if name == "panda":  # the target rows
+        for r in (row, api):
+            r["target_ratio"] = TARGET_STEP_RATIO
+            r["met"] = bool(r["ratio"] <= TARGET_STEP_RATIO)
+    cplant_row = make_row(f"plant_rhs/{name}/m=1 (compiled)", cp, pf, backend="compiled")
+    return [*rows, row, api, cplant_row]
 
 
 def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float):

@@ -36,6 +36,14 @@ py::dict output_dict(const ControlOutput& o) {
   d["theta_hat"] = o.theta_hat;
   d["v_a"] = o.v_a;
   if (o.has_rho) d["rho"] = o.rho;
+  // the force extensions' signals (law.py RobustAdaptiveController.compute)
+  if (o.theta_n.size()) {
+    d["normal_feedforward"] = o.eta;
+    d["theta_hat_normal"] = o.theta_n;
+  } else if (o.eta.size()) {
+    d["force_integral"] = o.eta;
+  }
+  if (o.Y_n.size()) d["Y_n"] = o.Y_n;
   return d;
 }
 
@@ -147,6 +155,13 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("use_robust", &Law::use_robust)
       .def_readwrite("adapt", &Law::adapt)
       .def_readwrite("jacobian_at_measured", &Law::jacobian_at_measured)
+      .def_readwrite("evaluate_at_measured", &Law::evaluate_at_measured)
+      .def_readwrite("force_extension", &Law::force_extension)
+      .def_readwrite("ki_f", &Law::ki_f)
+      .def_readwrite("kc", &Law::kc)
+      .def_readwrite("int_M2", &Law::int_M2)
+      .def_readwrite("int_inv_den", &Law::int_inv_den)
+      .def_property_readonly("state_size", &Law::state_size)
       .def_readwrite("projection", &Law::projection)
       .def_readwrite("M", &Law::M)
       .def_readwrite("M2", &Law::M2)
@@ -179,7 +194,24 @@ PYBIND11_MODULE(_core, mod) {
       .def("derivative",
            [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x, const Vec& lam) {
              return law.derivative(law.compute(t, q, dq, x), lam);
-           });
+           })
+      // control/compiled.py::CompiledController: the evaluation kept as an Output, ẋ_c of it,
+      // and Controller.step in one call: τ, then x_c + dt ẋ_c (forward Euler)
+      .def("evaluate", &Law::compute)
+      .def("rate", &Law::derivative)
+      .def("step", [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x,
+                      const Vec& lam, double dt) {
+        ControlOutput out = law.compute(t, q, dq, x);
+        const Vec dx = law.derivative(out, lam);
+        Vec x_next = x + dt * dx;  // Controller.step: self._x + dt * self.derivative(out, λ)
+        Vec tau = out.tau;
+        return py::make_tuple(tau, x_next, std::move(out));
+      });
+
+  py::class_<ControlOutput>(mod, "Output")  // one evaluation of Law.compute
+      .def_readonly("t", &ControlOutput::t)
+      .def_readonly("tau", &ControlOutput::tau)
+      .def("signals", &output_dict);
 
   py::class_<Plant, std::shared_ptr<Plant>>(mod, "Plant")
       .def(py::init([](std::shared_ptr<Constraint> c, const std::string& model_text) {
@@ -236,7 +268,7 @@ PYBIND11_MODULE(_core, mod) {
         run->plant = plant;
         run->n = plant->n;
         run->m = plant->m;
-        run->nc = law->r + law->m;
+        run->nc = law->state_size();
         run->X = X0;
         return run;
       }))

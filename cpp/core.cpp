@@ -639,13 +639,19 @@ ControlOutput Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x) 
   ControlOutput out;
   out.t = t;
   Mat J, Jd, A;
-  nominal_terms(q, dq, t, J, Jd, A);
+  Vec q_m, dq_m;  // evaluate_at = "nominal_manifold": Y's (q, q̇) = (q_m, q̇_m) (NominalTerms.q)
+  if (evaluate_at_measured)
+    nominal_terms(q, dq, t, J, Jd, A);
+  else
+    nominal_terms_manifold(q, dq, t, J, Jd, A, q_m, dq_m);
+  const Vec& q_e = evaluate_at_measured ? q : q_m;
+  const Vec& dq_e = evaluate_at_measured ? dq : dq_m;
   out.theta_hat = x.head(r);
   out.e_f = x.segment(r, m);
   Vec ddq1d, lam_d_dot, lam_d_ddot;
   q1d.value(t, out.q1d, out.dq1d, ddq1d);  // law.py::_references
   out.lam_d = lambda_d.value(t);
-  const Vec q1 = take(q, c.q1), dq1 = take(dq, c.q1);
+  const Vec q1 = take(q_e, c.q1), dq1 = take(dq_e, c.q1);  // the measured q1 in both modes
   // errors.py::motion_errors
   out.e_m = out.q1d - q1;
   const Vec de_m = out.dq1d - dq1;
@@ -654,8 +660,9 @@ ControlOutput Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x) 
   out.s = q_a - dq1;
   const Vec u = J * q_a;
   const Vec du = Jd * q_a + J * dq_a;
-  const Mat Y = regressor(q, dq, u, du);
-  const Vec force = out.lam_d + kf * out.e_f;
+  const Mat Y = regressor(q_e, dq_e, u, du);
+  Vec force = out.lam_d + kf * out.e_f;
+  if (force_extension != "none") extension_force(out, x, Y, A, force);  // + η
   if (m == 1)
     out.tau = Y * out.theta_hat - A.row(0).transpose() * force[0];
   else
@@ -727,9 +734,121 @@ Vec Law::derivative(const ControlOutput& out, const Vec& lam) const {
                                           "' must be finite");
   const Vec lam_tilde = out.lam_d - lam;          // errors.py::force_error
   const Vec de_f = lam_tilde - filter(out.e_f);   // force_filter.py::force_filter_rate
+  if (force_extension != "none") return extension_derivative(out, lam_tilde, de_f);
   Vec dx(r + m);
   dx.head(r) = out.has_rho ? project(out.theta_hat, out.rho) : Vec::Zero(r);
   dx.tail(m) = de_f;
+  return dx;
+}
+
+// --- evaluate_at = "nominal_manifold" and the force extensions (control/force_extension.py) ----
+
+namespace {
+
+// projection.py::Projection.__call__, kind "pomet_praly" (11), with bounds M² and
+// 1/(ε² + 2εM) given (the integral's anti-windup Proj_η: M = L, ε = L/10)
+Vec pomet_praly(const Vec& theta, const Vec& rho, const Vec& M2, const Vec& inv_den) {
+  Vec out = rho;
+  for (int i = 0; i < theta.size(); ++i) {
+    const double th = theta[i];
+    const double sq = th * th;
+    if (sq <= M2[i]) continue;
+    const double ell = (sq - M2[i]) * inv_den[i];
+    if (ell > 0.0 && th * rho[i] > 0.0) out[i] = (1.0 - ell) * rho[i];
+  }
+  return out;
+}
+
+}  // namespace
+
+int Law::state_size() const {
+  // RobustAdaptiveController.state_size: r + m, + m (integral η), + r (normal θ̂_n)
+  if (force_extension == "integral") return r + 2 * m;
+  if (force_extension == "normal_adaptive") return 2 * r + m;
+  return r + m;
+}
+
+void Law::nominal_terms_manifold(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A,
+                                 Vec& q_m, Vec& dq_m) const {
+  // MotionForceController.nominal_terms, evaluate_at = "nominal_manifold": A* and Y's (q, q̇)
+  // at (q_m, q̇_m); J*, J̇* at q_m (jacobian_at = "nominal_manifold") or at the measured q
+  const Constraint& c = *constraint;
+  Values at_q, at_q_m;
+  try {
+    c.psi_from_state(q, t, q_m, at_q, at_q_m);
+  } catch (const CoreError& exc) {
+    if (exc.kind != "ProjectionError" && exc.kind != "SingularPartitionError") throw;
+    throw CoreError("ControlError",
+                    "no q2 = ψ*(q1, t) on the nominal constraint '" + c.name +
+                        "' for the measured q1 = " + rounded(take(q, c.q1), 6) + " at t = " +
+                        fmt("%g", t) + " (needed for J*(q1)): " + exc.what());
+  }
+  const VelocityMap known = c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m);
+  dq_m = known.J * take(dq, c.q1) + known.v;
+  if (!jacobian_at_measured) {
+    terms_at(q_m, dq_m, t, &known, J, Jd, A);  // A* = A*(q_m) of the same evaluation
+    return;
+  }
+  terms_at(q, dq, t, nullptr, J, Jd, A);  // J* at the measured q
+  A = at_q_m.A;                          // A* at q_m
+}
+
+Mat Law::normal_regressor(const Mat& Y, const Mat& A) const {
+  // force_extension.py::normal_regressor: Y_n = A2*⁻ᵀ E2ᵀ Y (m×r), A2* = A* E2
+  const Idx& q2 = constraint->q2;
+  Mat A2t(m, m), rows(m, r);
+  for (int j = 0; j < m; ++j) {
+    rows.row(j) = Y.row(q2[j]);
+    for (int i = 0; i < m; ++i) A2t(i, j) = A(j, q2[i]);
+  }
+  if (m == 1) return rows / A2t(0, 0);
+  return A2t.partialPivLu().solve(rows);  // np.linalg.solve: LU with partial pivoting
+}
+
+Vec Law::composite_rate(const Mat& Y_n, const Vec& z) const {
+  // force_extension.py::CompositeAdaptation.rate: ρ_c = −kc Γ Y_nᵀ z / (1 + ‖Y_n‖²_F)
+  double sq = 0.0;
+  for (int i = 0; i < Y_n.rows(); ++i)
+    for (int j = 0; j < Y_n.cols(); ++j) sq += Y_n(i, j) * Y_n(i, j);
+  const double norm = 1.0 + sq;
+  return Gamma(Y_n.transpose() * z) * (-kc / norm);
+}
+
+void Law::extension_force(ControlOutput& out, const Vec& x, const Mat& Y, const Mat& A,
+                          Vec& force) const {
+  // RobustAdaptiveController.compute, the extension's terms: λd + kf e_f + η
+  if (force_extension == "integral") {
+    out.eta = x.segment(r + m, m);
+    force = force + out.eta;  // the integral's normal force
+  } else if (force_extension == "normal_adaptive") {
+    out.Y_n = normal_regressor(Y, A);
+    out.theta_n = x.segment(r + m, r);
+    out.eta = out.Y_n * (out.theta_hat - out.theta_n);  // NormalAdaptation.force
+    force = force + out.eta;                            // the normal rows get Y_n θ̂_n
+  } else if (force_extension == "composite" && adapt) {
+    out.Y_n = normal_regressor(Y, A);  // for ρ_c in derivative (law.py: from cache Y, A*)
+  }
+}
+
+Vec Law::extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
+                              const Vec& de_f) const {
+  // RobustAdaptiveController.derivative with a force extension
+  Vec dx(state_size());
+  if (force_extension == "composite" && out.has_rho) {
+    // ρ + ρ_c, z = λ̃ + kf e_f the normal prediction error
+    const Vec rho = out.rho + composite_rate(out.Y_n, lam_tilde + kf * out.e_f);
+    dx.head(r) = project(out.theta_hat, rho);
+  } else {
+    dx.head(r) = out.has_rho ? project(out.theta_hat, out.rho) : Vec::Zero(r);
+  }
+  dx.segment(r, m) = de_f;
+  if (force_extension == "integral") {  // ForceIntegral.rate: η̇ = Proj_η(η, ki_f λ̃)
+    dx.tail(m) = pomet_praly(out.eta, ki_f * lam_tilde, int_M2, int_inv_den);
+  } else if (force_extension == "normal_adaptive") {
+    // NormalAdaptation.rate: θ̂̇_n = Proj(θ̂_n, ρ_c(Y_n, z_n)), z_n = λ̃ + kf e_f
+    const Vec z_n = lam_tilde + kf * out.e_f;
+    dx.tail(r) = project(out.theta_n, composite_rate(out.Y_n, z_n));
+  }
   return dx;
 }
 
@@ -1033,7 +1152,10 @@ Vec Run::step(double t, const Vec& X, double h, const Vec& first, bool is_held) 
 int Run::row_size() const {
   // t, q, dq, lam, lam_d, q1d, dq1d, tau, theta_hat, e_m, s, e_f, phi, lam_meas, v_a
   const int n1 = n - m, r = law->r;
-  return 1 + n + n + m + m + n1 + n1 + n + r + n1 + n1 + m + m + m + n1;
+  const int ext = law->force_extension == "integral"          ? m       // force_integral
+                  : law->force_extension == "normal_adaptive" ? m + r   // η, θ̂_n
+                                                              : 0;
+  return 1 + n + n + m + m + n1 + n1 + n + r + n1 + n1 + m + m + m + n1 + ext;
 }
 
 void Run::append_row(double t, const Vec& X, const Eval& ev) {
@@ -1063,6 +1185,9 @@ void Run::append_row(double t, const Vec& X, const Eval& ev) {
   put(ev.phi);
   put(ev.lam_meas);
   put(o.v_a);
+  // the extension's signals (law.py: force_integral; normal_feedforward, theta_hat_normal)
+  if (law->force_extension == "integral" || law->force_extension == "normal_adaptive") put(o.eta);
+  if (law->force_extension == "normal_adaptive") put(o.theta_n);
   ++n_rows;
 }
 

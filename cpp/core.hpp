@@ -139,6 +139,10 @@ struct ControlOutput {
   double t = 0.0;
   Vec tau, e_m, s, q1d, dq1d, lam_d, e_f, theta_hat, v_a, rho;
   bool has_rho = false;
+  // force extensions (control/force_extension.py): η (the integral's state, or the normal
+  // estimator's feedforward −Y_n (θ̂_n − θ̂)), θ̂_n, and Y_n for the derivative
+  Vec eta, theta_n;
+  Mat Y_n;
 };
 
 // The paper's law (9)–(13), (5), (10)–(11) (control/law.py::RobustAdaptiveController) and
@@ -179,6 +183,21 @@ struct Law {
   ControlOutput compute(double t, const Vec& q, const Vec& dq, const Vec& x) const;
   Vec derivative(const ControlOutput& out, const Vec& lam) const;
   Vec project(const Vec& theta_hat, const Vec& rho) const;  // control/projection.py::Projection
+  // --- evaluate_at = "nominal_manifold" and the force extensions ---------------------------
+  // force_extension: "none", "integral", "composite", "normal_adaptive" (LawOptions)
+  std::string force_extension = "none";
+  double ki_f = 0.0, kc = 0.0;  // ForceIntegral.ki_f; CompositeAdaptation / NormalAdaptation.kc
+  Vec int_M2, int_inv_den;      // ForceIntegral.clamp: (11) with M = L, ε = L/10
+  int state_size() const;       // RobustAdaptiveController.state_size
+  // MotionForceController.nominal_terms with evaluate_at = "nominal_manifold": also (q_m, q̇_m)
+  void nominal_terms_manifold(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A,
+                              Vec& q_m, Vec& dq_m) const;
+  Mat normal_regressor(const Mat& Y, const Mat& A) const;      // force_extension.py
+  Vec composite_rate(const Mat& Y_n, const Vec& z) const;      // CompositeAdaptation.rate
+  void extension_force(ControlOutput& out, const Vec& x, const Mat& Y, const Mat& A,
+                       Vec& force) const;  // the extension's terms of compute
+  Vec extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
+                           const Vec& de_f) const;  // the extension's terms of derivative
 };
 
 // q̈, λ, φ at one (t, q, q̇, τ) (simulation/plant.py::PlantSolution).

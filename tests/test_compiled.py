@@ -105,8 +105,6 @@ def test_backend_key_is_checked():
         ("plant.noise", {"plant.noise.q": 1e-4}),
         ("force low-pass", {"plant.noise.force_lowpass_hz": 50.0}),
         ("controller.kind = 'computed_torque'", {"controller.kind": "computed_torque"}),
-        ("evaluate_at", {"controller.options.evaluate_at": "nominal_manifold"}),
-        ("force_extension", {"controller.force_extension": "integral"}),
         ("simulation.solver", {"simulation.solver": "pinocchio"}),
     ],
 )
@@ -126,6 +124,10 @@ def test_unsupported_features_are_named(reason, overrides):
         {"controller.options.jacobian_at": "measured", "simulation.integrator": "rk2"},
         {"plant.tangential_friction.direction": "normal", "simulation.log_every": 7,
          "plant.unstructured.mass": 0.1, "plant.unstructured.coriolis": -0.2},
+        {"controller.options.evaluate_at": "nominal_manifold"},
+        {"controller.force_extension": "integral", "simulation.control_rate": 500.0},
+        {"controller.force_extension": "composite"},
+        {"controller.force_extension": "normal_adaptive"},
     ],
 )  # fmt: skip
 def test_paper_run_agrees(overrides):

@@ -199,6 +199,51 @@ def test_law_options(options):
     close(law.derivative(0.2, q, dq, x, lam), ctrl.derivative(ctrl.compute(0.2, q, dq, x), lam))
 
 
+@pytest.mark.parametrize("example", ["paper_two_link", "panda_plane"])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"controller.options.evaluate_at": "nominal_manifold"},
+        {"controller.options.evaluate_at": "nominal_manifold",
+         "controller.options.jacobian_at": "measured"},
+        {"controller.force_extension": "integral"},
+        {"controller.force_extension": "integral", "controller.gains.integral_limit": 0.5},
+        {"controller.force_extension": "composite"},
+        {"controller.force_extension": "composite", "controller.kind": "no_adaptation"},
+        {"controller.force_extension": "normal_adaptive"},
+        {"controller.force_extension": "normal_adaptive", "controller.kind": "no_robust"},
+    ],
+)  # fmt: skip
+def test_law_option_and_extension_kernels(example, overrides):
+    """evaluate_at = "nominal_manifold" and the force extensions: τ, signals, ρ, ẋ_c (with the
+    projections of θ̂, θ̂_n and the integral's anti-windup active)."""
+    sim = build_simulation(example, overrides={"simulation.duration": 0.01, **overrides})
+    ctrl = sim.controller
+    law = core_law(core, ctrl)
+    assert law.state_size == ctrl.state_size
+    c, r, m = ctrl.constraint, ctrl.r, ctrl.m
+    rng = np.random.default_rng(14)
+    for t in (0.0, 0.61, 2.7):
+        q, dq = near_manifold(c, rng, t, spread=0.05 if ctrl.n == 2 else 0.02)
+        x = ctrl.initial_state() + 0.3 * rng.standard_normal(ctrl.state_size)
+        x[0] = 1.01 * ctrl.projection.M[0]  # beyond M_0: (11) active for ρ_0 > 0
+        if ctrl.force_integral is not None:
+            x[r + m] = 1.05 * ctrl.force_integral.limit  # η beyond L: the anti-windup acts
+        if ctrl.normal_adaptation is not None:
+            x[r + m] = -1.01 * ctrl.projection.M[0]
+        lam = 5.0 + 10.0 * rng.standard_normal(m)
+        got = law.compute(t, q, dq, x)
+        out = ctrl.compute(t, q, dq, x)
+        close(got["tau"], out.tau)
+        for name, value in out.signals.items():
+            close(got[name], value)
+        if out.cache["rho"] is not None:
+            close(got["rho"], out.cache["rho"])
+        if "Y_n" in out.cache:
+            close(got["Y_n"], out.cache["Y_n"])
+        close(law.derivative(t, q, dq, x, lam), ctrl.derivative(out, lam))
+
+
 def test_standard_and_base_regressors(panda):
     """Pinocchio's two-call regressor with friction columns, and its base columns."""
     from holoforce.robot.parameters import BaseParameterization, StandardParameterization

@@ -1,9 +1,24 @@
-"""The compiled core's law (``_core.Law``) built from a Python controller.
+"""The compiled core's law (``_core.Law``) built from a Python controller, and the controller a
+real robot calls on the compiled path (:func:`compile_controller`).
 
 The C++ mirrors :class:`~holoforce.control.law.RobustAdaptiveController` and its baselines term
 by term (cpp/core.hpp ``Law``; rfc/0008-performance.md, "The compiled core"): the same resolved
 gains (the matrices of the controller's own GainOperators), the same parameterisation, the same
-nominal constraint.
+nominal constraint, the same options (``evaluate_at``, ``jacobian_at``, the projection,
+``y2_norm``) and force extensions (``integral``, ``composite``, ``normal_adaptive``).
+
+On a real robot::
+
+    from holoforce.control.compiled import compile_controller
+
+    fast = compile_controller(ctrl)     # ctrl: the Python controller, which stays the reference
+    fast.reset()
+    while running:
+        tau = fast.step(Measurement(q, dq, lam), t, dt)   # one call into C++
+
+:class:`CompiledController` is a :class:`~holoforce.control.controller.Controller` with the API
+of the controller it is built from; its :meth:`~CompiledController.step` computes τ and the
+forward-Euler update x_c ← x_c + dt ẋ_c in one call into the core.
 """
 
 from __future__ import annotations
@@ -11,13 +26,21 @@ from __future__ import annotations
 import math
 from types import ModuleType
 
-from ..compiled import core_signal
+import numpy as np
+
+from .. import exceptions
+from ..compiled import core_module, core_signal
 from ..constraints.compiled import core_constraint
+from ..exceptions import BackendError
 from ..models.paper_two_link import PaperTwoLinkParameterization
 from ..robot.parameters import BaseParameterization, StandardParameterization
 from ..signals import Constant, Sinusoid
 from .baselines import NoAdaptationController, NoRobustController
-from .law import RobustAdaptiveController
+from .controller import Controller, ControlOutput, Measurement
+from .law import SIGNAL_NAMES, RobustAdaptiveController
+
+#: The force extensions' signals, in the order RobustAdaptiveController.compute logs them.
+EXTENSION_SIGNALS = ("force_integral", "normal_feedforward", "theta_hat_normal")
 
 #: The controllers the compiled law mirrors (exact classes: a user's subclass runs in Python).
 COMPILED_LAWS = (RobustAdaptiveController, NoRobustController, NoAdaptationController)
@@ -26,14 +49,6 @@ COMPILED_LAWS = (RobustAdaptiveController, NoRobustController, NoAdaptationContr
 def law_unsupported(ctrl) -> str | None:
     """Why the compiled core cannot mirror controller ``ctrl`` (None when it can)."""
     checks = (
-        (
-            ctrl.options.force_extension != "none",
-            f"controller.force_extension = {ctrl.options.force_extension!r}",
-        ),
-        (
-            ctrl.options.evaluate_at != "measured",
-            f"controller.options.evaluate_at = {ctrl.options.evaluate_at!r}",
-        ),
         (
             standard_parameterization(ctrl.parameterization) is None
             and type(ctrl.parameterization) is not PaperTwoLinkParameterization,
@@ -66,11 +81,14 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     law.n, law.m, law.n1, law.r = ctrl.n, ctrl.m, ctrl.n1, ctrl.r
     law.use_robust, law.adapt = bool(ctrl.use_robust), bool(ctrl.adapt)
     law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
+    law.evaluate_at_measured = ctrl.options.evaluate_at == "measured"
     proj = ctrl.projection
     law.projection = proj.kind
-    law.M, law.M2, law.inv_den = proj.M, proj._M2, proj._inv_den
-    law.coefficient, law.km, law.kf = ctrl._robust.coefficient, ctrl._robust.km, ctrl._kf
-    law.y2_fixed = math.nan if ctrl._y2_fixed is None else ctrl._y2_fixed
+    law.M, law.M2, law.inv_den = proj.M, proj.M_squared, proj.inverse_denominator
+    robust = ctrl.robust_term
+    law.coefficient, law.km, law.kf = robust.coefficient, robust.km, ctrl.kf
+    law.y2_fixed = math.nan if ctrl.y2_bound_squared is None else ctrl.y2_bound_squared
+    _set_force_extension(law, ctrl)
     param = ctrl.parameterization
     standard = standard_parameterization(param)
     if standard is not None:  # Pinocchio's regressor of the model it was built on
@@ -79,13 +97,174 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     else:
         law.kappa, law.g = param.kappa, param.g
     for name, op in (
-        ("Lambda_m", ctrl._Lm),
-        ("K", ctrl._K),
-        ("Gamma", ctrl._Gamma),
-        ("two_Pm", ctrl._robust.two_Pm),
-        ("filter", ctrl._filter),
+        ("Lambda_m", ctrl.Lambda_m),
+        ("K", ctrl.K),
+        ("Gamma", ctrl.Gamma),
+        ("two_Pm", robust.two_Pm),
+        ("filter", ctrl.filter_gain),
     ):
         law.set_gain(name, op.matrix)
     law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
     law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
     return law
+
+
+def _set_force_extension(law, ctrl: RobustAdaptiveController) -> None:
+    """The force extension's kind and resolved gains (law.py ``_force_extension``)."""
+    integral, composite, normal = (
+        ctrl.force_integral,
+        ctrl.composite_adaptation,
+        ctrl.normal_adaptation,
+    )
+    if integral is not None:
+        law.force_extension, law.ki_f = "integral", integral.ki_f
+        law.int_M2, law.int_inv_den = integral.clamp.M_squared, integral.clamp.inverse_denominator
+    elif composite is not None:
+        law.force_extension, law.kc = "composite", composite.kc
+    elif normal is not None:
+        law.force_extension, law.kc = "normal_adaptive", normal.kc
+    # else "none": also "composite" without adaptation (law.py leaves the term out)
+
+
+# --- the controller a real robot calls ---------------------------------------------------------
+
+
+def compile_controller(ctrl: RobustAdaptiveController) -> CompiledController:
+    """The compiled counterpart of the Python controller ``ctrl`` (which stays the reference).
+
+    Raises:
+        BackendError: the compiled core is not built (or was built against another Pinocchio),
+            or it cannot mirror this controller; the message names the reason
+            (:func:`law_unsupported`).
+    """
+    return CompiledController(ctrl)
+
+
+def _core_error(core: ModuleType, exc: Exception) -> Exception:
+    """The Python exception of a ``_core.CoreError`` (its first argument names the class)."""
+    kind, message = exc.args if len(exc.args) == 2 else ("ControlError", str(exc))
+    if kind == "LinAlgError":
+        return np.linalg.LinAlgError(message)
+    cls = getattr(exceptions, kind, None)
+    if not (isinstance(cls, type) and issubclass(cls, exceptions.HoloforceError)):
+        cls = exceptions.ControlError
+    return cls(message)
+
+
+class CompiledController(Controller):
+    """A :class:`RobustAdaptiveController` (or baseline) evaluated by the compiled core.
+
+    The same API and the same numbers (to round-off) as ``reference``, the Python controller it
+    is built from: :meth:`initial_state`, :meth:`compute` (a ControlOutput with the same
+    signals, in the same order), :meth:`derivative`, :meth:`state_labels`, and the stand-alone
+    :meth:`reset`, :meth:`step`, :attr:`state`. Inputs are checked by the reference's checks, so
+    bad input raises the same exceptions; an error inside the core (no ψ*(q1, t), a torque that
+    is not finite) raises the exception class the Python path raises there.
+
+    Args:
+        reference: the Python controller (its resolved gains, options and signals are copied;
+            later changes to it are not seen).
+
+    Raises:
+        BackendError: the compiled core is unavailable or cannot mirror ``reference``.
+    """
+
+    def __init__(self, reference: RobustAdaptiveController) -> None:
+        core, reason = core_module()
+        if core is None:
+            raise BackendError(f"no compiled controller: {reason}")
+        if not isinstance(reference, Controller):
+            raise BackendError(f"no compiled controller: {reference!r} is not a Controller")
+        why = law_unsupported(reference)
+        if why:
+            raise BackendError(f"no compiled controller: the core cannot mirror {why}")
+        self._core = core
+        self.reference = reference
+        self._law = core_law(core, reference)
+        self.state_size = int(self._law.state_size)
+        assert self.state_size == reference.state_size
+        self.kind = reference.kind
+        self.n, self.m, self.r = reference.n, reference.m, reference.r
+        self._extension = [
+            k
+            for k, on in zip(
+                EXTENSION_SIGNALS,
+                (
+                    reference.force_integral is not None,
+                    reference.normal_adaptation is not None,
+                    reference.normal_adaptation is not None,
+                ),
+                strict=True,
+            )
+            if on
+        ]
+        self._last = None
+
+    def __repr__(self) -> str:
+        return f"CompiledController({self.reference!r})"
+
+    def initial_state(self) -> np.ndarray:
+        """x_c(t0), the reference's."""
+        return self.reference.initial_state()
+
+    def state_labels(self) -> list[str]:
+        return self.reference.state_labels()
+
+    def _output(self, core_out, x: np.ndarray) -> ControlOutput:
+        """The ControlOutput of a core evaluation: the reference's signals, in its order."""
+        d = core_out.signals()
+        signals = {k: d[k] for k in SIGNAL_NAMES}
+        for k in self._extension:
+            signals[k] = d[k]
+        cache = {"rho": d.get("rho"), "core": core_out}
+        if "Y_n" in d:
+            cache["Y_n"] = d["Y_n"]
+        return ControlOutput(d["tau"], d["t"], x, signals, cache)
+
+    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, x: np.ndarray) -> ControlOutput:
+        """τ of (9) and the logged signals at (t, q, q̇, x_c), computed by the core."""
+        ref = self.reference
+        t = float(t)
+        x = ref._check_x(x)
+        q, dq = ref._check_q(q, dq)
+        try:
+            out = self._law.evaluate(t, q, dq, x)
+        except self._core.CoreError as exc:
+            raise _core_error(self._core, exc) from None
+        return self._output(out, x)
+
+    def derivative(self, out: ControlOutput, lam: np.ndarray) -> np.ndarray:
+        """ẋ_c of an evaluation by :meth:`compute` and the measured λ."""
+        lam = self.reference._check_lam(lam)
+        core_out = out.cache.get("core") if isinstance(out.cache, dict) else None
+        if core_out is None:
+            raise exceptions.ControlError(
+                "CompiledController.derivative needs an output of its own compute()"
+            )
+        try:
+            return self._law.rate(core_out, lam)
+        except self._core.CoreError as exc:
+            raise _core_error(self._core, exc) from None
+
+    def step(self, measurement: Measurement, t: float, dt: float) -> np.ndarray:
+        """One control period in one call into the core: τ, then x_c ← x_c + dt ẋ_c."""
+        if not hasattr(self, "_x"):
+            self.reset()
+        ref = self.reference
+        q, dq = ref._check_q(measurement.q, measurement.dq)
+        lam = ref._check_lam(measurement.lam)
+        x = self._x
+        try:
+            tau, x_next, out = self._law.step(float(t), q, dq, x, lam, float(dt))
+        except self._core.CoreError as exc:
+            raise _core_error(self._core, exc) from None
+        self._last = (out, x)
+        self._x = x_next
+        return tau
+
+    @property
+    def last_output(self) -> ControlOutput | None:
+        """The evaluation of the last :meth:`step` (built on access; None before the first)."""
+        if self._last is None:
+            return None
+        return self._output(*self._last)

@@ -156,12 +156,22 @@ def core_plant(core: ModuleType, plant):
 def _layout(loop: ClosedLoop) -> list[tuple[str, int]]:
     """The log row of the compiled run (core.cpp Run::append_row), name and width."""
     n, m = loop.n, loop.m
-    n1, r = n - m, loop.controller.r
+    ctrl = loop.controller
+    n1, r = n - m, ctrl.r
     return [
         ("t", 1), ("q", n), ("dq", n), ("lam", m), ("lam_d", m), ("q1d", n1), ("dq1d", n1),
         ("tau", n), ("theta_hat", r), ("e_m", n1), ("s", n1), ("e_f", m), ("phi", m),
-        ("lam_meas", m), ("v_a", n1),
+        ("lam_meas", m), ("v_a", n1), *_extension_layout(ctrl),
     ]  # fmt: skip
+
+
+def _extension_layout(ctrl) -> list[tuple[str, int]]:
+    """The force extension's logged signals (law.py's compute order), name and width."""
+    if ctrl.force_integral is not None:
+        return [("force_integral", ctrl.m)]
+    if ctrl.normal_adaptation is not None:
+        return [("normal_feedforward", ctrl.m), ("theta_hat_normal", ctrl.r)]
+    return []
 
 
 def _log(loop: ClosedLoop, rows: np.ndarray, meta: dict) -> Log:
@@ -171,7 +181,8 @@ def _log(loop: ClosedLoop, rows: np.ndarray, meta: dict) -> Log:
         block = rows[:, start : start + width]
         arrays[name] = np.ascontiguousarray(block[:, 0] if name == "t" else block)
         start += width
-    extra = {k: arrays.pop(k) for k in ("lam_meas", "v_a")}
+    names = ("lam_meas", "v_a", *(k for k, _ in _extension_layout(loop.controller)))
+    extra = {k: arrays.pop(k) for k in names}
     return Log(**arrays, extra=extra, meta=meta)
 
 

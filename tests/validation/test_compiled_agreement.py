@@ -37,3 +37,31 @@ def test_the_paper_run_agrees_over_the_whole_run(default_log):
     for name in (*REQUIRED, *py.extra):
         diff = float(np.max(np.abs(py[name] - default_log[name]), initial=0.0))
         assert diff <= AGREEMENT, (name, diff)
+
+
+#: The law's options and force extensions compiled after the paper example (rfc/0008).
+OPTIONS = [
+    {"controller.options.evaluate_at": "nominal_manifold"},
+    {"controller.force_extension": "integral"},
+    {"controller.force_extension": "composite"},
+    {"controller.force_extension": "normal_adaptive"},
+]
+
+
+@pytest.mark.parametrize("example, duration", [("paper_two_link", 3.0), ("panda_plane", 1.0)])
+@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: "-".join(map(str, o.values())))
+def test_the_law_options_agree(example, duration, options):
+    """paper_two_link (3 s) and panda_plane (1 s) with each option: every array within 1e-9."""
+    logs = {}
+    for backend in ("python", "compiled"):
+        overrides = {**options, "simulation.duration": duration, "simulation.backend": backend}
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            logs[backend] = build_simulation(example, overrides=overrides).run()
+    py, cc = logs["python"], logs["compiled"]
+    assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
+    assert len(py) == len(cc)
+    assert list(py.extra) == list(cc.extra)
+    for name in (*REQUIRED, *py.extra):
+        diff = float(np.max(np.abs(py[name] - cc[name]), initial=0.0))
+        assert diff <= AGREEMENT, (name, diff)
