@@ -37,12 +37,9 @@ py::dict output_dict(const ControlOutput& o) {
   d["v_a"] = o.v_a;
   if (o.has_rho) d["rho"] = o.rho;
   // the force extensions' signals (law.py RobustAdaptiveController.compute)
-  if (o.theta_n.size()) {
-    d["normal_feedforward"] = o.eta;
-    d["theta_hat_normal"] = o.theta_n;
-  } else if (o.eta.size()) {
-    d["force_integral"] = o.eta;
-  }
+  // and the computed-torque law's lam_int (baselines.py ComputedTorqueController.compute)
+  if (o.eta_signal != nullptr) d[o.eta_signal] = o.eta;
+  if (o.theta_n.size()) d["theta_hat_normal"] = o.theta_n;
   if (o.Y_n.size()) d["Y_n"] = o.Y_n;
   return d;
 }
@@ -162,6 +159,11 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("int_M2", &Law::int_M2)
       .def_readwrite("int_inv_den", &Law::int_inv_den)
       .def_property_readonly("state_size", &Law::state_size)
+      .def_readwrite("computed_torque", &Law::computed_torque)
+      .def_readwrite("ki", &Law::ki)
+      .def_readwrite("theta0", &Law::theta0)
+      .def("set_robot",
+           [](Law& law, const std::string& model_text) { law.robot = make_kinematics(model_text); })
       .def_readwrite("projection", &Law::projection)
       .def_readwrite("M", &Law::M)
       .def_readwrite("M2", &Law::M2)
@@ -182,6 +184,8 @@ PYBIND11_MODULE(_core, mod) {
                           : which == "Gamma"  ? &law.Gamma
                           : which == "two_Pm" ? &law.two_Pm
                           : which == "filter" ? &law.filter
+                          : which == "Kp"     ? &law.Kp
+                          : which == "Kd"     ? &law.Kd
                                               : nullptr;
              if (gain == nullptr) throw std::invalid_argument("unknown gain " + which);
              gain->set(G);

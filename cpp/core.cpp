@@ -635,6 +635,7 @@ Mat Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) con
 
 ControlOutput Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x) const {
   // RobustAdaptiveController.compute: τ of (9) with v_a of (13), ρ of (10)
+  if (computed_torque) return compute_computed_torque(t, q, dq, x);
   const Constraint& c = *constraint;
   ControlOutput out;
   out.t = t;
@@ -732,6 +733,7 @@ Vec Law::derivative(const ControlOutput& out, const Vec& lam) const {
   if (!lam.allFinite())
     throw CoreError("NonFiniteError", "lambda for constraint '" + constraint->name +
                                           "' must be finite");
+  if (computed_torque) return out.lam_d - lam;  // ComputedTorqueController.derivative: ż = λ̃
   const Vec lam_tilde = out.lam_d - lam;          // errors.py::force_error
   const Vec de_f = lam_tilde - filter(out.e_f);   // force_filter.py::force_filter_rate
   if (force_extension != "none") return extension_derivative(out, lam_tilde, de_f);
@@ -759,10 +761,27 @@ Vec pomet_praly(const Vec& theta, const Vec& rho, const Vec& M2, const Vec& inv_
   return out;
 }
 
+// MotionForceController.nominal_terms: ψ*'s Newton solve from the measured q, its failure a
+// ControlError naming the measured q1
+void psi_for_law(const Constraint& c, const Vec& q, double t, Vec& q_m, Values& at_q,
+                 Values& at_q_m) {
+  try {
+    c.psi_from_state(q, t, q_m, at_q, at_q_m);
+  } catch (const CoreError& exc) {
+    if (exc.kind != "ProjectionError" && exc.kind != "SingularPartitionError") throw;
+    throw CoreError("ControlError",
+                    "no q2 = ψ*(q1, t) on the nominal constraint '" + c.name +
+                        "' for the measured q1 = " + rounded(take(q, c.q1), 6) + " at t = " +
+                        fmt("%g", t) + " (needed for J*(q1)): " + exc.what());
+  }
+}
+
 }  // namespace
 
 int Law::state_size() const {
-  // RobustAdaptiveController.state_size: r + m, + m (integral η), + r (normal θ̂_n)
+  // RobustAdaptiveController.state_size: r + m, + m (integral η), + r (normal θ̂_n);
+  // ComputedTorqueController.state_size: m
+  if (computed_torque) return m;
   if (force_extension == "integral") return r + 2 * m;
   if (force_extension == "normal_adaptive") return 2 * r + m;
   return r + m;
@@ -774,15 +793,7 @@ void Law::nominal_terms_manifold(const Vec& q, const Vec& dq, double t, Mat& J, 
   // at (q_m, q̇_m); J*, J̇* at q_m (jacobian_at = "nominal_manifold") or at the measured q
   const Constraint& c = *constraint;
   Values at_q, at_q_m;
-  try {
-    c.psi_from_state(q, t, q_m, at_q, at_q_m);
-  } catch (const CoreError& exc) {
-    if (exc.kind != "ProjectionError" && exc.kind != "SingularPartitionError") throw;
-    throw CoreError("ControlError",
-                    "no q2 = ψ*(q1, t) on the nominal constraint '" + c.name +
-                        "' for the measured q1 = " + rounded(take(q, c.q1), 6) + " at t = " +
-                        fmt("%g", t) + " (needed for J*(q1)): " + exc.what());
-  }
+  psi_for_law(c, q, t, q_m, at_q, at_q_m);
   const VelocityMap known = c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m);
   dq_m = known.J * take(dq, c.q1) + known.v;
   if (!jacobian_at_measured) {
@@ -819,8 +830,10 @@ void Law::extension_force(ControlOutput& out, const Vec& x, const Mat& Y, const 
   // RobustAdaptiveController.compute, the extension's terms: λd + kf e_f + η
   if (force_extension == "integral") {
     out.eta = x.segment(r + m, m);
+    out.eta_signal = "force_integral";
     force = force + out.eta;  // the integral's normal force
   } else if (force_extension == "normal_adaptive") {
+    out.eta_signal = "normal_feedforward";
     out.Y_n = normal_regressor(Y, A);
     out.theta_n = x.segment(r + m, r);
     out.eta = out.Y_n * (out.theta_hat - out.theta_n);  // NormalAdaptation.force
@@ -850,6 +863,96 @@ Vec Law::extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
     dx.tail(r) = project(out.theta_n, composite_rate(out.Y_n, z_n));
   }
   return dx;
+}
+
+// --- controller.kind = "computed_torque" (control/baselines.py) --------------------------------
+
+void Law::terms_at_v_dot(const Vec& q, const Vec& dq, double t, const VelocityMap* known, Mat& J,
+                         Mat& Jd, Mat& A, Vec& vd) const {
+  // MotionForceController._terms_at with needs_v_dot: J, J̇, A and v̇ (velocity_drift_rate)
+  const Constraint& c = *constraint;
+  kin->configure(q, &dq);
+  Values values = c.evaluate(*kin, q, &dq, t, true);
+  VelocityMap own;
+  if (known == nullptr) {
+    own = c.velocity_map(values.A, values.phi_t, q);
+    known = &own;
+  }
+  J = known->J;
+  Jd = c.velocity_map_rate(known->inv, values.A_dot, known->J);
+  vd = c.velocity_drift_rate(known->inv, values.A_dot, known->v, dq, values.drift);
+  A = values.A;
+}
+
+void Law::nominal_terms_v_dot(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A,
+                              Vec& vd, Vec& q_m, Vec& dq_m) const {
+  // MotionForceController.nominal_terms for a law with needs_v_dot; (q_m, q̇_m) is set when
+  // Y's (q, q̇) are on the nominal manifold (evaluate_at = "nominal_manifold")
+  const Constraint& c = *constraint;
+  if (jacobian_at_measured && evaluate_at_measured) {
+    terms_at_v_dot(q, dq, t, nullptr, J, Jd, A, vd);
+    return;
+  }
+  Vec qm;
+  Values at_q, at_q_m;
+  psi_for_law(c, q, t, qm, at_q, at_q_m);
+  const VelocityMap known = c.velocity_map(at_q_m.A, at_q_m.phi_t, qm);
+  const Vec dqm = known.J * take(dq, c.q1) + known.v;
+  if (!evaluate_at_measured) {
+    q_m = qm, dq_m = dqm;
+    if (!jacobian_at_measured) {
+      terms_at_v_dot(qm, dqm, t, &known, J, Jd, A, vd);
+      return;
+    }
+    terms_at_v_dot(q, dq, t, nullptr, J, Jd, A, vd);  // J* at the measured q
+    A = at_q_m.A;
+    return;
+  }
+  terms_at_v_dot(qm, dqm, t, &known, J, Jd, A, vd);
+  A = at_q.A;  // A* at the measured q
+}
+
+ControlOutput Law::compute_computed_torque(double t, const Vec& q, const Vec& dq,
+                                           const Vec& x) const {
+  // ComputedTorqueController.compute: τ = M*(J* a1 + J̇* q̇1 + v̇*) + h* − A*ᵀ(λd + ki z)
+  const Constraint& c = *constraint;
+  ControlOutput out;
+  out.t = t;
+  Mat J, Jd, A;
+  Vec vd, q_m, dq_m;
+  nominal_terms_v_dot(q, dq, t, J, Jd, A, vd, q_m, dq_m);
+  const Vec& q_e = evaluate_at_measured ? q : q_m;
+  const Vec& dq_e = evaluate_at_measured ? dq : dq_m;
+  Vec ddq1d;
+  q1d.value(t, out.q1d, out.dq1d, ddq1d);  // MotionForceController.references
+  out.lam_d = lambda_d.value(t);
+  const Vec q1 = take(q_e, c.q1), dq1 = take(dq_e, c.q1);
+  // errors.py::motion_errors (e_m, ė_m, s)
+  out.e_m = out.q1d - q1;
+  const Vec de_m = out.dq1d - dq1;
+  const Vec q_a = Lm(out.e_m) + out.dq1d;
+  out.s = q_a - dq1;
+  const Vec a1 = ddq1d + Kd(de_m) + Kp(out.e_m);
+  const Vec a = J * a1 + Jd * dq1 + vd;  // desired q̈ on the constraint
+  // Robot.mass_matrix (CRBA, the upper triangle mirrored) and Robot.bias (C q̇ + g)
+  pinocchio::crba(robot->model, robot->data, q_e);
+  Mat Mq = robot->data.M;
+  Mq.triangularView<Eigen::StrictlyLower>() = Mq.transpose().triangularView<Eigen::StrictlyLower>();
+  const Vec h = pinocchio::nonLinearEffects(robot->model, robot->data, q_e, dq_e);
+  out.tau = Mq * a + h;
+  const Vec z = x.head(m);
+  out.tau = out.tau - A.transpose() * (out.lam_d + ki * z);
+  out.e_f = Vec::Zero(m);
+  out.theta_hat = theta0;
+  out.v_a = Vec::Zero(n1);
+  out.eta = z;
+  out.eta_signal = "lam_int";
+  if (!out.tau.allFinite()) {  // MotionForceController._check_tau
+    std::ostringstream s;
+    s << "ComputedTorqueController: the torque is not finite at t = " << fmt("%g", t);
+    throw CoreError("NonFiniteError", s.str());
+  }
+  return out;
 }
 
 // --- the plant ---------------------------------------------------------------------------------
@@ -1152,7 +1255,8 @@ Vec Run::step(double t, const Vec& X, double h, const Vec& first, bool is_held) 
 int Run::row_size() const {
   // t, q, dq, lam, lam_d, q1d, dq1d, tau, theta_hat, e_m, s, e_f, phi, lam_meas, v_a
   const int n1 = n - m, r = law->r;
-  const int ext = law->force_extension == "integral"          ? m       // force_integral
+  const int ext = law->computed_torque                        ? m       // lam_int
+                  : law->force_extension == "integral"        ? m       // force_integral
                   : law->force_extension == "normal_adaptive" ? m + r   // η, θ̂_n
                                                               : 0;
   return 1 + n + n + m + m + n1 + n1 + n + r + n1 + n1 + m + m + m + n1 + ext;
@@ -1186,8 +1290,13 @@ void Run::append_row(double t, const Vec& X, const Eval& ev) {
   put(ev.lam_meas);
   put(o.v_a);
   // the extension's signals (law.py: force_integral; normal_feedforward, theta_hat_normal)
-  if (law->force_extension == "integral" || law->force_extension == "normal_adaptive") put(o.eta);
-  if (law->force_extension == "normal_adaptive") put(o.theta_n);
+  if (law->computed_torque) {
+    put(o.eta);  // lam_int
+  } else {
+    if (law->force_extension == "integral" || law->force_extension == "normal_adaptive")
+      put(o.eta);
+    if (law->force_extension == "normal_adaptive") put(o.theta_n);
+  }
   ++n_rows;
 }
 

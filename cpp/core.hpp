@@ -143,6 +143,7 @@ struct ControlOutput {
   // estimator's feedforward −Y_n (θ̂_n − θ̂)), θ̂_n, and Y_n for the derivative
   Vec eta, theta_n;
   Mat Y_n;
+  const char* eta_signal = nullptr;  // η's log name: force_integral, normal_feedforward, lam_int
 };
 
 // The paper's law (9)–(13), (5), (10)–(11) (control/law.py::RobustAdaptiveController) and
@@ -198,6 +199,19 @@ struct Law {
                        Vec& force) const;  // the extension's terms of compute
   Vec extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
                            const Vec& de_f) const;  // the extension's terms of derivative
+  // --- controller.kind = "computed_torque" (control/baselines.py::ComputedTorqueController,
+  // model "robot"): the nominal robot's M*, h* and the gains Kp, Kd, ki; x_c = z = ∫λ̃ dt
+  bool computed_torque = false;
+  Gain Kp, Kd;
+  double ki = 0.0;
+  std::shared_ptr<Kinematics> robot;  // ComputedTorqueController.robot (its own pin.Data)
+  ControlOutput compute_computed_torque(double t, const Vec& q, const Vec& dq,
+                                        const Vec& x) const;
+  // MotionForceController.nominal_terms / _terms_at with needs_v_dot (v̇* too)
+  void nominal_terms_v_dot(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A,
+                           Vec& vd, Vec& q_m, Vec& dq_m) const;
+  void terms_at_v_dot(const Vec& q, const Vec& dq, double t, const VelocityMap* known, Mat& J,
+                      Mat& Jd, Mat& A, Vec& vd) const;
 };
 
 // q̈, λ, φ at one (t, q, q̇, τ) (simulation/plant.py::PlantSolution).

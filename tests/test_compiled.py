@@ -104,7 +104,6 @@ def test_backend_key_is_checked():
     [
         ("plant.noise", {"plant.noise.q": 1e-4}),
         ("force low-pass", {"plant.noise.force_lowpass_hz": 50.0}),
-        ("controller.kind = 'computed_torque'", {"controller.kind": "computed_torque"}),
         ("simulation.solver", {"simulation.solver": "pinocchio"}),
     ],
 )
@@ -128,6 +127,7 @@ def test_unsupported_features_are_named(reason, overrides):
         {"controller.force_extension": "integral", "simulation.control_rate": 500.0},
         {"controller.force_extension": "composite"},
         {"controller.force_extension": "normal_adaptive"},
+        {"controller.kind": "computed_torque"},
     ],
 )  # fmt: skip
 def test_paper_run_agrees(overrides):

@@ -10,12 +10,14 @@ classes the Python controller raises; what the core cannot mirror is a BackendEr
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 
 import holoforce.control.compiled as control_compiled
 from holoforce.compiled import core_module
-from holoforce.control import Measurement
+from holoforce.control import ComputedTorqueController, Measurement, RobustAdaptiveController
 from holoforce.control.compiled import CompiledController, compile_controller, law_unsupported
 from holoforce.exceptions import BackendError
 from holoforce.simulation import build_simulation
@@ -35,6 +37,9 @@ VARIANTS = [
     {"controller.force_extension": "composite"},
     {"controller.force_extension": "normal_adaptive"},
     {"controller.kind": "no_adaptation", "controller.force_extension": "normal_adaptive"},
+    {"controller.kind": "computed_torque"},
+    {"controller.kind": "computed_torque", "controller.options.evaluate_at": "nominal_manifold",
+     "controller.options.jacobian_at": "measured"},
 ]  # fmt: skip
 
 
@@ -62,6 +67,8 @@ def near_manifold(c, rng, t: float, spread: float = 0.05):
 def random_state(ctrl, rng) -> np.ndarray:
     """x_c near x_c(t0), with θ̂ (and θ̂_n) pushed into the band where the projection acts."""
     x = ctrl.initial_state() + 0.3 * rng.standard_normal(ctrl.state_size)
+    if ctrl.kind == "computed_torque":  # x_c = z = ∫λ̃ dt
+        return x
     bound = ctrl.projection.M
     x[0] = bound[0] * 1.01  # beyond M_0: (11)'s third case for ρ_0 > 0
     if ctrl.normal_adaptation is not None:
@@ -99,7 +106,7 @@ def test_compute_and_derivative_agree(example, overrides):
 @pytest.mark.parametrize(
     "overrides",
     [{}, {"controller.force_extension": "integral"},
-     {"controller.force_extension": "normal_adaptive"}],
+     {"controller.force_extension": "normal_adaptive"}, {"controller.kind": "computed_torque"}],
 )  # fmt: skip
 def test_a_sequence_of_steps_agrees(example, overrides):
     """step(): τ of each period and x_c after it, over 30 periods of 1 ms, and last_output."""
@@ -160,11 +167,19 @@ def test_bad_input_raises_what_python_raises():
 
 @needs_core
 def test_what_the_core_cannot_mirror_is_a_backend_error():
-    ctrl = controller("paper_two_link", {"controller.kind": "computed_torque"})
-    reason = law_unsupported(ctrl)
-    assert reason == "controller ComputedTorqueController"
-    with pytest.raises(BackendError, match=reason):
-        compile_controller(ctrl)
+    """A user's subclass, and the computed-torque law on the parameterisation's model."""
+    ctrl = controller("paper_two_link")
+    mine = copy.copy(ctrl)
+    mine.__class__ = type("MyLaw", (RobustAdaptiveController,), {})
+    assert law_unsupported(mine) == "controller MyLaw"
+    with pytest.raises(BackendError, match="controller MyLaw"):
+        compile_controller(mine)
+    ct = ComputedTorqueController(
+        ctrl.robot, ctrl.parameterization, ctrl.constraint, ctrl.q1d, ctrl.lambda_d, ctrl.gains,
+        model="parameterization",
+    )  # fmt: skip
+    with pytest.raises(BackendError, match="computed-torque model 'parameterization'"):
+        compile_controller(ct)
 
 
 def test_a_missing_core_is_a_backend_error(monkeypatch):

@@ -212,11 +212,18 @@ def test_law_options(options):
         {"controller.force_extension": "composite", "controller.kind": "no_adaptation"},
         {"controller.force_extension": "normal_adaptive"},
         {"controller.force_extension": "normal_adaptive", "controller.kind": "no_robust"},
+        {"controller.kind": "computed_torque"},
+        {"controller.kind": "computed_torque",
+         "controller.options.evaluate_at": "nominal_manifold"},
+        {"controller.kind": "computed_torque", "controller.options.jacobian_at": "measured"},
+        {"controller.kind": "computed_torque", "controller.options.jacobian_at": "measured",
+         "controller.options.evaluate_at": "nominal_manifold"},
     ],
 )  # fmt: skip
 def test_law_option_and_extension_kernels(example, overrides):
-    """evaluate_at = "nominal_manifold" and the force extensions: τ, signals, ρ, ẋ_c (with the
-    projections of θ̂, θ̂_n and the integral's anti-windup active)."""
+    """evaluate_at = "nominal_manifold", the force extensions and the computed-torque law (its
+    four evaluation points): τ, signals, ρ, ẋ_c (with the projections of θ̂, θ̂_n and the
+    integral's anti-windup active)."""
     sim = build_simulation(example, overrides={"simulation.duration": 0.01, **overrides})
     ctrl = sim.controller
     law = core_law(core, ctrl)
@@ -226,10 +233,11 @@ def test_law_option_and_extension_kernels(example, overrides):
     for t in (0.0, 0.61, 2.7):
         q, dq = near_manifold(c, rng, t, spread=0.05 if ctrl.n == 2 else 0.02)
         x = ctrl.initial_state() + 0.3 * rng.standard_normal(ctrl.state_size)
-        x[0] = 1.01 * ctrl.projection.M[0]  # beyond M_0: (11) active for ρ_0 > 0
-        if ctrl.force_integral is not None:
+        if ctrl.kind != "computed_torque":
+            x[0] = 1.01 * ctrl.projection.M[0]  # beyond M_0: (11) active for ρ_0 > 0
+        if getattr(ctrl, "force_integral", None) is not None:
             x[r + m] = 1.05 * ctrl.force_integral.limit  # η beyond L: the anti-windup acts
-        if ctrl.normal_adaptation is not None:
+        if getattr(ctrl, "normal_adaptation", None) is not None:
             x[r + m] = -1.01 * ctrl.projection.M[0]
         lam = 5.0 + 10.0 * rng.standard_normal(m)
         got = law.compute(t, q, dq, x)
@@ -237,7 +245,7 @@ def test_law_option_and_extension_kernels(example, overrides):
         close(got["tau"], out.tau)
         for name, value in out.signals.items():
             close(got[name], value)
-        if out.cache["rho"] is not None:
+        if out.cache.get("rho") is not None:
             close(got["rho"], out.cache["rho"])
         if "Y_n" in out.cache:
             close(got["Y_n"], out.cache["Y_n"])

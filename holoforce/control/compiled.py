@@ -35,22 +35,47 @@ from ..exceptions import BackendError
 from ..models.paper_two_link import PaperTwoLinkParameterization
 from ..robot.parameters import BaseParameterization, StandardParameterization
 from ..signals import Constant, Sinusoid
-from .baselines import NoAdaptationController, NoRobustController
+from .baselines import ComputedTorqueController, NoAdaptationController, NoRobustController
 from .controller import Controller, ControlOutput, Measurement
 from .law import SIGNAL_NAMES, RobustAdaptiveController
 
 #: The force extensions' signals, in the order RobustAdaptiveController.compute logs them.
 EXTENSION_SIGNALS = ("force_integral", "normal_feedforward", "theta_hat_normal")
 
+
+def extension_signals(ctrl) -> list[tuple[str, int]]:
+    """The signals a controller logs after :data:`~holoforce.control.law.SIGNAL_NAMES`, with
+    their sizes: a force extension's, or the computed-torque law's ``lam_int`` (z = ∫λ̃ dt)."""
+    if type(ctrl) is ComputedTorqueController:
+        return [("lam_int", ctrl.m)]
+    if getattr(ctrl, "force_integral", None) is not None:
+        return [("force_integral", ctrl.m)]
+    if getattr(ctrl, "normal_adaptation", None) is not None:
+        return [("normal_feedforward", ctrl.m), ("theta_hat_normal", ctrl.r)]
+    return []
+
+
 #: The controllers the compiled law mirrors (exact classes: a user's subclass runs in Python).
-COMPILED_LAWS = (RobustAdaptiveController, NoRobustController, NoAdaptationController)
+COMPILED_LAWS = (
+    RobustAdaptiveController,
+    NoRobustController,
+    NoAdaptationController,
+    ComputedTorqueController,
+)
 
 
 def law_unsupported(ctrl) -> str | None:
     """Why the compiled core cannot mirror controller ``ctrl`` (None when it can)."""
+    computed_torque = type(ctrl) is ComputedTorqueController
     checks = (
         (
-            standard_parameterization(ctrl.parameterization) is None
+            computed_torque and ctrl.model != "robot",
+            f"the computed-torque model {getattr(ctrl, 'model', None)!r} (M* a + h* of "
+            "'robot' is compiled)",
+        ),
+        (
+            not computed_torque
+            and standard_parameterization(ctrl.parameterization) is None
             and type(ctrl.parameterization) is not PaperTwoLinkParameterization,
             f"the parameterisation {type(ctrl.parameterization).__name__}",
         ),
@@ -79,6 +104,8 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     model = ctrl.constraint.robot.model.saveToString()  # the controller's Kinematics' robot
     law = core.Law(core_constraint(core, ctrl.constraint), model)
     law.n, law.m, law.n1, law.r = ctrl.n, ctrl.m, ctrl.n1, ctrl.r
+    if type(ctrl) is ComputedTorqueController:
+        return _computed_torque(core, law, ctrl)
     law.use_robust, law.adapt = bool(ctrl.use_robust), bool(ctrl.adapt)
     law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
     law.evaluate_at_measured = ctrl.options.evaluate_at == "measured"
@@ -104,6 +131,21 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
         ("filter", ctrl.filter_gain),
     ):
         law.set_gain(name, op.matrix)
+    law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
+    law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
+    return law
+
+
+def _computed_torque(core: ModuleType, law, ctrl: ComputedTorqueController):
+    """The computed-torque law (baselines.py): the nominal robot's M*, h*, Λm, Kp, Kd, ki."""
+    g = ctrl.gains
+    law.computed_torque = True
+    law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
+    law.evaluate_at_measured = ctrl.options.evaluate_at == "measured"
+    law.set_robot(ctrl.robot.model.saveToString())
+    for name, matrix in (("Lambda_m", g.Lambda_m), ("Kp", g.Kp), ("Kd", g.Kd)):
+        law.set_gain(name, np.asarray(matrix, dtype=float))
+    law.ki, law.theta0 = float(g.ki), np.asarray(g.theta0, dtype=float)
     law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
     law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
     return law
@@ -185,19 +227,7 @@ class CompiledController(Controller):
         assert self.state_size == reference.state_size
         self.kind = reference.kind
         self.n, self.m, self.r = reference.n, reference.m, reference.r
-        self._extension = [
-            k
-            for k, on in zip(
-                EXTENSION_SIGNALS,
-                (
-                    reference.force_integral is not None,
-                    reference.normal_adaptation is not None,
-                    reference.normal_adaptation is not None,
-                ),
-                strict=True,
-            )
-            if on
-        ]
+        self._extension = extension_signals(reference)
         self._last = None
 
     def __repr__(self) -> str:
@@ -214,7 +244,7 @@ class CompiledController(Controller):
         """The ControlOutput of a core evaluation: the reference's signals, in its order."""
         d = core_out.signals()
         signals = {k: d[k] for k in SIGNAL_NAMES}
-        for k in self._extension:
+        for k, _ in self._extension:
             signals[k] = d[k]
         cache = {"rho": d.get("rho"), "core": core_out}
         if "Y_n" in d:

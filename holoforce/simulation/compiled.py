@@ -27,7 +27,7 @@ import numpy as np
 
 from ..compiled import core_module, core_signal, flat_terms
 from ..constraints.compiled import constraint_unsupported, core_constraint
-from ..control.compiled import core_law, law_unsupported
+from ..control.compiled import core_law, extension_signals, law_unsupported
 from ..exceptions import BackendError, DivergenceError, RunInterrupted
 from .closed_loop import ClosedLoop, SimulationOptions, run_meta
 from .disturbance import SignalDisturbance
@@ -95,7 +95,7 @@ def unsupported(sim: Simulation) -> str | None:
         (bool(plant.noise.force_lowpass_hz), "the force low-pass (plant.noise.force_lowpass_hz)"),
         (scn.simulation.solver != "kkt", f"simulation.solver = {scn.simulation.solver!r}"),
         (
-            ctrl.kind not in ("paper", "no_robust", "no_adaptation"),
+            ctrl.kind not in ("paper", "no_robust", "no_adaptation", "computed_torque"),
             f"controller.kind = {ctrl.kind!r}",
         ),
     )
@@ -161,17 +161,8 @@ def _layout(loop: ClosedLoop) -> list[tuple[str, int]]:
     return [
         ("t", 1), ("q", n), ("dq", n), ("lam", m), ("lam_d", m), ("q1d", n1), ("dq1d", n1),
         ("tau", n), ("theta_hat", r), ("e_m", n1), ("s", n1), ("e_f", m), ("phi", m),
-        ("lam_meas", m), ("v_a", n1), *_extension_layout(ctrl),
+        ("lam_meas", m), ("v_a", n1), *extension_signals(ctrl),
     ]  # fmt: skip
-
-
-def _extension_layout(ctrl) -> list[tuple[str, int]]:
-    """The force extension's logged signals (law.py's compute order), name and width."""
-    if ctrl.force_integral is not None:
-        return [("force_integral", ctrl.m)]
-    if ctrl.normal_adaptation is not None:
-        return [("normal_feedforward", ctrl.m), ("theta_hat_normal", ctrl.r)]
-    return []
 
 
 def _log(loop: ClosedLoop, rows: np.ndarray, meta: dict) -> Log:
@@ -181,7 +172,7 @@ def _log(loop: ClosedLoop, rows: np.ndarray, meta: dict) -> Log:
         block = rows[:, start : start + width]
         arrays[name] = np.ascontiguousarray(block[:, 0] if name == "t" else block)
         start += width
-    names = ("lam_meas", "v_a", *(k for k, _ in _extension_layout(loop.controller)))
+    names = ("lam_meas", "v_a", *(k for k, _ in extension_signals(loop.controller)))
     extra = {k: arrays.pop(k) for k in names}
     return Log(**arrays, extra=extra, meta=meta)
 

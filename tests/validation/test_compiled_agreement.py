@@ -45,6 +45,7 @@ OPTIONS = [
     {"controller.force_extension": "integral"},
     {"controller.force_extension": "composite"},
     {"controller.force_extension": "normal_adaptive"},
+    {"controller.kind": "computed_torque"},
 ]
 
 
