@@ -72,6 +72,29 @@ PYBIND11_MODULE(_core, mod) {
            [](Signal& s, const Vec& o, const Vec& a, const Vec& w, const Vec& p) {
              s.terms.push_back({true, o, a, w, p});
            })
+      .def("add_polynomial",  // Polynomial: the coefficient rows of x, ẋ, ẍ (lowest first)
+           [](Signal& s, const Mat& c, const Mat& d1, const Mat& d2) {
+             Signal::Term term;
+             term.kind = Signal::Term::POLYNOMIAL;
+             term.coefficients = {c, d1, d2};
+             s.terms.push_back(term);
+           })
+      .def("add_spline",  // Spline: scipy PPoly breaks and per-interval (order × size) blocks
+           [](Signal& s, const std::vector<double>& breaks, const std::vector<Mat>& blocks) {
+             Signal::Term term;
+             term.kind = Signal::Term::SPLINE;
+             term.breaks = breaks, term.coefficients = blocks;
+             s.terms.push_back(term);
+           })
+      .def("add_cubic",  // CubicPieces: Horner on [start, end], a TrajectoryError outside
+           [](Signal& s, const std::vector<double>& breaks, const std::vector<Mat>& blocks,
+              double start, double end, const std::string& subject) {
+             Signal::Term term;
+             term.kind = Signal::Term::CUBIC;
+             term.breaks = breaks, term.coefficients = blocks;
+             term.start = start, term.end = end, term.subject = subject;
+             s.terms.push_back(term);
+           })
       .def("__call__", [](const Signal& s, double t) {
         Vec x, dx, ddx;
         s.value(t, x, dx, ddx);
@@ -101,6 +124,11 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("offset", &Constraint::offset)
       .def_readwrite("moving", &Constraint::moving)
       .def_readwrite("motion", &Constraint::motion)
+      .def_readwrite("normals_t", &Constraint::normals_t)
+      .def_readwrite("line_offsets", &Constraint::line_offsets)
+      .def_readwrite("center", &Constraint::center)
+      .def_readwrite("radius", &Constraint::radius)
+      .def_readwrite("point", &Constraint::point)
       .def("residual",
            [](const Constraint& c, const Vec& q, double t) {
              Vec phi, phi_t;
@@ -211,6 +239,7 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("has_tangential", &Plant::has_tangential)
       .def_readwrite("tangential_normal_dir", &Plant::tangential_normal_dir)
       .def_readwrite("tangential_frame", &Plant::tangential_frame)
+      .def_readwrite("tangential_constant_normal", &Plant::tangential_constant_normal)
       .def_readwrite("tangential_point", &Plant::tangential_point)
       .def_readwrite("tangential_offset", &Plant::tangential_offset)
       .def_readwrite("tangential_n", &Plant::tangential_n)

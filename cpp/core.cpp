@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <iomanip>
 #include <sstream>
 
@@ -66,6 +67,36 @@ std::string rounded(const Vec& q, int digits) {  // np.round(q, digits).tolist()
   }
   s << "]";
   return s.str();
+}
+
+std::string py_list(const Vec3& x) {  // np.ndarray.tolist() printed by Python: repr per entry
+  std::string out = "[";
+  for (int i = 0; i < 3; ++i) {
+    if (i) out += ", ";
+    char buf[64];
+    for (int p = 1; p <= 17; ++p) {  // the shortest repr that reads back as x (float.__repr__)
+      std::snprintf(buf, sizeof buf, "%.*g", p, x[i]);
+      if (std::strtod(buf, nullptr) == x[i]) break;
+    }
+    std::string r = buf;
+    const double a = std::abs(x[i]);
+    if (std::isfinite(x[i]) && (a == 0.0 || (a >= 1e-4 && a < 1e16)) &&
+        r.find('e') != std::string::npos) {  // repr is positional there, %g may not be
+      std::snprintf(buf, sizeof buf, "%.17f", x[i]);
+      r = buf;
+      while (r.back() == '0') r.pop_back();
+      for (int p = 1; p <= 17; ++p) {  // shortest positional round trip
+        std::snprintf(buf, sizeof buf, "%.*f", p, x[i]);
+        if (std::strtod(buf, nullptr) == x[i]) {
+          r = buf;
+          break;
+        }
+      }
+    }
+    if (std::isfinite(x[i]) && r.find_first_of(".e") == std::string::npos) r += ".0";
+    out += r;
+  }
+  return out + "]";
 }
 
 Vec take(const Vec& x, const Idx& idx) {
@@ -190,7 +221,9 @@ void Signal::value(double t, Vec& x, Vec& dx, Vec& ddx) const {
   bool first = true;
   for (const Term& term : terms) {
     Vec a(size), b(size), c(size);
-    if (term.sinusoid) {
+    if (term.kind != Term::BASIC) {
+      term.pieces(t, a, b, c);
+    } else if (term.sinusoid) {
       for (int i = 0; i < size; ++i) {
         const double angle = term.omega[i] * t + term.phase[i];
         const double s = std::sin(angle);
@@ -210,6 +243,88 @@ void Signal::value(double t, Vec& x, Vec& dx, Vec& ddx) const {
     } else {
       x += a, dx += b, ddx += c;
     }
+  }
+}
+
+namespace {
+
+// Polynomial._eval: np.polynomial.polynomial.polyval (Horner from the highest power,
+// c₀ = c[−1] + t·0, then c₀ = c[−i] + c₀ t); zeros for no coefficients
+void polyval(const Mat& c, double t, Vec& out) {
+  const Eigen::Index k = c.rows();
+  if (k == 0) {
+    out.setZero();
+    return;
+  }
+  out = c.row(k - 1).transpose();
+  for (Eigen::Index j = 0; j < out.size(); ++j) out[j] = out[j] + t * 0.0;
+  for (Eigen::Index i = k - 2; i >= 0; --i)
+    for (Eigen::Index j = 0; j < out.size(); ++j) out[j] = c(i, j) + out[j] * t;
+}
+
+// scipy/interpolate/_ppoly.pyx::evaluate_poly1 (the power sum Σ c[K−1−k] s^(k−ν) k!/(k−ν)!,
+// term by term from the constant) at s = t − x_i of the interval find_interval_ascending
+// picks (x_i ≤ t < x_{i+1}, the last interval closed, extrapolating outside)
+void ppoly(const std::vector<Mat>& c, const std::vector<double>& x, double t, int dx, Vec& out) {
+  const Eigen::Index size = c.front().cols();
+  out.resize(size);
+  if (std::isnan(t)) {
+    out.setConstant(NaN);
+    return;
+  }
+  const long last = long(x.size()) - 2;
+  long i = long(std::upper_bound(x.begin(), x.end(), t) - x.begin()) - 1;
+  i = std::min(std::max(i, 0L), last);
+  const Mat& ci = c[i];
+  const double s = t - x[i];
+  const int order = int(ci.rows());
+  for (Eigen::Index j = 0; j < size; ++j) {
+    double res = 0.0, z = 1.0;
+    for (int kp = 0; kp < order; ++kp) {
+      double prefactor = 1.0;
+      if (dx > 0) {
+        if (kp < dx) continue;
+        for (int k = kp; k > kp - dx; --k) prefactor *= k;
+      }
+      res = res + ci(order - kp - 1, j) * z * prefactor;
+      if (kp < order - 1 && kp >= dx) z *= s;
+    }
+    out[j] = res;
+  }
+}
+
+}  // namespace
+
+void Signal::Term::pieces(double t, Vec& x, Vec& dx, Vec& ddx) const {
+  if (kind == POLYNOMIAL) {  // Polynomial.value, .first, .second (polyval of c, c', c'')
+    polyval(coefficients[0], t, x);
+    polyval(coefficients[1], t, dx);
+    polyval(coefficients[2], t, ddx);
+    return;
+  }
+  if (kind == SPLINE) {  // Spline.value, .first, .second: CubicSpline(t, ν)
+    ppoly(coefficients, breaks, t, 0, x);
+    ppoly(coefficients, breaks, t, 1, dx);
+    ppoly(coefficients, breaks, t, 2, ddx);
+    return;
+  }
+  // CUBIC: reference/task_space.py::TaskSpaceTrajectory._segment and __call__ (Horner)
+  if (!(start <= t && t <= end))
+    throw CoreError("TrajectoryError", subject + " was built for t in [" + fmt("%g", start) +
+                                           ", " + fmt("%g", end) + "] s, asked at t = " +
+                                           fmt("%g", t));
+  const long n_pieces = long(coefficients.size());
+  long i = long(std::upper_bound(breaks.begin(), breaks.end(), t) - breaks.begin()) - 1;
+  i = std::min(std::max(i, 0L), n_pieces - 1);
+  const Mat& c = coefficients[i];
+  const double h = t - breaks[i];
+  const Eigen::Index size = c.cols();
+  x.resize(size), dx.resize(size), ddx.resize(size);
+  for (Eigen::Index j = 0; j < size; ++j) {
+    const double c0 = c(0, j), c1 = c(1, j), c2 = c(2, j), c3 = c(3, j);
+    x[j] = ((c0 * h + c1) * h + c2) * h + c3;
+    dx[j] = (3.0 * c0 * h + 2.0 * c1) * h + c2;
+    ddx[j] = 6.0 * c0 * h + 2.0 * c1;
   }
 }
 
@@ -263,6 +378,54 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> Kinematics::frame_jacobian_dot(int fid)
 // --- the constraint ----------------------------------------------------------------------------
 
 void Constraint::surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) const {
+  if (kind == "line") {
+    // LineConstraint._residual: h = Nᵀ p − Nᵀ c (at rest), Nᵀ (p − c_m) − Nᵀ c, ∂h/∂t = −Nᵀ ċ_m
+    G = normals_t;
+    if (!moving) {
+      h = normals_t * p - line_offsets;
+      h_t = Vec::Zero(2);
+      return;
+    }
+    Vec c, dc, ddc;
+    motion.value(t, c, dc, ddc);
+    h = normals_t * Vec3(p - c) - line_offsets;
+    h_t = -(normals_t * dc);
+    return;
+  }
+  if (kind == "point") {
+    // PointConstraint._residual: h = p − c (− c_m(t)), G = I, ∂h/∂t = −ċ_m
+    G = Mat::Identity(3, 3);
+    if (!moving) {
+      h = p - point;
+      h_t = Vec::Zero(3);
+      return;
+    }
+    Vec c, dc, ddc;
+    motion.value(t, c, dc, ddc);
+    h = Vec3(p - point) - c;
+    h_t = -dc;
+    return;
+  }
+  if (kind == "sphere") {
+    // SphereConstraint._residual (and _centre): e = p − c(t), h = ‖e‖ − r, G = n̂ᵀ = eᵀ/‖e‖,
+    // ∂h/∂t = −n̂ᵀ ċ
+    Vec3 c = center;
+    Vec cm, dc, ddc;
+    if (moving) {
+      motion.value(t, cm, dc, ddc);
+      c = center + cm;
+    }
+    const Vec3 e = p - c;
+    const double dist = std::sqrt(e.dot(e));
+    if (dist < 1e-9)  // sphere.py::MIN_DISTANCE
+      throw CoreError("ConstraintError", name + ": the contact point is at the sphere's centre " +
+                                             py_list(c) + ", where its normal is undefined");
+    const Vec3 n = e / dist;
+    G = n.transpose();
+    h = Vec::Constant(1, dist - radius);
+    h_t = moving ? Vec::Constant(1, -(n.dot(dc))) : Vec::Zero(1);
+    return;
+  }
   // PlaneConstraint._residual / _at: h = G p − (c + d(t)), G = nᵀ, ∂h/∂t = −ḋ
   G = normal.transpose();
   h.resize(1);
@@ -281,6 +444,14 @@ bool Constraint::h_tt(double t, Vec& out) const {  // PlaneConstraint._h_tt: −
   if (!moving) return false;
   Vec d, dd, ddd;
   motion.value(t, d, dd, ddd);
+  if (kind == "line") {  // LineConstraint._h_tt: −Nᵀ c̈_m
+    out = -(normals_t * ddd);
+    return true;
+  }
+  if (kind == "point") {  // PointConstraint._h_tt: −c̈_m
+    out = -ddd;
+    return true;
+  }
   out = Vec::Constant(1, -ddd[0]);
   return true;
 }
@@ -314,11 +485,37 @@ Values Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double
   v.A = G * Jp;
   if (!rates) return v;
   v.rates = true;
+  if (kind == "sphere") {  // a G that varies with p: the kind's _rates
+    sphere_rates(p, Jp, Jdp, *dq, G, t, v);
+    return v;
+  }
   v.A_dot = G * Jdp;
   v.drift = v.A_dot * (*dq);
   Vec htt;
   if (h_tt(t, htt)) v.drift += htt;
   return v;
+}
+
+void Constraint::sphere_rates(const Vec3& p, const Mat& Jp, const Mat& Jdp, const Vec& dq,
+                              const Mat& G, double t, Values& v) const {
+  // SphereConstraint._rates: ė = J_p q̇ − ċ, ṅ = (ė − (n̂ᵀė) n̂)/‖e‖, a₀ = J̇_p q̇ − c̈,
+  // Ȧ = n̂ᵀ J̇_p + ṅᵀ J_p, drift = n̂ᵀ a₀ + ṅᵀ ė
+  Vec3 c = center;
+  Vec cm, dc, ddc;
+  if (moving) {
+    motion.value(t, cm, dc, ddc);
+    c = center + cm;
+  }
+  const Vec3 e = p - c;
+  const double dist = std::sqrt(e.dot(e));
+  const Vec3 n = G.row(0).transpose();
+  Vec3 edot = Jp * dq;
+  if (moving) edot = edot - dc;
+  const Vec3 ndot = (edot - n.dot(edot) * n) / dist;
+  Vec3 a0 = Jdp * dq;
+  if (moving) a0 = a0 - ddc;
+  v.A_dot = (n.transpose() * Jdp + ndot.transpose() * Jp);
+  v.drift = Vec::Constant(1, n.dot(a0) + ndot.dot(edot));
 }
 
 void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const {
@@ -838,7 +1035,28 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
 
 }  // namespace
 
-Vec Plant::tangential_torque(const Vec& dq) {
+namespace {
+
+// friction.py::TangentialFriction._normal_part without a constant normal: N = A J_p⁺
+// (cartesian_normals: the minimum-norm solution of N J_p = A, singular values ≤ 1e-12 σ₁
+// dropped as LAPACK dgelss does), then N₀ (N₀ᵀṗ)/‖N₀‖² (m = 1) or N⁺ (N ṗ) (np.linalg.pinv)
+Vec3 normal_part(const Mat& Jp, const Mat& A, const Vec3& pdot) {
+  Eigen::JacobiSVD<Mat> svd(Mat(Jp.transpose()), Eigen::ComputeThinU | Eigen::ComputeThinV);
+  svd.setThreshold(1e-12);
+  const Mat N = Mat(svd.solve(Mat(A.transpose()))).transpose();  // m × 3
+  if (N.rows() > 1) {
+    Eigen::JacobiSVD<Mat> nsvd(N, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    nsvd.setThreshold(1e-15);
+    return nsvd.solve(Vec(N * pdot));
+  }
+  const Vec3 n0 = N.row(0).transpose();
+  const double norm2 = n0.dot(n0);
+  return norm2 > 0 ? Vec3(n0 * (n0.dot(pdot) / norm2)) : Vec3::Zero();
+}
+
+}  // namespace
+
+Vec Plant::tangential_torque(const Vec& dq, const Mat* A) {
   // friction.py::TangentialFriction.torque with a constant normal (a plane)
   const auto Jf = kin->frame_jacobian(tangential_frame);
   Mat Jp;
@@ -849,14 +1067,15 @@ Vec Plant::tangential_torque(const Vec& dq) {
     Jp = Jf.topRows<3>() - skew(r) * Jf.bottomRows<3>();
   }
   const Vec3 pdot = Jp * dq;
-  const Vec3 pn = tangential_n * tangential_n.dot(pdot);
+  const Vec3 pn = tangential_constant_normal ? Vec3(tangential_n * tangential_n.dot(pdot))
+                                             : normal_part(Jp, *A, pdot);
   const Vec3 w = tangential_normal_dir ? pn : Vec3(pdot - pn);
   const double nw = std::sqrt(w.dot(w));
   const double gain = t_viscous + (nw > 0.0 ? t_coulomb / nw : 0.0);
   return Jp.transpose() * (gain * w);
 }
 
-Vec Plant::external_forces(const Vec& q, const Vec& dq, double t) {
+Vec Plant::external_forces(const Vec& q, const Vec& dq, double t, const Mat* A) {
   // TruePlant.external_forces: friction + surface friction + disturbance
   (void)q;
   bool any = false;
@@ -866,7 +1085,7 @@ Vec Plant::external_forces(const Vec& q, const Vec& dq, double t) {
     any = true;
   }
   if (has_tangential) {
-    const Vec ft = tangential_torque(dq);
+    const Vec ft = tangential_torque(dq, A);
     if (any)
       f += ft;
     else
@@ -883,7 +1102,9 @@ Vec Plant::external_forces(const Vec& q, const Vec& dq, double t) {
 
 Vec Plant::external_forces_at(const Vec& q, const Vec& dq, double t) {
   kin->configure(q, &dq);
-  return external_forces(q, dq, t);
+  if (tangential_constant_normal) return external_forces(q, dq, t);
+  const Values values = constraint->evaluate(*kin, q, &dq, t, false);
+  return external_forces(q, dq, t, &values.A);
 }
 
 Vec Plant::bias(const Vec& q, const Vec& dq) {  // TruePlant._bias
@@ -897,7 +1118,7 @@ PlantSolution Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau
   // TruePlant.solve (the "kkt" solver; _solve_single for m = 1)
   kin->configure(q, &dq);
   const Values values = constraint->evaluate(*kin, q, &dq, t, true);
-  const Vec extra = external_forces(q, dq, t);
+  const Vec extra = external_forces(q, dq, t, &values.A);
   const Vec b0 = bias(q, dq);
   const Idx stuck = sticking(dq);
   if (!stuck.empty()) {  // TruePlant._solve_stuck

@@ -29,12 +29,25 @@ struct CoreError : std::runtime_error {
   CoreError(std::string k, const std::string& msg) : std::runtime_error(msg), kind(std::move(k)) {}
 };
 
-// x(t), ẋ(t), ẍ(t) of a signal: a sum of constants and sinusoids, element-wise
-// (holoforce.signals Constant, Sinusoid, Sum; constraints/motion.py::_compile).
+// x(t), ẋ(t), ẍ(t) of a signal: a sum of constants, sinusoids, polynomials, splines and
+// piecewise cubics, element-wise (holoforce.signals Constant, Sinusoid, Polynomial, Spline,
+// CubicPieces, Sum; constraints/motion.py::_compile).
 struct Signal {
   struct Term {
     bool sinusoid = false;
     Vec offset, amplitude, omega, phase;  // a constant has its value in offset
+    // kind BASIC: the constant or sinusoid above; POLYNOMIAL: ``coefficients`` = the rows
+    // (lowest power first) of x, ẋ, ẍ (Polynomial.coefficients, .derivative_coefficients);
+    // SPLINE: scipy's PPoly of a Spline (``breaks``; one (order × size) block per interval,
+    // highest power first); CUBIC: CubicPieces (Horner, defined on [start, end] only, else
+    // the TrajectoryError "<subject> was built for t in [start, end] s, asked at t = ...")
+    enum Kind { BASIC = 0, POLYNOMIAL = 1, SPLINE = 2, CUBIC = 3 };
+    int kind = BASIC;
+    std::vector<Mat> coefficients;
+    std::vector<double> breaks;
+    double start = 0.0, end = 0.0;
+    std::string subject;
+    void pieces(double t, Vec& x, Vec& dx, Vec& ddx) const;  // kinds other than BASIC
   };
   int size = 0;
   std::vector<Term> terms;
@@ -94,6 +107,14 @@ struct Constraint {
   double offset = 0.0;
   bool moving = false;
   Signal motion;
+  // line (constraints/line.py::LineConstraint): G = Nᵀ (2×3), h = Nᵀ (p − c_m(t)) − Nᵀ c
+  Mat normals_t = Mat::Zero(2, 3);
+  Vec line_offsets = Vec::Zero(2);
+  // sphere (constraints/sphere.py::SphereConstraint): h = ‖p − c(t)‖ − r, G = n̂ᵀ
+  Vec3 center = Vec3::Zero();
+  double radius = 1.0;
+  // point (constraints/point.py::PointConstraint): h = p − c − c_m(t), G = I
+  Vec3 point = Vec3::Zero();
   std::shared_ptr<Kinematics> residual_kin;  // the robot.data that residual() computes into
   Constraint();
   ~Constraint();
@@ -102,6 +123,9 @@ struct Constraint {
   // kind-specific: (h, G, ∂h/∂t) at p (FrameConstraint._residual) and ∂²h/∂t² (_h_tt)
   void surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) const;
   bool h_tt(double t, Vec& out) const;
+  // SphereConstraint._rates: Ȧ = n̂ᵀ J̇_p + ṅᵀ J_p, drift = n̂ᵀ (a₀ − c̈) + ṅᵀ ė (G varies)
+  void sphere_rates(const Vec3& p, const Mat& Jp, const Mat& Jdp, const Vec& dq, const Mat& G,
+                    double t, Values& v) const;
   // FrameConstraint.evaluate (from a configured Kinematics) and .residual (its own data)
   Values evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t, bool need_rates) const;
   void residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const;
@@ -207,6 +231,7 @@ struct Plant {
   Vec breakaway;
   Idx sticking(const Vec& dq) const;  // JointFriction.sticking
   bool has_tangential = false, tangential_normal_dir = false;
+  bool tangential_constant_normal = true;  // false: N = A J_p⁺ per call (cartesian_normals)
   int tangential_frame = 0;
   Vec3 tangential_point = Vec3::Zero(), tangential_n = Vec3::UnitX();
   bool tangential_offset = false;
@@ -215,8 +240,10 @@ struct Plant {
   Signal disturbance;
   Vec friction_torque(const Vec& dq) const;                      // JointFriction.torque
   Mat mass_matrix(const Vec& q);                                 // TruePlant.mass_matrix
-  Vec tangential_torque(const Vec& dq);                          // TangentialFriction.torque
-  Vec external_forces(const Vec& q, const Vec& dq, double t);    // TruePlant.external_forces
+  Vec tangential_torque(const Vec& dq, const Mat* A = nullptr);  // TangentialFriction.torque
+  // TruePlant.external_forces; A: the constraint's A at (q, t), read by surface friction
+  // without a constant normal
+  Vec external_forces(const Vec& q, const Vec& dq, double t, const Mat* A = nullptr);
   Vec external_forces_at(const Vec& q, const Vec& dq, double t);  // the same, kinematics first
   Vec bias(const Vec& q, const Vec& dq);                         // TruePlant._bias
   PlantSolution solve(double t, const Vec& q, const Vec& dq, const Vec& tau);  // .solve

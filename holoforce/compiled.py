@@ -14,7 +14,7 @@ from types import ModuleType
 
 import numpy as np
 
-from .signals import Constant, Signal, Sinusoid, Sum
+from .signals import Constant, Polynomial, Signal, Sinusoid, Spline, Sum
 
 
 def core_module() -> tuple[ModuleType | None, str]:
@@ -39,8 +39,13 @@ def core_module() -> tuple[ModuleType | None, str]:
 
 
 def flat_terms(sig: Signal) -> list[Signal] | None:
-    """The constants and sinusoids a signal sums (None when it has another kind)."""
-    if type(sig) in (Sinusoid, Constant):
+    """The terms a signal sums, each of a kind the core evaluates (None when one is not).
+
+    The kinds: constants, sinusoids, polynomials, splines (exact classes: a subclass may
+    evaluate otherwise), and any signal whose :meth:`~holoforce.signals.Signal.cubic_pieces`
+    describes its evaluation (the task-space q1d of :mod:`holoforce.reference`).
+    """
+    if type(sig) in (Sinusoid, Constant, Polynomial, Spline) or sig.cubic_pieces() is not None:
         return [sig]
     if type(sig) is Sum:
         a, b = flat_terms(sig.a), flat_terms(sig.b)
@@ -49,15 +54,34 @@ def flat_terms(sig: Signal) -> list[Signal] | None:
 
 
 def core_signal(core: ModuleType, sig: Signal, size: int):
-    """A ``_core.Signal`` with the terms of a constant, sinusoid or sum of them."""
+    """A ``_core.Signal`` with the terms of ``sig`` (:func:`flat_terms`), in the same order."""
     out = core.Signal(size)
     for term in flat_terms(sig) or ():
         if type(term) is Constant:
             out.add_constant(np.broadcast_to(term.c, (size,)).astype(float))
-        else:
+        elif type(term) is Sinusoid:
             o, a, w, p = (
                 np.broadcast_to(getattr(term, k), (size,)).astype(float)
                 for k in ("offset", "amplitude", "omega", "phase")
             )
             out.add_sinusoid(o, a, w, p)
+        elif type(term) is Polynomial:
+            d1, d2 = term.derivative_coefficients
+            out.add_polynomial(*(_rows(c, size) for c in (term.coefficients, d1, d2)))
+        elif type(term) is Spline:
+            pp = term.piecewise  # scipy: breakpoints x, coefficients c[k, interval, entry]
+            blocks = [np.ascontiguousarray(pp.c[:, i, :]) for i in range(pp.c.shape[1])]
+            out.add_spline(pp.x.astype(float).tolist(), blocks)
+        else:
+            pieces = term.cubic_pieces()
+            blocks = [np.ascontiguousarray(b) for b in pieces.coefficients]
+            out.add_cubic(
+                [float(x) for x in pieces.breaks], blocks, float(pieces.start),
+                float(pieces.end), pieces.subject,
+            )  # fmt: skip
     return out
+
+
+def _rows(c: np.ndarray, size: int) -> np.ndarray:
+    """Polynomial coefficients as a (k, size) float array (k may be 0)."""
+    return np.ascontiguousarray(np.reshape(c, (-1, size)), dtype=float)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.interpolate
@@ -16,10 +17,39 @@ import scipy.interpolate
 from .exceptions import TrajectoryError
 
 
+@dataclass(frozen=True)
+class CubicPieces:
+    """A piecewise cubic as a signal evaluates it: x(t) = ((c₀h + c₁)h + c₂)h + c₃ (Horner).
+
+    On piece i, t ∈ [breaks[i], breaks[i+1]] and h = t − breaks[i] (the last piece is closed on
+    the right); ẋ = (3c₀h + 2c₁)h + c₂, ẍ = 6c₀h + 2c₁. Outside [start, end] the signal
+    raises :class:`TrajectoryError` ``f"{subject} was built for t in [{start:g}, {end:g}] s,
+    asked at t = {t:g}"``. What :meth:`Signal.cubic_pieces` returns: the compiled core
+    evaluates it with the same arithmetic (holoforce/compiled.py).
+    """
+
+    breaks: np.ndarray  #: (K + 1,) increasing
+    coefficients: np.ndarray  #: (K, 4, size): c₀ … c₃ of each piece, highest power first
+    start: float
+    end: float
+    subject: str  #: what the out-of-range error names
+
+    def out_of_range(self, t: float) -> str:
+        """The message of the TrajectoryError raised at a t outside [start, end]."""
+        return (
+            f"{self.subject} was built for t in [{self.start:g}, {self.end:g}] s, "
+            f"asked at t = {t:g}"
+        )
+
+
 class Signal(ABC):
     """A vector signal x(t) ∈ R^size with its first two time derivatives."""
 
     size: int
+
+    def cubic_pieces(self) -> CubicPieces | None:
+        """The pieces of a signal evaluated as a :class:`CubicPieces` (``None``: not one)."""
+        return None
 
     @abstractmethod
     def value(self, t: float) -> np.ndarray:
@@ -39,6 +69,12 @@ class Signal(ABC):
 
     def __add__(self, other: Signal) -> Signal:
         return Sum(self, other)
+
+
+def _read_only(x: np.ndarray) -> np.ndarray:
+    view = x.view()
+    view.flags.writeable = False
+    return view
 
 
 def _vec(x, name: str) -> np.ndarray:
@@ -109,6 +145,16 @@ class Polynomial(Signal):
         k = np.arange(c.shape[0])
         self._d1 = (c * k[:, None])[1:]
         self._d2 = (self._d1 * np.arange(len(self._d1))[:, None])[1:]
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """c (degree + 1, size), lowest power first (a read-only view)."""
+        return _read_only(self.c)
+
+    @property
+    def derivative_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """The coefficients of ẋ and ẍ (k c_k and k (k − 1) c_k, shifted; read-only views)."""
+        return _read_only(self._d1), _read_only(self._d2)
 
     @staticmethod
     def _eval(c: np.ndarray, t: float, size: int) -> np.ndarray:
@@ -233,9 +279,7 @@ def signal_from_spec(spec, size: int | None = None, what: str = "signal") -> Sig
             "spline": Spline,
         }
         if kind not in builders:
-            raise TrajectoryError(
-                f"{what}: 'kind' must be one of {sorted(builders)}, got {kind!r}"
-            )
+            raise TrajectoryError(f"{what}: 'kind' must be one of {sorted(builders)}, got {kind!r}")
         try:
             sig = builders[kind](**spec)
         except TypeError as exc:

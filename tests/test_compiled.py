@@ -29,13 +29,15 @@ needs_core = pytest.mark.skipif(core is None, reason=f"compiled core unavailable
 #: Agreement of the compiled and Python logs over a whole run (every array, absolute).
 AGREEMENT = 1e-9
 
-#: The examples the compiled path does not run yet, and the reason ``auto`` gives.
+#: The examples the compiled path does not run, and the reason ``auto`` gives: paper_ellipse's
+#: constraint is a user's Python φ (``kind = "python"``), which by issue #13's own terms stays
+#: on the Python path (the core cannot call back into a user's function per evaluation).
 NOT_COMPILED = {
-    "panda_slot_line": "constraint kind LineConstraint",
-    "panda_wipe_plane": "desired.q1 is a",
     "paper_ellipse": "constraint kind CustomConstraint",
-    "ur5_sphere": "constraint kind SphereConstraint",
 }
+
+#: The examples the compiled path runs (constraint kind; the task-space q1d for the last three).
+COMPILED = {"paper_two_link", "panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere"}
 
 
 def examples() -> list[str]:
@@ -63,8 +65,25 @@ def max_differences(a, b) -> dict[str, float]:
 
 def test_every_example_is_listed():
     """Each example is compiled or listed with its reason (a new example must pick a side)."""
-    compiled = {"paper_two_link", "panda_plane"}
-    assert set(examples()) == compiled | set(NOT_COMPILED)
+    assert set(examples()) == COMPILED | set(NOT_COMPILED)
+    assert not COMPILED & set(NOT_COMPILED)
+
+
+@needs_core
+@pytest.mark.parametrize("name", sorted(COMPILED))
+def test_auto_compiles_the_example(name):
+    sim = build_simulation(name, overrides={"simulation.duration": 0.01})
+    assert choose_backend(sim).name == "compiled", unsupported(sim)
+
+
+def test_a_python_constraint_stays_on_python():
+    """paper_ellipse's φ is a user's Python function: auto runs it on Python and says why."""
+    sim = build_simulation("paper_ellipse", overrides={"simulation.duration": 0.01})
+    backend = choose_backend(sim)
+    assert backend.name == "python"
+    if core is not None:
+        assert backend.reason.startswith("the nominal constraint kind CustomConstraint")
+        assert "compiled: 'plane', 'line', 'sphere', 'point'" in backend.reason
 
 
 @pytest.mark.parametrize("name", sorted(NOT_COMPILED))
@@ -149,6 +168,51 @@ def test_panda_plane_run_agrees(overrides):
     assert cc.meta["backend"]["name"] == "compiled"
     diffs = max_differences(py, cc)
     assert max(diffs.values()) <= AGREEMENT, diffs
+
+
+#: panda_wipe_plane's base model has joint friction columns sign(q̇ᵢ): the joints its motion
+#: leaves at rest (1, 3, 5, 7 over the first milliseconds) have q̇ᵢ = ±1e-20, round-off whose
+#: sign differs between the two paths, and θ̂ integrates the difference (≈ 3e-6 after 0.1 s).
+#: Without those columns the two runs agree to 1e-14 (rfc/0008, "Agreement reached").
+WIPE_WITHOUT_SIGN = {"robot.parameterization.friction": "none"}
+
+
+@needs_core
+@pytest.mark.parametrize(
+    "name, overrides",
+    [("panda_slot_line", {}), ("ur5_sphere", {}), ("panda_wipe_plane", WIPE_WITHOUT_SIGN)],
+)
+def test_task_space_examples_agree(name, overrides):
+    """The line (m = 2), the sphere and the task-space plane, 0.1 s: every array to 1e-9."""
+    py, cc = run_both(name, {"simulation.duration": 0.1, **overrides})
+    assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
+    diffs = max_differences(py, cc)
+    assert max(diffs.values()) <= AGREEMENT, diffs
+    assert len(cc) == len(py) == 201
+
+
+@needs_core
+def test_a_trajectory_error_is_the_same_divergence(monkeypatch):
+    """The task-space q1d asked past the time it was built for: the same TrajectoryError
+    inside the run, time and partial log on both paths (the pre-run check is switched off,
+    as in test_a_plant_error_is_the_same_divergence)."""
+    monkeypatch.setattr(simulate_module, "_check_desired", lambda scn, controller: None)
+    errors = {}
+    for backend in ("python", "compiled"):
+        sim = build_simulation(
+            "panda_slot_line",
+            overrides={"simulation.duration": 0.12, "desired.q1.duration": 0.02,
+                       "simulation.backend": backend},
+        )  # fmt: skip
+        assert sim.controller.q1d.t_end < 0.12
+        with pytest.raises(DivergenceError) as err:
+            sim.run()
+        errors[backend] = err.value
+    py, cc = errors["python"], errors["compiled"]
+    assert "TrajectoryError: the task-space q1d was built for t in [0, " in str(py)
+    assert str(py) == str(cc)
+    assert py.time == cc.time
+    assert max(max_differences(py.log, cc.log).values()) <= AGREEMENT
 
 
 @needs_core

@@ -251,3 +251,221 @@ def test_plant_kernels(paper):
         ref_q, ref_dq = plant.project(q, dq, t)
         close(q_p, ref_q)
         close(dq_p, ref_dq)
+
+
+# --- the line, sphere and point kinds; the other signal kinds -----------------------------------
+
+#: The tool point of the Panda's hand (the examples' contact point) and its ready pose.
+TOOL = [0.0, 0.0, 0.1034]
+READY = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]
+
+
+def kind_constraint(kind: str, moving: bool, offset: bool):
+    """A line, sphere or point on the Panda through its contact point at the ready pose.
+
+    The motions exercise every signal kind the core evaluates: a sinusoid (line), a sum of a
+    sinusoid and a polynomial (sphere), a spline (point)."""
+    from holoforce.constraints import LineConstraint, PointConstraint, SphereConstraint
+    from holoforce.signals import Polynomial, Sinusoid, Spline
+
+    robot = Robot.load("panda")
+    local = TOOL if offset else None
+    probe = LineConstraint(
+        robot,
+        "panda_hand",
+        [0, 0, 0],
+        [1, 0, 0],
+        local_point=local,
+        partition=["panda_joint2", "panda_joint4"],
+        reference_q=READY,
+    )
+    p0 = probe.contact_point(np.array(READY))
+    common = {"local_point": local, "reference_q": READY}
+    if kind == "line":
+        motion = Sinusoid([0.0, 0.01, 0.0], [0.02, 0.01, 0.03], [1.5, 2.0, 0.7]) if moving else None
+        return LineConstraint(
+            robot,
+            "panda_hand",
+            p0,
+            [0.0, 0.966, 0.259],
+            motion=motion,
+            partition=["panda_joint2", "panda_joint4"],
+            **common,
+        )
+    if kind == "sphere":
+        motion = (Sinusoid(0.0, [0.01, 0.02, 0.015], [1.0, 0.5, 2.0])
+                  + Polynomial([[0.0, 0.0, 0.0], [0.01, -0.02, 0.005], [0.0, 0.003, -0.002]])
+                  ) if moving else None  # fmt: skip
+        return SphereConstraint(
+            robot,
+            "panda_hand",
+            p0 - np.array([0.0, 0.0, 0.25]),
+            0.25,
+            motion=motion,
+            partition=["panda_joint4"],
+            **common,
+        )
+    motion = Spline([0.0, 1.0, 2.5, 4.0], [[0, 0, 0], [0.01, 0.0, -0.01], [0.02, 0.01, 0.0],
+                                           [0.0, 0.02, 0.01]]) if moving else None  # fmt: skip
+    return PointConstraint(
+        robot,
+        "panda_hand",
+        p0,
+        motion=motion,
+        partition=["panda_joint1", "panda_joint2", "panda_joint6"],
+        **common,
+    )
+
+
+def true_of(c):
+    """The "true" constraint of a kind: shifted (a line also tilted), a moving one's motion
+    added to."""
+    from holoforce.signals import Sinusoid
+
+    extra = None if c.motion is None else Sinusoid(0.0, [0.003, 0.0, 0.002], 1.1)
+    if c.kind == "line":
+        return c.perturbed(offset=[0.0, 0.0, 0.005], tilt=np.radians(1.0), axis=[1, 0, 0],
+                           motion=extra)  # fmt: skip
+    if c.kind == "sphere":
+        return c.perturbed(offset=[0.005, 0.0, -0.005], radius=0.005, motion=extra)
+    return c.perturbed(offset=[0.002, -0.003, 0.001], motion=extra)
+
+
+KIND_CASES = [(kind, moving, offset, true) for kind in ("line", "sphere", "point")
+              for moving in (False, True) for offset in (False, True)
+              for true in (False, True)]  # fmt: skip
+
+
+def case_id(case) -> str:
+    kind, moving, offset, true = case
+    return "-".join((kind, "moving" if moving else "static", "offset" if offset else "origin",
+                     "true" if true else "nominal"))  # fmt: skip
+
+
+@pytest.mark.parametrize("case", KIND_CASES, ids=case_id)
+def test_kind_kernels(case):
+    """φ, A, ∂φ/∂t, Ȧ, drift, J, v, J̇, v̇ and ψ of each kind at random states."""
+    kind, moving, offset, true = case
+    c = kind_constraint(kind, moving, offset)
+    if true:
+        c = true_of(c)
+    assert c.has_offset is offset and (c.motion is not None) is moving
+    cc = core_constraint(core, c)
+    rng = np.random.default_rng(10)
+    for t in (0.0, 0.31, 2.7):
+        q, dq = near_manifold(c, rng, t, spread=0.03)
+        for a, b in zip(cc.residual(q, t), c.residual(q, t), strict=True):
+            close(a, b)
+        got, st = cc.state(q, dq, t), c.state(q, dq, t)
+        close(got["phi"], st.phi)
+        close(got["phi_t"], st.values.phi_t)
+        close(got["A"], st.A)
+        close(got["A_dot"], st.values.A_dot)
+        close(got["drift"], st.values.drift)
+        close(got["J"], st.J)
+        close(got["v"], st.v)
+        close(got["J_dot"], st.J_dot)
+        close(got["v_dot"], st.v_dot)
+        q_m, at_q, at_q_m = cc.psi_from_state(q, t)
+        ref_q_m, ref_at_q, ref_at_q_m = c.psi_from_state(q, t)
+        close(q_m, ref_q_m)
+        for key, k in (("phi", 0), ("A", 1), ("phi_t", 2)):
+            close(at_q[key], ref_at_q[k])
+            close(at_q_m[key], ref_at_q_m[k])
+
+
+def test_sphere_centre_is_the_same_error():
+    """The contact point at the sphere's centre: ConstraintError with the same message."""
+    c = kind_constraint("sphere", False, False)
+    q = np.array(READY)
+    from holoforce.constraints import SphereConstraint
+
+    at_centre = SphereConstraint(c.robot, "panda_hand", c.contact_point(q), 0.25,
+                                 partition=["panda_joint4"], reference_q=READY)  # fmt: skip
+    with pytest.raises(Exception) as py_err:
+        at_centre.residual(q, 0.0)
+    with pytest.raises(core.CoreError) as core_err:
+        core_constraint(core, at_centre).residual(q, 0.0)
+    assert core_err.value.args == (type(py_err.value).__name__, str(py_err.value))
+
+
+@pytest.mark.parametrize(
+    "spec",
+    [
+        {"kind": "polynomial", "coefficients": [[0.1, -0.2], [0.5, 0.3], [-0.25, 0.0],
+                                                [0.05, 0.01]]},
+        {"kind": "polynomial", "coefficients": [0.3]},  # degree 0: no derivative terms
+        {"kind": "spline", "times": [0.0, 0.7, 1.5, 3.0], "values": [[0, 1], [0.2, 0.5],
+                                                                      [0.1, 0.9], [0.4, 0.0]]},
+    ],
+)  # fmt: skip
+def test_polynomial_and_spline_signals(spec):
+    """x, ẋ, ẍ at times inside, at the breakpoints of and outside (extrapolated) the span."""
+    from holoforce.signals import Sinusoid
+
+    sig = signal_from_spec(spec)
+    for s in (sig, sig + Sinusoid(np.full(sig.size, 0.1), 0.2, 1.3)):
+        compiled = core_signal(core, s, s.size)
+        for t in (-0.5, 0.0, 0.35, 0.7, 1.5, 2.2, 3.0, 4.1):
+            for a, b in zip(compiled(t), s(t), strict=True):
+                close(a, b)
+
+
+@pytest.fixture(scope="module")
+def wipe():
+    """panda_wipe_plane with a task-space q1d built for 0.05 s (its t_end is 0.09 s)."""
+    return build_simulation(
+        "panda_wipe_plane",
+        overrides={"simulation.duration": 0.05, "simulation.backend": "python"},
+    )
+
+
+def test_task_space_q1d_signal(wipe):
+    """The task-space q1d (Horner on its pieces) and its out-of-range TrajectoryError."""
+    from holoforce.exceptions import TrajectoryError
+
+    q1d = wipe.controller.q1d
+    pieces = q1d.cubic_pieces()
+    assert pieces.end == q1d.t_end
+    compiled = core_signal(core, q1d, q1d.size)
+    for t in np.concatenate([np.linspace(0.0, q1d.t_end, 23), q1d.times]):
+        for a, b in zip(compiled(float(t)), q1d(float(t)), strict=True):
+            close(a, b)
+    for t in (-1e-3, q1d.t_end + 1e-6):
+        with pytest.raises(TrajectoryError) as py_err:
+            q1d(t)
+        with pytest.raises(core.CoreError) as core_err:
+            compiled(t)
+        assert core_err.value.args == ("TrajectoryError", str(py_err.value))
+        assert str(py_err.value) == pieces.out_of_range(t)
+
+
+@pytest.mark.parametrize("name", ["panda_slot_line", "ur5_sphere", "panda_wipe_plane"])
+def test_example_law_and_plant_kernels(name):
+    """The law (task-space q1d; m = 2 for the line) and the plant (surface friction with the
+    normals N = A J_p⁺ of a line or sphere, stick–slip) of each task-space example."""
+    sim = build_simulation(name, overrides={"simulation.duration": 0.05})
+    ctrl, plant = sim.controller, sim.plant
+    law, p = core_law(core, ctrl), core_plant(core, plant)
+    rng = np.random.default_rng(11)
+    x0 = ctrl.initial_state()
+    for t in (0.0, 0.02, 0.05):
+        q, dq = near_manifold(plant.constraint, rng, t, spread=0.02)
+        x = x0 + np.concatenate([0.1 * rng.standard_normal(ctrl.r), rng.standard_normal(ctrl.m)])
+        got, out = law.compute(t, q, dq, x), ctrl.compute(t, q, dq, x)
+        close(got["tau"], out.tau)
+        for key in ("e_m", "s", "q1d", "dq1d", "lam_d", "e_f", "theta_hat", "v_a"):
+            close(got[key], out.signals[key])
+        lam = rng.standard_normal(ctrl.m)
+        close(law.derivative(t, q, dq, x, lam), ctrl.derivative(out, lam))
+        tau = 5.0 * rng.standard_normal(plant.n)
+        ddq, lam_p, phi = p.solve(t, q, dq, tau)
+        sol = plant.solve(t, q, dq, tau)
+        close(ddq, sol.ddq)
+        close(lam_p, sol.lam)
+        close(phi, sol.phi)
+        close(p.external_forces(q, dq, t), sol.external)
+        q_p, dq_p = p.project(q, dq, t)
+        ref_q, ref_dq = plant.project(q, dq, t)
+        close(q_p, ref_q)
+        close(dq_p, ref_dq)

@@ -81,6 +81,11 @@ class FrameConstraint(TableDefined, Constraint):
         # the m joints q2 has |φᵢ − linear| ≤ ½ (m · reach) ‖δ‖² (a kind may override).
         self.curvature_bound = None if self.reach is None else self.m * self.reach
 
+    @property
+    def has_offset(self) -> bool:
+        """Whether the contact point is offset from the frame's origin (o ≠ 0)."""
+        return self._has_offset
+
     # --- what a kind implements -------------------------------------------------------------
 
     @abstractmethod

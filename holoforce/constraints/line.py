@@ -105,6 +105,13 @@ class LineConstraint(FrameConstraint):
             **motion_argument(reader, table, 3, "uncertainty"),
         }
 
+    @property
+    def normal_offsets(self) -> np.ndarray:
+        """Nᵀ c (2,): the line at rest is Nᵀ p = Nᵀ c (a read-only view)."""
+        view = self._c.view()
+        view.flags.writeable = False
+        return view
+
     def _check_normals(self, normals) -> np.ndarray:
         if normals is None:
             return orthonormal_complement(self.direction)

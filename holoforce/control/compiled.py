@@ -11,11 +11,10 @@ from __future__ import annotations
 import math
 from types import ModuleType
 
-from ..compiled import core_signal
+from ..compiled import core_signal, flat_terms
 from ..constraints.compiled import core_constraint
 from ..models.paper_two_link import PaperTwoLinkParameterization
 from ..robot.parameters import BaseParameterization, StandardParameterization
-from ..signals import Constant, Sinusoid
 from .baselines import NoAdaptationController, NoRobustController
 from .law import RobustAdaptiveController
 
@@ -45,8 +44,11 @@ def law_unsupported(ctrl) -> str | None:
         if failed:
             return reason
     for what, sig in (("desired.q1", ctrl.q1d), ("desired.lambda", ctrl.lambda_d)):
-        if type(sig) not in (Sinusoid, Constant):
-            return f"{what} is a {type(sig).__name__} signal (sinusoids and constants are compiled)"
+        if flat_terms(sig) is None:
+            return (
+                f"{what} is a {type(sig).__name__} signal (compiled: constants, sinusoids, "
+                "polynomials, splines, piecewise cubics and sums of them)"
+            )
     return None
 
 

@@ -49,7 +49,7 @@ import pinocchio as pin
 from ..constraints import Constraint, LineConstraint, PlaneConstraint, SphereConstraint
 from ..constraints.frame_point import FrameConstraint
 from ..exceptions import ConstraintError, TrajectoryError
-from ..signals import Signal, Spline
+from ..signals import CubicPieces, Signal, Spline
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -355,11 +355,15 @@ class TaskSpaceTrajectory(Signal):
         self._breaks = pp.x.tolist()
         self._c = np.ascontiguousarray(np.moveaxis(pp.c, 1, 0))  # (intervals, 4, size)
 
+    def cubic_pieces(self) -> CubicPieces:
+        """The spline's pieces as :meth:`__call__` evaluates them (Horner, on [0, t_end])."""
+        c = self._c.view()
+        c.flags.writeable = False
+        return CubicPieces(np.array(self._breaks), c, 0.0, self.t_end, "the task-space q1d")
+
     def _segment(self, t: float):
         if not 0.0 <= t <= self.t_end:
-            raise TrajectoryError(
-                f"the task-space q1d was built for t in [0, {self.t_end:g}] s, asked at t = {t:g}"
-            )
+            raise TrajectoryError(self.cubic_pieces().out_of_range(t))
         i = min(max(bisect.bisect_right(self._breaks, t) - 1, 0), len(self._c) - 1)
         return self._c[i], t - self._breaks[i]
 

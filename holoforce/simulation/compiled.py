@@ -114,9 +114,6 @@ def _objects_unsupported(sim: Simulation) -> str | None:
     plant = sim.plant
     if plant.constraint.robot is not plant.robot:
         return "the true constraint is written on another robot than the plant's"
-    tf = plant.tangential_friction
-    if tf is not None and tf.normal is None:
-        return "surface friction without a constant normal"
     d = plant.disturbance
     if d is not None and (type(d) is not SignalDisturbance or flat_terms(d.signal) is None):
         return f"the disturbance {type(d).__name__}"
@@ -143,7 +140,10 @@ def core_plant(core: ModuleType, plant):
         p.has_tangential, p.tangential_normal_dir = True, tf.direction == "normal"
         p.tangential_frame = plant.robot.frame_id(tf.frame)
         p.tangential_point, p.tangential_offset = tf.local_point, bool(tf._has_offset)
-        p.tangential_n, p.t_coulomb, p.t_viscous = tf.normal, tf.coulomb, tf.viscous
+        p.tangential_constant_normal = tf.normal is not None  # else N = A J_p⁺ per call
+        if tf.normal is not None:
+            p.tangential_n = tf.normal
+        p.t_coulomb, p.t_viscous = tf.coulomb, tf.viscous
     if plant.disturbance is not None:
         p.has_disturbance = True
         p.disturbance = core_signal(core, plant.disturbance.signal, plant.n)

@@ -1,8 +1,12 @@
-"""The compiled core over the paper example's whole 10 s run, against the Python reference.
+"""The compiled core over whole runs of every example, against the Python reference.
 
-The default run (``default_log``) takes the compiled path when the core is built (``backend =
-"auto"``); the Python run of the same scenario must agree with it in every logged array to
-1e-9 (rfc/0008-performance.md: at h = 1 ms the largest difference reached is ≈ 1e-12, in λ).
+The paper example's default run (``default_log``) takes the compiled path when the core is
+built (``backend = "auto"``); the Python run of the same scenario must agree with it in every
+logged array to 1e-9 (rfc/0008-performance.md: at h = 1 ms the largest difference reached is
+≈ 1e-12, in λ). Every other example that the compiled path runs is run on both paths over
+``WHOLE_RUN`` seconds (each example's own duration by default) and held to the same figure;
+rfc/0008's agreement table records the max |difference| reached per array. paper_ellipse's
+constraint is a user's Python φ: it stays on the Python path (tests/test_compiled.py).
 """
 
 from __future__ import annotations
@@ -25,6 +29,24 @@ pytestmark = [
 
 AGREEMENT = 1e-9
 
+#: The length of the examples' runs (s): None runs each example's own duration (10 s: ≈ 6 min
+#: of CI time for the three Panda/UR5 examples, their Python runs most of it); a number
+#: shortens every run to it.
+WHOLE_RUN: float | None = None
+
+#: The examples beside the paper's that the compiled path runs (tests/test_compiled.py).
+EXAMPLES = ["panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere"]
+
+
+def max_differences(py, cc) -> dict[str, float]:
+    """max |py − cc| per logged array (required and extra), after the names and shapes."""
+    assert list(py.extra) == list(cc.extra)
+    out = {}
+    for name in (*REQUIRED, *py.extra):
+        assert py[name].shape == cc[name].shape, name
+        out[name] = float(np.max(np.abs(py[name] - cc[name]), initial=0.0))
+    return out
+
 
 def test_the_paper_run_agrees_over_the_whole_run(default_log):
     assert default_log.meta["backend"] == {"name": "compiled", "reason": ""}
@@ -33,7 +55,28 @@ def test_the_paper_run_agrees_over_the_whole_run(default_log):
         py = build_simulation(paper_scenario({"simulation.backend": "python"})).run()
     assert py.meta["backend"]["name"] == "python"
     assert len(py) == len(default_log) == 10001
-    assert list(py.extra) == list(default_log.extra)
-    for name in (*REQUIRED, *py.extra):
-        diff = float(np.max(np.abs(py[name] - default_log[name]), initial=0.0))
+    diffs = max_differences(py, default_log)
+    print("paper_two_link", diffs)
+    for name, diff in diffs.items():
         assert diff <= AGREEMENT, (name, diff)
+
+
+@pytest.mark.parametrize("name", EXAMPLES)
+def test_the_example_agrees_over_the_whole_run(name):
+    """Compiled (``auto``) against Python over the whole run: every logged array to 1e-9."""
+    overrides = {} if WHOLE_RUN is None else {"simulation.duration": WHOLE_RUN}
+    logs = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for backend in ("auto", "python"):
+            sim = build_simulation(name, overrides={**overrides, "simulation.backend": backend})
+            logs[backend] = sim.run()
+    cc, py = logs["auto"], logs["python"]
+    assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
+    assert py.meta["backend"]["name"] == "python"
+    assert len(py) == len(cc) and cc.t[-1] == py.t[-1]
+    assert abs(cc.t[-1] - (sim.options.t0 + sim.options.duration)) < 1e-9  # the whole run
+    diffs = max_differences(py, cc)
+    print(name, diffs)
+    for key, diff in diffs.items():
+        assert diff <= AGREEMENT, (key, diff)
