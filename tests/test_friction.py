@@ -166,3 +166,23 @@ def test_a_given_normal_gives_the_least_squares_result(paper):
         np.testing.assert_allclose(fixed.torque(config, A), generic.torque(config, A), atol=1e-12)
     with pytest.raises(SimulationError, match="normal"):
         TangentialFriction("ee", normal=[0.0, 0.0, 0.0])
+
+
+def test_public_read_only_coefficients():
+    """has_stribeck, −1/v_s and has_offset: what the compiled plant reads (core_plant)."""
+    f = JointFriction(3, coulomb=0.5, stribeck_magnitude=[0.1, 0.0, 0.2],
+                      stribeck_velocity=[0.1, 0.0, 0.4])  # fmt: skip
+    assert f.has_stribeck
+    assert not JointFriction(3, coulomb=0.5).has_stribeck
+    np.testing.assert_array_equal(f.neg_inv_stribeck_velocity, [-10.0, -1.0, -2.5])
+    e = np.exp(np.abs([0.3, 0.0, -0.2]) * f.neg_inv_stribeck_velocity)
+    np.testing.assert_allclose(e, np.exp(-np.abs([0.3, 0.0, -0.2]) / [0.1, 1.0, 0.4]),
+                               rtol=1e-15)  # fmt: skip
+    f.neg_inv_stribeck_velocity[0] = 7.0  # a copy: the friction is unchanged
+    assert f.neg_inv_stribeck_velocity[0] == -10.0
+    assert TangentialFriction("ee", 0.2, local_point=[0.0, 0.1, 0.0]).has_offset
+    assert not TangentialFriction("ee", 0.2).has_offset
+    for obj, name in ((f, "has_stribeck"), (f, "neg_inv_stribeck_velocity"),
+                      (TangentialFriction("ee", 0.2), "has_offset")):  # fmt: skip
+        with pytest.raises(AttributeError):
+            setattr(obj, name, 0)

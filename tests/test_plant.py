@@ -264,6 +264,17 @@ def test_bad_plant_arguments(paper, panda):
         Unstructured(mass=-1.0)
 
 
+def test_baumgarte_coefficients_are_public_and_read_only(paper):
+    """2α, β² and the stiction rows' α: what the compiled plant reads (core_plant)."""
+    plant = TruePlant(paper.true.robot, paper.true, baumgarte_alpha=7.5, baumgarte_beta=3.0)
+    assert (plant.two_alpha, plant.beta_squared, plant.stiction_alpha) == (15.0, 9.0, 7.5)
+    rest = TruePlant(paper.true.robot, paper.true, baumgarte_alpha=0.0, baumgarte_beta=3.0)
+    assert (rest.two_alpha, rest.stiction_alpha) == (0.0, 20.0)
+    for name in ("two_alpha", "beta_squared", "stiction_alpha"):
+        with pytest.raises(AttributeError):
+            setattr(plant, name, 1.0)
+
+
 def test_energy_is_the_pinocchio_one(paper):
     true = paper.true
     plant = TruePlant(true.robot, true)

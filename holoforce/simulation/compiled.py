@@ -126,23 +126,23 @@ def _objects_unsupported(sim: Simulation) -> str | None:
 def core_plant(core: ModuleType, plant):
     """A ``_core.Plant`` with the true robot's model, friction, surface friction, disturbance."""
     p = core.Plant(core_constraint(core, plant.constraint), plant.robot.model.saveToString())
-    p.two_alpha, p.beta_sq = plant._two_alpha, plant._beta_sq
+    p.two_alpha, p.beta_sq = plant.two_alpha, plant.beta_squared
     u = plant.unstructured
     p.u_mass, p.u_coriolis, p.u_gravity = u.mass, u.coriolis, u.gravity
     p.projection_tol, p.projection_iterations = plant.projection_tol, plant.projection_iterations
     f = plant.friction
     if f is not None:
-        p.has_friction, p.has_stribeck = True, bool(f._has_stribeck)
+        p.has_friction, p.has_stribeck = True, f.has_stribeck
         p.viscous, p.coulomb, p.stribeck = f.viscous, f.coulomb, f.stribeck_magnitude
-        p.neg_inv_vs = f._neg_inv_vs
+        p.neg_inv_vs = f.neg_inv_stribeck_velocity
         p.stick_slip, p.stick_velocity = f.model == "stick_slip", f.stick_velocity
         p.breakaway = f.breakaway
-        p.stick_alpha = plant.alpha if plant.alpha > 0 else 20.0  # TruePlant._solve_stuck
+        p.stick_alpha = plant.stiction_alpha  # TruePlant._solve_stuck
     tf = plant.tangential_friction
     if tf is not None:
         p.has_tangential, p.tangential_normal_dir = True, tf.direction == "normal"
         p.tangential_frame = plant.robot.frame_id(tf.frame)
-        p.tangential_point, p.tangential_offset = tf.local_point, bool(tf._has_offset)
+        p.tangential_point, p.tangential_offset = tf.local_point, tf.has_offset
         p.tangential_n, p.t_coulomb, p.t_viscous = tf.normal, tf.coulomb, tf.viscous
     if plant.disturbance is not None:
         p.has_disturbance = True

@@ -103,6 +103,17 @@ class JointFriction:
         self._has_stribeck = bool(np.any(self.stribeck_magnitude != 0))
 
     @property
+    def has_stribeck(self) -> bool:
+        """Whether some F_s ≠ 0 (the Stribeck term F_s sign q̇ exp(−|q̇|/v_s) is present)."""
+        return self._has_stribeck
+
+    @property
+    def neg_inv_stribeck_velocity(self) -> np.ndarray:
+        """−1/v_s (n,), the exponent's factor of the Stribeck term (−1 where v_s ≤ 0, whose
+        F_s is 0); a copy."""
+        return self._neg_inv_vs.copy()
+
+    @property
     def is_zero(self) -> bool:
         """Whether every coefficient is zero."""
         return not (self.viscous.any() or self.coulomb.any() or self._has_stribeck)
@@ -196,6 +207,11 @@ class TangentialFriction:
         self.coulomb = float(coulomb)
         self.viscous = float(viscous)
         self.direction = direction
+
+    @property
+    def has_offset(self) -> bool:
+        """Whether the contact point is offset from the frame's origin (local_point ≠ 0)."""
+        return self._has_offset
 
     @property
     def is_zero(self) -> bool:

@@ -211,6 +211,24 @@ class TruePlant:
 
     # --- the dynamics -----------------------------------------------------------------------
 
+    @property
+    def two_alpha(self) -> float:
+        """2α, the damping coefficient of the Baumgarte stabilisation
+        φ̈ + 2α φ̇ + β² φ = 0 (read-only)."""
+        return self._two_alpha
+
+    @property
+    def beta_squared(self) -> float:
+        """β², the stiffness coefficient of the Baumgarte stabilisation
+        φ̈ + 2α φ̇ + β² φ = 0 (read-only)."""
+        return self._beta_sq
+
+    @property
+    def stiction_alpha(self) -> float:
+        """The rate α_s of the stuck joints' rows q̈_i = −2α_s q̇_i (stiction.py): the
+        Baumgarte α when it is > 0, else 20 (read-only)."""
+        return self.alpha if self.alpha > 0 else 20.0
+
     def _kinematics(self, q: np.ndarray, dq: np.ndarray, t: float):
         config = self.kinematics.configuration(q, dq, check=False)
         if self._constraint_kinematics is self.kinematics:
@@ -316,7 +334,7 @@ class TruePlant:
         gamma = -values.drift - self._two_alpha * phi_dot - self._beta_sq * values.phi
         ddq, lam = solve_sticking(
             self.mass_matrix(q), tau - bias - extra, values.A, gamma, dq, stuck,
-            self.friction.breakaway, self.alpha if self.alpha > 0 else 20.0,
+            self.friction.breakaway, self.stiction_alpha,
         )  # fmt: skip
         return PlantSolution(
             ddq=ddq, lam=lam, phi=values.phi, phi_dot=phi_dot, bias=bias, external=extra
