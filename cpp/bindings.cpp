@@ -100,7 +100,12 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("normal", &Constraint::normal)
       .def_readwrite("offset", &Constraint::offset)
       .def_readwrite("moving", &Constraint::moving)
-      .def_readwrite("motion", &Constraint::motion)
+      .def_property(
+          "motion", [](const Constraint& c) { return c.motion; },
+          [](Constraint& c, const Signal& s) {
+            c.motion = s;
+            c.motion_t = NaN;  // the memo of the previous motion
+          })
       .def("residual",
            [](const Constraint& c, const Vec& q, double t) {
              Vec phi, phi_t;
@@ -171,14 +176,22 @@ PYBIND11_MODULE(_core, mod) {
              if (gain == nullptr) throw std::invalid_argument("unknown gain " + which);
              gain->set(G);
            })
-      .def("regressor", &Law::regressor)
+      .def("regressor",
+           [](const Law& law, const Vec& q, const Vec& dq, const Vec& u, const Vec& du) {
+             return law.regressor(q, dq, u, du);
+           })
       .def("compute",
            [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x) {
              return output_dict(law.compute(t, q, dq, x));
            })
       .def("derivative",
            [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x, const Vec& lam) {
-             return law.derivative(law.compute(t, q, dq, x), lam);
+             // the hot path's out-parameters (benchmarks/bench_backends.py times this call)
+             thread_local ControlOutput out;
+             thread_local Vec dx;
+             law.compute(t, q, dq, x, out);
+             law.derivative(out, lam, dx);
+             return dx;
            });
 
   py::class_<Plant, std::shared_ptr<Plant>>(mod, "Plant")
@@ -220,7 +233,8 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("disturbance", &Plant::disturbance)
       .def("solve",
            [](Plant& p, double t, const Vec& q, const Vec& dq, const Vec& tau) {
-             const PlantSolution s = p.solve(t, q, dq, tau);
+             thread_local PlantSolution s;
+             p.solve(t, q, dq, tau, s);
              return py::make_tuple(s.ddq, s.lam, s.phi);
            })
       .def("external_forces", &Plant::external_forces_at)

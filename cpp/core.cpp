@@ -74,6 +74,11 @@ Vec take(const Vec& x, const Idx& idx) {
   return out;
 }
 
+void take(const Vec& x, const Idx& idx, Vec& out) {  // the same into out (no allocation)
+  out.resize(idx.size());
+  for (size_t i = 0; i < idx.size(); ++i) out[i] = x[idx[i]];
+}
+
 // state.py: a 3×3 skew matrix [r]× and geometry.py::point_transform B = [I  −[r]×]
 Eigen::Matrix3d skew(const Vec3& r) {
   Eigen::Matrix3d S;
@@ -183,32 +188,33 @@ double norm(const Vec& phi) {  // psi.py::_norm
 // --- signals ---------------------------------------------------------------------------------
 
 void Signal::value(double t, Vec& x, Vec& dx, Vec& ddx) const {
-  // Sinusoid.__call__ (one sine, one cosine), Constant (c, 0, 0), Sum (a + b, term by term)
-  x = Vec::Zero(size);
-  dx = Vec::Zero(size);
-  ddx = Vec::Zero(size);
-  bool first = true;
-  for (const Term& term : terms) {
-    Vec a(size), b(size), c(size);
-    if (term.sinusoid) {
-      for (int i = 0; i < size; ++i) {
+  // Sinusoid.__call__ (one sine, one cosine), Constant (c, 0, 0), Sum (a + b, term by term);
+  // element by element, the terms in order (the same sums), without a temporary
+  x.setZero(size);
+  dx.setZero(size);
+  ddx.setZero(size);
+  for (int i = 0; i < size; ++i) {
+    bool first = true;
+    for (const Term& term : terms) {
+      double a, b, c;
+      if (term.sinusoid) {
         const double angle = term.omega[i] * t + term.phase[i];
         const double s = std::sin(angle);
         const double aw = term.amplitude[i] * term.omega[i];
-        a[i] = term.offset[i] + term.amplitude[i] * s;
-        b[i] = aw * std::cos(angle);
-        c[i] = -(aw * term.omega[i]) * s;
+        a = term.offset[i] + term.amplitude[i] * s;
+        b = aw * std::cos(angle);
+        c = -(aw * term.omega[i]) * s;
+      } else {
+        a = term.offset[i];
+        b = 0.0;
+        c = 0.0;
       }
-    } else {
-      a = term.offset;
-      b.setZero();
-      c.setZero();
-    }
-    if (first) {
-      x = a, dx = b, ddx = c;
-      first = false;
-    } else {
-      x += a, dx += b, ddx += c;
+      if (first) {
+        x[i] = a, dx[i] = b, ddx[i] = c;
+        first = false;
+      } else {
+        x[i] += a, dx[i] += b, ddx[i] += c;
+      }
     }
   }
 }
@@ -260,82 +266,112 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> Kinematics::frame_jacobian_dot(int fid)
   return J;
 }
 
+void Kinematics::frame_jacobian(int fid, Mat6x& J) {
+  J.setZero(6, model.nv);
+  pinocchio::getFrameJacobian(model, data, fid, LWA, J);
+}
+
+void Kinematics::frame_jacobian_dot(int fid, Mat6x& J) {
+  J.setZero(6, model.nv);
+  pinocchio::getFrameJacobianTimeVariation(model, data, fid, LWA, J);
+}
+
 // --- the constraint ----------------------------------------------------------------------------
+
+void Constraint::motion_at(double t) const {
+  // constraints/motion.py: the motion's (d, ḋ, d̈) memoised per instant
+  if (t == motion_t) return;
+  motion.value(t, motion_d, motion_dd, motion_ddd);
+  motion_t = t;
+}
 
 void Constraint::surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) const {
   // PlaneConstraint._residual / _at: h = G p − (c + d(t)), G = nᵀ, ∂h/∂t = −ḋ
   G = normal.transpose();
   h.resize(1);
-  h_t = Vec::Zero(1);
+  h_t.setZero(1);
   if (!moving) {
     h[0] = normal.dot(p) - offset;
     return;
   }
-  Vec d, dd, ddd;
-  motion.value(t, d, dd, ddd);
-  h[0] = normal.dot(p) - (offset + d[0]);
-  h_t[0] = -dd[0];
+  motion_at(t);
+  h[0] = normal.dot(p) - (offset + motion_d[0]);
+  h_t[0] = -motion_dd[0];
 }
 
 bool Constraint::h_tt(double t, Vec& out) const {  // PlaneConstraint._h_tt: −d̈ (None at rest)
   if (!moving) return false;
-  Vec d, dd, ddd;
-  motion.value(t, d, dd, ddd);
-  out = Vec::Constant(1, -ddd[0]);
+  motion_at(t);
+  out.resize(1);
+  out[0] = -motion_ddd[0];
   return true;
 }
 
 Values Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t,
                             bool need_rates) const {
-  // FrameConstraint.evaluate (and _point for an offset contact point), constant G
+  Values v;
+  evaluate(kin, q, dq, t, need_rates, v);
+  return v;
+}
+
+void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t,
+                          bool need_rates, Values& v) const {
+  // FrameConstraint.evaluate (and _point for an offset contact point), constant G; the
+  // temporaries of the expressions are the scratch buffers of their own types (w)
   (void)q;
   const bool rates = need_rates && dq != nullptr;
-  const auto Jf = kin.frame_jacobian(frame_id);
+  kin.frame_jacobian(frame_id, w.Jf);
+  const Mat6x& Jf = w.Jf;
   const Vec3 pf = kin.data.oMf[frame_id].translation();
   Vec3 p;
-  Mat Jp, Jdp;
+  Mat& Jp = w.Jp;
+  Mat& Jdp = w.Jdp;
   if (!has_offset) {
     p = pf;
     Jp = Jf.topRows<3>();
-    if (rates) Jdp = kin.frame_jacobian_dot(frame_id).topRows<3>();
+    if (rates) {
+      kin.frame_jacobian_dot(frame_id, w.Jfd);
+      Jdp = w.Jfd.topRows<3>();
+    }
   } else {
     const Vec3 r = kin.data.oMf[frame_id].rotation() * local_point;
     const auto B = point_transform(r);
-    Jp = B * Jf;
+    w.P3.noalias() = B * Jf;
+    Jp = w.P3;
     p = pf + r;
     if (rates) {
       const Vec3 rdot = B.rightCols<3>() * (Jf.bottomRows<3>() * (*dq));
-      Jdp = B * kin.frame_jacobian_dot(frame_id) - skew(rdot) * Jf.bottomRows<3>();
+      kin.frame_jacobian_dot(frame_id, w.Jfd);
+      w.P3d.noalias() = B * w.Jfd - skew(rdot) * Jf.bottomRows<3>();
+      Jdp = w.P3d;
     }
   }
-  Values v;
-  Mat G;
+  Mat& G = w.G;
   surface(p, t, v.phi, G, v.phi_t);
-  v.A = G * Jp;
-  if (!rates) return v;
-  v.rates = true;
-  v.A_dot = G * Jdp;
-  v.drift = v.A_dot * (*dq);
-  Vec htt;
-  if (h_tt(t, htt)) v.drift += htt;
-  return v;
+  v.A.noalias() = G * Jp;
+  v.rates = rates;
+  if (!rates) return;
+  v.A_dot.noalias() = G * Jdp;
+  v.drift.noalias() = v.A_dot * (*dq);
+  if (h_tt(t, w.htt)) v.drift += w.htt;
 }
 
 void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const {
   // FrameConstraint.residual: one computeFrameJacobian, then (G B) J_f for an offset point
   Kinematics& kin = *residual_kin;
-  Eigen::Matrix<double, 6, Eigen::Dynamic> Jf = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, n);
+  Mat6x& Jf = w.Jfd;  // (evaluate's J̇_f buffer: residual and evaluate never overlap)
+  Jf.setZero(6, n);
   pinocchio::computeFrameJacobian(kin.model, kin.data, q, frame_id, LWA, Jf);
   const auto& oMf = kin.data.oMf[frame_id];
-  Mat G;
+  Mat& G = w.Gr;
   if (has_offset) {
     const Vec3 r = oMf.rotation() * local_point;
     surface(oMf.translation() + r, t, phi, G, phi_t);
-    A = (G * point_transform(r)) * Jf;
+    A.noalias() = (G * point_transform(r)) * Jf;
     return;
   }
   surface(oMf.translation(), t, phi, G, phi_t);
-  A = G * Jf.topRows<3>();
+  A.noalias() = G * Jf.topRows<3>();
 }
 
 double Constraint::certified_step_squared(bool square) const {
@@ -345,12 +381,15 @@ double Constraint::certified_step_squared(bool square) const {
   return L > 0 ? 0.2 * newton_tol / (std::sqrt(double(m)) * L) : Inf;
 }
 
-Constraint::Root Constraint::newton(Vec q, double t, const Idx& idx, const char* what,
-                                    const Vec& where, Values* first) const {
+void Constraint::newton(const Vec& q0, double t, const Idx& idx, const char* what,
+                        const Vec& where, Values* first, Root& root) const {
   // ManifoldSolver._newton: Newton / Gauss–Newton on φ(q, t) = 0 in q[idx], backtracking
-  Root root;
-  Vec phi, phi_t;
-  Mat A;
+  // (into root; the iterates are the scratch buffers w)
+  Vec& q = w.q;
+  q = q0;
+  Vec &phi = w.phi, &phi_t = w.phi_t;
+  Mat& A = w.A;
+  root.phi_valid = true;
   residual(q, t, phi, A, phi_t);
   if (first != nullptr) {
     first->phi = phi;
@@ -365,7 +404,7 @@ Constraint::Root Constraint::newton(Vec q, double t, const Idx& idx, const char*
   for (int it = 0; it < newton_max_iter; ++it) {
     if (err <= newton_tol) break;
     // psi.py::_newton_step: −A2⁻¹ φ (square) or the least-norm −A2⁺ φ
-    Vec step;
+    Vec& step = w.step;
     double step1 = 0.0;
     bool ok;
     if (single >= 0) {
@@ -373,12 +412,16 @@ Constraint::Root Constraint::newton(Vec q, double t, const Idx& idx, const char*
       step1 = a != 0.0 ? -phi[0] / a : Inf;
       ok = std::isfinite(step1);
     } else {
-      Mat A2(m, idx.size());
+      Mat& A2 = w.A2;
+      A2.resize(m, idx.size());
       for (size_t j = 0; j < idx.size(); ++j) A2.col(j) = A.col(idx[j]);
       if (square) {
-        Mat inv;
+        Mat& inv = w.inv;
         ok = inverse_small(A2, inv);
-        if (ok) step = -(inv * phi);
+        if (ok) {
+          w.inv_phi.noalias() = inv * phi;
+          step = -w.inv_phi;
+        }
       } else {
         step = -A2.completeOrthogonalDecomposition().solve(phi);
         ok = true;
@@ -399,11 +442,11 @@ Constraint::Root Constraint::newton(Vec q, double t, const Idx& idx, const char*
       root.A = A;
       root.phi_t = phi_t;
       root.phi_valid = false;
-      return root;
+      return;
     }
     double alpha = 1.0;
-    Vec trial, phi_trial, phi_t_trial;
-    Mat A_trial;
+    Vec &trial = w.trial, &phi_trial = w.phi_trial, &phi_t_trial = w.phi_t_trial;
+    Mat& A_trial = w.A_trial;
     double err_trial;
     while (true) {
       trial = q;
@@ -419,11 +462,12 @@ Constraint::Root Constraint::newton(Vec q, double t, const Idx& idx, const char*
       if (alpha < 1e-4) break;
     }
     if (!(err_trial < err) && !(err_trial <= newton_tol)) break;
-    q = trial, phi = phi_trial, A = A_trial, phi_t = phi_t_trial, err = err_trial;
+    q.swap(trial), phi.swap(phi_trial), A.swap(A_trial), phi_t.swap(phi_t_trial);
+    err = err_trial;
   }
   if (err <= std::max(newton_tol, 1e-10) && std::isfinite(err)) {
     root.q = q, root.phi = phi, root.A = A, root.phi_t = phi_t;
-    return root;
+    return;
   }
   throw CoreError("ProjectionError",
                   name + ": no solution for " + what + " at " + rounded(where, 6) + ", t = " +
@@ -435,7 +479,8 @@ Constraint::Root Constraint::newton(Vec q, double t, const Idx& idx, const char*
 void Constraint::psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q,
                                 Values& at_q_m) const {
   // ManifoldSolver.psi_from_state (its warm-start memory is not used by the closed loop)
-  Root root = newton(q, t, q2, "psi", q, &at_q);
+  Root& root = w.root;
+  newton(q, t, q2, "psi", q, &at_q, root);
   q_m = root.q;
   if (root.phi_valid) {
     at_q_m.phi = root.phi, at_q_m.A = root.A, at_q_m.phi_t = root.phi_t;
@@ -451,12 +496,18 @@ Values Constraint::evaluate_at(const Vec& q, const Vec* dq, double t) const {
 }
 
 VelocityMap Constraint::velocity_map(const Mat& A, const Vec& phi_t, const Vec& q) const {
-  // state.py::velocity_map: J = E1 − E2 A2⁻¹ A1, v = −E2 A2⁻¹ ∂φ/∂t
   VelocityMap vm;
+  velocity_map(A, phi_t, q, vm);
+  return vm;
+}
+
+void Constraint::velocity_map(const Mat& A, const Vec& phi_t, const Vec& q,
+                              VelocityMap& vm) const {
+  // state.py::velocity_map: J = E1 − E2 A2⁻¹ A1, v = −E2 A2⁻¹ ∂φ/∂t
   const int n1 = n - m;
-  vm.J = Mat::Zero(n, n1);
+  vm.J.setZero(n, n1);
   for (int i = 0; i < n1; ++i) vm.J(q1[i], i) = 1.0;
-  vm.v = Vec::Zero(n);
+  vm.v.setZero(n);
   const int k = single_q2();
   if (k >= 0) {
     const double a2 = A(0, k);
@@ -469,9 +520,10 @@ VelocityMap Constraint::velocity_map(const Mat& A, const Vec& phi_t, const Vec& 
     const double inv = 1.0 / a2;
     for (int i = 0; i < n1; ++i) vm.J(k, i) = A(0, q1[i]) * -inv;
     vm.v[k] = -(inv * phi_t[0]);
-    vm.inv = Mat::Constant(1, 1, inv);
+    vm.inv.resize(1, 1);
+    vm.inv(0, 0) = inv;
     vm.cond = cond;
-    return vm;
+    return;
   }
   Mat A2(m, m), A1(m, n1);
   for (int j = 0; j < m; ++j) A2.col(j) = A.col(q2[j]);
@@ -492,20 +544,26 @@ VelocityMap Constraint::velocity_map(const Mat& A, const Vec& phi_t, const Vec& 
   }
   vm.inv = inv;
   vm.cond = cond;
-  return vm;
 }
 
 Mat Constraint::velocity_map_rate(const Mat& inv, const Mat& A_dot, const Mat& J) const {
-  // state.py::velocity_map_rate: J̇ = −E2 A2⁻¹ Ȧ J
-  Mat Jd = Mat::Zero(J.rows(), J.cols());
+  Mat Jd;
+  velocity_map_rate(inv, A_dot, J, Jd);
+  return Jd;
+}
+
+void Constraint::velocity_map_rate(const Mat& inv, const Mat& A_dot, const Mat& J,
+                                   Mat& Jd) const {
+  // state.py::velocity_map_rate: J̇ = −E2 A2⁻¹ Ȧ J (the product Ȧ J in the scratch w.row)
+  Jd.setZero(J.rows(), J.cols());
   const int k = single_q2();
   if (k >= 0) {
-    Jd.row(k) = (A_dot.row(0) * J) * -inv(0, 0);
-    return Jd;
+    w.row.noalias() = A_dot.row(0) * J;
+    Jd.row(k) = w.row * -inv(0, 0);
+    return;
   }
   const Mat rows = -(inv * (A_dot * J));
   for (int j = 0; j < m; ++j) Jd.row(q2[j]) = rows.row(j);
-  return Jd;
 }
 
 Vec Constraint::velocity_drift_rate(const Mat& inv, const Mat& A_dot, const Vec& v, const Vec& dq,
@@ -535,19 +593,26 @@ Vec Gain::operator()(const Vec& x) const {  // GainOperator.__call__
   return matrix * x;
 }
 
+void Gain::apply(const Vec& x, Vec& out) const {  // GainOperator.__call__, into out
+  if (is_diagonal)
+    out = diagonal.cwiseProduct(x);
+  else
+    out.noalias() = matrix * x;
+}
+
 void Law::terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* known, Mat& J,
                    Mat& Jd, Mat& A) const {
   // MotionForceController._terms_at (without v, v̇: the paper's law does not use them)
   const Constraint& c = *constraint;
   kin->configure(q, &dq);
-  Values values = c.evaluate(*kin, q, &dq, t, true);
-  VelocityMap own;
+  Values& values = w.values;
+  c.evaluate(*kin, q, &dq, t, true, values);
   if (known == nullptr) {
-    own = c.velocity_map(values.A, values.phi_t, q);
-    known = &own;
+    c.velocity_map(values.A, values.phi_t, q, w.own);
+    known = &w.own;
   }
   J = known->J;
-  Jd = c.velocity_map_rate(known->inv, values.A_dot, known->J);
+  c.velocity_map_rate(known->inv, values.A_dot, known->J, Jd);
   A = values.A;
 }
 
@@ -559,8 +624,8 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
     terms_at(q, dq, t, nullptr, J, Jd, A);
     return;
   }
-  Vec q_m;
-  Values at_q, at_q_m;
+  Vec& q_m = w.q_m;
+  Values &at_q = w.at_q, &at_q_m = w.at_q_m;
   try {
     c.psi_from_state(q, t, q_m, at_q, at_q_m);
   } catch (const CoreError& exc) {
@@ -570,9 +635,12 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
                         "' for the measured q1 = " + rounded(take(q, c.q1), 6) + " at t = " +
                         fmt("%g", t) + " (needed for J*(q1)): " + exc.what());
   }
-  const VelocityMap known = c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m);
-  const Vec dq_m = known.J * take(dq, c.q1) + known.v;
-  terms_at(q_m, dq_m, t, &known, J, Jd, A);
+  VelocityMap& known = w.known;
+  c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m, known);
+  take(dq, c.q1, w.dq1_m);
+  w.Jdq1.noalias() = known.J * w.dq1_m;
+  w.dq_m = w.Jdq1 + known.v;
+  terms_at(q_m, w.dq_m, t, &known, J, Jd, A);
   A = at_q.A;  // A* at the measured q
 }
 
@@ -591,15 +659,26 @@ void Law::set_standard(const std::string& model_text, const std::string& fr, boo
 }
 
 Mat Law::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const {
+  Mat Y;
+  standard_regressor(q, dq, u, du, Y);
+  return Y;
+}
+
+void Law::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
+                             Mat& Y_out) const {
   // parameters.py::StandardParameterization.regressor_unchecked: two RNEA regressors,
   // R_2g(q, (q̇+u)/2, u̇) − R_g(q, (q̇−u)/2, 0), then the friction and armature columns
   const int nv = reg->model.nv;
-  Vec w1 = dq + u;
+  Vec& w1 = w.w1;
+  w1 = dq + u;
   w1 *= 0.5;
-  Mat Y = Mat::Zero(nv, n_standard);
+  Mat& Y = columns.empty() ? Y_out : w.Ystd;
+  Y.setZero(nv, n_standard);
   Y.leftCols(n_inertial) =
       pinocchio::computeJointTorqueRegressor(reg_2g->model, reg_2g->data, q, w1, du);
-  const Vec w2 = dq - w1, zero = Vec::Zero(nv);  // VectorXd: the exported instantiation
+  Vec &w2 = w.w2, &zero = w.zero;  // VectorXd: the exported instantiation
+  w2 = dq - w1;
+  zero.setZero(nv);
   Y.leftCols(n_inertial) -=
       pinocchio::computeJointTorqueRegressor(reg->model, reg->data, q, w2, zero);
   int col = n_inertial;
@@ -612,64 +691,89 @@ Mat Law::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec
   }
   if (armature)
     for (int i = 0; i < nv; ++i) Y(i, col + i) = du[i];
-  if (columns.empty()) return Y;
-  Mat base(nv, columns.size());  // BaseParameterization.regressor_unchecked: Y[:, idx_1]
+  if (columns.empty()) return;
+  Mat& base = Y_out;  // BaseParameterization.regressor_unchecked: Y[:, idx_1]
+  base.resize(nv, columns.size());
   for (size_t j = 0; j < columns.size(); ++j) base.col(j) = Y.col(columns[j]);
-  return base;
 }
 
 Mat Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const {
-  if (regressor_kind == "standard") return standard_regressor(q, dq, u, du);
+  Mat Y;
+  regressor(q, dq, u, du, Y);
+  return Y;
+}
+
+void Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, Mat& Y) const {
+  if (regressor_kind == "standard") return standard_regressor(q, dq, u, du, Y);
   // models/paper_two_link.py::PaperTwoLinkParameterization.regressor_unchecked
   const double q1 = q[0], q2 = q[1], dq1 = dq[0], dq2 = dq[1], u1 = u[0], u2 = u[1],
                du1 = du[0], du2 = du[1];
   const double k = kappa;
   const double c2 = std::cos(q2), s2 = std::sin(q2);
   const double gc1 = g * std::cos(q1), gc12 = g * std::cos(q1 + q2);
-  Mat Y(2, 6);
+  Y.resize(2, 6);
   Y << k * du1, k * (2.0 * c2 * du1 + c2 * du2 - s2 * dq2 * u1 - s2 * (dq1 + dq2) * u2),
       k * (du2 + gc12), k * gc1, dq1, sign(dq1),  //
       0.0, k * (c2 * du1 + s2 * dq1 * u1), k * (du1 + du2 + gc12), 0.0, dq2, sign(dq2);
-  return Y;
 }
 
 ControlOutput Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x) const {
-  // RobustAdaptiveController.compute: τ of (9) with v_a of (13), ρ of (10)
-  const Constraint& c = *constraint;
   ControlOutput out;
+  compute(t, q, dq, x, out);
+  return out;
+}
+
+void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOutput& out) const {
+  // RobustAdaptiveController.compute: τ of (9) with v_a of (13), ρ of (10); into out, the
+  // intermediate vectors in the scratch buffers w (the same expressions, no allocation)
+  const Constraint& c = *constraint;
   out.t = t;
-  Mat J, Jd, A;
+  Mat &J = w.J, &Jd = w.Jd, &A = w.A;
   nominal_terms(q, dq, t, J, Jd, A);
   out.theta_hat = x.head(r);
   out.e_f = x.segment(r, m);
-  Vec ddq1d, lam_d_dot, lam_d_ddot;
+  Vec& ddq1d = w.ddq1d;
   q1d.value(t, out.q1d, out.dq1d, ddq1d);  // law.py::_references
-  out.lam_d = lambda_d.value(t);
-  const Vec q1 = take(q, c.q1), dq1 = take(dq, c.q1);
+  lambda_d.value(t, out.lam_d, w.lam_d_dot, w.lam_d_ddot);
+  Vec &q1 = w.q1, &dq1 = w.dq1;
+  take(q, c.q1, q1);
+  take(dq, c.q1, dq1);
   // errors.py::motion_errors
   out.e_m = out.q1d - q1;
-  const Vec de_m = out.dq1d - dq1;
-  const Vec q_a = Lm(out.e_m) + out.dq1d;
-  const Vec dq_a = Lm(de_m) + ddq1d;
+  Vec& de_m = w.de_m;
+  de_m = out.dq1d - dq1;
+  Vec &q_a = w.q_a, &dq_a = w.dq_a;
+  Lm.apply(out.e_m, q_a);  // q_a = Λm e_m + q̇1d
+  q_a += out.dq1d;
+  Lm.apply(de_m, dq_a);  // q̇_a = Λm ė_m + q̈1d
+  dq_a += ddq1d;
   out.s = q_a - dq1;
-  const Vec u = J * q_a;
-  const Vec du = Jd * q_a + J * dq_a;
-  const Mat Y = regressor(q, dq, u, du);
-  const Vec force = out.lam_d + kf * out.e_f;
-  if (m == 1)
-    out.tau = Y * out.theta_hat - A.row(0).transpose() * force[0];
-  else
-    out.tau = Y * out.theta_hat - A.transpose() * force;
-  Vec motion = K(out.s);
+  Vec &u = w.u, &du = w.du;
+  u.noalias() = J * q_a;
+  du.noalias() = Jd * q_a + J * dq_a;
+  Mat& Y = w.Y;
+  regressor(q, dq, u, du, Y);
+  Vec& force = w.force;
+  force = out.lam_d + kf * out.e_f;
+  if (m == 1) {
+    w.y_theta.noalias() = Y * out.theta_hat;
+    out.tau = w.y_theta - A.row(0).transpose() * force[0];
+  } else {
+    out.tau.noalias() = Y * out.theta_hat - A.transpose() * force;
+  }
+  Vec& motion = w.motion;
+  K.apply(out.s, motion);
   if (use_robust) {
     double y2_sq = y2_fixed;
     if (std::isnan(y2_sq)) {  // robust.py::y2_norm_squared
       if (m == 1) {
         y2_sq = Y.row(c.q2[0]).dot(Y.row(c.q2[0]));
       } else {
-        Mat rows(m, r);
+        Mat& rows = w.rows;
+        rows.resize(m, r);
         for (int j = 0; j < m; ++j) rows.row(j) = Y.row(c.q2[j]);
-        const Mat G = rows * rows.transpose();
+        Mat& G = w.Gy;
+        G.noalias() = rows * rows.transpose();
         if (m == 2) {
           const double a = G(0, 0), b = G(0, 1), cc = G(1, 1);
           y2_sq = 0.5 * (a + cc) + std::sqrt(0.25 * (a - cc) * (a - cc) + b * b);
@@ -680,28 +784,36 @@ ControlOutput Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x) 
     }
     // robust.py::RobustTerm.__call__ (13)
     const double gain = coefficient * y2_sq + km * out.e_m.dot(out.e_m);
-    out.v_a = two_Pm(out.e_m) + gain * out.s;
+    two_Pm.apply(out.e_m, out.v_a);  // v_a = 2 Pm e_m + gain s
+    out.v_a += gain * out.s;
     motion = motion + out.v_a;
   } else {
-    out.v_a = Vec::Zero(n1);
+    out.v_a.setZero(n1);
   }
   for (int i = 0; i < n1; ++i) out.tau[c.q1[i]] += motion[i];  // + E1 (K s + v_a)
-  if (adapt) {
-    out.rho = Gamma(Y.transpose() * (J * out.s));  // ρ = Γ Yᵀ J* s (10)
-    out.has_rho = true;
+  out.has_rho = adapt;
+  if (adapt) {  // ρ = Γ Yᵀ J* s (10)
+    w.Js.noalias() = J * out.s;
+    w.YtJs.noalias() = Y.transpose() * w.Js;
+    Gamma.apply(w.YtJs, out.rho);
   }
   if (!out.tau.allFinite()) {  // MotionForceController._check_tau
     std::ostringstream s;
     s << "RobustAdaptiveController: the torque is not finite at t = " << fmt("%g", t);
     throw CoreError("NonFiniteError", s.str());
   }
-  return out;
 }
 
 Vec Law::project(const Vec& theta_hat, const Vec& rho) const {
-  // projection.py::Projection.__call__ (11), Remark 2, none
+  Vec out;
+  project(theta_hat, rho, out);
+  return out;
+}
+
+void Law::project(const Vec& theta_hat, const Vec& rho, Vec& out) const {
+  // projection.py::Projection.__call__ (11), Remark 2, none (into out)
   if (projection == "pomet_praly") {
-    Vec out = rho;
+    out = rho;
     for (int i = 0; i < r; ++i) {
       const double th = theta_hat[i];
       const double sq = th * th;
@@ -709,37 +821,57 @@ Vec Law::project(const Vec& theta_hat, const Vec& rho) const {
       const double ell = (sq - M2[i]) * inv_den[i];
       if (ell > 0.0 && th * rho[i] > 0.0) out[i] = (1.0 - ell) * rho[i];
     }
-    return out;
+    return;
   }
   if (projection == "simplified") {
-    Vec out = rho;
+    out = rho;
     for (int i = 0; i < r; ++i)
       if (!(std::abs(theta_hat[i]) <= M[i])) out[i] = 0.0;
-    return out;
+    return;
   }
-  return rho;
+  out = rho;
 }
 
 Vec Law::derivative(const ControlOutput& out, const Vec& lam) const {
+  Vec dx;
+  derivative(out, lam, dx);
+  return dx;
+}
+
+void Law::derivative(const ControlOutput& out, const Vec& lam, Vec& dx) const {
   // RobustAdaptiveController.derivative: [Proj(θ̂, ρ) (10)–(11); λ̃ − (1 + γ²) Λf e_f (5)]
   if (!lam.allFinite())
     throw CoreError("NonFiniteError", "lambda for constraint '" + constraint->name +
                                           "' must be finite");
-  const Vec lam_tilde = out.lam_d - lam;          // errors.py::force_error
-  const Vec de_f = lam_tilde - filter(out.e_f);   // force_filter.py::force_filter_rate
-  Vec dx(r + m);
-  dx.head(r) = out.has_rho ? project(out.theta_hat, out.rho) : Vec::Zero(r);
+  Vec &lam_tilde = w.lam_tilde, &de_f = w.de_f;
+  lam_tilde = out.lam_d - lam;        // errors.py::force_error
+  filter.apply(out.e_f, w.filtered);  // force_filter.py::force_filter_rate
+  de_f = lam_tilde - w.filtered;
+  dx.resize(r + m);
+  if (out.has_rho) {
+    project(out.theta_hat, out.rho, w.projected);
+    dx.head(r) = w.projected;
+  } else {
+    dx.head(r).setZero();
+  }
   dx.tail(m) = de_f;
-  return dx;
 }
 
 // --- the plant ---------------------------------------------------------------------------------
 
 Vec Plant::friction_torque(const Vec& dq) const {
+  Vec f;
+  friction_torque(dq, f);
+  return f;
+}
+
+void Plant::friction_torque(const Vec& dq, Vec& f) const {
   // friction.py::JointFriction.torque (model "sign")
-  Vec f(n);
-  std::vector<bool> stuck(n, false);
-  for (int i : sticking(dq)) stuck[i] = true;
+  f.resize(n);
+  std::vector<char>& stuck = w.stuck;
+  stuck.assign(n, 0);
+  if (stick_slip)
+    for (int i : sticking(dq)) stuck[i] = 1;
   for (int i = 0; i < n; ++i) {
     const double sg = stuck[i] ? 0.0 : sign(dq[i]);
     double fi = viscous[i] * dq[i];
@@ -754,7 +886,6 @@ Vec Plant::friction_torque(const Vec& dq) const {
     }
     f[i] = fi;
   }
-  return f;
 }
 
 Idx Plant::sticking(const Vec& dq) const {
@@ -839,34 +970,48 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
 }  // namespace
 
 Vec Plant::tangential_torque(const Vec& dq) {
+  Vec f;
+  tangential_torque(dq, f);
+  return f;
+}
+
+void Plant::tangential_torque(const Vec& dq, Vec& f) {
   // friction.py::TangentialFriction.torque with a constant normal (a plane)
-  const auto Jf = kin->frame_jacobian(tangential_frame);
-  Mat Jp;
+  kin->frame_jacobian(tangential_frame, w.Jf);
+  const Mat6x& Jf = w.Jf;
+  Mat& Jp = w.Jp;
   if (!tangential_offset) {
     Jp = Jf.topRows<3>();
   } else {
     const Vec3 r = kin->data.oMf[tangential_frame].rotation() * tangential_point;
-    Jp = Jf.topRows<3>() - skew(r) * Jf.bottomRows<3>();
+    w.P3.noalias() = Jf.topRows<3>() - skew(r) * Jf.bottomRows<3>();
+    Jp = w.P3;
   }
   const Vec3 pdot = Jp * dq;
   const Vec3 pn = tangential_n * tangential_n.dot(pdot);
   const Vec3 w = tangential_normal_dir ? pn : Vec3(pdot - pn);
   const double nw = std::sqrt(w.dot(w));
   const double gain = t_viscous + (nw > 0.0 ? t_coulomb / nw : 0.0);
-  return Jp.transpose() * (gain * w);
+  f.noalias() = Jp.transpose() * (gain * w);
 }
 
 Vec Plant::external_forces(const Vec& q, const Vec& dq, double t) {
+  Vec f;
+  external_forces(q, dq, t, f);
+  return f;
+}
+
+void Plant::external_forces(const Vec& q, const Vec& dq, double t, Vec& f) {
   // TruePlant.external_forces: friction + surface friction + disturbance
   (void)q;
   bool any = false;
-  Vec f;
   if (has_friction) {
-    f = friction_torque(dq);
+    friction_torque(dq, f);
     any = true;
   }
   if (has_tangential) {
-    const Vec ft = tangential_torque(dq);
+    Vec& ft = w.ft;
+    tangential_torque(dq, ft);
     if (any)
       f += ft;
     else
@@ -874,11 +1019,15 @@ Vec Plant::external_forces(const Vec& q, const Vec& dq, double t) {
     any = true;
   }
   if (has_disturbance) {
-    const Vec d = disturbance.value(t);
-    f = any ? Vec(d + f) : d;
+    Vec& d = w.d;
+    disturbance.value(t, d, w.d1, w.d2);
+    if (any)
+      f = d + f;
+    else
+      f = d;
     any = true;
   }
-  return any ? f : Vec::Zero(n);
+  if (!any) f.setZero(n);
 }
 
 Vec Plant::external_forces_at(const Vec& q, const Vec& dq, double t) {
@@ -886,72 +1035,104 @@ Vec Plant::external_forces_at(const Vec& q, const Vec& dq, double t) {
   return external_forces(q, dq, t);
 }
 
-Vec Plant::bias(const Vec& q, const Vec& dq) {  // TruePlant._bias
-  const Vec nle = pinocchio::nonLinearEffects(dyn->model, dyn->data, q, dq);
-  if (u_coriolis == u_gravity) return u_coriolis != 0.0 ? Vec((1.0 + u_coriolis) * nle) : nle;
-  const Vec g = pinocchio::computeGeneralizedGravity(dyn->model, dyn->data, q);
-  return (1.0 + u_coriolis) * (nle - g) + (1.0 + u_gravity) * g;
+Vec Plant::bias(const Vec& q, const Vec& dq) {
+  Vec b;
+  bias(q, dq, b);
+  return b;
+}
+
+void Plant::bias(const Vec& q, const Vec& dq, Vec& b) {  // TruePlant._bias
+  const Vec& nle = pinocchio::nonLinearEffects(dyn->model, dyn->data, q, dq);
+  if (u_coriolis == u_gravity) {
+    if (u_coriolis != 0.0)
+      b = (1.0 + u_coriolis) * nle;
+    else
+      b = nle;
+    return;
+  }
+  const Vec& g = pinocchio::computeGeneralizedGravity(dyn->model, dyn->data, q);
+  b = (1.0 + u_coriolis) * (nle - g) + (1.0 + u_gravity) * g;
 }
 
 PlantSolution Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau) {
-  // TruePlant.solve (the "kkt" solver; _solve_single for m = 1)
+  PlantSolution sol;
+  solve(t, q, dq, tau, sol);
+  return sol;
+}
+
+void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol) {
+  // TruePlant.solve (the "kkt" solver; _solve_single for m = 1), into sol; the intermediate
+  // vectors in the scratch buffers w (the same expressions, no allocation)
   kin->configure(q, &dq);
-  const Values values = constraint->evaluate(*kin, q, &dq, t, true);
-  const Vec extra = external_forces(q, dq, t);
-  const Vec b0 = bias(q, dq);
+  Values& values = w.values;
+  constraint->evaluate(*kin, q, &dq, t, true, values);
+  Vec &extra = w.extra, &b0 = w.b0;
+  external_forces(q, dq, t, extra);
+  bias(q, dq, b0);
   const Idx stuck = sticking(dq);
   if (!stuck.empty()) {  // TruePlant._solve_stuck
-    PlantSolution sol;
     sol.phi = values.phi;
     const Vec phi_dot = values.A * dq + values.phi_t;
     const Vec gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
     solve_sticking(mass_matrix(q), tau - b0 - extra, values.A, gamma, dq, stuck, breakaway,
                    stick_alpha, sol.ddq, sol.lam);
-    return sol;
+    return;
   }
   pinocchio::crba(dyn->model, dyn->data, q);  // fills the upper triangle
-  Mat M = dyn->data.M;
+  Mat& M = w.M;
+  M = dyn->data.M;
   if (u_mass != 0.0) M *= 1.0 + u_mass;
-  Eigen::LLT<Mat, Eigen::Upper> llt(M);
+  Eigen::LLT<Mat, Eigen::Upper>& llt = w.llt;
+  llt.compute(M);
   if (llt.info() != Eigen::Success)
     throw CoreError("LinAlgError",
                     "the true mass matrix is not positive definite at q = " + rounded(q, 17));
   const Mat& A = values.A;
-  PlantSolution sol;
   sol.phi = values.phi;
-  const Vec rhs_b = tau - b0 - extra;
+  Vec& rhs_b = w.rhs_b;
+  rhs_b = tau - b0 - extra;
+  Vec& b = w.b;
   if (m == 1) {
-    const Vec a = A.row(0).transpose();
+    Vec& a = w.a;
+    a = A.row(0).transpose();
     const double phi_dot = a.dot(dq) + values.phi_t[0];
     const double gamma = -values.drift[0] - two_alpha * phi_dot - beta_sq * values.phi[0];
-    const Vec b = llt.solve(rhs_b);
-    const Vec x_a = llt.solve(a);
+    b = llt.solve(rhs_b);
+    Vec& x_a = w.x_a;
+    x_a = llt.solve(a);
     const double lam = (gamma - a.dot(b)) / a.dot(x_a);
     sol.ddq = b + x_a * lam;
-    sol.lam = Vec::Constant(1, lam);
-    return sol;
+    sol.lam.resize(1);
+    sol.lam[0] = lam;
+    return;
   }
-  const Vec phi_dot = A * dq + values.phi_t;
-  const Vec gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
-  const Vec b = llt.solve(rhs_b);
-  const Mat XA = llt.solve(Mat(A.transpose()));
-  const Mat S = A * XA;
-  const Vec r = gamma - A * b;
+  Vec &phi_dot = w.phi_dot, &gamma = w.gamma, &r = w.r;
+  w.Adq.noalias() = A * dq;
+  phi_dot = w.Adq + values.phi_t;
+  gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
+  b = llt.solve(rhs_b);
+  w.At = A.transpose();
+  Mat& XA = w.XA;
+  XA = llt.solve(w.At);
+  Mat& S = w.S;
+  S.noalias() = A * XA;
+  r.noalias() = gamma - A * b;
   sol.lam = solve_spd(S, r);
-  sol.ddq = b + XA * sol.lam;
-  return sol;
+  sol.ddq.noalias() = b + XA * sol.lam;
 }
 
 void Plant::project(Vec& q, Vec& dq, double t) {
   // TruePlant.project: q onto φ(·, t) = 0 (least-norm Gauss–Newton), then q̇ ← q̇ − A⁺(A q̇ + φ_t)
-  auto static_values = [&](const Vec& qq) {  // TruePlant._static_values
+  Values& values = w.pv;
+  auto static_values = [&](const Vec& qq) {  // TruePlant._static_values (into values)
     kin->configure(qq, nullptr);
-    return constraint->evaluate(*kin, qq, nullptr, t, false);
+    constraint->evaluate(*kin, qq, nullptr, t, false, values);
   };
-  Values values = static_values(q);
+  static_values(q);
   double err = max_abs(values.phi);
   if (m == 1 && err <= ONE_STEP) {
-    const Vec a = values.A.row(0).transpose();
+    Vec& a = w.pa;
+    a = values.A.row(0).transpose();
     const double aa = a.dot(a);
     if (projection_tol < err) q -= a * (values.phi[0] / aa);
     const double r = a.dot(dq) + values.phi_t[0];
@@ -968,7 +1149,7 @@ void Plant::project(Vec& q, Vec& dq, double t) {
     for (int i = 0; i < projection_iterations; ++i) {
       if (!(err > projection_tol)) break;
       gn_step();
-      values = static_values(q);
+      static_values(q);
       err = max_abs(values.phi);
     }
     if (err > projection_tol)
@@ -985,49 +1166,72 @@ void Plant::project(Vec& q, Vec& dq, double t) {
 
 // --- the closed loop ---------------------------------------------------------------------------
 
-Vec Run::rhs(double t, const Vec& X, bool is_held, Eval& ev) {
-  // ClosedLoop.rhs (no measurement noise, no force low-pass)
-  const Vec q = X.head(n), dq = X.segment(n, n);
-  ev.out = is_held ? held : law->compute(t, q, dq, X.segment(2 * n, nc));
-  const PlantSolution sol = plant->solve(t, q, dq, ev.out.tau);
+void Run::rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX) {
+  // ClosedLoop.rhs (no measurement noise, no force low-pass), into dX
+  Vec &q = w.q, &dq = w.dq;
+  q = X.head(n);
+  dq = X.segment(n, n);
+  if (is_held) {
+    ev.out = held;
+  } else {
+    w.xc = X.segment(2 * n, nc);
+    law->compute(t, q, dq, w.xc, ev.out);
+  }
+  PlantSolution& sol = w.sol;
+  plant->solve(t, q, dq, ev.out.tau, sol);
   ev.lam = sol.lam;
   ev.lam_meas = sol.lam;
   ev.phi = sol.phi;
-  Vec dX(X.size());
+  dX.resize(X.size());
   dX.head(n) = dq;
   dX.segment(n, n) = sol.ddq;
-  if (nc) dX.segment(2 * n, nc) = is_held ? Vec::Zero(nc) : law->derivative(ev.out, ev.lam_meas);
-  return dX;
+  if (!nc) return;
+  if (is_held) {
+    dX.segment(2 * n, nc).setZero();
+  } else {
+    law->derivative(ev.out, ev.lam_meas, w.dxc);
+    dX.segment(2 * n, nc) = w.dxc;
+  }
 }
 
-Vec Run::sample(double t, const Vec& X, double period) {
-  // ClosedLoop.sample: zero-order hold, x_c ← x_c + T ẋ_c
-  held = law->compute(t, X.head(n), X.segment(n, n), X.segment(2 * n, nc));
-  if (!nc) return X;
-  Eval ev;
-  rhs(t, X, true, ev);
-  Vec out = X;
-  out.segment(2 * n, nc) = X.segment(2 * n, nc) + period * law->derivative(held, ev.lam_meas);
-  return out;
+void Run::sample(double t, Vec& X, double period) {
+  // ClosedLoop.sample: zero-order hold, x_c ← x_c + T ẋ_c (X in place)
+  w.q = X.head(n);
+  w.dq = X.segment(n, n);
+  w.xc = X.segment(2 * n, nc);
+  law->compute(t, w.q, w.dq, w.xc, held);
+  if (!nc) return;
+  Eval& ev = w.ev_sample;
+  rhs(t, X, true, ev, w.dXs);
+  law->derivative(held, ev.lam_meas, w.dxc);
+  X.segment(2 * n, nc) = X.segment(2 * n, nc) + period * w.dxc;
 }
 
-Vec Run::step(double t, const Vec& X, double h, const Vec& first, bool is_held) {
-  // integrator.py: RK4.step, RK2.step, SemiImplicitEuler.step
-  Eval ev;
+void Run::step(double t, const Vec& X, double h, const Vec& first, bool is_held, Vec& out) {
+  // integrator.py: RK4.step, RK2.step, SemiImplicitEuler.step (out must not alias X)
+  Eval& ev = w.ev_step;
+  Vec& Xs = w.Xs;
   if (opt.integrator == "rk4") {
     const Vec& k1 = first;
-    const Vec k2 = rhs(t + 0.5 * h, X + (0.5 * h) * k1, is_held, ev);
-    const Vec k3 = rhs(t + 0.5 * h, X + (0.5 * h) * k2, is_held, ev);
-    const Vec k4 = rhs(t + h, X + h * k3, is_held, ev);
-    return X + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
+    Vec &k2 = w.k2, &k3 = w.k3, &k4 = w.k4;
+    Xs = X + (0.5 * h) * k1;
+    rhs(t + 0.5 * h, Xs, is_held, ev, k2);
+    Xs = X + (0.5 * h) * k2;
+    rhs(t + 0.5 * h, Xs, is_held, ev, k3);
+    Xs = X + h * k3;
+    rhs(t + h, Xs, is_held, ev, k4);
+    out = X + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
+    return;
   }
   if (opt.integrator == "rk2") {
-    const Vec k2 = rhs(t + 0.5 * h, X + (0.5 * h) * first, is_held, ev);
-    return X + h * k2;
+    Vec& k2 = w.k2;
+    Xs = X + (0.5 * h) * first;
+    rhs(t + 0.5 * h, Xs, is_held, ev, k2);
+    out = X + h * k2;
+    return;
   }
-  Vec out = X + h * first;
+  out = X + h * first;
   out.head(n) = X.head(n) + h * out.segment(n, n);
-  return out;
 }
 
 int Run::row_size() const {
@@ -1039,30 +1243,32 @@ int Run::row_size() const {
 void Run::append_row(double t, const Vec& X, const Eval& ev) {
   // ClosedLoop.row: the references from the law when it evaluated them at this t
   const ControlOutput& o = ev.out;
-  Vec q1d, dq1d, lam_d;
-  if (o.t == t) {
-    q1d = o.q1d, dq1d = o.dq1d, lam_d = o.lam_d;
-  } else {
-    q1d = law->q1d.value(t), dq1d = law->q1d.first(t), lam_d = law->lambda_d.value(t);
+  const Vec *q1d = &o.q1d, *dq1d = &o.dq1d, *lam_d = &o.lam_d;
+  if (o.t != t) {
+    law->q1d.value(t, w.q1d, w.dq1d, w.s1);
+    law->lambda_d.value(t, w.lam_d, w.s1, w.s2);
+    q1d = &w.q1d, dq1d = &w.dq1d, lam_d = &w.lam_d;
   }
-  const Vec q = X.head(n);
-  const Vec e_m = q1d - take(q, plant->constraint->q1);
-  auto put = [&](const Vec& v) { rows.insert(rows.end(), v.data(), v.data() + v.size()); };
+  take(X, plant->constraint->q1, w.q1);  // q1 of q = X[:n]
+  Vec& e_m = w.e_m;
+  e_m = *q1d - w.q1;
+  auto put = [&](const double* v, Eigen::Index size) { rows.insert(rows.end(), v, v + size); };
+  auto put_vec = [&](const Vec& v) { put(v.data(), v.size()); };
   rows.push_back(t);
-  put(q);
-  put(X.segment(n, n));
-  put(ev.lam);
-  put(lam_d);
-  put(q1d);
-  put(dq1d);
-  put(o.tau);
-  put(o.theta_hat);
-  put(e_m);
-  put(o.s);
-  put(o.e_f);
-  put(ev.phi);
-  put(ev.lam_meas);
-  put(o.v_a);
+  put(X.data(), n);      // q
+  put(X.data() + n, n);  // q̇
+  put_vec(ev.lam);
+  put_vec(*lam_d);
+  put_vec(*q1d);
+  put_vec(*dq1d);
+  put_vec(o.tau);
+  put_vec(o.theta_hat);
+  put_vec(e_m);
+  put_vec(o.s);
+  put_vec(o.e_f);
+  put_vec(ev.phi);
+  put_vec(ev.lam_meas);
+  put_vec(o.v_a);
   ++n_rows;
 }
 
@@ -1092,9 +1298,10 @@ long Run::advance(long max_steps) {
         break;
       }
       const bool is_held = opt.per_sample > 0;
-      if (is_held && k % opt.per_sample == 0 && k < opt.n_steps) X = sample(t, X, period);
-      Eval ev;
-      const Vec first = rhs(t, X, is_held, ev);
+      if (is_held && k % opt.per_sample == 0 && k < opt.n_steps) sample(t, X, period);
+      Eval& ev = w.ev;
+      Vec& first = w.first;
+      rhs(t, X, is_held, ev, first);
       const bool last = k == opt.n_steps;
       const std::string prob = problem(first, ev);
       if (!prob.empty() || last || k % opt.log_every == 0) append_row(t, X, ev);
@@ -1107,11 +1314,14 @@ long Run::advance(long max_steps) {
         done = true;
         break;
       }
-      X = step(t, X, h, first, is_held);
+      step(t, X, h, first, is_held, w.next);
+      X.swap(w.next);
       ++k;
       ++taken;
       if (opt.project_every_step && finite(X)) {
-        Vec q = X.head(n), dq = X.segment(n, n);
+        Vec &q = w.pq, &dq = w.pdq;
+        q = X.head(n);
+        dq = X.segment(n, n);
         plant->project(q, dq, opt.t0 + k * h);
         X.head(n) = q;
         X.segment(n, n) = dq;

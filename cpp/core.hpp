@@ -18,6 +18,7 @@ namespace hfcore {
 using Vec = Eigen::VectorXd;
 using Mat = Eigen::MatrixXd;
 using Vec3 = Eigen::Vector3d;
+using Mat6x = Eigen::Matrix<double, 6, Eigen::Dynamic>;  // a frame Jacobian (6 × nv)
 using Idx = std::vector<int>;
 constexpr double NaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double Inf = std::numeric_limits<double>::infinity();
@@ -38,7 +39,7 @@ struct Signal {
   };
   int size = 0;
   std::vector<Term> terms;
-  void value(double t, Vec& x, Vec& dx, Vec& ddx) const;
+  void value(double t, Vec& x, Vec& dx, Vec& ddx) const;  // no allocation once x is sized
   Vec value(double t) const;  // Sinusoid.value: offset + amplitude sin(ω t + φ)
   Vec first(double t) const;  // Sinusoid.first: amplitude ω cos(ω t + φ)
 };
@@ -97,6 +98,10 @@ struct Constraint {
   std::shared_ptr<Kinematics> residual_kin;  // the robot.data that residual() computes into
   Constraint();
   ~Constraint();
+  // the surface motion d(t), ḋ, d̈ at the last t asked (MotionSignal's per-instant memo)
+  void motion_at(double t) const;
+  mutable double motion_t = NaN;
+  mutable Vec motion_d, motion_dd, motion_ddd;
 
   int single_q2() const { return m == 1 ? q2[0] : -1; }
   // kind-specific: (h, G, ∂h/∂t) at p (FrameConstraint._residual) and ∂²h/∂t² (_h_tt)
@@ -104,6 +109,8 @@ struct Constraint {
   bool h_tt(double t, Vec& out) const;
   // FrameConstraint.evaluate (from a configured Kinematics) and .residual (its own data)
   Values evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t, bool need_rates) const;
+  void evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t, bool need_rates,
+                Values& v) const;  // the same into v (the hot path: no allocation)
   void residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const;
   // psi.py::ManifoldSolver._newton; returns false in ``phi_valid`` when the step was certified
   struct Root {
@@ -111,8 +118,8 @@ struct Constraint {
     Mat A;
     bool phi_valid = true;
   };
-  Root newton(Vec q, double t, const Idx& idx, const char* what, const Vec& where,
-              Values* first) const;
+  void newton(const Vec& q0, double t, const Idx& idx, const char* what, const Vec& where,
+              Values* first, Root& root) const;
   double certified_step_squared(bool square) const;
   // psi.py::ManifoldSolver.psi_from_state: (q_m, at_q, at_q_m)
   void psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q, Values& at_q_m) const;
@@ -120,9 +127,25 @@ struct Constraint {
   // Constraint.evaluate / Constraint.state at (q, q̇, t) on a fresh Kinematics (for tests)
   Values evaluate_at(const Vec& q, const Vec* dq, double t) const;
   VelocityMap velocity_map(const Mat& A, const Vec& phi_t, const Vec& q) const;
+  void velocity_map(const Mat& A, const Vec& phi_t, const Vec& q, VelocityMap& vm) const;
   Mat velocity_map_rate(const Mat& inv, const Mat& A_dot, const Mat& J) const;
+  void velocity_map_rate(const Mat& inv, const Mat& A_dot, const Mat& J, Mat& Jd) const;
   Vec velocity_drift_rate(const Mat& inv, const Mat& A_dot, const Vec& v, const Vec& dq,
                           const Vec& drift) const;
+  // Scratch buffers of the hot path, sized at the first call and reused (a Constraint is used
+  // by one run at a time; the results the methods return never alias them).
+  struct Work {
+    Mat6x Jf, Jfd;                              // evaluate / residual: the frame Jacobians
+    Mat G, Jp, Jdp;                             // evaluate: ∂h/∂p, J_p, J̇_p
+    Eigen::Matrix<double, 3, Eigen::Dynamic> P3, P3d;  // evaluate: B J_f, B J̇_f (offset point)
+    Vec htt;
+    Mat Gr;                                     // residual: ∂h/∂p
+    Vec q, phi, phi_t, trial, phi_trial, phi_t_trial, step, inv_phi;  // newton
+    Mat A, A_trial, A2, inv;
+    Root root;                                  // psi_from_state's
+    Eigen::RowVectorXd row;                     // velocity_map_rate: Ȧ J
+  };
+  mutable Work w;
 };
 
 // x ↦ G x, element-wise when G is diagonal (control/operator.py::GainOperator).
@@ -132,6 +155,7 @@ struct Gain {
   bool is_diagonal = false;
   void set(const Mat& G);
   Vec operator()(const Vec& x) const;
+  void apply(const Vec& x, Vec& out) const;  // out = G x (out must not alias x)
 };
 
 // What the law computed at one (t, q, q̇, x_c) (control/controller.py::ControlOutput).
@@ -173,12 +197,32 @@ struct Law {
   void terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* known, Mat& J, Mat& Jd,
                 Mat& A) const;
   Mat regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const;
+  void regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, Mat& Y) const;
   Mat standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const;
+  void standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
+                          Mat& Y) const;
   void set_standard(const std::string& model_text, const std::string& friction, bool armature,
                     const Idx& columns);
   ControlOutput compute(double t, const Vec& q, const Vec& dq, const Vec& x) const;
+  void compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOutput& out) const;
   Vec derivative(const ControlOutput& out, const Vec& lam) const;
+  void derivative(const ControlOutput& out, const Vec& lam, Vec& dx) const;
   Vec project(const Vec& theta_hat, const Vec& rho) const;  // control/projection.py::Projection
+  void project(const Vec& theta_hat, const Vec& rho, Vec& out) const;
+  // Scratch buffers of the hot path (see Constraint::Work): compute, nominal_terms, terms_at,
+  // the regressors, derivative.
+  struct Work {
+    Mat J, Jd, A, Y, Ystd;
+    Vec ddq1d, lam_d_dot, lam_d_ddot, q1, dq1, de_m, q_a, dq_a, u, du, force, motion, y_theta,
+        Js, YtJs;
+    Mat rows, Gy;
+    Vec q_m, dq1_m, Jdq1, dq_m;  // nominal_terms
+    Values at_q, at_q_m, values;
+    VelocityMap known, own;
+    Vec w1, w2, zero;  // standard_regressor
+    Vec lam_tilde, filtered, de_f, projected;  // derivative
+  };
+  mutable Work w;
 };
 
 // q̈, λ, φ at one (t, q, q̇, τ) (simulation/plant.py::PlantSolution).
@@ -221,6 +265,24 @@ struct Plant {
   Vec bias(const Vec& q, const Vec& dq);                         // TruePlant._bias
   PlantSolution solve(double t, const Vec& q, const Vec& dq, const Vec& tau);  // .solve
   void project(Vec& q, Vec& dq, double t);                       // TruePlant.project
+  // the same into preallocated outputs (the hot path: no allocation)
+  void friction_torque(const Vec& dq, Vec& f) const;
+  void tangential_torque(const Vec& dq, Vec& f);
+  void external_forces(const Vec& q, const Vec& dq, double t, Vec& f);
+  void bias(const Vec& q, const Vec& dq, Vec& b);
+  void solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol);
+  // Scratch buffers of the hot path (see Constraint::Work)
+  struct Work {
+    Values values, pv;
+    Vec extra, b0, rhs_b, a, b, x_a, ft, d, d1, d2, pa, Adq, phi_dot, gamma, r;
+    Mat M, XA, S, At;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> P3;  // tangential_torque: J_p of an offset point
+    Eigen::LLT<Mat, Eigen::Upper> llt;
+    Mat6x Jf;
+    Mat Jp;
+    std::vector<char> stuck;
+  };
+  mutable Work w;
 };
 
 // Loop settings (simulation/closed_loop.py::SimulationOptions).
@@ -252,11 +314,20 @@ struct Run {
     ControlOutput out;
     Vec lam, lam_meas, phi;
   };
-  Vec rhs(double t, const Vec& X, bool is_held, Eval& ev);  // ClosedLoop.rhs
-  Vec sample(double t, const Vec& X, double period);       // ClosedLoop.sample
+  void rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX);  // ClosedLoop.rhs
+  void sample(double t, Vec& X, double period);                      // ClosedLoop.sample
   void append_row(double t, const Vec& X, const Eval& ev);  // ClosedLoop.row
   std::string problem(const Vec& first, const Eval& ev) const;  // closed_loop._problem
-  Vec step(double t, const Vec& X, double h, const Vec& first, bool is_held);  // integrator.py
+  void step(double t, const Vec& X, double h, const Vec& first, bool is_held,
+            Vec& out);  // integrator.py
+  // Scratch buffers of the loop (see Constraint::Work)
+  struct Work {
+    Eval ev, ev_step, ev_sample;
+    Vec q, dq, xc, dxc, first, next, k2, k3, k4, Xs, dXs, pq, pdq;
+    PlantSolution sol;
+    Vec q1d, dq1d, lam_d, q1, e_m, s1, s2;  // append_row
+  };
+  Work w;
   long advance(long max_steps);  // closed_loop.run's loop, at most max_steps steps
   int row_size() const;
 };

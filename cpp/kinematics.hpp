@@ -15,6 +15,8 @@ struct Kinematics {
   void configure(const Vec& q, const Vec* dq);
   Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian(int fid);      // LOCAL_WORLD_ALIGNED
   Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian_dot(int fid);  // LOCAL_WORLD_ALIGNED
+  void frame_jacobian(int fid, Mat6x& J);      // the same into J (sized 6 × nv once)
+  void frame_jacobian_dot(int fid, Mat6x& J);
 };
 
 }  // namespace hfcore
