@@ -128,7 +128,12 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("normal", &Constraint::normal)
       .def_readwrite("offset", &Constraint::offset)
       .def_readwrite("moving", &Constraint::moving)
-      .def_readwrite("motion", &Constraint::motion)
+      .def_property(
+          "motion", [](const Constraint& c) { return c.motion; },
+          [](Constraint& c, const Signal& s) {
+            c.motion = s;
+            c.motion_t = NaN;  // the memo of the previous motion
+          })
       .def_readwrite("normals_t", &Constraint::normals_t)
       .def_readwrite("line_offsets", &Constraint::line_offsets)
       .def_readwrite("center", &Constraint::center)
@@ -218,23 +223,39 @@ PYBIND11_MODULE(_core, mod) {
              if (gain == nullptr) throw std::invalid_argument("unknown gain " + which);
              gain->set(G);
            })
-      .def("regressor", &Law::regressor)
+      .def("regressor",
+           [](const Law& law, const Vec& q, const Vec& dq, const Vec& u, const Vec& du) {
+             return law.regressor(q, dq, u, du);
+           })
       .def("compute",
            [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x) {
              return output_dict(law.compute(t, q, dq, x));
            })
       .def("derivative",
            [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x, const Vec& lam) {
-             return law.derivative(law.compute(t, q, dq, x), lam);
+             // the hot path's out-parameters (benchmarks/bench_backends.py times this call)
+             thread_local ControlOutput out;
+             thread_local Vec dx;
+             law.compute(t, q, dq, x, out);
+             law.derivative(out, lam, dx);
+             return dx;
            })
       // control/compiled.py::CompiledController: the evaluation kept as an Output, ẋ_c of it,
       // and Controller.step in one call: τ, then x_c + dt ẋ_c (forward Euler)
-      .def("evaluate", &Law::compute)
-      .def("rate", &Law::derivative)
+      .def("evaluate",
+           [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x) {
+             return law.compute(t, q, dq, x);
+           })
+      .def("rate",
+           [](const Law& law, const ControlOutput& out, const Vec& lam) {
+             return law.derivative(out, lam);
+           })
       .def("step", [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x,
                       const Vec& lam, double dt) {
-        ControlOutput out = law.compute(t, q, dq, x);
-        const Vec dx = law.derivative(out, lam);
+        ControlOutput out;
+        law.compute(t, q, dq, x, out);
+        Vec dx;
+        law.derivative(out, lam, dx);
         Vec x_next = x + dt * dx;  // Controller.step: self._x + dt * self.derivative(out, λ)
         Vec tau = out.tau;
         return py::make_tuple(tau, x_next, std::move(out));
@@ -285,7 +306,8 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("disturbance", &Plant::disturbance)
       .def("solve",
            [](Plant& p, double t, const Vec& q, const Vec& dq, const Vec& tau) {
-             const PlantSolution s = p.solve(t, q, dq, tau);
+             thread_local PlantSolution s;
+             p.solve(t, q, dq, tau, s);
              return py::make_tuple(s.ddq, s.lam, s.phi);
            })
       .def("external_forces", &Plant::external_forces_at)
