@@ -337,6 +337,15 @@ PYBIND11_MODULE(_core, mod) {
              run.opt.max_torque = max_torque, run.opt.project_every_step = project_every_step;
              run.rows.reserve(size_t(n_steps / log_every + 2) * run.row_size());
            })
+      .def("measurement",
+           [](Run& run, const Mat& noise_draws, double lowpass_omega) {
+             // closed_loop.ClosedLoop's noise draws (0 rows: none) and force low-pass (0: none)
+             run.has_noise = noise_draws.rows() > 0;
+             run.noise_draws = noise_draws;
+             run.noise_next = 0;
+             run.nl = lowpass_omega > 0.0 ? run.m : 0;
+             run.lowpass_omega = lowpass_omega;
+           })
       .def("advance",
            [](Run& run, long max_steps) {
              py::gil_scoped_release release;

@@ -1629,8 +1629,30 @@ void Plant::project(Vec& q, Vec& dq, double t) {
 
 // --- the closed loop ---------------------------------------------------------------------------
 
+void Run::draw_noise() {  // ClosedLoop.draw_noise: the next draw, held until the next call
+  if (!has_noise) return;
+  if (noise_next >= noise_draws.rows())
+    throw CoreError("SimulationError", "the run needs more measurement-noise draws than the " +
+                                           std::to_string(noise_draws.rows()) + " it was given");
+  const auto row = noise_draws.row(noise_next++);
+  w.nz_q = row.head(n).transpose();
+  w.nz_dq = row.segment(n, n).transpose();
+  w.nz_lam = row.tail(m).transpose();
+}
+
+void Run::control(double t, const Vec& q, const Vec& dq, const Vec& xc, ControlOutput& out) {
+  // ClosedLoop._control: q, q̇ = q + n_q, q̇ + n_q̇ when there is noise
+  if (!has_noise) {
+    law->compute(t, q, dq, xc, out);
+    return;
+  }
+  w.q_meas = q + w.nz_q;
+  w.dq_meas = dq + w.nz_dq;
+  law->compute(t, w.q_meas, w.dq_meas, xc, out);
+}
+
 void Run::rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX) {
-  // ClosedLoop.rhs (no measurement noise, no force low-pass), into dX
+  // ClosedLoop.rhs, into dX
   Vec &q = w.q, &dq = w.dq;
   q = X.head(n);
   dq = X.segment(n, n);
@@ -1638,23 +1660,30 @@ void Run::rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX) {
     ev.out = held;
   } else {
     w.xc = X.segment(2 * n, nc);
-    law->compute(t, q, dq, w.xc, ev.out);
+    control(t, q, dq, w.xc, ev.out);
   }
   PlantSolution& sol = w.sol;
   plant->solve(t, q, dq, ev.out.tau, sol);
   ev.lam = sol.lam;
-  ev.lam_meas = sol.lam;
+  if (nl)
+    ev.lam_meas = X.segment(2 * n + nc, nl);  // the sensor's state λ_s
+  else
+    ev.lam_meas = sol.lam;
+  if (has_noise) ev.lam_meas += w.nz_lam;  // lam_meas + n_λ
   ev.phi = sol.phi;
   dX.resize(X.size());
   dX.head(n) = dq;
   dX.segment(n, n) = sol.ddq;
-  if (!nc) return;
-  if (is_held) {
-    dX.segment(2 * n, nc).setZero();
-  } else {
-    law->derivative(ev.out, ev.lam_meas, w.dxc);
-    dX.segment(2 * n, nc) = w.dxc;
+  if (nc) {
+    if (is_held) {
+      dX.segment(2 * n, nc).setZero();
+    } else {
+      law->derivative(ev.out, ev.lam_meas, w.dxc);
+      dX.segment(2 * n, nc) = w.dxc;
+    }
   }
+  if (nl)  // ForceLowPass.derivative: ω_c (λ − λ_s)
+    dX.segment(2 * n + nc, nl) = lowpass_omega * (sol.lam - X.segment(2 * n + nc, nl));
 }
 
 void Run::sample(double t, Vec& X, double period) {
@@ -1662,7 +1691,7 @@ void Run::sample(double t, Vec& X, double period) {
   w.q = X.head(n);
   w.dq = X.segment(n, n);
   w.xc = X.segment(2 * n, nc);
-  law->compute(t, w.q, w.dq, w.xc, held);
+  control(t, w.q, w.dq, w.xc, held);
   if (!nc) return;
   Eval& ev = w.ev_sample;
   rhs(t, X, true, ev, w.dXs);
@@ -1773,7 +1802,12 @@ long Run::advance(long max_steps) {
         break;
       }
       const bool is_held = opt.per_sample > 0;
-      if (is_held && k % opt.per_sample == 0 && k < opt.n_steps) sample(t, X, period);
+      if (is_held && k % opt.per_sample == 0 && k < opt.n_steps) {
+        draw_noise();
+        sample(t, X, period);
+      } else if (!is_held) {
+        draw_noise();
+      }
       Eval& ev = w.ev;
       Vec& first = w.first;
       rhs(t, X, is_held, ev, first);

@@ -377,6 +377,20 @@ struct Run {
     ControlOutput out;
     Vec lam, lam_meas, phi;
   };
+  // Measurement noise (ClosedLoop.draw_noise, noise.py::MeasurementNoise.sample): the draws
+  // Python made with the run's own generator, one row [n_q, n_q̇, n_λ] per draw, taken in the
+  // order closed_loop.run draws them (one per control sample, or one per step); the current
+  // draw is held until the next one
+  bool has_noise = false;
+  Mat noise_draws;
+  long noise_next = 0;
+  void draw_noise();
+  // The force sensor's low-pass (noise.py::ForceLowPass): λ_s after x_c in X (nl = m entries),
+  // λ̇_s = ω_c (λ − λ_s); nl = 0 without it
+  int nl = 0;
+  double lowpass_omega = 0.0;
+  // ClosedLoop._control: the law at the measured (q + n_q, q̇ + n_q̇)
+  void control(double t, const Vec& q, const Vec& dq, const Vec& xc, ControlOutput& out);
   void rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX);  // ClosedLoop.rhs
   void sample(double t, Vec& X, double period);                      // ClosedLoop.sample
   void append_row(double t, const Vec& X, const Eval& ev);  // ClosedLoop.row
@@ -389,6 +403,7 @@ struct Run {
     Vec q, dq, xc, dxc, first, next, k2, k3, k4, Xs, dXs, pq, pdq;
     PlantSolution sol;
     Vec q1d, dq1d, lam_d, q1, e_m, s1, s2;  // append_row
+    Vec nz_q, nz_dq, nz_lam, q_meas, dq_meas;  // the held noise draw, the measured (q, q̇)
   };
   Work w;
   long advance(long max_steps);  // closed_loop.run's loop, at most max_steps steps

@@ -121,8 +121,6 @@ def test_backend_key_is_checked():
 @pytest.mark.parametrize(
     "reason, overrides",
     [
-        ("plant.noise", {"plant.noise.q": 1e-4}),
-        ("force low-pass", {"plant.noise.force_lowpass_hz": 50.0}),
         ("simulation.solver", {"simulation.solver": "pinocchio"}),
     ],
 )
@@ -147,6 +145,12 @@ def test_unsupported_features_are_named(reason, overrides):
         {"controller.force_extension": "composite"},
         {"controller.force_extension": "normal_adaptive"},
         {"controller.kind": "computed_torque"},
+        # measurement noise (the same draws, passed in) and the force low-pass
+        {"plant.noise.q": 1e-4, "plant.noise.dq": 1e-3, "plant.noise.lam": 0.05},
+        {"plant.noise.q": 1e-4, "plant.noise.lam": 0.05, "simulation.control_rate": 500.0},
+        {"plant.noise.force_lowpass_hz": 50.0},
+        {"plant.noise.force_lowpass_hz": 50.0, "plant.noise.lam": 0.05,
+         "simulation.control_rate": 500.0},
     ],
 )  # fmt: skip
 def test_paper_run_agrees(overrides):

@@ -407,3 +407,24 @@ def test_a_desired_motion_that_leaves_the_reachable_region_is_refused_before_the
         build_simulation(PAPER, overrides={"desired.q1": leaves, "simulation.duration": 2.0})
     # within the region for the first 0.8 s: it runs
     build_simulation(PAPER, overrides={"desired.q1": leaves, "simulation.duration": 0.8})
+
+
+@pytest.mark.parametrize("rate", [0.0, 250.0], ids=["continuous", "zero_order_hold"])
+def test_noise_draws_are_the_draws_of_the_python_loop_in_its_order(rate):
+    """ClosedLoop.noise_draws (what the compiled loop is given) = every draw run() makes."""
+    overrides = {**NOISY, "simulation.control_rate": rate, "simulation.backend": "python"}
+    sim = build_simulation(PAPER, overrides=overrides)
+    made = []
+    sample = sim.loop.noise.sample
+
+    def recording():
+        made.append(sample())
+        return made[-1]
+
+    sim.loop.noise.sample = recording
+    sim.run()
+    fresh = build_simulation(PAPER, overrides=overrides)
+    rows = fresh.loop.noise_draws(fresh.options.n_steps, fresh.options.steps_per_sample)
+    assert rows.shape == (len(made), 5)
+    expected = np.array([np.concatenate([s.q, s.dq, s.lam]) for s in made])
+    np.testing.assert_array_equal(rows, expected)

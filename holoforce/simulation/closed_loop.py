@@ -196,6 +196,31 @@ class ClosedLoop:
             X[self._sl_ls] = lam_s
         return X
 
+    def initial_state(self, t0: float, q0, dq0, xc0) -> np.ndarray:
+        """X(t0); with a force low-pass, the sensor starts settled on the true λ(t0) under the
+        controller's first torque (one noise draw made for it)."""
+        lam_s0 = None
+        if self.nl:
+            self.draw_noise()
+            out = self._control(t0, q0, dq0, xc0)
+            lam_s0 = self.plant.solve(t0, q0, dq0, out.tau).lam
+        return self.pack(q0, dq0, xc0, lam_s0)
+
+    def noise_draws(self, n_steps: int, steps_per_sample: int) -> np.ndarray:
+        """The measurement-noise draws :func:`run` makes over ``n_steps`` steps, in its order
+        (one per control sample under a zero-order hold, else one per step and one at the end),
+        from the noise's own generator, as rows [n_q, n_q̇, n_λ] ((0, 2n + m) without noise):
+        what the compiled loop is given so that both paths see the same draws."""
+        n, m = self.n, self.m
+        if self.noise is None:
+            return np.empty((0, 2 * n + m))
+        count = -(-n_steps // steps_per_sample) if steps_per_sample > 0 else n_steps + 1
+        rows = np.empty((count, 2 * n + m))
+        for i in range(count):
+            nz = self.noise.sample()
+            rows[i, :n], rows[i, n : 2 * n], rows[i, 2 * n :] = nz.q, nz.dq, nz.lam
+        return rows
+
     def unpack(self, X: np.ndarray):
         return X[self._sl_q], X[self._sl_dq], X[self._sl_xc], X[self._sl_ls]
 
@@ -377,12 +402,7 @@ def run(
     meta = run_meta(loop, options, meta)
 
     t0 = options.t0
-    lam_s0 = None
-    if loop.nl:  # the sensor starts settled on the true λ(t0)
-        loop.draw_noise()
-        out = loop._control(t0, q0, dq0, xc0)
-        lam_s0 = plant.solve(t0, q0, dq0, out.tau).lam
-    X = loop.pack(q0, dq0, xc0, lam_s0)
+    X = loop.initial_state(t0, q0, dq0, xc0)
     rec = LogRecorder(capacity=n_steps // options.log_every + 2)
     report_every = max(1, n_steps // 200)
     wall = time.perf_counter()

@@ -89,11 +89,10 @@ def unsupported(sim: Simulation) -> str | None:
     checks = (
         (plant.engine != "ideal", f"plant.engine = {plant.engine!r} (MuJoCo runs in Python)"),
         (
-            any((plant.noise.q, plant.noise.dq, plant.noise.lam)),
-            "measurement noise (plant.noise) is not compiled",
+            scn.simulation.solver != "kkt",
+            f"simulation.solver = {scn.simulation.solver!r} (the cross-check of the KKT solve "
+            "by Pinocchio's own forwardDynamics runs in Python)",
         ),
-        (bool(plant.noise.force_lowpass_hz), "the force low-pass (plant.noise.force_lowpass_hz)"),
-        (scn.simulation.solver != "kkt", f"simulation.solver = {scn.simulation.solver!r}"),
         (
             ctrl.kind not in ("paper", "no_robust", "no_adaptation", "computed_torque"),
             f"controller.kind = {ctrl.kind!r}",
@@ -189,9 +188,15 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
     xc0 = np.asarray(loop.controller.initial_state(), dtype=float).reshape(-1)
     runner = core.Run(
         core_law(core, loop.controller), core_plant(core, loop.plant),
-        loop.pack(sim.q0, sim.dq0, xc0),
+        loop.initial_state(options.t0, sim.q0, sim.dq0, xc0),
     )  # fmt: skip
     _configure(runner, options)
+    # the same noise draws as the Python loop's, and its force sensor (closed_loop.ClosedLoop)
+    sensor = loop.force_sensor
+    runner.measurement(
+        loop.noise_draws(options.n_steps, options.steps_per_sample),
+        0.0 if sensor is None else sensor.omega,
+    )
     meta = run_meta(loop, options, sim.meta)
     h, n_steps, t0 = options.step, options.n_steps, options.t0
     report_every = max(1, n_steps // 200)

@@ -68,6 +68,7 @@ OPTIONS = [
     {"controller.force_extension": "composite"},
     {"controller.force_extension": "normal_adaptive"},
     {"controller.kind": "computed_torque"},
+    {"plant.noise.q": 1e-4, "plant.noise.lam": 0.05, "plant.noise.force_lowpass_hz": 50.0},
 ]
 
 
