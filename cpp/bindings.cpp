@@ -1,6 +1,7 @@
 // holoforce._core: the Python module of the compiled core (pybind11). The objects are built by
 // holoforce/simulation/compiled.py from the Python ones; nothing here is a user-facing API.
 #include <pybind11/eigen.h>
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
@@ -42,6 +43,15 @@ py::dict output_dict(const ControlOutput& o) {
   if (o.theta_n.size()) d["theta_hat_normal"] = o.theta_n;
   if (o.Y_n.size()) d["Y_n"] = o.Y_n;
   return d;
+}
+
+// A float array (converted like np.asarray(·, dtype=float)) and its copy as a vector of ``size``
+// entries when it is one-dimensional of that size (robot/validation.py::as_vector's shape test).
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+bool as_vector(const Array& a, long size, Vec& out) {
+  if (a.ndim() != 1 || a.shape(0) != size) return false;
+  out = Eigen::Map<const Vec>(a.data(), size);
+  return true;
 }
 
 }  // namespace
@@ -205,6 +215,21 @@ PYBIND11_MODULE(_core, mod) {
       .def("rate", &Law::derivative)
       .def("step", [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x,
                       const Vec& lam, double dt) {
+        ControlOutput out = law.compute(t, q, dq, x);
+        const Vec dx = law.derivative(out, lam);
+        Vec x_next = x + dt * dx;  // Controller.step: self._x + dt * self.derivative(out, λ)
+        Vec tau = out.tau;
+        return py::make_tuple(tau, x_next, std::move(out));
+      })
+      // the same, after the checks of MotionForceController._check_q / _check_lam / _check_x
+      // (sizes; q, q̇, λ finite): None when one fails, and Python's checks then raise
+      .def("step_checked", [](const Law& law, double t, const Array& q_in, const Array& dq_in,
+                              const Array& x_in, const Array& lam_in, double dt) -> py::object {
+        Vec q, dq, x, lam;  // np.asarray(·, dtype=float) of shape (size,), else None
+        if (!as_vector(q_in, law.n, q) || !as_vector(dq_in, law.n, dq) ||
+            !as_vector(lam_in, law.m, lam) || !as_vector(x_in, law.state_size(), x) ||
+            !q.allFinite() || !dq.allFinite() || !lam.allFinite())
+          return py::none();
         ControlOutput out = law.compute(t, q, dq, x);
         const Vec dx = law.derivative(out, lam);
         Vec x_next = x + dt * dx;  // Controller.step: self._x + dt * self.derivative(out, λ)

@@ -166,6 +166,26 @@ def test_bad_input_raises_what_python_raises():
 
 
 @needs_core
+def test_inputs_python_accepts_are_accepted_alike():
+    """Lists, integer arrays, a 0-d λ when m = 1: the reference's conversions, the same τ."""
+    ctrl = controller("paper_two_link")
+    fast = compile_controller(ctrl)
+    q = [0.3, 0.2]
+    for meas in (
+        Measurement(q, np.array([0, 1]), 5.0),
+        Measurement(np.array(q), [0.0, 0.1], np.array(4.0)),
+        Measurement(np.array(q), np.zeros(2), [4.0]),
+    ):
+        ctrl.reset()
+        fast.reset()
+        close(fast.step(meas, 0.1, 1e-3), ctrl.step(meas, 0.1, 1e-3))
+        close(fast.state, ctrl.state)
+    for bad in (np.zeros((2, 1)), np.zeros((1, 2)), "q", None):  # shapes as_vector refuses
+        expected = _raised(lambda bad=bad: ctrl.step(Measurement(bad, q, 5.0), 0.0, 1e-3))
+        assert _raised(lambda bad=bad: fast.step(Measurement(bad, q, 5.0), 0.0, 1e-3)) is expected
+
+
+@needs_core
 def test_what_the_core_cannot_mirror_is_a_backend_error():
     """A user's subclass, and the computed-torque law on the parameterisation's model."""
     ctrl = controller("paper_two_link")

@@ -280,14 +280,21 @@ class CompiledController(Controller):
         """One control period in one call into the core: τ, then x_c ← x_c + dt ẋ_c."""
         if not hasattr(self, "_x"):
             self.reset()
-        ref = self.reference
-        q, dq = ref._check_q(measurement.q, measurement.dq)
-        lam = ref._check_lam(measurement.lam)
-        x = self._x
+        x, t, dt = self._x, float(t), float(dt)
+        q, dq, lam = measurement.q, measurement.dq, measurement.lam
         try:
-            tau, x_next, out = self._law.step(float(t), q, dq, x, lam, float(dt))
+            try:  # sizes and finiteness checked in C++ (None: one failed)
+                result = self._law.step_checked(t, q, dq, x, lam, dt)
+            except TypeError:  # not convertible to float vectors
+                result = None
+            if result is None:  # the reference's checks raise its exception classes
+                ref = self.reference
+                q, dq = ref._check_q(q, dq)
+                lam, x = ref._check_lam(lam), ref._check_x(x)
+                result = self._law.step(t, q, dq, x, lam, dt)
         except self._core.CoreError as exc:
             raise _core_error(self._core, exc) from None
+        tau, x_next, out = result
         self._last = (out, x)
         self._x = x_next
         return tau
