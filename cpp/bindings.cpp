@@ -170,6 +170,7 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("int_inv_den", &Law::int_inv_den)
       .def_property_readonly("state_size", &Law::state_size)
       .def_readwrite("computed_torque", &Law::computed_torque)
+      .def_readwrite("ct_regressor", &Law::ct_regressor)
       .def_readwrite("ki", &Law::ki)
       .def_readwrite("theta0", &Law::theta0)
       .def("set_robot",

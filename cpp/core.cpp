@@ -818,6 +818,7 @@ Mat Law::normal_regressor(const Mat& Y, const Mat& A) const {
 
 Vec Law::composite_rate(const Mat& Y_n, const Vec& z) const {
   // force_extension.py::CompositeAdaptation.rate: ρ_c = −kc Γ Y_nᵀ z / (1 + ‖Y_n‖²_F)
+  // (np.sum sums pairwise beyond 8 entries, here in order: the same to round-off)
   double sq = 0.0;
   for (int i = 0; i < Y_n.rows(); ++i)
     for (int j = 0; j < Y_n.cols(); ++j) sq += Y_n(i, j) * Y_n(i, j);
@@ -934,12 +935,16 @@ ControlOutput Law::compute_computed_torque(double t, const Vec& q, const Vec& dq
   out.s = q_a - dq1;
   const Vec a1 = ddq1d + Kd(de_m) + Kp(out.e_m);
   const Vec a = J * a1 + Jd * dq1 + vd;  // desired q̈ on the constraint
-  // Robot.mass_matrix (CRBA, the upper triangle mirrored) and Robot.bias (C q̇ + g)
-  pinocchio::crba(robot->model, robot->data, q_e);
-  Mat Mq = robot->data.M;
-  Mq.triangularView<Eigen::StrictlyLower>() = Mq.transpose().triangularView<Eigen::StrictlyLower>();
-  const Vec h = pinocchio::nonLinearEffects(robot->model, robot->data, q_e, dq_e);
-  out.tau = Mq * a + h;
+  if (ct_regressor) {  // model "parameterization": M* a + h* = Y(q, q̇, q̇, a) θ̂(0)
+    out.tau = regressor(q_e, dq_e, dq_e, a) * theta0;
+  } else {  // Robot.mass_matrix (CRBA, the upper triangle mirrored) and Robot.bias (C q̇ + g)
+    pinocchio::crba(robot->model, robot->data, q_e);
+    Mat Mq = robot->data.M;
+    Mq.triangularView<Eigen::StrictlyLower>() =
+        Mq.transpose().triangularView<Eigen::StrictlyLower>();
+    const Vec h = pinocchio::nonLinearEffects(robot->model, robot->data, q_e, dq_e);
+    out.tau = Mq * a + h;
+  }
   const Vec z = x.head(m);
   out.tau = out.tau - A.transpose() * (out.lam_d + ki * z);
   out.e_f = Vec::Zero(m);

@@ -199,9 +199,10 @@ struct Law {
                        Vec& force) const;  // the extension's terms of compute
   Vec extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
                            const Vec& de_f) const;  // the extension's terms of derivative
-  // --- controller.kind = "computed_torque" (control/baselines.py::ComputedTorqueController,
-  // model "robot"): the nominal robot's M*, h* and the gains Kp, Kd, ki; x_c = z = ∫λ̃ dt
-  bool computed_torque = false;
+  // --- controller.kind = "computed_torque" (control/baselines.py::ComputedTorqueController):
+  // the nominal robot's M*, h* (model "robot") or Y θ̂(0) (model "parameterization", the law's
+  // regressor), the gains Kp, Kd, ki; x_c = z = ∫λ̃ dt
+  bool computed_torque = false, ct_regressor = false;
   Gain Kp, Kd;
   double ki = 0.0;
   std::shared_ptr<Kinematics> robot;  // ComputedTorqueController.robot (its own pin.Data)

@@ -20,6 +20,7 @@ from holoforce.compiled import core_module
 from holoforce.control import ComputedTorqueController, Measurement, RobustAdaptiveController
 from holoforce.control.compiled import CompiledController, compile_controller, law_unsupported
 from holoforce.exceptions import BackendError
+from holoforce.signals import Polynomial
 from holoforce.simulation import build_simulation
 
 core, REASON = core_module()
@@ -187,19 +188,40 @@ def test_inputs_python_accepts_are_accepted_alike():
 
 @needs_core
 def test_what_the_core_cannot_mirror_is_a_backend_error():
-    """A user's subclass, and the computed-torque law on the parameterisation's model."""
+    """A user's subclass, a user's Controller, and a reference signal the core does not have."""
     ctrl = controller("paper_two_link")
     mine = copy.copy(ctrl)
     mine.__class__ = type("MyLaw", (RobustAdaptiveController,), {})
     assert law_unsupported(mine) == "controller MyLaw"
     with pytest.raises(BackendError, match="controller MyLaw"):
         compile_controller(mine)
-    ct = ComputedTorqueController(
-        ctrl.robot, ctrl.parameterization, ctrl.constraint, ctrl.q1d, ctrl.lambda_d, ctrl.gains,
-        model="parameterization",
+    with pytest.raises(BackendError, match="is not a Controller"):
+        compile_controller(object())
+    other = copy.copy(ctrl)
+    other.q1d = Polynomial(np.zeros((2, ctrl.n1)))
+    with pytest.raises(BackendError, match=r"desired\.q1 is a Polynomial"):
+        compile_controller(other)
+
+
+@needs_core
+@pytest.mark.parametrize("example", ["paper_two_link", "panda_plane"])
+def test_computed_torque_on_the_parameterisation_agrees(example):
+    """ComputedTorqueController(model="parameterization"): τ = Y(q, q̇, q̇, a) θ̂(0) − A*ᵀ(…)."""
+    ref = controller(example, {"controller.kind": "computed_torque"})
+    ctrl = ComputedTorqueController(
+        ref.robot, ref.parameterization, ref.constraint, ref.q1d, ref.lambda_d, ref.gains,
+        ref.options, model="parameterization",
     )  # fmt: skip
-    with pytest.raises(BackendError, match="computed-torque model 'parameterization'"):
-        compile_controller(ct)
+    fast = compile_controller(ctrl)
+    rng = np.random.default_rng(13)
+    for t in (0.0, 0.8):
+        q, dq = near_manifold(ctrl.constraint, rng, t, spread=0.02)
+        x = rng.standard_normal(ctrl.m)
+        out, got = ctrl.compute(t, q, dq, x), fast.compute(t, q, dq, x)
+        assert np.abs(out.tau - ref.compute(t, q, dq, x).tau).max() > 1e-9  # another τ
+        close(got.tau, out.tau)
+        lam = 5.0 + rng.standard_normal(ctrl.m)
+        close(fast.derivative(got, lam), ctrl.derivative(out, lam))
 
 
 def test_a_missing_core_is_a_backend_error(monkeypatch):

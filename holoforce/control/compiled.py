@@ -66,24 +66,16 @@ COMPILED_LAWS = (
 
 def law_unsupported(ctrl) -> str | None:
     """Why the compiled core cannot mirror controller ``ctrl`` (None when it can)."""
-    computed_torque = type(ctrl) is ComputedTorqueController
-    checks = (
-        (
-            computed_torque and ctrl.model != "robot",
-            f"the computed-torque model {getattr(ctrl, 'model', None)!r} (M* a + h* of "
-            "'robot' is compiled)",
-        ),
-        (
-            not computed_torque
-            and standard_parameterization(ctrl.parameterization) is None
-            and type(ctrl.parameterization) is not PaperTwoLinkParameterization,
-            f"the parameterisation {type(ctrl.parameterization).__name__}",
-        ),
-        (type(ctrl) not in COMPILED_LAWS, f"controller {type(ctrl).__name__}"),
-    )
-    for failed, reason in checks:
-        if failed:
-            return reason
+    if type(ctrl) not in COMPILED_LAWS:
+        return f"controller {type(ctrl).__name__}"
+    param = ctrl.parameterization
+    needs_regressor = type(ctrl) is not ComputedTorqueController or ctrl.model != "robot"
+    if (
+        needs_regressor
+        and standard_parameterization(param) is None
+        and type(param) is not PaperTwoLinkParameterization
+    ):
+        return f"the parameterisation {type(param).__name__}"
     for what, sig in (("desired.q1", ctrl.q1d), ("desired.lambda", ctrl.lambda_d)):
         if type(sig) not in (Sinusoid, Constant):
             return f"{what} is a {type(sig).__name__} signal (sinusoids and constants are compiled)"
@@ -116,13 +108,7 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     law.coefficient, law.km, law.kf = robust.coefficient, robust.km, ctrl.kf
     law.y2_fixed = math.nan if ctrl.y2_bound_squared is None else ctrl.y2_bound_squared
     _set_force_extension(law, ctrl)
-    param = ctrl.parameterization
-    standard = standard_parameterization(param)
-    if standard is not None:  # Pinocchio's regressor of the model it was built on
-        std, columns = standard
-        law.set_standard(std.model.saveToString(), std.friction, std.armature, columns)
-    else:
-        law.kappa, law.g = param.kappa, param.g
+    _set_regressor(law, ctrl.parameterization)
     for name, op in (
         ("Lambda_m", ctrl.Lambda_m),
         ("K", ctrl.K),
@@ -136,13 +122,26 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     return law
 
 
+def _set_regressor(law, param) -> None:
+    """The parameterisation's regressor Y: Pinocchio's (standard, base) or the paper's."""
+    standard = standard_parameterization(param)
+    if standard is not None:  # Pinocchio's regressor of the model it was built on
+        std, columns = standard
+        law.set_standard(std.model.saveToString(), std.friction, std.armature, columns)
+    else:
+        law.kappa, law.g = param.kappa, param.g
+
+
 def _computed_torque(core: ModuleType, law, ctrl: ComputedTorqueController):
-    """The computed-torque law (baselines.py): the nominal robot's M*, h*, Λm, Kp, Kd, ki."""
+    """The computed-torque law (baselines.py): M*, h* (or Y θ̂(0)), Λm, Kp, Kd, ki."""
     g = ctrl.gains
     law.computed_torque = True
     law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
     law.evaluate_at_measured = ctrl.options.evaluate_at == "measured"
     law.set_robot(ctrl.robot.model.saveToString())
+    if ctrl.model == "parameterization":
+        law.ct_regressor = True
+        _set_regressor(law, ctrl.parameterization)
     for name, matrix in (("Lambda_m", g.Lambda_m), ("Kp", g.Kp), ("Kd", g.Kd)):
         law.set_gain(name, np.asarray(matrix, dtype=float))
     law.ki, law.theta0 = float(g.ki), np.asarray(g.theta0, dtype=float)
