@@ -16,9 +16,8 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   ``tests/validation/paper_closed_form.py`` (a checkout only) at the same step; its row's
   ``ratio`` is its wall time over the compiled run's (target ≥ 3: the generic compiled path
   beats the hand-written special case);
-* ``simulation/panda_wipe_plane/m=1`` — the default backend's run of the example (Python until
-  its stick–slip friction and base parameters are compiled; the row says which and why);
-  target RTF ≥ 5.
+* ``simulation/panda_wipe_plane/m=1`` — the default backend's run of the example (compiled,
+  its task-space q1d included; the row says which backend ran and why); target RTF ≥ 5.
 
 Run ``python benchmarks/bench_backends.py [--duration S]``; :func:`run` returns the rows.
 """

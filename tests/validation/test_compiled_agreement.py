@@ -5,7 +5,9 @@ built (``backend = "auto"``); the Python run of the same scenario must agree wit
 logged array to 1e-9 (rfc/0008-performance.md: at h = 1 ms the largest difference reached is
 ≈ 1e-12, in λ). Every other example that the compiled path runs is run on both paths over
 ``WHOLE_RUN`` seconds (each example's own duration by default) and held to the same figure;
-rfc/0008's agreement table records the max |difference| reached per array. paper_ellipse's
+three do not reach it over 10 s (``NOT_REACHED``: expected failures, with the cause), and two
+of those reach it without the cause (``CASES``). rfc/0008's agreement table records the max
+|difference| reached per array. paper_ellipse's
 constraint is a user's Python φ: it stays on the Python path (tests/test_compiled.py).
 """
 
@@ -34,8 +36,43 @@ AGREEMENT = 1e-9
 #: shortens every run to it.
 WHOLE_RUN: float | None = None
 
-#: The examples beside the paper's that the compiled path runs (tests/test_compiled.py).
-EXAMPLES = ["panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere"]
+#: Why an example's own whole run does not reach 1e-9 (measured over 10 s, rfc/0008's
+#: "Agreement reached"); the comparison is then an expected failure (strict: a fix shows).
+NOT_REACHED = {
+    "panda_plane": "from t ≈ 4.7 s six joints are stuck at once: the Karnopp system S (7×7, "
+    "cond ≤ 1e10 accepted by stiction.solve_sticking) amplifies round-off (Eigen's LLT and LU "
+    "beside LAPACK's) and the stick–slip transitions that follow part the runs "
+    "(λ 0.19 N, τ 1e-2)",
+    "panda_wipe_plane": "sign(q̇ᵢ) of the joints at rest (q̇ᵢ = ±1e-20, round-off) in the "
+    "base model's Coulomb columns, which θ̂ integrates (λ 1.6e-6, τ 2.7e-6)",
+    "ur5_sphere": "sign(q̇ᵢ) of wrist 3, which does not move tool0's origin (τ 1.5e-4, θ̂ "
+    "3.2e-5), and one step whose φ lands on either side of the projection's tolerance 1e-12 "
+    "(λ 1.6e-9)",
+}
+
+#: The overrides that drop the joint friction columns sign(q̇ᵢ) of an example's base model.
+WITHOUT_SIGN = {"robot.parameterization.friction": "none"}
+
+#: The comparisons: (example, overrides, the plant's projection tolerance or None). Each
+#: example's own settings; then the two whose gap is sign(q̇) of joints at rest, without those
+#: columns (and, for the sphere, with the projection's tolerance at 1e-14, so that the step
+#: that lands on either side of it moves λ by β² (A M⁻¹ Aᵀ)⁻¹ · 1e-14 only).
+CASES = [
+    ("panda_plane", {}, None),
+    ("panda_slot_line", {}, None),
+    ("panda_wipe_plane", {}, None),
+    ("ur5_sphere", {}, None),
+    ("panda_wipe_plane", WITHOUT_SIGN, None),
+    ("ur5_sphere", WITHOUT_SIGN, 1e-14),
+]
+
+
+def case_params():
+    for name, overrides, tol in CASES:
+        reason = NOT_REACHED.get(name) if not overrides else None
+        marks = [pytest.mark.xfail(WHOLE_RUN is None, reason=reason, strict=True)] if reason else []
+        label = name + ("" if not overrides else "-without_sign")
+        yield pytest.param(name, overrides, tol, marks=marks, id=label)
 
 
 def max_differences(py, cc) -> dict[str, float]:
@@ -61,15 +98,19 @@ def test_the_paper_run_agrees_over_the_whole_run(default_log):
         assert diff <= AGREEMENT, (name, diff)
 
 
-@pytest.mark.parametrize("name", EXAMPLES)
-def test_the_example_agrees_over_the_whole_run(name):
+@pytest.mark.parametrize("name, overrides, tol", list(case_params()))
+def test_the_example_agrees_over_the_whole_run(name, overrides, tol):
     """Compiled (``auto``) against Python over the whole run: every logged array to 1e-9."""
-    overrides = {} if WHOLE_RUN is None else {"simulation.duration": WHOLE_RUN}
+    overrides = dict(overrides)
+    if WHOLE_RUN is not None:
+        overrides["simulation.duration"] = WHOLE_RUN
     logs = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for backend in ("auto", "python"):
             sim = build_simulation(name, overrides={**overrides, "simulation.backend": backend})
+            if tol is not None:
+                sim.plant.projection_tol = tol  # read by both paths (core_plant)
             logs[backend] = sim.run()
     cc, py = logs["auto"], logs["python"]
     assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
@@ -77,6 +118,6 @@ def test_the_example_agrees_over_the_whole_run(name):
     assert len(py) == len(cc) and cc.t[-1] == py.t[-1]
     assert abs(cc.t[-1] - (sim.options.t0 + sim.options.duration)) < 1e-9  # the whole run
     diffs = max_differences(py, cc)
-    print(name, diffs)
+    print(name, overrides, diffs)
     for key, diff in diffs.items():
         assert diff <= AGREEMENT, (key, diff)
