@@ -37,17 +37,25 @@ AGREEMENT = 1e-9
 WHOLE_RUN: float | None = None
 
 #: Why an example's own whole run does not reach 1e-9 (measured over 10 s, rfc/0008's
-#: "Agreement reached"); the comparison is then an expected failure (strict: a fix shows).
+#: "Agreement reached"), and the time (s) from which an array first differs by more: a run
+#: that long is an expected failure (strict: a fix shows).
 NOT_REACHED = {
-    "panda_plane": "from t ≈ 4.7 s six joints are stuck at once: the Karnopp system S (7×7, "
-    "cond ≤ 1e10 accepted by stiction.solve_sticking) amplifies round-off (Eigen's LLT and LU "
-    "beside LAPACK's) and the stick–slip transitions that follow part the runs "
-    "(λ 0.19 N, τ 1e-2)",
-    "panda_wipe_plane": "sign(q̇ᵢ) of the joints at rest (q̇ᵢ = ±1e-20, round-off) in the "
-    "base model's Coulomb columns, which θ̂ integrates (λ 1.6e-6, τ 2.7e-6)",
-    "ur5_sphere": "sign(q̇ᵢ) of wrist 3, which does not move tool0's origin (τ 1.5e-4, θ̂ "
-    "3.2e-5), and one step whose φ lands on either side of the projection's tolerance 1e-12 "
-    "(λ 1.6e-9)",
+    "panda_plane": (
+        4.719,
+        "from t ≈ 4.7 s six joints are stuck at once: the Karnopp system S (7×7, cond ≤ 1e10 "
+        "accepted by stiction.solve_sticking) amplifies round-off (Eigen's LLT and LU beside "
+        "LAPACK's) and the stick–slip transitions that follow part the runs (λ 0.19 N, τ 1e-2)",
+    ),
+    "panda_wipe_plane": (
+        0.0,  # its q1d is built for the run's duration: 10 s part at 0.0315 s, 0.03 s at once
+        "sign(q̇ᵢ) of the joints at rest (q̇ᵢ = ±1e-20, round-off) in the base model's Coulomb "
+        "columns, which θ̂ integrates (λ 1.6e-6, τ 2.7e-6)",
+    ),
+    "ur5_sphere": (
+        1.27,
+        "sign(q̇ᵢ) of wrist 3, which does not move tool0's origin (τ 1.5e-4, θ̂ 3.2e-5), and "
+        "one step whose φ lands on either side of the projection's tolerance 1e-12 (λ 1.6e-9)",
+    ),
 }
 
 #: The overrides that drop the joint friction columns sign(q̇ᵢ) of an example's base model.
@@ -69,8 +77,11 @@ CASES = [
 
 def case_params():
     for name, overrides, tol in CASES:
-        reason = NOT_REACHED.get(name) if not overrides else None
-        marks = [pytest.mark.xfail(WHOLE_RUN is None, reason=reason, strict=True)] if reason else []
+        marks = []
+        if name in NOT_REACHED and not overrides:
+            since, reason = NOT_REACHED[name]
+            long_run = WHOLE_RUN is None or since <= WHOLE_RUN
+            marks = [pytest.mark.xfail(long_run, reason=reason, strict=True)]
         label = name + ("" if not overrides else "-without_sign")
         yield pytest.param(name, overrides, tol, marks=marks, id=label)
 
