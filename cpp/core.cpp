@@ -176,6 +176,43 @@ Vec solve_spd(const Mat& S, const Vec& r) {
   return lu.solve(r);
 }
 
+// The small products of the hot path without Eigen's run-time dispatch, bit for bit what
+// Eigen 3.4 computes for them (held by the agreement tests and by the compiled runs' logs):
+// * gemv: `out.noalias() = A * x` (``add``: `+=`), Eigen's column-major GEMV kernel
+//   (products/GeneralMatrixVector.h): c_i = Σ_j A_ij x_j accumulated from 0 in the order of j,
+//   then out_i = c_i·1 + out_i (evalTo zeroes out first); a 1-row A (Eigen takes its inner
+//   product) or ≥ 128 columns (Eigen blocks them) are left to Eigen;
+// * row_times: `out.noalias() = G * P` for a 1-row G (the lazy coefficient-based product,
+//   one coefficient at a time: (G0 P0j + G1 P1j) + …, in order).
+void gemv(const Mat& A, const Vec& x, Vec& out, bool add) {
+  const Eigen::Index rows = A.rows(), cols = A.cols();
+  if (rows == 1 || cols >= 128) {
+    if (add)
+      out.noalias() += A * x;
+    else
+      out.noalias() = A * x;
+    return;
+  }
+  if (!add) out.setZero(rows);
+  const double* a = A.data();
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    double c = 0.0;
+    for (Eigen::Index j = 0; j < cols; ++j) c = a[i + j * rows] * x[j] + c;
+    out[i] = c * 1.0 + out[i];
+  }
+}
+
+template <typename P>
+void row_times(const Mat& G, const Eigen::MatrixBase<P>& Pm, Mat& out) {
+  const Eigen::Index k = G.cols(), cols = Pm.cols();
+  out.resize(1, cols);
+  for (Eigen::Index j = 0; j < cols; ++j) {
+    double sum = G(0, 0) * Pm(0, j);
+    for (Eigen::Index i = 1; i < k; ++i) sum = sum + G(0, i) * Pm(i, j);
+    out(0, j) = sum;
+  }
+}
+
 double norm(const Vec& phi) {  // psi.py::_norm
   if (phi.size() == 1) return std::abs(phi[0]);
   double s = 0.0;
@@ -246,12 +283,14 @@ std::shared_ptr<Kinematics> copy_kinematics(const Kinematics& kin) {
 
 int kinematics_nv(const Kinematics& kin) { return kin.model.nv; }
 
-void Kinematics::configure(const Vec& q, const Vec* dq) {  // Configuration._compute
+void Kinematics::configure(const Vec& q, const Vec* dq, bool frames) {
+  // Configuration._compute
+  jacobian_fid = -1;
   if (dq == nullptr)
     pinocchio::computeJointJacobians(model, data, q);
   else
     pinocchio::computeJointJacobiansTimeVariation(model, data, q, *dq);
-  pinocchio::updateFramePlacements(model, data);
+  if (frames) pinocchio::updateFramePlacements(model, data);
 }
 
 Eigen::Matrix<double, 6, Eigen::Dynamic> Kinematics::frame_jacobian(int fid) {
@@ -267,8 +306,14 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> Kinematics::frame_jacobian_dot(int fid)
 }
 
 void Kinematics::frame_jacobian(int fid, Mat6x& J) {
+  if (fid == jacobian_fid) {  // the same frame at the same configuration: the same J
+    J = jacobian;
+    return;
+  }
   J.setZero(6, model.nv);
   pinocchio::getFrameJacobian(model, data, fid, LWA, J);
+  jacobian = J;
+  jacobian_fid = fid;
 }
 
 void Kinematics::frame_jacobian_dot(int fid, Mat6x& J) {
@@ -348,10 +393,16 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
   }
   Mat& G = w.G;
   surface(p, t, v.phi, G, v.phi_t);
-  v.A.noalias() = G * Jp;
+  if (G.rows() == 1)
+    row_times(G, Jp, v.A);
+  else
+    v.A.noalias() = G * Jp;
   v.rates = rates;
   if (!rates) return;
-  v.A_dot.noalias() = G * Jdp;
+  if (G.rows() == 1)
+    row_times(G, Jdp, v.A_dot);
+  else
+    v.A_dot.noalias() = G * Jdp;
   v.drift.noalias() = v.A_dot * (*dq);
   if (h_tt(t, w.htt)) v.drift += w.htt;
 }
@@ -371,7 +422,10 @@ void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) 
     return;
   }
   surface(oMf.translation(), t, phi, G, phi_t);
-  A.noalias() = G * Jf.topRows<3>();
+  if (G.rows() == 1)
+    row_times(G, Jf.topRows<3>(), A);
+  else
+    A.noalias() = G * Jf.topRows<3>();
 }
 
 double Constraint::certified_step_squared(bool square) const {
@@ -604,7 +658,7 @@ void Law::terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* kno
                    Mat& Jd, Mat& A) const {
   // MotionForceController._terms_at (without v, v̇: the paper's law does not use them)
   const Constraint& c = *constraint;
-  kin->configure(q, &dq);
+  kin->configure(q, &dq, false);
   Values& values = w.values;
   c.evaluate(*kin, q, &dq, t, true, values);
   if (known == nullptr) {
@@ -638,7 +692,7 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
   VelocityMap& known = w.known;
   c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m, known);
   take(dq, c.q1, w.dq1_m);
-  w.Jdq1.noalias() = known.J * w.dq1_m;
+  gemv(known.J, w.dq1_m, w.Jdq1, false);  // J* q̇1
   w.dq_m = w.Jdq1 + known.v;
   terms_at(q_m, w.dq_m, t, &known, J, Jd, A);
   A = at_q.A;  // A* at the measured q
@@ -749,14 +803,15 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   dq_a += ddq1d;
   out.s = q_a - dq1;
   Vec &u = w.u, &du = w.du;
-  u.noalias() = J * q_a;
-  du.noalias() = Jd * q_a + J * dq_a;
+  gemv(J, q_a, u, false);  // u = J q_a
+  gemv(Jd, q_a, du, false);  // u̇ = J̇ q_a + J q̇_a
+  gemv(J, dq_a, du, true);
   Mat& Y = w.Y;
   regressor(q, dq, u, du, Y);
   Vec& force = w.force;
   force = out.lam_d + kf * out.e_f;
   if (m == 1) {
-    w.y_theta.noalias() = Y * out.theta_hat;
+    gemv(Y, out.theta_hat, w.y_theta, false);  // Y θ̂
     out.tau = w.y_theta - A.row(0).transpose() * force[0];
   } else {
     out.tau.noalias() = Y * out.theta_hat - A.transpose() * force;
@@ -793,7 +848,7 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   for (int i = 0; i < n1; ++i) out.tau[c.q1[i]] += motion[i];  // + E1 (K s + v_a)
   out.has_rho = adapt;
   if (adapt) {  // ρ = Γ Yᵀ J* s (10)
-    w.Js.noalias() = J * out.s;
+    gemv(J, out.s, w.Js, false);
     w.YtJs.noalias() = Y.transpose() * w.Js;
     Gamma.apply(w.YtJs, out.rho);
   }
@@ -1063,7 +1118,7 @@ PlantSolution Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau
 void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol) {
   // TruePlant.solve (the "kkt" solver; _solve_single for m = 1), into sol; the intermediate
   // vectors in the scratch buffers w (the same expressions, no allocation)
-  kin->configure(q, &dq);
+  kin->configure(q, &dq, false);
   Values& values = w.values;
   constraint->evaluate(*kin, q, &dq, t, true, values);
   Vec &extra = w.extra, &b0 = w.b0;
@@ -1125,7 +1180,7 @@ void Plant::project(Vec& q, Vec& dq, double t) {
   // TruePlant.project: q onto φ(·, t) = 0 (least-norm Gauss–Newton), then q̇ ← q̇ − A⁺(A q̇ + φ_t)
   Values& values = w.pv;
   auto static_values = [&](const Vec& qq) {  // TruePlant._static_values (into values)
-    kin->configure(qq, nullptr);
+    kin->configure(qq, nullptr, false);
     constraint->evaluate(*kin, qq, nullptr, t, false, values);
   };
   static_values(q);
