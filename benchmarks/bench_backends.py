@@ -18,7 +18,15 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   beats the hand-written special case);
 * ``simulation/panda_wipe_plane/m=1`` — the default backend's run of the example (Python until
   its stick–slip friction and base parameters are compiled; the row says which and why);
-  target RTF ≥ 5.
+  target RTF ≥ 5;
+* ``sweep/paper_two_link/workers=1`` and ``workers=2`` (compiled) — the same small sweep of
+  compiled paper-example runs (``plant.l1`` varied, ``SWEEP_DURATION`` s each) on the local
+  process pool with 1 and with 2 workers, each pool started and warmed up (one case per
+  worker) before it is timed, repeats interleaved; ``median_us`` is the wall time per run.
+  The 2-worker row's ``floor_us`` is the 1-worker time per run and its ``ratio`` the
+  throughput ratio (1-worker time over 2-worker time), target ≥ 1.8; both rows carry the
+  1-minute load average (``load_avg_1min``): a ratio measured while other jobs use the cores
+  is not the machine's figure.
 
 Run ``python benchmarks/bench_backends.py [--duration S]``; :func:`run` returns the rows.
 """
@@ -26,7 +34,10 @@ Run ``python benchmarks/bench_backends.py [--duration S]``; :func:`run` returns 
 from __future__ import annotations
 
 import argparse
+import os
+import statistics
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -41,6 +52,9 @@ from holoforce.control.compiled import core_law
 from holoforce.resources import data_dir
 from holoforce.simulation import build_simulation
 from holoforce.simulation.compiled import choose_backend, core_plant, unsupported
+from holoforce.sweep.engines import LocalEngine
+from holoforce.sweep.runner import OK, SimulationRunner
+from holoforce.sweep.sweep import build_spec
 
 EXAMPLES = data_dir("examples")
 PAPER = EXAMPLES / "paper_two_link.toml"
@@ -54,6 +68,10 @@ TARGET_RTF_WIPE = 5.0
 #: controller_step/panda/m=1, compiled: within 1.5× its Pinocchio floor (issue #13)
 TARGET_STEP_RATIO = 1.5
 PANDA = EXAMPLES / "panda_plane.toml"
+#: sweep throughput from 1 to 2 workers, compiled runs (issue #13)
+TARGET_SWEEP_SPEEDUP = 1.8
+#: simulated seconds of each sweep case, and the cases (--quick: fewer, shorter)
+SWEEP_DURATION, SWEEP_CASES, SWEEP_REPEAT = 10.0, 8, 3
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -192,6 +210,60 @@ def simulation_rows(duration: float, wipe_duration: float) -> list[dict]:
     return rows
 
 
+def _sweep_time(engine: LocalEngine, runner: SimulationRunner, cases) -> float:
+    """Wall time per run of the cases on a started engine."""
+    start = time.perf_counter()
+    results = [result for _, result in engine.imap_unordered(runner, cases)]
+    elapsed = time.perf_counter() - start
+    bad = [r for r in results if r.status != OK]
+    if bad:
+        raise RuntimeError(f"sweep benchmark case {bad[0].index} did not finish: {bad[0].error}")
+    return elapsed / len(cases)
+
+
+def sweep_rows(duration: float = SWEEP_DURATION, count: int = SWEEP_CASES,
+               repeat: int = SWEEP_REPEAT) -> list[dict]:  # fmt: skip
+    """The same sweep of compiled paper-example runs on 1 and on 2 workers (see the module
+    docstring); skipped (one row saying why) when the compiled path cannot run it."""
+    fixed = {"simulation.duration": duration, "simulation.backend": "compiled"}
+    spec = build_spec(PAPER, [f"plant.l1=0.95:1.05:{count}"], seed=0, fixed=fixed)
+    cases = spec.cases()
+    runner = SimulationRunner(PAPER)
+    name = "sweep/paper_two_link/workers={} (compiled)"
+    sim = _build(PAPER, {"simulation.duration": duration, "simulation.backend": "auto"})
+    core, reason = core_module()
+    reason = reason if core is None else unsupported(sim)
+    if reason:
+        return [make_row(name.format(2), float("nan"), None, backend="compiled", skipped=reason,
+                         target_speedup=TARGET_SWEEP_SPEEDUP)]  # fmt: skip
+    runner.validate(cases)
+    engines = {1: LocalEngine(1), 2: LocalEngine(2)}
+    times: dict[int, list[float]] = {w: [] for w in engines}
+    load_start = os.getloadavg()[0]
+    try:
+        for engine in engines.values():
+            engine.start()
+            list(engine.imap_unordered(runner, cases[: engine.workers]))  # warm-up
+        for _ in range(max(1, repeat)):
+            for workers, engine in engines.items():
+                times[workers].append(_sweep_time(engine, runner, cases))
+    finally:
+        for engine in engines.values():
+            engine.close()
+    load = max(load_start, os.getloadavg()[0])
+    per_run = {w: statistics.median(v) for w, v in times.items()}
+    common = {"backend": "compiled", "runs": count, "duration": duration,
+              "load_avg_1min": load}  # fmt: skip
+    one = make_row(name.format(1), per_run[1] * 1e6, None, runs_per_s=1.0 / per_run[1],
+                   **common)  # fmt: skip
+    two = make_row(name.format(2), per_run[2] * 1e6, per_run[1] * 1e6,
+                   runs_per_s=1.0 / per_run[2], target_speedup=TARGET_SWEEP_SPEEDUP,
+                   **common)  # fmt: skip
+    two["ratio"] = per_run[1] / per_run[2]  # the throughput ratio, 2 workers over 1
+    two["met"] = bool(two["ratio"] >= TARGET_SWEEP_SPEEDUP)
+    return [one, two]
+
+
 def run(duration: float = 10.0, number: int = 200, repeat: int = 7, quick: bool = False,
         only=None) -> list[dict]:  # fmt: skip
     """All rows (see the module docstring). ``quick``: 1 s simulations, fewer calls."""
@@ -205,6 +277,9 @@ def run(duration: float = 10.0, number: int = 200, repeat: int = 7, quick: bool 
             rows += step_rows(path, name, number, repeat)
     if only is None or only("simulation/paper_two_link/m=1") or only("closed_form"):
         rows += simulation_rows(duration, wipe)
+    sweep_names = [f"sweep/paper_two_link/workers={w} (compiled)" for w in (1, 2)]
+    if only is None or any(only(n) for n in sweep_names):
+        rows += sweep_rows(*((2.0, 4, 2) if quick else ()))
     return [r for r in rows if only is None or only(r["name"])]
 
 

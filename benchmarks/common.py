@@ -107,6 +107,8 @@ def target_text(row: dict) -> str:
         parts.append(f"≤ {row['target_ratio']:g}× floor")
     if row.get("target_rtf") is not None:
         parts.append(f"RTF ≥ {row['target_rtf']:g}")
+    if row.get("target_speedup") is not None:
+        parts.append(f"throughput 1 → 2 workers ≥ {row['target_speedup']:g}×")
     if not parts:
         return ""
     met = row.get("met")
