@@ -162,8 +162,18 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("y2_fixed", &Law::y2_fixed)
       .def_readwrite("kappa", &Law::kappa)
       .def_readwrite("g", &Law::g)
-      .def_readwrite("q1d", &Law::q1d)
-      .def_readwrite("lambda_d", &Law::lambda_d)
+      .def_property(
+          "q1d", [](const Law& law) { return law.q1d; },
+          [](Law& law, const Signal& s) {
+            law.q1d = s;
+            law.w.ref_t = NaN;  // the memo of the previous references
+          })
+      .def_property(
+          "lambda_d", [](const Law& law) { return law.lambda_d; },
+          [](Law& law, const Signal& s) {
+            law.lambda_d = s;
+            law.w.ref_t = NaN;
+          })
       .def("set_standard", &Law::set_standard)
       .def("set_gain",
            [](Law& law, const std::string& which, const Mat& G) {
@@ -230,7 +240,12 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("t_coulomb", &Plant::t_coulomb)
       .def_readwrite("t_viscous", &Plant::t_viscous)
       .def_readwrite("has_disturbance", &Plant::has_disturbance)
-      .def_readwrite("disturbance", &Plant::disturbance)
+      .def_property(
+          "disturbance", [](const Plant& p) { return p.disturbance; },
+          [](Plant& p, const Signal& s) {
+            p.disturbance = s;
+            p.w.d_t = NaN;  // the memo of the previous disturbance
+          })
       .def("solve",
            [](Plant& p, double t, const Vec& q, const Vec& dq, const Vec& tau) {
              thread_local PlantSolution s;

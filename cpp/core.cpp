@@ -227,9 +227,15 @@ double norm(const Vec& phi) {  // psi.py::_norm
 void Signal::value(double t, Vec& x, Vec& dx, Vec& ddx) const {
   // Sinusoid.__call__ (one sine, one cosine), Constant (c, 0, 0), Sum (a + b, term by term);
   // element by element, the terms in order (the same sums), without a temporary
-  x.setZero(size);
-  dx.setZero(size);
-  ddx.setZero(size);
+  if (terms.empty()) {
+    x.setZero(size);
+    dx.setZero(size);
+    ddx.setZero(size);
+    return;
+  }
+  x.resize(size);  // every entry is set by the first term
+  dx.resize(size);
+  ddx.resize(size);
   for (int i = 0; i < size; ++i) {
     bool first = true;
     for (const Term& term : terms) {
@@ -305,16 +311,16 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> Kinematics::frame_jacobian_dot(int fid)
   return J;
 }
 
-void Kinematics::frame_jacobian(int fid, Mat6x& J) {
-  if (fid == jacobian_fid) {  // the same frame at the same configuration: the same J
-    J = jacobian;
-    return;
+const Mat6x& Kinematics::frame_jacobian_ref(int fid) {
+  if (fid != jacobian_fid) {  // else the same frame at the same configuration: the same J
+    jacobian.setZero(6, model.nv);
+    pinocchio::getFrameJacobian(model, data, fid, LWA, jacobian);
+    jacobian_fid = fid;
   }
-  J.setZero(6, model.nv);
-  pinocchio::getFrameJacobian(model, data, fid, LWA, J);
-  jacobian = J;
-  jacobian_fid = fid;
+  return jacobian;
 }
+
+void Kinematics::frame_jacobian(int fid, Mat6x& J) { J = frame_jacobian_ref(fid); }
 
 void Kinematics::frame_jacobian_dot(int fid, Mat6x& J) {
   J.setZero(6, model.nv);
@@ -365,19 +371,15 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
   // temporaries of the expressions are the scratch buffers of their own types (w)
   (void)q;
   const bool rates = need_rates && dq != nullptr;
-  kin.frame_jacobian(frame_id, w.Jf);
-  const Mat6x& Jf = w.Jf;
+  const Mat6x& Jf = kin.frame_jacobian_ref(frame_id);
   const Vec3 pf = kin.data.oMf[frame_id].translation();
   Vec3 p;
   Mat& Jp = w.Jp;
   Mat& Jdp = w.Jdp;
+  const bool direct = !has_offset;  // J_p, J̇_p are the top rows of J_f, J̇_f
   if (!has_offset) {
     p = pf;
-    Jp = Jf.topRows<3>();
-    if (rates) {
-      kin.frame_jacobian_dot(frame_id, w.Jfd);
-      Jdp = w.Jfd.topRows<3>();
-    }
+    if (rates) kin.frame_jacobian_dot(frame_id, w.Jfd);
   } else {
     const Vec3 r = kin.data.oMf[frame_id].rotation() * local_point;
     const auto B = point_transform(r);
@@ -393,13 +395,21 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
   }
   Mat& G = w.G;
   surface(p, t, v.phi, G, v.phi_t);
-  if (G.rows() == 1)
+  if (direct && G.rows() != 1) {
+    Jp = Jf.topRows<3>();
+    if (rates) Jdp = w.Jfd.topRows<3>();
+  }
+  if (G.rows() == 1 && direct)
+    row_times(G, Jf.topRows<3>(), v.A);  // the same sums as on the copy J_p
+  else if (G.rows() == 1)
     row_times(G, Jp, v.A);
   else
     v.A.noalias() = G * Jp;
   v.rates = rates;
   if (!rates) return;
-  if (G.rows() == 1)
+  if (G.rows() == 1 && direct)
+    row_times(G, w.Jfd.topRows<3>(), v.A_dot);
+  else if (G.rows() == 1)
     row_times(G, Jdp, v.A_dot);
   else
     v.A_dot.noalias() = G * Jdp;
@@ -787,8 +797,12 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   out.theta_hat = x.head(r);
   out.e_f = x.segment(r, m);
   Vec& ddq1d = w.ddq1d;
-  q1d.value(t, out.q1d, out.dq1d, ddq1d);  // law.py::_references
-  lambda_d.value(t, out.lam_d, w.lam_d_dot, w.lam_d_ddot);
+  if (t != w.ref_t) {  // law.py::_references (memoised per t: RK4's two mid-step calls)
+    q1d.value(t, w.ref_q1d, w.ref_dq1d, ddq1d);
+    lambda_d.value(t, w.ref_lam_d, w.lam_d_dot, w.lam_d_ddot);
+    w.ref_t = t;
+  }
+  out.q1d = w.ref_q1d, out.dq1d = w.ref_dq1d, out.lam_d = w.ref_lam_d;
   Vec &q1 = w.q1, &dq1 = w.dq1;
   take(q, c.q1, q1);
   take(dq, c.q1, dq1);
@@ -1032,8 +1046,7 @@ Vec Plant::tangential_torque(const Vec& dq) {
 
 void Plant::tangential_torque(const Vec& dq, Vec& f) {
   // friction.py::TangentialFriction.torque with a constant normal (a plane)
-  kin->frame_jacobian(tangential_frame, w.Jf);
-  const Mat6x& Jf = w.Jf;
+  const Mat6x& Jf = kin->frame_jacobian_ref(tangential_frame);
   Mat& Jp = w.Jp;
   if (!tangential_offset) {
     Jp = Jf.topRows<3>();
@@ -1075,7 +1088,10 @@ void Plant::external_forces(const Vec& q, const Vec& dq, double t, Vec& f) {
   }
   if (has_disturbance) {
     Vec& d = w.d;
-    disturbance.value(t, d, w.d1, w.d2);
+    if (t != w.d_t) {  // memoised per t (RK4's two mid-step calls)
+      disturbance.value(t, d, w.d1, w.d2);
+      w.d_t = t;
+    }
     if (any)
       f = d + f;
     else
@@ -1134,11 +1150,15 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
     return;
   }
   pinocchio::crba(dyn->model, dyn->data, q);  // fills the upper triangle
-  Mat& M = w.M;
-  M = dyn->data.M;
-  if (u_mass != 0.0) M *= 1.0 + u_mass;
   Eigen::LLT<Mat, Eigen::Upper>& llt = w.llt;
-  llt.compute(M);
+  if (u_mass != 0.0) {
+    Mat& M = w.M;
+    M = dyn->data.M;
+    M *= 1.0 + u_mass;
+    llt.compute(M);
+  } else {
+    llt.compute(dyn->data.M);  // (LLT copies it)
+  }
   if (llt.info() != Eigen::Success)
     throw CoreError("LinAlgError",
                     "the true mass matrix is not positive definite at q = " + rounded(q, 17));

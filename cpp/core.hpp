@@ -221,6 +221,8 @@ struct Law {
     VelocityMap known, own;
     Vec w1, w2, zero;  // standard_regressor
     Vec lam_tilde, filtered, de_f, projected;  // derivative
+    double ref_t = NaN;  // q1d(t), q̇1d, q̈1d, λd(t) at the last t (compute's memo)
+    Vec ref_q1d, ref_dq1d, ref_lam_d;
   };
   mutable Work w;
 };
@@ -281,6 +283,7 @@ struct Plant {
     Mat6x Jf;
     Mat Jp;
     std::vector<char> stuck;
+    double d_t = NaN;  // the disturbance at the last t (external_forces' memo)
   };
   mutable Work w;
 };

@@ -18,8 +18,9 @@ struct Kinematics {
   void configure(const Vec& q, const Vec* dq, bool frames = true);
   Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian(int fid);      // LOCAL_WORLD_ALIGNED
   Eigen::Matrix<double, 6, Eigen::Dynamic> frame_jacobian_dot(int fid);  // LOCAL_WORLD_ALIGNED
-  void frame_jacobian(int fid, Mat6x& J);      // the same into J (sized 6 × nv once), memoised
-  void frame_jacobian_dot(int fid, Mat6x& J);  // per configure (Configuration's frame cache)
+  void frame_jacobian(int fid, Mat6x& J);      // the same into J (sized 6 × nv once)
+  void frame_jacobian_dot(int fid, Mat6x& J);
+  const Mat6x& frame_jacobian_ref(int fid);    // J, memoised per configure (the frame cache)
   int jacobian_fid = -1;  // the frame whose Jacobian ``jacobian`` holds (-1: none)
   Mat6x jacobian;
 };
