@@ -207,6 +207,43 @@ Vec solve_spd(const Mat& S, const Vec& r) {
   return lu.solve(r);
 }
 
+// The small products of the hot path without Eigen's run-time dispatch, bit for bit what
+// Eigen 3.4 computes for them (held by the agreement tests and by the compiled runs' logs):
+// * gemv: `out.noalias() = A * x` (``add``: `+=`), Eigen's column-major GEMV kernel
+//   (products/GeneralMatrixVector.h): c_i = Σ_j A_ij x_j accumulated from 0 in the order of j,
+//   then out_i = c_i·1 + out_i (evalTo zeroes out first); a 1-row A (Eigen takes its inner
+//   product) or ≥ 128 columns (Eigen blocks them) are left to Eigen;
+// * row_times: `out.noalias() = G * P` for a 1-row G (the lazy coefficient-based product,
+//   one coefficient at a time: (G0 P0j + G1 P1j) + …, in order).
+void gemv(const Mat& A, const Vec& x, Vec& out, bool add) {
+  const Eigen::Index rows = A.rows(), cols = A.cols();
+  if (rows == 1 || cols >= 128) {
+    if (add)
+      out.noalias() += A * x;
+    else
+      out.noalias() = A * x;
+    return;
+  }
+  if (!add) out.setZero(rows);
+  const double* a = A.data();
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    double c = 0.0;
+    for (Eigen::Index j = 0; j < cols; ++j) c = a[i + j * rows] * x[j] + c;
+    out[i] = c * 1.0 + out[i];
+  }
+}
+
+template <typename P>
+void row_times(const Mat& G, const Eigen::MatrixBase<P>& Pm, Mat& out) {
+  const Eigen::Index k = G.cols(), cols = Pm.cols();
+  out.resize(1, cols);
+  for (Eigen::Index j = 0; j < cols; ++j) {
+    double sum = G(0, 0) * Pm(0, j);
+    for (Eigen::Index i = 1; i < k; ++i) sum = sum + G(0, i) * Pm(i, j);
+    out(0, j) = sum;
+  }
+}
+
 double norm(const Vec& phi) {  // psi.py::_norm
   if (phi.size() == 1) return std::abs(phi[0]);
   double s = 0.0;
@@ -221,10 +258,17 @@ double norm(const Vec& phi) {  // psi.py::_norm
 void Signal::value(double t, Vec& x, Vec& dx, Vec& ddx) const {
   // Sinusoid.__call__ (one sine, one cosine), Constant (c, 0, 0), Sum (a + b, term by term);
   // the piecewise terms (polynomials, splines, cubic pieces) first as vectors into their
-  // scratch buffers, then element by element, the terms in order (the same sums)
-  x.setZero(size);
-  dx.setZero(size);
-  ddx.setZero(size);
+  // scratch buffers, then element by element, the terms in order (the same sums), without a
+  // temporary
+  if (terms.empty()) {
+    x.setZero(size);
+    dx.setZero(size);
+    ddx.setZero(size);
+    return;
+  }
+  x.resize(size);  // every entry is set by the first term
+  dx.resize(size);
+  ddx.resize(size);
   if (piece_x.size() != terms.size()) {
     piece_x.resize(terms.size()), piece_dx.resize(terms.size()), piece_ddx.resize(terms.size());
   }
@@ -371,12 +415,14 @@ std::shared_ptr<Kinematics> copy_kinematics(const Kinematics& kin) {
 
 int kinematics_nv(const Kinematics& kin) { return kin.model.nv; }
 
-void Kinematics::configure(const Vec& q, const Vec* dq) {  // Configuration._compute
+void Kinematics::configure(const Vec& q, const Vec* dq, bool frames) {
+  // Configuration._compute
+  jacobian_fid = -1;
   if (dq == nullptr)
     pinocchio::computeJointJacobians(model, data, q);
   else
     pinocchio::computeJointJacobiansTimeVariation(model, data, q, *dq);
-  pinocchio::updateFramePlacements(model, data);
+  if (frames) pinocchio::updateFramePlacements(model, data);
 }
 
 Eigen::Matrix<double, 6, Eigen::Dynamic> Kinematics::frame_jacobian(int fid) {
@@ -391,10 +437,16 @@ Eigen::Matrix<double, 6, Eigen::Dynamic> Kinematics::frame_jacobian_dot(int fid)
   return J;
 }
 
-void Kinematics::frame_jacobian(int fid, Mat6x& J) {
-  J.setZero(6, model.nv);
-  pinocchio::getFrameJacobian(model, data, fid, LWA, J);
+const Mat6x& Kinematics::frame_jacobian_ref(int fid) {
+  if (fid != jacobian_fid) {  // else the same frame at the same configuration: the same J
+    jacobian.setZero(6, model.nv);
+    pinocchio::getFrameJacobian(model, data, fid, LWA, jacobian);
+    jacobian_fid = fid;
+  }
+  return jacobian;
 }
+
+void Kinematics::frame_jacobian(int fid, Mat6x& J) { J = frame_jacobian_ref(fid); }
 
 void Kinematics::frame_jacobian_dot(int fid, Mat6x& J) {
   J.setZero(6, model.nv);
@@ -501,19 +553,15 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
   // temporaries of the expressions are the scratch buffers of their own types (w)
   (void)q;
   const bool rates = need_rates && dq != nullptr;
-  kin.frame_jacobian(frame_id, w.Jf);
-  const Mat6x& Jf = w.Jf;
+  const Mat6x& Jf = kin.frame_jacobian_ref(frame_id);
   const Vec3 pf = kin.data.oMf[frame_id].translation();
   Vec3 p;
   Mat& Jp = w.Jp;
   Mat& Jdp = w.Jdp;
+  const bool direct = !has_offset;  // J_p, J̇_p are the top rows of J_f, J̇_f
   if (!has_offset) {
     p = pf;
-    Jp = Jf.topRows<3>();
-    if (rates) {
-      kin.frame_jacobian_dot(frame_id, w.Jfd);
-      Jdp = w.Jfd.topRows<3>();
-    }
+    if (rates) kin.frame_jacobian_dot(frame_id, w.Jfd);
   } else {
     const Vec3 r = kin.data.oMf[frame_id].rotation() * local_point;
     const auto B = point_transform(r);
@@ -529,14 +577,28 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
   }
   Mat& G = w.G;
   surface(p, t, v.phi, G, v.phi_t);
-  v.A.noalias() = G * Jp;
+  if (direct && (G.rows() != 1 || kind == "sphere")) {  // the copies the kinds read
+    Jp = Jf.topRows<3>();
+    if (rates) Jdp = w.Jfd.topRows<3>();
+  }
+  if (G.rows() == 1 && direct)
+    row_times(G, Jf.topRows<3>(), v.A);  // the same sums as on the copy J_p
+  else if (G.rows() == 1)
+    row_times(G, Jp, v.A);
+  else
+    v.A.noalias() = G * Jp;
   v.rates = rates;
   if (!rates) return;
   if (kind == "sphere") {  // a G that varies with p: the kind's _rates
     sphere_rates(p, Jp, Jdp, *dq, G, t, v);
     return;
   }
-  v.A_dot.noalias() = G * Jdp;
+  if (G.rows() == 1 && direct)
+    row_times(G, w.Jfd.topRows<3>(), v.A_dot);
+  else if (G.rows() == 1)
+    row_times(G, Jdp, v.A_dot);
+  else
+    v.A_dot.noalias() = G * Jdp;
   v.drift.noalias() = v.A_dot * (*dq);
   if (h_tt(t, w.htt)) v.drift += w.htt;
 }
@@ -578,7 +640,10 @@ void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) 
     return;
   }
   surface(oMf.translation(), t, phi, G, phi_t);
-  A.noalias() = G * Jf.topRows<3>();
+  if (G.rows() == 1)
+    row_times(G, Jf.topRows<3>(), A);
+  else
+    A.noalias() = G * Jf.topRows<3>();
 }
 
 double Constraint::certified_step_squared(bool square) const {
@@ -811,7 +876,7 @@ void Law::terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* kno
                    Mat& Jd, Mat& A) const {
   // MotionForceController._terms_at (without v, v̇: the paper's law does not use them)
   const Constraint& c = *constraint;
-  kin->configure(q, &dq);
+  kin->configure(q, &dq, false);
   Values& values = w.values;
   c.evaluate(*kin, q, &dq, t, true, values);
   if (known == nullptr) {
@@ -845,7 +910,7 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
   VelocityMap& known = w.known;
   c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m, known);
   take(dq, c.q1, w.dq1_m);
-  w.Jdq1.noalias() = known.J * w.dq1_m;
+  gemv(known.J, w.dq1_m, w.Jdq1, false);  // J* q̇1
   w.dq_m = w.Jdq1 + known.v;
   terms_at(q_m, w.dq_m, t, &known, J, Jd, A);
   A = at_q.A;  // A* at the measured q
@@ -951,8 +1016,12 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   out.theta_hat = x.head(r);
   out.e_f = x.segment(r, m);
   Vec& ddq1d = w.ddq1d;
-  q1d.value(t, out.q1d, out.dq1d, ddq1d);  // law.py::_references
-  lambda_d.value(t, out.lam_d, w.lam_d_dot, w.lam_d_ddot);
+  if (t != w.ref_t) {  // law.py::_references (memoised per t: RK4's two mid-step calls)
+    q1d.value(t, w.ref_q1d, w.ref_dq1d, ddq1d);
+    lambda_d.value(t, w.ref_lam_d, w.lam_d_dot, w.lam_d_ddot);
+    w.ref_t = t;
+  }
+  out.q1d = w.ref_q1d, out.dq1d = w.ref_dq1d, out.lam_d = w.ref_lam_d;
   Vec &q1 = w.q1, &dq1 = w.dq1;
   take(q_e, c.q1, q1);  // the measured q1 in both modes
   take(dq_e, c.q1, dq1);
@@ -967,15 +1036,16 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   dq_a += ddq1d;
   out.s = q_a - dq1;
   Vec &u = w.u, &du = w.du;
-  u.noalias() = J * q_a;
-  du.noalias() = Jd * q_a + J * dq_a;
+  gemv(J, q_a, u, false);  // u = J q_a
+  gemv(Jd, q_a, du, false);  // u̇ = J̇ q_a + J q̇_a
+  gemv(J, dq_a, du, true);
   Mat& Y = w.Y;
   regressor(q_e, dq_e, u, du, Y);
   Vec& force = w.force;
   force = out.lam_d + kf * out.e_f;
   if (force_extension != "none") extension_force(out, x, Y, A, force);  // + η
   if (m == 1) {
-    w.y_theta.noalias() = Y * out.theta_hat;
+    gemv(Y, out.theta_hat, w.y_theta, false);  // Y θ̂
     out.tau = w.y_theta - A.row(0).transpose() * force[0];
   } else {
     out.tau.noalias() = Y * out.theta_hat - A.transpose() * force;
@@ -1012,7 +1082,7 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   for (int i = 0; i < n1; ++i) out.tau[c.q1[i]] += motion[i];  // + E1 (K s + v_a)
   out.has_rho = adapt;
   if (adapt) {  // ρ = Γ Yᵀ J* s (10)
-    w.Js.noalias() = J * out.s;
+    gemv(J, out.s, w.Js, false);
     w.YtJs.noalias() = Y.transpose() * w.Js;
     Gamma.apply(w.YtJs, out.rho);
   }
@@ -1442,8 +1512,7 @@ Vec Plant::tangential_torque(const Vec& dq, const Mat* A) {
 
 void Plant::tangential_torque(const Vec& dq, const Mat* A, Vec& f) {
   // friction.py::TangentialFriction.torque with a constant normal (a plane)
-  kin->frame_jacobian(tangential_frame, w.Jf);
-  const Mat6x& Jf = w.Jf;
+  const Mat6x& Jf = kin->frame_jacobian_ref(tangential_frame);
   Mat& Jp = w.Jp;
   if (!tangential_offset) {
     Jp = Jf.topRows<3>();
@@ -1486,7 +1555,10 @@ void Plant::external_forces(const Vec& q, const Vec& dq, double t, const Mat* A,
   }
   if (has_disturbance) {
     Vec& d = w.d;
-    disturbance.value(t, d, w.d1, w.d2);
+    if (t != w.d_t) {  // memoised per t (RK4's two mid-step calls)
+      disturbance.value(t, d, w.d1, w.d2);
+      w.d_t = t;
+    }
     if (any)
       f = d + f;
     else
@@ -1531,7 +1603,7 @@ PlantSolution Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau
 void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol) {
   // TruePlant.solve (the "kkt" solver; _solve_single for m = 1), into sol; the intermediate
   // vectors in the scratch buffers w (the same expressions, no allocation)
-  kin->configure(q, &dq);
+  kin->configure(q, &dq, false);
   Values& values = w.values;
   constraint->evaluate(*kin, q, &dq, t, true, values);
   Vec &extra = w.extra, &b0 = w.b0;
@@ -1547,11 +1619,15 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
     return;
   }
   pinocchio::crba(dyn->model, dyn->data, q);  // fills the upper triangle
-  Mat& M = w.M;
-  M = dyn->data.M;
-  if (u_mass != 0.0) M *= 1.0 + u_mass;
   Eigen::LLT<Mat, Eigen::Upper>& llt = w.llt;
-  llt.compute(M);
+  if (u_mass != 0.0) {
+    Mat& M = w.M;
+    M = dyn->data.M;
+    M *= 1.0 + u_mass;
+    llt.compute(M);
+  } else {
+    llt.compute(dyn->data.M);  // (LLT copies it)
+  }
   if (llt.info() != Eigen::Success)
     throw CoreError("LinAlgError",
                     "the true mass matrix is not positive definite at q = " + rounded(q, 17));
@@ -1593,7 +1669,7 @@ void Plant::project(Vec& q, Vec& dq, double t) {
   // TruePlant.project: q onto φ(·, t) = 0 (least-norm Gauss–Newton), then q̇ ← q̇ − A⁺(A q̇ + φ_t)
   Values& values = w.pv;
   auto static_values = [&](const Vec& qq) {  // TruePlant._static_values (into values)
-    kin->configure(qq, nullptr);
+    kin->configure(qq, nullptr, false);
     constraint->evaluate(*kin, qq, nullptr, t, false, values);
   };
   static_values(q);
