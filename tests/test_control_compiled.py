@@ -20,7 +20,7 @@ from holoforce.compiled import core_module
 from holoforce.control import ComputedTorqueController, Measurement, RobustAdaptiveController
 from holoforce.control.compiled import CompiledController, compile_controller, law_unsupported
 from holoforce.exceptions import BackendError
-from holoforce.signals import Polynomial
+from holoforce.signals import FunctionSignal
 from holoforce.simulation import build_simulation
 
 core, REASON = core_module()
@@ -198,8 +198,8 @@ def test_what_the_core_cannot_mirror_is_a_backend_error():
     with pytest.raises(BackendError, match="is not a Controller"):
         compile_controller(object())
     other = copy.copy(ctrl)
-    other.q1d = Polynomial(np.zeros((2, ctrl.n1)))
-    with pytest.raises(BackendError, match=r"desired\.q1 is a Polynomial"):
+    other.q1d = FunctionSignal(lambda t: np.zeros(ctrl.n1))  # a user's function of t
+    with pytest.raises(BackendError, match=r"desired\.q1 is a FunctionSignal"):
         compile_controller(other)
 
 
