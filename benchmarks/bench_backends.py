@@ -26,7 +26,11 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   The 2-worker row's ``floor_us`` is the 1-worker time per run and its ``ratio`` the
   throughput ratio (1-worker time over 2-worker time), target ≥ 1.8; both rows carry the
   1-minute load average (``load_avg_1min``): a ratio measured while other jobs use the cores
-  is not the machine's figure.
+  is not the machine's figure;
+* ``sweep/cpu_loop/workers=2 (machine)`` — the control of the previous row: a CPU-bound
+  pure-Python loop (``CPU_LOOP`` iterations per item, as many items as runs) on the same two
+  pools, timed interleaved with the sweep; its ratio is what the machine gives two processes
+  at that moment (≈ 2 on a quiet 2-core machine), no target.
 
 Run ``python benchmarks/bench_backends.py [--duration S]``; :func:`run` returns the rows.
 """
@@ -72,6 +76,8 @@ PANDA = EXAMPLES / "panda_plane.toml"
 TARGET_SWEEP_SPEEDUP = 1.8
 #: simulated seconds of each sweep case, and the cases (--quick: fewer, shorter)
 SWEEP_DURATION, SWEEP_CASES, SWEEP_REPEAT = 10.0, 8, 3
+#: iterations of the control's CPU-bound loop (≈ 0.1–0.2 s, about one sweep run)
+CPU_LOOP = 2_000_000
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -210,6 +216,22 @@ def simulation_rows(duration: float, wipe_duration: float) -> list[dict]:
     return rows
 
 
+def _cpu_loop(iterations: int) -> int:
+    """A CPU-bound pure-Python loop: the machine's own 1 → 2 process scaling."""
+    total = 0
+    for i in range(iterations):
+        total += i * i
+    return total
+
+
+def _loop_time(engine: LocalEngine, items) -> float:
+    """Wall time per item of the control loop on a started engine."""
+    start = time.perf_counter()
+    for _ in engine.imap_unordered(_cpu_loop, items):
+        pass
+    return (time.perf_counter() - start) / len(items)
+
+
 def _sweep_time(engine: LocalEngine, runner: SimulationRunner, cases) -> float:
     """Wall time per run of the cases on a started engine."""
     start = time.perf_counter()
@@ -239,6 +261,8 @@ def sweep_rows(duration: float = SWEEP_DURATION, count: int = SWEEP_CASES,
     runner.validate(cases)
     engines = {1: LocalEngine(1), 2: LocalEngine(2)}
     times: dict[int, list[float]] = {w: [] for w in engines}
+    loops: dict[int, list[float]] = {w: [] for w in engines}
+    items = [CPU_LOOP] * count
     load_start = os.getloadavg()[0]
     try:
         for engine in engines.values():
@@ -247,6 +271,7 @@ def sweep_rows(duration: float = SWEEP_DURATION, count: int = SWEEP_CASES,
         for _ in range(max(1, repeat)):
             for workers, engine in engines.items():
                 times[workers].append(_sweep_time(engine, runner, cases))
+                loops[workers].append(_loop_time(engine, items))
     finally:
         for engine in engines.values():
             engine.close()
@@ -261,7 +286,12 @@ def sweep_rows(duration: float = SWEEP_DURATION, count: int = SWEEP_CASES,
                    **common)  # fmt: skip
     two["ratio"] = per_run[1] / per_run[2]  # the throughput ratio, 2 workers over 1
     two["met"] = bool(two["ratio"] >= TARGET_SWEEP_SPEEDUP)
-    return [one, two]
+    per_item = {w: statistics.median(v) for w, v in loops.items()}
+    control = make_row("sweep/cpu_loop/workers=2 (machine)", per_item[2] * 1e6,
+                       per_item[1] * 1e6, backend="python", items=count,
+                       iterations=CPU_LOOP, load_avg_1min=load)  # fmt: skip
+    control["ratio"] = per_item[1] / per_item[2]
+    return [one, two, control]
 
 
 def run(duration: float = 10.0, number: int = 200, repeat: int = 7, quick: bool = False,
@@ -278,6 +308,7 @@ def run(duration: float = 10.0, number: int = 200, repeat: int = 7, quick: bool 
     if only is None or only("simulation/paper_two_link/m=1") or only("closed_form"):
         rows += simulation_rows(duration, wipe)
     sweep_names = [f"sweep/paper_two_link/workers={w} (compiled)" for w in (1, 2)]
+    sweep_names.append("sweep/cpu_loop/workers=2 (machine)")
     if only is None or any(only(n) for n in sweep_names):
         rows += sweep_rows(*((2.0, 4, 2) if quick else ()))
     return [r for r in rows if only is None or only(r["name"])]
