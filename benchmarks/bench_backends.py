@@ -52,6 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_sweep import time_per_run
 from common import format_table, make_row, measure, time_once
 
 from holoforce.compiled import core_module
@@ -61,7 +62,7 @@ from holoforce.resources import data_dir
 from holoforce.simulation import build_simulation
 from holoforce.simulation.compiled import choose_backend, core_plant, unsupported
 from holoforce.sweep.engines import LocalEngine
-from holoforce.sweep.runner import OK, SimulationRunner
+from holoforce.sweep.runner import SimulationRunner
 from holoforce.sweep.sweep import build_spec
 
 EXAMPLES = data_dir("examples")
@@ -247,17 +248,6 @@ def _loop_time(engine: LocalEngine, items) -> float:
     return (time.perf_counter() - start) / len(items)
 
 
-def _sweep_time(engine: LocalEngine, runner: SimulationRunner, cases) -> float:
-    """Wall time per run of the cases on a started engine."""
-    start = time.perf_counter()
-    results = [result for _, result in engine.imap_unordered(runner, cases)]
-    elapsed = time.perf_counter() - start
-    bad = [r for r in results if r.status != OK]
-    if bad:
-        raise RuntimeError(f"sweep benchmark case {bad[0].index} did not finish: {bad[0].error}")
-    return elapsed / len(cases)
-
-
 def sweep_rows(duration: float = SWEEP_DURATION, count: int = SWEEP_CASES,
                repeat: int = SWEEP_REPEAT) -> list[dict]:  # fmt: skip
     """The same sweep of compiled paper-example runs on 1 and on 2 workers (see the module
@@ -285,7 +275,7 @@ def sweep_rows(duration: float = SWEEP_DURATION, count: int = SWEEP_CASES,
             list(engine.imap_unordered(runner, cases[: engine.workers]))  # warm-up
         for _ in range(max(1, repeat)):
             for workers, engine in engines.items():
-                times[workers].append(_sweep_time(engine, runner, cases))
+                times[workers].append(time_per_run(engine, runner, cases))
                 loops[workers].append(_loop_time(engine, items))
     finally:
         for engine in engines.values():

@@ -41,7 +41,8 @@ def _cases(count: int, scenario: Path):
     return spec.cases()
 
 
-def _time_per_run(engine: Engine, runner, cases) -> float:
+def time_per_run(engine: Engine, runner, cases) -> float:
+    """Wall time per run of the cases on a started engine (a case that fails raises)."""
     start = time.perf_counter()
     results = [result for _, result in engine.imap_unordered(runner, cases)]
     elapsed = time.perf_counter() - start
@@ -63,7 +64,7 @@ def _measure(engines: dict[str, Engine], runner, cases, repeat: int):
             list(engine.imap_unordered(runner, cases[: engine.workers]))
         for _ in range(repeat):
             for name, engine in engines.items():
-                times[name].append(_time_per_run(engine, runner, cases))
+                times[name].append(time_per_run(engine, runner, cases))
     finally:
         for engine in engines.values():
             engine.close()

@@ -888,6 +888,25 @@ void Law::terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* kno
   A = values.A;
 }
 
+namespace {
+
+// MotionForceController.nominal_terms: ψ*'s Newton solve from the measured q, its failure a
+// ControlError naming the measured q1
+void psi_for_law(const Constraint& c, const Vec& q, double t, Vec& q_m, Values& at_q,
+                 Values& at_q_m) {
+  try {
+    c.psi_from_state(q, t, q_m, at_q, at_q_m);
+  } catch (const CoreError& exc) {
+    if (exc.kind != "ProjectionError" && exc.kind != "SingularPartitionError") throw;
+    throw CoreError("ControlError",
+                    "no q2 = ψ*(q1, t) on the nominal constraint '" + c.name +
+                        "' for the measured q1 = " + rounded(take(q, c.q1), 6) + " at t = " +
+                        fmt("%g", t) + " (needed for J*(q1)): " + exc.what());
+  }
+}
+
+}  // namespace
+
 void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A) const {
   // MotionForceController.nominal_terms, for evaluate_at = "measured" (the q, q̇ of Y are
   // the measured ones; evaluate_at = "nominal_manifold" is not compiled)
@@ -898,15 +917,7 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
   }
   Vec& q_m = w.q_m;
   Values &at_q = w.at_q, &at_q_m = w.at_q_m;
-  try {
-    c.psi_from_state(q, t, q_m, at_q, at_q_m);
-  } catch (const CoreError& exc) {
-    if (exc.kind != "ProjectionError" && exc.kind != "SingularPartitionError") throw;
-    throw CoreError("ControlError",
-                    "no q2 = ψ*(q1, t) on the nominal constraint '" + c.name +
-                        "' for the measured q1 = " + rounded(take(q, c.q1), 6) + " at t = " +
-                        fmt("%g", t) + " (needed for J*(q1)): " + exc.what());
-  }
+  psi_for_law(c, q, t, q_m, at_q, at_q_m);
   VelocityMap& known = w.known;
   c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m, known);
   take(dq, c.q1, w.dq1_m);
@@ -1093,6 +1104,29 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   }
 }
 
+namespace {
+
+// projection.py::Projection.__call__, kind "pomet_praly" (11), with bounds M² and
+// 1/(ε² + 2εM) given (θ̂'s projection; the integral's anti-windup Proj_η: M = L, ε = L/10)
+void pomet_praly(const Vec& theta, const Vec& rho, const Vec& M2, const Vec& inv_den, Vec& out) {
+  out = rho;
+  for (int i = 0; i < theta.size(); ++i) {
+    const double th = theta[i];
+    const double sq = th * th;
+    if (sq <= M2[i]) continue;
+    const double ell = (sq - M2[i]) * inv_den[i];
+    if (ell > 0.0 && th * rho[i] > 0.0) out[i] = (1.0 - ell) * rho[i];
+  }
+}
+
+Vec pomet_praly(const Vec& theta, const Vec& rho, const Vec& M2, const Vec& inv_den) {
+  Vec out;
+  pomet_praly(theta, rho, M2, inv_den, out);
+  return out;
+}
+
+}  // namespace
+
 Vec Law::project(const Vec& theta_hat, const Vec& rho) const {
   Vec out;
   project(theta_hat, rho, out);
@@ -1102,14 +1136,7 @@ Vec Law::project(const Vec& theta_hat, const Vec& rho) const {
 void Law::project(const Vec& theta_hat, const Vec& rho, Vec& out) const {
   // projection.py::Projection.__call__ (11), Remark 2, none (into out)
   if (projection == "pomet_praly") {
-    out = rho;
-    for (int i = 0; i < r; ++i) {
-      const double th = theta_hat[i];
-      const double sq = th * th;
-      if (sq <= M2[i]) continue;
-      const double ell = (sq - M2[i]) * inv_den[i];
-      if (ell > 0.0 && th * rho[i] > 0.0) out[i] = (1.0 - ell) * rho[i];
-    }
+    pomet_praly(theta_hat, rho, M2, inv_den, out);
     return;
   }
   if (projection == "simplified") {
@@ -1155,39 +1182,6 @@ void Law::derivative(const ControlOutput& out, const Vec& lam, Vec& dx) const {
 }
 
 // --- evaluate_at = "nominal_manifold" and the force extensions (control/force_extension.py) ----
-
-namespace {
-
-// projection.py::Projection.__call__, kind "pomet_praly" (11), with bounds M² and
-// 1/(ε² + 2εM) given (the integral's anti-windup Proj_η: M = L, ε = L/10)
-Vec pomet_praly(const Vec& theta, const Vec& rho, const Vec& M2, const Vec& inv_den) {
-  Vec out = rho;
-  for (int i = 0; i < theta.size(); ++i) {
-    const double th = theta[i];
-    const double sq = th * th;
-    if (sq <= M2[i]) continue;
-    const double ell = (sq - M2[i]) * inv_den[i];
-    if (ell > 0.0 && th * rho[i] > 0.0) out[i] = (1.0 - ell) * rho[i];
-  }
-  return out;
-}
-
-// MotionForceController.nominal_terms: ψ*'s Newton solve from the measured q, its failure a
-// ControlError naming the measured q1
-void psi_for_law(const Constraint& c, const Vec& q, double t, Vec& q_m, Values& at_q,
-                 Values& at_q_m) {
-  try {
-    c.psi_from_state(q, t, q_m, at_q, at_q_m);
-  } catch (const CoreError& exc) {
-    if (exc.kind != "ProjectionError" && exc.kind != "SingularPartitionError") throw;
-    throw CoreError("ControlError",
-                    "no q2 = ψ*(q1, t) on the nominal constraint '" + c.name +
-                        "' for the measured q1 = " + rounded(take(q, c.q1), 6) + " at t = " +
-                        fmt("%g", t) + " (needed for J*(q1)): " + exc.what());
-  }
-}
-
-}  // namespace
 
 int Law::state_size() const {
   // RobustAdaptiveController.state_size: r + m, + m (integral η), + r (normal θ̂_n);

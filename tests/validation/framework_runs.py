@@ -5,11 +5,14 @@ through holoforce's public API (``load_scenario``, ``build_simulation``, ``make_
 
 from __future__ import annotations
 
+import numpy as np
+
 from holoforce.control import make_controller
 from holoforce.models import PaperTwoLinkParameterization
 from holoforce.robot import CustomParameterization
 from holoforce.scenario import load_scenario
 from holoforce.simulation import ClosedLoop, build_simulation, run
+from holoforce.simulation.log import REQUIRED
 
 #: Overrides that remove every discontinuous or fast term of the paper's plant
 #: (docs/example.md#disturbance): Coulomb and Stribeck joint friction, Coulomb friction on the
@@ -72,3 +75,14 @@ def run_smooth(step: float, duration: float = 10.0, log_every: int = 1):
          "simulation.log_every": log_every}
     )  # fmt: skip
     return run(loop, sim.q0, sim.dq0, sim.options, meta=sim.meta)
+
+
+def max_differences(py, cc) -> dict[str, float]:
+    """max |py − cc| per logged array (required and extra) of two logs of one scenario (the
+    compiled and Python paths), after their names and shapes."""
+    assert list(py.extra) == list(cc.extra)
+    out = {}
+    for name in (*REQUIRED, *py.extra):
+        assert py[name].shape == cc[name].shape, name
+        out[name] = float(np.max(np.abs(py[name] - cc[name]), initial=0.0))
+    return out
