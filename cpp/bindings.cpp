@@ -284,6 +284,13 @@ PYBIND11_MODULE(_core, mod) {
              py::gil_scoped_release release;
              return run.advance(max_steps);
            })
+      .def("set_noise",
+           [](Run& run, const Mat& draws) {  // closed_loop's draws, one row [n_q, n_q̇, n_λ]
+             if (draws.rows() && draws.cols() != 2 * run.n + run.m)
+               throw std::invalid_argument("noise draws need 2 n + m columns");
+             run.noise = draws;
+             run.draw = -1;
+           })
       .def_readonly("done", &Run::done)
       .def_readonly("status", &Run::status)
       .def_readonly("message", &Run::message)

@@ -1241,21 +1241,36 @@ void Plant::project(Vec& q, Vec& dq, double t) {
 
 // --- the closed loop ---------------------------------------------------------------------------
 
+void Run::draw_noise() {  // ClosedLoop.draw_noise: the next draw, held until the next call
+  if (!noise.rows()) return;
+  if (draw + 1 >= noise.rows())
+    throw CoreError("RuntimeError", "the measurement-noise draws passed in are used up");
+  ++draw;
+}
+
 void Run::rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX) {
-  // ClosedLoop.rhs (no measurement noise, no force low-pass), into dX
+  // ClosedLoop.rhs (measurement noise, no force low-pass), into dX
   Vec &q = w.q, &dq = w.dq;
   q = X.head(n);
   dq = X.segment(n, n);
+  const bool noisy = noise.rows() && draw >= 0;
   if (is_held) {
     ev.out = held;
   } else {
     w.xc = X.segment(2 * n, nc);
-    law->compute(t, q, dq, w.xc, ev.out);
+    if (noisy) {  // ClosedLoop._control: q + n_q, q̇ + n_q̇
+      w.qm = q + noise.row(draw).head(n).transpose();
+      w.dqm = dq + noise.row(draw).segment(n, n).transpose();
+      law->compute(t, w.qm, w.dqm, w.xc, ev.out);
+    } else {
+      law->compute(t, q, dq, w.xc, ev.out);
+    }
   }
   PlantSolution& sol = w.sol;
   plant->solve(t, q, dq, ev.out.tau, sol);
   ev.lam = sol.lam;
   ev.lam_meas = sol.lam;
+  if (noisy) ev.lam_meas = sol.lam + noise.row(draw).segment(2 * n, m).transpose();
   ev.phi = sol.phi;
   dX.resize(X.size());
   dX.head(n) = dq;
@@ -1274,6 +1289,10 @@ void Run::sample(double t, Vec& X, double period) {
   w.q = X.head(n);
   w.dq = X.segment(n, n);
   w.xc = X.segment(2 * n, nc);
+  if (noise.rows() && draw >= 0) {  // ClosedLoop._control: q + n_q, q̇ + n_q̇
+    w.q += noise.row(draw).head(n).transpose();
+    w.dq += noise.row(draw).segment(n, n).transpose();
+  }
   law->compute(t, w.q, w.dq, w.xc, held);
   if (!nc) return;
   Eval& ev = w.ev_sample;
@@ -1373,7 +1392,12 @@ long Run::advance(long max_steps) {
         break;
       }
       const bool is_held = opt.per_sample > 0;
-      if (is_held && k % opt.per_sample == 0 && k < opt.n_steps) sample(t, X, period);
+      if (is_held && k % opt.per_sample == 0 && k < opt.n_steps) {
+        draw_noise();
+        sample(t, X, period);
+      } else if (!is_held) {
+        draw_noise();
+      }
       Eval& ev = w.ev;
       Vec& first = w.first;
       rhs(t, X, is_held, ev, first);

@@ -313,6 +313,12 @@ struct Run {
   std::string status, message;
   std::vector<double> rows;  // the log, row after row (see row_layout)
   long n_rows = 0;
+  // Measurement noise (ClosedLoop.draw_noise): the draws Python made with the noise's own
+  // generator, one row [n_q, n_q̇, n_λ] each, taken in the order the Python loop draws them
+  // (each step, or each control sample with the zero-order hold); none: 0 rows.
+  Mat noise;
+  long draw = -1;  // the row held now (-1: none yet)
+  void draw_noise();
   struct Eval {
     ControlOutput out;
     Vec lam, lam_meas, phi;
@@ -329,6 +335,7 @@ struct Run {
     Vec q, dq, xc, dxc, first, next, k2, k3, k4, Xs, dXs, pq, pdq;
     PlantSolution sol;
     Vec q1d, dq1d, lam_d, q1, e_m, s1, s2;  // append_row
+    Vec qm, dqm;  // the measured q, q̇ (with the held noise draw)
   };
   Work w;
   long advance(long max_steps);  // closed_loop.run's loop, at most max_steps steps

@@ -88,10 +88,6 @@ def unsupported(sim: Simulation) -> str | None:
     ctrl = scn.controller
     checks = (
         (plant.engine != "ideal", f"plant.engine = {plant.engine!r} (MuJoCo runs in Python)"),
-        (
-            any((plant.noise.q, plant.noise.dq, plant.noise.lam)),
-            "measurement noise (plant.noise) is not compiled",
-        ),
         (bool(plant.noise.force_lowpass_hz), "the force low-pass (plant.noise.force_lowpass_hz)"),
         (scn.simulation.solver != "kkt", f"simulation.solver = {scn.simulation.solver!r}"),
         (
@@ -190,6 +186,8 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
         loop.pack(sim.q0, sim.dq0, xc0),
     )  # fmt: skip
     _configure(runner, options)
+    if loop.noise is not None:
+        runner.set_noise(_noise_draws(loop.noise, options))
     meta = run_meta(loop, options, sim.meta)
     h, n_steps, t0 = options.step, options.n_steps, options.t0
     report_every = max(1, n_steps // 200)
@@ -221,6 +219,19 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
     if progress is not None:
         progress(runner.t, runner.t)
     return _log(loop, runner.rows(), meta)
+
+
+def _noise_draws(noise, options: SimulationOptions) -> np.ndarray:
+    """The measurement-noise draws the Python loop makes (closed_loop.run: one per step, or one
+    per control sample under the zero-order hold), in its order and from the noise's own
+    generator, one row ``[n_q, n_q̇, n_λ]`` each: the compiled loop takes them in turn."""
+    per, n_steps = options.steps_per_sample, options.n_steps
+    count = n_steps + 1 if per <= 0 else -(-n_steps // per)
+    rows = np.zeros((count, 2 * noise.n + noise.m))
+    for i in range(count):
+        draw = noise.sample()
+        rows[i] = np.concatenate([draw.q, draw.dq, draw.lam])
+    return rows
 
 
 def _configure(runner, options: SimulationOptions) -> None:
