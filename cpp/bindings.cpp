@@ -291,6 +291,13 @@ PYBIND11_MODULE(_core, mod) {
              run.noise = draws;
              run.draw = -1;
            })
+      .def("set_force_lowpass",
+           [](Run& run, double omega) {  // ForceLowPass.omega; X0 ends with λ_s(t0)
+             if (run.X.size() != 2 * run.n + run.nc + run.m)
+               throw std::invalid_argument("the state needs the sensor's λ_s at its end");
+             run.nl = run.m;
+             run.lowpass_omega = omega;
+           })
       .def_readonly("done", &Run::done)
       .def_readonly("status", &Run::status)
       .def_readonly("message", &Run::message)

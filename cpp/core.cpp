@@ -1249,7 +1249,7 @@ void Run::draw_noise() {  // ClosedLoop.draw_noise: the next draw, held until th
 }
 
 void Run::rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX) {
-  // ClosedLoop.rhs (measurement noise, no force low-pass), into dX
+  // ClosedLoop.rhs (measurement noise, the force low-pass), into dX
   Vec &q = w.q, &dq = w.dq;
   q = X.head(n);
   dq = X.segment(n, n);
@@ -1269,19 +1269,25 @@ void Run::rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX) {
   PlantSolution& sol = w.sol;
   plant->solve(t, q, dq, ev.out.tau, sol);
   ev.lam = sol.lam;
-  ev.lam_meas = sol.lam;
-  if (noisy) ev.lam_meas = sol.lam + noise.row(draw).segment(2 * n, m).transpose();
+  if (nl)  // the sensor's λ_s (ForceLowPass), else the true λ
+    ev.lam_meas = X.segment(2 * n + nc, nl);
+  else
+    ev.lam_meas = sol.lam;
+  if (noisy) ev.lam_meas = ev.lam_meas + noise.row(draw).segment(2 * n, m).transpose();
   ev.phi = sol.phi;
   dX.resize(X.size());
   dX.head(n) = dq;
   dX.segment(n, n) = sol.ddq;
-  if (!nc) return;
-  if (is_held) {
-    dX.segment(2 * n, nc).setZero();
-  } else {
-    law->derivative(ev.out, ev.lam_meas, w.dxc);
-    dX.segment(2 * n, nc) = w.dxc;
+  if (nc) {
+    if (is_held) {
+      dX.segment(2 * n, nc).setZero();
+    } else {
+      law->derivative(ev.out, ev.lam_meas, w.dxc);
+      dX.segment(2 * n, nc) = w.dxc;
+    }
   }
+  if (nl)  // ForceLowPass.derivative: λ̇_s = ω_c (λ − λ_s)
+    dX.segment(2 * n + nc, nl) = lowpass_omega * (sol.lam - X.segment(2 * n + nc, nl));
 }
 
 void Run::sample(double t, Vec& X, double period) {

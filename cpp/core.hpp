@@ -319,6 +319,10 @@ struct Run {
   Mat noise;
   long draw = -1;  // the row held now (-1: none yet)
   void draw_noise();
+  // The force low-pass (noise.py::ForceLowPass): λ_s, its state, is the last nl = m entries
+  // of X (nl = 0: none), λ̇_s = ω_c (λ − λ_s), and the law measures λ_s.
+  int nl = 0;
+  double lowpass_omega = 0.0;
   struct Eval {
     ControlOutput out;
     Vec lam, lam_meas, phi;

@@ -102,7 +102,6 @@ def test_backend_key_is_checked():
 @pytest.mark.parametrize(
     "reason, overrides",
     [
-        ("force low-pass", {"plant.noise.force_lowpass_hz": 50.0}),
         ("controller.kind = 'computed_torque'", {"controller.kind": "computed_torque"}),
         ("evaluate_at", {"controller.options.evaluate_at": "nominal_manifold"}),
         ("force_extension", {"controller.force_extension": "integral"}),
@@ -127,6 +126,9 @@ def test_unsupported_features_are_named(reason, overrides):
          "plant.unstructured.mass": 0.1, "plant.unstructured.coriolis": -0.2},
         {"plant.noise.q": 1e-4, "plant.noise.dq": 1e-3, "plant.noise.lam": 0.05},
         {"plant.noise.q": 1e-4, "plant.noise.lam": 0.05, "simulation.control_rate": 500.0},
+        {"plant.noise.force_lowpass_hz": 50.0},  # the force low-pass
+        {"plant.noise.force_lowpass_hz": 20.0, "plant.noise.lam": 0.05,
+         "simulation.control_rate": 500.0},
     ],
 )  # fmt: skip
 def test_paper_run_agrees(overrides):

@@ -88,7 +88,6 @@ def unsupported(sim: Simulation) -> str | None:
     ctrl = scn.controller
     checks = (
         (plant.engine != "ideal", f"plant.engine = {plant.engine!r} (MuJoCo runs in Python)"),
-        (bool(plant.noise.force_lowpass_hz), "the force low-pass (plant.noise.force_lowpass_hz)"),
         (scn.simulation.solver != "kkt", f"simulation.solver = {scn.simulation.solver!r}"),
         (
             ctrl.kind not in ("paper", "no_robust", "no_adaptation"),
@@ -181,11 +180,18 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
             raise BackendError(reason)
     loop, options = sim.loop, sim.options
     xc0 = np.asarray(loop.controller.initial_state(), dtype=float).reshape(-1)
+    lam_s0 = None
+    if loop.nl:  # closed_loop.run: the sensor starts settled on the true λ(t0), one draw first
+        loop.draw_noise()
+        out = loop._control(options.t0, sim.q0, sim.dq0, xc0)
+        lam_s0 = loop.plant.solve(options.t0, sim.q0, sim.dq0, out.tau).lam
     runner = core.Run(
         core_law(core, loop.controller), core_plant(core, loop.plant),
-        loop.pack(sim.q0, sim.dq0, xc0),
+        loop.pack(sim.q0, sim.dq0, xc0, lam_s0),
     )  # fmt: skip
     _configure(runner, options)
+    if loop.nl:
+        runner.set_force_lowpass(loop.force_sensor.omega)
     if loop.noise is not None:
         runner.set_noise(_noise_draws(loop.noise, options))
     meta = run_meta(loop, options, sim.meta)
