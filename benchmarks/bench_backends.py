@@ -195,7 +195,8 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
     return [*rows, row, api, cplant_row]
 
 
-def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float):
+def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float | None):
+    """One simulation row; ``target`` (an RTF) is the compiled path's, None for a reference."""
     sim = _build(path, {"simulation.duration": duration, "simulation.backend": backend})
     chosen = choose_backend(sim)
     wall = time_once(sim.run)
@@ -204,14 +205,15 @@ def _simulation_row(path: Path, name: str, duration: float, backend: str, target
     row = make_row(label, wall / sim.options.n_steps * 1e6, None, backend=chosen.name,
                    backend_reason=chosen.reason, realtime_factor=rtf, step=sim.options.step,
                    duration=duration, wall_s=wall, target_rtf=target)  # fmt: skip
-    row["met"] = bool(rtf >= target)
+    if target is not None:
+        row["met"] = bool(rtf >= target)
     return row
 
 
 def simulation_rows(duration: float, wipe_duration: float) -> list[dict]:
     """The paper example through both backends and the closed form; panda_wipe_plane (auto)."""
     rows = [
-        _simulation_row(PAPER, "paper_two_link", duration, "python", TARGET_RTF_PAPER),
+        _simulation_row(PAPER, "paper_two_link", duration, "python", None),  # the reference
         _simulation_row(PAPER, "paper_two_link", duration, "auto", TARGET_RTF_PAPER),
     ]
     compiled = rows[-1]
