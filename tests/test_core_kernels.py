@@ -35,6 +35,21 @@ def close(a, b, rtol: float = RTOL) -> None:
     assert np.max(np.abs(a - b), initial=0.0) <= rtol * scale, np.max(np.abs(a - b))
 
 
+def check_plant(p, plant, t, q, dq, tau) -> None:
+    """The core's plant against the Python one at (t, q, q̇, τ): the KKT solve's q̈, λ, φ, the
+    external forces, and the projection onto φ_true = 0."""
+    ddq, lam, phi = p.solve(t, q, dq, tau)
+    sol = plant.solve(t, q, dq, tau)
+    close(ddq, sol.ddq)
+    close(lam, sol.lam)
+    close(phi, sol.phi)
+    close(p.external_forces(q, dq, t), sol.external)
+    q_p, dq_p = p.project(q, dq, t)
+    ref_q, ref_dq = plant.project(q, dq, t)
+    close(q_p, ref_q)
+    close(dq_p, ref_dq)
+
+
 @pytest.fixture(scope="module")
 def paper():
     return build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
@@ -294,16 +309,7 @@ def test_plant_kernels(paper):
     for t in (0.0, 0.77, 4.0):
         q, dq = near_manifold(plant.constraint, rng, t)
         tau = 5.0 * rng.standard_normal(plant.n)
-        ddq, lam, phi = p.solve(t, q, dq, tau)
-        sol = plant.solve(t, q, dq, tau)
-        close(ddq, sol.ddq)
-        close(lam, sol.lam)
-        close(phi, sol.phi)
-        close(p.external_forces(q, dq, t), sol.external)
-        q_p, dq_p = p.project(q, dq, t)
-        ref_q, ref_dq = plant.project(q, dq, t)
-        close(q_p, ref_q)
-        close(dq_p, ref_dq)
+        check_plant(p, plant, t, q, dq, tau)
 
 
 # --- the line, sphere and point kinds; the other signal kinds -----------------------------------
@@ -512,13 +518,4 @@ def test_example_law_and_plant_kernels(name):
         lam = rng.standard_normal(ctrl.m)
         close(law.derivative(t, q, dq, x, lam), ctrl.derivative(out, lam))
         tau = 5.0 * rng.standard_normal(plant.n)
-        ddq, lam_p, phi = p.solve(t, q, dq, tau)
-        sol = plant.solve(t, q, dq, tau)
-        close(ddq, sol.ddq)
-        close(lam_p, sol.lam)
-        close(phi, sol.phi)
-        close(p.external_forces(q, dq, t), sol.external)
-        q_p, dq_p = p.project(q, dq, t)
-        ref_q, ref_dq = plant.project(q, dq, t)
-        close(q_p, ref_q)
-        close(dq_p, ref_dq)
+        check_plant(p, plant, t, q, dq, tau)
