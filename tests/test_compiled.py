@@ -52,6 +52,17 @@ def run_both(name: str, overrides: dict):
     return logs["python"], logs["compiled"]
 
 
+def diverge_on_both(name: str, overrides: dict) -> tuple[DivergenceError, DivergenceError]:
+    """The DivergenceError of the Python and of the compiled run of one scenario."""
+    errors = {}
+    for backend in ("python", "compiled"):
+        sim = build_simulation(name, overrides={**overrides, "simulation.backend": backend})
+        with pytest.raises(DivergenceError) as err:
+            sim.run()
+        errors[backend] = err.value
+    return errors["python"], errors["compiled"]
+
+
 def max_differences(a, b) -> dict[str, float]:
     """max |a − b| per logged array (required and extra), after checking names and shapes."""
     assert list(a.extra) == list(b.extra)
@@ -203,18 +214,10 @@ def test_a_trajectory_error_is_the_same_divergence(monkeypatch):
     inside the run, time and partial log on both paths (the pre-run check is switched off,
     as in test_a_plant_error_is_the_same_divergence)."""
     monkeypatch.setattr(simulate_module, "_check_desired", lambda scn, controller: None)
-    errors = {}
-    for backend in ("python", "compiled"):
-        sim = build_simulation(
-            "panda_slot_line",
-            overrides={"simulation.duration": 0.12, "desired.q1.duration": 0.02,
-                       "simulation.backend": backend},
-        )  # fmt: skip
-        assert sim.controller.q1d.t_end < 0.12
-        with pytest.raises(DivergenceError) as err:
-            sim.run()
-        errors[backend] = err.value
-    py, cc = errors["python"], errors["compiled"]
+    overrides = {"simulation.duration": 0.12, "desired.q1.duration": 0.02}
+    sim = build_simulation("panda_slot_line", overrides=overrides)
+    assert sim.controller.q1d.t_end < 0.12
+    py, cc = diverge_on_both("panda_slot_line", overrides)
     assert "TrajectoryError: the task-space q1d was built for t in [0, " in str(py)
     assert str(py) == str(cc)
     assert py.time == cc.time
@@ -234,17 +237,9 @@ def test_auto_takes_the_compiled_path_and_says_so():
 @needs_core
 def test_divergence_keeps_a_partial_log_on_both():
     """A torque bound hit at 0.05 s: the same exception, time and rows on both paths."""
-    errors = {}
-    for backend in ("python", "compiled"):
-        sim = build_simulation(
-            "paper_two_link",
-            overrides={"simulation.duration": 0.3, "simulation.max_torque": 30.0,
-                       "simulation.backend": backend},
-        )  # fmt: skip
-        with pytest.raises(DivergenceError) as err:
-            sim.run()
-        errors[backend] = err.value
-    py, cc = errors["python"], errors["compiled"]
+    py, cc = diverge_on_both(
+        "paper_two_link", {"simulation.duration": 0.3, "simulation.max_torque": 30.0}
+    )
     assert str(py) == str(cc)
     assert py.time == cc.time and py.log is not None and cc.log is not None
     assert max(max_differences(py.log, cc.log).values()) <= AGREEMENT
@@ -259,18 +254,11 @@ def test_a_plant_error_is_the_same_divergence(monkeypatch):
     times, tested in test_simulate.py); the check is switched off here to reach the run-time
     path, which a motion leaving the region between two check times still takes."""
     monkeypatch.setattr(simulate_module, "_check_desired", lambda scn, controller: None)
-    errors = {}
-    for backend in ("python", "compiled"):
-        sim = build_simulation(
-            "paper_two_link",
-            overrides={"simulation.duration": 0.3, "simulation.backend": backend,
-                       "desired.q1.amplitude": 3.0, "simulation.max_residual": 10.0,
-                       "simulation.max_torque": 1e9},
-        )  # fmt: skip
-        with pytest.raises(DivergenceError) as err:
-            sim.run()
-        errors[backend] = err.value
-    py, cc = errors["python"], errors["compiled"]
+    py, cc = diverge_on_both(
+        "paper_two_link",
+        {"simulation.duration": 0.3, "desired.q1.amplitude": 3.0,
+         "simulation.max_residual": 10.0, "simulation.max_torque": 1e9},
+    )  # fmt: skip
     assert str(py).split(":")[1] == str(cc).split(":")[1]  # the same exception class name
     assert py.time == cc.time
     assert len(py.log) == len(cc.log)

@@ -35,6 +35,17 @@ def close(a, b, rtol: float = RTOL) -> None:
     assert np.max(np.abs(a - b), initial=0.0) <= rtol * scale, np.max(np.abs(a - b))
 
 
+def check_state(got: dict, st) -> None:
+    """The core's constrained state against Constraint.state's: A, Ȧ, drift, J, v, J̇, v̇."""
+    close(got["A"], st.A)
+    close(got["A_dot"], st.values.A_dot)
+    close(got["drift"], st.values.drift)
+    close(got["J"], st.J)
+    close(got["v"], st.v)
+    close(got["J_dot"], st.J_dot)
+    close(got["v_dot"], st.v_dot)
+
+
 def check_plant(p, plant, t, q, dq, tau) -> None:
     """The core's plant against the Python one at (t, q, q̇, τ): the KKT solve's q̈, λ, φ, the
     external forces, and the projection onto φ_true = 0."""
@@ -136,13 +147,7 @@ def test_constraint_kernels(which, paper, panda):
         got = cc.state(q, dq, t)
         st = c.state(q, dq, t)
         close(got["phi"], st.phi)
-        close(got["A"], st.A)
-        close(got["A_dot"], st.values.A_dot)
-        close(got["drift"], st.values.drift)
-        close(got["J"], st.J)
-        close(got["v"], st.v)
-        close(got["J_dot"], st.J_dot)
-        close(got["v_dot"], st.v_dot)
+        check_state(got, st)
 
 
 @pytest.mark.parametrize("which", ["paper", "panda"])
@@ -418,13 +423,7 @@ def test_kind_kernels(case):
         got, st = cc.state(q, dq, t), c.state(q, dq, t)
         close(got["phi"], st.phi)
         close(got["phi_t"], st.values.phi_t)
-        close(got["A"], st.A)
-        close(got["A_dot"], st.values.A_dot)
-        close(got["drift"], st.values.drift)
-        close(got["J"], st.J)
-        close(got["v"], st.v)
-        close(got["J_dot"], st.J_dot)
-        close(got["v_dot"], st.v_dot)
+        check_state(got, st)
         q_m, at_q, at_q_m = cc.psi_from_state(q, t)
         ref_q_m, ref_at_q, ref_at_q_m = c.psi_from_state(q, t)
         close(q_m, ref_q_m)

@@ -98,11 +98,13 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     model = ctrl.constraint.robot.model.saveToString()  # the controller's Kinematics' robot
     law = core.Law(core_constraint(core, ctrl.constraint), model)
     law.n, law.m, law.n1, law.r = ctrl.n, ctrl.m, ctrl.n1, ctrl.r
-    if type(ctrl) is ComputedTorqueController:
-        return _computed_torque(core, law, ctrl)
-    law.use_robust, law.adapt = bool(ctrl.use_robust), bool(ctrl.adapt)
     law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
     law.evaluate_at_measured = ctrl.options.evaluate_at == "measured"
+    law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
+    law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
+    if type(ctrl) is ComputedTorqueController:
+        return _computed_torque(law, ctrl)
+    law.use_robust, law.adapt = bool(ctrl.use_robust), bool(ctrl.adapt)
     proj = ctrl.projection
     law.projection = proj.kind
     law.M, law.M2, law.inv_den = proj.M, proj.M_squared, proj.inverse_denominator
@@ -119,8 +121,6 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
         ("filter", ctrl.filter_gain),
     ):
         law.set_gain(name, op.matrix)
-    law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
-    law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
     return law
 
 
@@ -134,12 +134,10 @@ def _set_regressor(law, param) -> None:
         law.kappa, law.g = param.kappa, param.g
 
 
-def _computed_torque(core: ModuleType, law, ctrl: ComputedTorqueController):
+def _computed_torque(law, ctrl: ComputedTorqueController):
     """The computed-torque law (baselines.py): M*, h* (or Y θ̂(0)), Λm, Kp, Kd, ki."""
     g = ctrl.gains
     law.computed_torque = True
-    law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
-    law.evaluate_at_measured = ctrl.options.evaluate_at == "measured"
     law.set_robot(ctrl.robot.model.saveToString())
     if ctrl.model == "parameterization":
         law.ct_regressor = True
@@ -147,8 +145,6 @@ def _computed_torque(core: ModuleType, law, ctrl: ComputedTorqueController):
     for name, matrix in (("Lambda_m", g.Lambda_m), ("Kp", g.Kp), ("Kd", g.Kd)):
         law.set_gain(name, np.asarray(matrix, dtype=float))
     law.ki, law.theta0 = float(g.ki), np.asarray(g.theta0, dtype=float)
-    law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
-    law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
     return law
 
 
