@@ -85,17 +85,12 @@ def unsupported(sim: Simulation) -> str | None:
     """
     scn = sim.scenario
     plant = scn.plant
-    ctrl = scn.controller
     checks = (
         (plant.engine != "ideal", f"plant.engine = {plant.engine!r} (MuJoCo runs in Python)"),
         (
             scn.simulation.solver != "kkt",
             f"simulation.solver = {scn.simulation.solver!r} (the cross-check of the KKT solve "
             "by Pinocchio's own forwardDynamics runs in Python)",
-        ),
-        (
-            ctrl.kind not in ("paper", "no_robust", "no_adaptation", "computed_torque"),
-            f"controller.kind = {ctrl.kind!r}",
         ),
     )
     for failed, reason in checks:
