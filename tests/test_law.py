@@ -29,6 +29,7 @@ from holoforce.exceptions import (
     ControlError,
     DimensionError,
     GainError,
+    NonFiniteError,
     TrajectoryError,
 )
 from holoforce.models.paper_two_link import PaperTwoLinkParameterization, paper_theta
@@ -364,6 +365,24 @@ def test_bad_references_and_measurements(paper):
         )
     with pytest.raises(ControlError, match="unknown controller option"):
         RobustAdaptiveController(robot, param, wall, *paper_refs(), Gains.paper(), {"foo": 1})
+
+
+def test_the_public_input_checks(paper):
+    """check_q_dq, check_x, check_lambda: float64 inputs pass unchanged, others convert or raise."""
+    robot, wall, param = paper
+    ctl = RobustAdaptiveController(robot, param, wall, *paper_refs(), Gains.paper())
+    q, dq, x = np.array([0.6, 0.85]), np.zeros(2), ctl.initial_state()
+    assert ctl.check_q_dq(q, dq)[0] is q and ctl.check_x(x) is x
+    np.testing.assert_array_equal(ctl.check_q_dq([0.6, 0.85], [0, 0])[0], q)
+    np.testing.assert_array_equal(ctl.check_lambda([5.0]), [5.0])
+    with pytest.raises(DimensionError):
+        ctl.check_q_dq(np.zeros(3), dq)
+    with pytest.raises(NonFiniteError):
+        ctl.check_q_dq(q, np.array([0.0, np.nan]))
+    with pytest.raises(DimensionError, match="controller state"):
+        ctl.check_x(np.zeros(3))
+    with pytest.raises(DimensionError, match="lambda"):
+        ctl.check_lambda([1.0, 2.0])
 
 
 def test_trajectory_outside_the_feasible_region(paper):

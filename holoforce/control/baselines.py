@@ -99,8 +99,8 @@ class ComputedTorqueController(MotionForceController):
     def compute(self, t: float, q: np.ndarray, dq: np.ndarray, x: np.ndarray) -> ControlOutput:
         """τ = M*(J* a1 + J̇* q̇1 + v̇*) + h* − A*ᵀ(λd + ki z)."""
         t = float(t)
-        z = self._check_x(x)
-        q, dq = self._check_q(q, dq)
+        z = self.check_x(x)
+        q, dq = self.check_q_dq(q, dq)
         nom = self.nominal_terms(q, dq, t)
         q_e, dq_e = nom.q, nom.dq
         q1d, dq1d, ddq1d, lam_d = self.references(t)
@@ -131,5 +131,5 @@ class ComputedTorqueController(MotionForceController):
 
     def derivative(self, out: ControlOutput, lam: np.ndarray) -> np.ndarray:
         """ż = λ̃ = λd − λ."""
-        lam = self._check_lam(lam)
+        lam = self.check_lambda(lam)
         return out.signals["lam_d"] - lam

@@ -200,6 +200,10 @@ class CompiledController(Controller):
     bad input raises the same exceptions; an error inside the core (no ψ*(q1, t), a torque that
     is not finite) raises the exception class the Python path raises there.
 
+    Its state (x_c, the last evaluation) and the core's scratch buffers are its own: one
+    object serves one control loop. Every call into the core holds the GIL, so calls from
+    several threads are serialised, never interleaved.
+
     Args:
         reference: the Python controller (its resolved gains, options and signals are copied;
             later changes to it are not seen).
@@ -252,8 +256,8 @@ class CompiledController(Controller):
         """τ of (9) and the logged signals at (t, q, q̇, x_c), computed by the core."""
         ref = self.reference
         t = float(t)
-        x = ref._check_x(x)
-        q, dq = ref._check_q(q, dq)
+        x = ref.check_x(x)
+        q, dq = ref.check_q_dq(q, dq)
         try:
             out = self._law.evaluate(t, q, dq, x)
         except self._core.CoreError as exc:
@@ -262,7 +266,7 @@ class CompiledController(Controller):
 
     def derivative(self, out: ControlOutput, lam: np.ndarray) -> np.ndarray:
         """ẋ_c of an evaluation by :meth:`compute` and the measured λ."""
-        lam = self.reference._check_lam(lam)
+        lam = self.reference.check_lambda(lam)
         core_out = out.cache.get("core") if isinstance(out.cache, dict) else None
         if core_out is None:
             raise exceptions.ControlError(
@@ -286,8 +290,8 @@ class CompiledController(Controller):
                 result = None
             if result is None:  # the reference's checks raise its exception classes
                 ref = self.reference
-                q, dq = ref._check_q(q, dq)
-                lam, x = ref._check_lam(lam), ref._check_x(x)
+                q, dq = ref.check_q_dq(q, dq)
+                lam, x = ref.check_lambda(lam), ref.check_x(x)
                 result = self._law.step(t, q, dq, x, lam, dt)
         except self._core.CoreError as exc:
             raise _core_error(self._core, exc) from None

@@ -222,7 +222,7 @@ class MotionForceController(Controller):
         * ``evaluate_at="measured"`` (default): A* and Y's (q, q̇) at the measured state;
           ``"nominal_manifold"``: at (q_m, q̇_m).
 
-        ``q``, ``dq`` must be validated float arrays (see :meth:`_check_q`).
+        ``q``, ``dq`` must be validated float arrays (see :meth:`check_q_dq`).
         """
         c = self.constraint
         opts = self.options
@@ -268,7 +268,14 @@ class MotionForceController(Controller):
             vd = velocity_drift_rate(part, vm.A2_inv, values.A_dot, vm.v, dq, values.drift)
         return NominalTerms(vm.J, Jd, values.A, q_y, dq_y, v, vd)
 
-    def _check_q(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+    def check_q_dq(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
+        """(q, q̇) as float64 vectors of size n, else the robot's error for bad input.
+
+        Float64 arrays of the right size with finite entries are returned as they are (the
+        fast path of every step); anything else goes through the robot's own checks, which
+        convert or raise (:class:`~holoforce.exceptions.ShapeError`,
+        :class:`~holoforce.exceptions.NonFiniteError`).
+        """
         n = self.n
         if (
             type(q) is np.ndarray
@@ -323,12 +330,14 @@ class MotionForceController(Controller):
 
     # --- the Controller interface -------------------------------------------------------------
 
-    def _check_x(self, x) -> np.ndarray:
+    def check_x(self, x) -> np.ndarray:
+        """The controller state x_c as a float64 vector of size :attr:`state_size`, or raise."""
         if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (self.state_size,):
             return x
         return as_vector(x, self.state_size, f"controller state x (size {self.state_size})")
 
-    def _check_lam(self, lam) -> np.ndarray:
+    def check_lambda(self, lam) -> np.ndarray:
+        """The measured λ as a float64 vector of size m (finite), else the constraint's error."""
         if (
             type(lam) is np.ndarray
             and lam.dtype == np.float64
@@ -531,8 +540,8 @@ class RobustAdaptiveController(MotionForceController):
     def compute(self, t: float, q: np.ndarray, dq: np.ndarray, x: np.ndarray) -> ControlOutput:
         """τ of (9) with v_a of (13), and ρ of (10) for :meth:`derivative`."""
         t = float(t)
-        x = self._check_x(x)
-        q, dq = self._check_q(q, dq)
+        x = self.check_x(x)
+        q, dq = self.check_q_dq(q, dq)
         nom = self.nominal_terms(q, dq, t)
         q_e, dq_e = nom.q, nom.dq
         r = self.r
@@ -594,7 +603,7 @@ class RobustAdaptiveController(MotionForceController):
 
     def derivative(self, out: ControlOutput, lam: np.ndarray) -> np.ndarray:
         """ẋ_c = [Proj(θ̂, ρ) (10)–(11); λ̃ − (1 + γ²) Λf e_f (5)] (and the extension's)."""
-        lam = self._check_lam(lam)
+        lam = self.check_lambda(lam)
         sig = out.signals
         lam_tilde = force_error(sig["lam_d"], lam)
         de_f = force_filter_rate(sig["e_f"], lam_tilde, self._filter)  # (5)
