@@ -217,6 +217,7 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("kf", &Law::kf)
       .def_readwrite("y2_fixed", &Law::y2_fixed)
       .def_readwrite("kappa", &Law::kappa)
+      .def_readwrite("coulomb_band", &Law::coulomb_band)
       .def_readwrite("g", &Law::g)
       .def_property(
           "q1d", [](const Law& law) { return law.q1d; },

@@ -51,6 +51,14 @@ double max_abs(const Vec& x) {  // closed_loop._max_abs / plant._max_abs (NaN if
 
 double sign(double x) { return double(x > 0.0) - double(x < 0.0); }  // np.sign, sign(0) = 0
 
+double coulomb_column(double dq, double band) {
+  // parameters.py::coulomb_columns / coulomb_column: sign(q̇) for ε = 0, sat(q̇/ε) =
+  // clip(q̇/ε, −1, 1) for ε > 0 (a division and a clip: the same bits as NumPy's)
+  if (!(band > 0.0)) return sign(dq);
+  const double x = dq / band;
+  return x < -1.0 ? -1.0 : x > 1.0 ? 1.0 : x;
+}
+
 std::string fmt(const char* f, double x) {
   char buf[64];
   std::snprintf(buf, sizeof buf, f, x);
@@ -966,10 +974,12 @@ void Law::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Ve
       pinocchio::computeJointTorqueRegressor(reg->model, reg->data, q, w2, zero);
   int col = n_inertial;
   if (friction == "joint") {
-    for (int i = 0; i < nv; ++i) Y(i, col + i) = dq[i], Y(i, col + nv + i) = sign(dq[i]);
+    for (int i = 0; i < nv; ++i)
+      Y(i, col + i) = dq[i], Y(i, col + nv + i) = coulomb_column(dq[i], coulomb_band);
     col += 2 * nv;
   } else if (friction == "shared") {
-    for (int i = 0; i < nv; ++i) Y(i, col) = dq[i], Y(i, col + 1) = sign(dq[i]);
+    for (int i = 0; i < nv; ++i)
+      Y(i, col) = dq[i], Y(i, col + 1) = coulomb_column(dq[i], coulomb_band);
     col += 2;
   }
   if (armature)
@@ -996,8 +1006,9 @@ void Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, Ma
   const double gc1 = g * std::cos(q1), gc12 = g * std::cos(q1 + q2);
   Y.resize(2, 6);
   Y << k * du1, k * (2.0 * c2 * du1 + c2 * du2 - s2 * dq2 * u1 - s2 * (dq1 + dq2) * u2),
-      k * (du2 + gc12), k * gc1, dq1, sign(dq1),  //
-      0.0, k * (c2 * du1 + s2 * dq1 * u1), k * (du1 + du2 + gc12), 0.0, dq2, sign(dq2);
+      k * (du2 + gc12), k * gc1, dq1, coulomb_column(dq1, coulomb_band),  //
+      0.0, k * (c2 * du1 + s2 * dq1 * u1), k * (du1 + du2 + gc12), 0.0, dq2,
+      coulomb_column(dq2, coulomb_band);
 }
 
 ControlOutput Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x) const {
@@ -1668,11 +1679,13 @@ void Plant::project(Vec& q, Vec& dq, double t) {
   };
   static_values(q);
   double err = max_abs(values.phi);
-  if (m == 1 && err <= ONE_STEP) {
+  // err ≤ ONE_STEP (the usual case after a step): one Gauss–Newton step, always (the move
+  // −A⁺φ is continuous in φ); above it, steps until err ≤ projection_tol
+  if (m == 1 && err <= ONE_STEP) {  // scalar A Aᵀ
     Vec& a = w.pa;
     a = values.A.row(0).transpose();
     const double aa = a.dot(a);
-    if (projection_tol < err) q -= a * (values.phi[0] / aa);
+    q -= a * (values.phi[0] / aa);
     const double r = a.dot(dq) + values.phi_t[0];
     dq = dq - a * (r / aa);
     return;
@@ -1681,7 +1694,7 @@ void Plant::project(Vec& q, Vec& dq, double t) {
     const Mat& A = values.A;
     q -= A.transpose() * solve_spd(A * A.transpose(), values.phi);
   };
-  if (projection_tol < err && err <= ONE_STEP) {
+  if (err <= ONE_STEP) {
     gn_step();
   } else {
     for (int i = 0; i < projection_iterations; ++i) {

@@ -213,6 +213,8 @@ struct Law {
   double coefficient = 0.0, km = 0.0, kf = 0.0;
   double y2_fixed = NaN;  // NaN: on line (y2_norm = "online")
   double kappa = 0.8, g = 9.81;
+  // the Coulomb columns' band ε (parameters.py::coulomb_columns): 0 = sign(q̇), > 0 sat(q̇/ε)
+  double coulomb_band = 0.0;
   // regressor: "paper" (models/paper_two_link.py) or "standard" (parameters.py
   // StandardParameterization, with ``columns`` of BaseParameterization when not empty)
   std::string regressor_kind = "paper";

@@ -187,21 +187,12 @@ def test_panda_plane_run_agrees(overrides):
     assert max(diffs.values()) <= AGREEMENT, diffs
 
 
-#: panda_wipe_plane's base model has joint friction columns sign(q̇ᵢ): the joints its motion
-#: leaves at rest (1, 3, 5, 7 over the first milliseconds) have q̇ᵢ = ±1e-20, round-off whose
-#: sign differs between the two paths, and θ̂ integrates the difference (≈ 3e-6 after 0.1 s).
-#: Without those columns the two runs agree to 1e-14 (rfc/0008, "Agreement reached").
-WIPE_WITHOUT_SIGN = {"robot.parameterization.friction": "none"}
-
-
 @needs_core
-@pytest.mark.parametrize(
-    "name, overrides",
-    [("panda_slot_line", {}), ("ur5_sphere", {}), ("panda_wipe_plane", WIPE_WITHOUT_SIGN)],
-)
-def test_task_space_examples_agree(name, overrides):
-    """The line (m = 2), the sphere and the task-space plane, 0.1 s: every array to 1e-9."""
-    py, cc = run_both(name, {"simulation.duration": 0.1, **overrides})
+@pytest.mark.parametrize("name", ["panda_slot_line", "ur5_sphere", "panda_wipe_plane"])
+def test_task_space_examples_agree(name):
+    """The line (m = 2), the sphere and the task-space plane, 0.1 s: every array to 1e-9 (the
+    wipe's joints at rest, q̇ᵢ = ±1e-20, inside its Coulomb band: rfc/0008)."""
+    py, cc = run_both(name, {"simulation.duration": 0.1})
     assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
     diffs = max_differences(py, cc)
     assert max(diffs.values()) <= AGREEMENT, diffs

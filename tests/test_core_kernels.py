@@ -288,6 +288,56 @@ def test_standard_and_base_regressors(panda):
             close(law.regressor(q, dq, u, du), param.regressor(q, dq, u, du))
 
 
+#: Joint velocities for the Coulomb columns: exactly 0 (both signs), round-off (a joint at
+#: rest), inside the band ε = 1e-3, at its edge and outside.
+BAND_VELOCITIES = [0.0, -0.0, 1e-20, -1e-20, 4e-4, -9e-4, 1e-3, -1e-3, 3e-3, -1.2, 2.5]
+
+
+@pytest.mark.parametrize("band", [0.0, 1e-3])
+@pytest.mark.parametrize("friction", ["joint", "shared"])
+def test_coulomb_band_regressors(panda, band, friction):
+    """sign(q̇ᵢ) (ε = 0) and sat(q̇ᵢ/ε) (ε > 0) in the standard, base and paper regressors:
+    the Coulomb columns to the bit, the whole Y to round-off."""
+    from holoforce.models import PaperTwoLinkParameterization
+    from holoforce.robot.parameters import BaseParameterization, StandardParameterization
+
+    robot, uc = panda
+    standard = StandardParameterization(robot, friction=friction, coulomb_band=band)
+    base = BaseParameterization(standard)
+    rng = np.random.default_rng(18)
+    fc = [i for i, name in enumerate(standard.names) if name.endswith("fc")]
+    for param, columns in ((standard, []), (base, [int(i) for i in base.independent])):
+        law = core.Law(core_constraint(core, uc.nominal), robot.model.saveToString())
+        law.set_standard(robot.model.saveToString(), friction, False, columns)
+        law.coulomb_band = band
+        coulomb = [columns.index(i) for i in fc] if columns else fc
+        for k in range(3):
+            q, dq, u, du = (rng.standard_normal(7) for _ in range(4))
+            dq[:] = BAND_VELOCITIES[2 * k : 2 * k + 7]
+            got, ref = law.regressor(q, dq, u, du), param.regressor(q, dq, u, du)
+            close(got, ref)
+            np.testing.assert_array_equal(got[:, coulomb], ref[:, coulomb])
+    paper_law = core.Law(core_constraint(core, uc.nominal), robot.model.saveToString())
+    paper = PaperTwoLinkParameterization(kappa=0.8, coulomb_band=band)
+    paper_law.kappa, paper_law.g, paper_law.coulomb_band = paper.kappa, paper.g, band
+    for k in range(0, len(BAND_VELOCITIES) - 1):
+        q, u, du = (rng.standard_normal(2) for _ in range(3))
+        dq = np.array(BAND_VELOCITIES[k : k + 2])
+        got, ref = paper_law.regressor(q, dq, u, du), paper.regressor(q, dq, u, du)
+        close(got, ref)
+        np.testing.assert_array_equal(got[:, 5], ref[:, 5])
+
+
+def test_the_examples_law_carries_its_coulomb_band():
+    sim = build_simulation("ur5_sphere", overrides={"simulation.duration": 0.01})
+    ctrl = sim.controller
+    assert ctrl.parameterization.standard.coulomb_band == 1e-3  # examples/ur5_sphere.toml
+    law = core_law(core, ctrl)
+    assert law.coulomb_band == 1e-3
+    q, dq, u, du = (np.full(6, 1e-20), np.full(6, -1e-20), np.ones(6), np.ones(6))
+    close(law.regressor(q, dq, u, du), ctrl.parameterization.regressor(q, dq, u, du))
+
+
 def test_stick_slip_plant():
     """The Panda example's plant with stuck joints (Karnopp rows in the KKT system)."""
     sim = build_simulation("panda_plane", overrides={"simulation.duration": 0.01})
@@ -315,6 +365,35 @@ def test_plant_kernels(paper):
         q, dq = near_manifold(plant.constraint, rng, t)
         tau = 5.0 * rng.standard_normal(plant.n)
         check_plant(p, plant, t, q, dq, tau)
+
+
+def at_residual(plant, rng, t: float, phi: np.ndarray):
+    """A state whose φ_true is φ (to O(‖φ‖²)): a projected state near the manifold, then
+    q + A⁺(φ − φ(q))."""
+    c = plant.constraint
+    q, dq = plant.project(*near_manifold(c, rng, t, spread=0.02), t)
+    A = c.jacobian(q, t)
+    return q + A.T @ np.linalg.solve(A @ A.T, phi - np.atleast_1d(c.value(q, t))), dq
+
+
+@pytest.mark.parametrize("name", ["ur5_sphere", "panda_slot_line"])
+def test_projection_of_a_small_residual(name):
+    """Plant::project at ‖φ‖∞ ≤ 1e-10 (the one-step case, m = 1 and m = 2): one step always,
+    below and above projection_tol, and exactly at φ = 0."""
+    sim = build_simulation(name, overrides={"simulation.duration": 0.01})
+    plant = sim.plant
+    p = core_plant(core, plant)
+    rng = np.random.default_rng(19)
+    tol = plant.projection_tol
+    for t in (0.0, 0.3):
+        for size in (0.0, 0.3 * tol, 0.999 * tol, 1.001 * tol, 5e-11):
+            q, dq = at_residual(plant, rng, t, np.full(plant.m, size))
+            q_p, dq_p = p.project(q, dq, t)
+            ref_q, ref_dq = plant.project(q, dq, t)
+            close(q_p, ref_q)
+            close(dq_p, ref_dq)
+            if size:
+                assert np.max(np.abs(ref_q - q)) > 0.0  # moved, also below the tolerance
 
 
 # --- the line, sphere and point kinds; the other signal kinds -----------------------------------

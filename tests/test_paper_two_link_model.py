@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from holoforce.exceptions import DimensionError, NonFiniteError
+from holoforce.exceptions import DimensionError, NonFiniteError, ParameterizationError
 from holoforce.models import PaperTwoLinkParameterization, paper_theta
 from holoforce.robot import Robot
 from holoforce.robot.parameters import StandardParameterization
@@ -219,3 +219,25 @@ def test_paper_parameterization_rejects_bad_arguments():
         PaperTwoLinkParameterization(kappa=np.nan)
     with pytest.raises(DimensionError, match="theta"):
         PaperTwoLinkParameterization(theta=[1.0, 2.0])
+
+
+def test_paper_regressor_with_a_coulomb_band():
+    """ε > 0: Y[:, 6] = sat(q̇/ε) = clip(q̇/ε, −1, 1); every other column and θ as at ε = 0."""
+    band = 1e-3
+    plain, banded = PaperTwoLinkParameterization(), PaperTwoLinkParameterization(coulomb_band=band)
+    assert plain.coulomb_band == 0.0 and banded.coulomb_band == band
+    np.testing.assert_array_equal(banded.parameters(), plain.parameters())
+    q, u, du = np.array([0.3, -1.1]), np.array([0.4, 0.2]), np.array([-0.5, 1.3])
+    for dq in ([0.0, -0.0], [1e-20, -1e-20], [4e-4, -9e-4], [1e-3, -2e-3], [0.7, -3.0]):
+        dq = np.array(dq)
+        Y, Y0 = banded.regressor(q, dq, u, du), plain.regressor(q, dq, u, du)
+        np.testing.assert_array_equal(Y[:, :5], Y0[:, :5])
+        np.testing.assert_array_equal(Y0[:, 5], np.sign(dq))
+        np.testing.assert_array_equal(Y[:, 5], np.clip(dq / band, -1.0, 1.0))
+    assert PaperTwoLinkParameterization(coulomb_band=0).regressor(q, [1e-20, 0], u, du)[0, 5] == 1
+
+
+@pytest.mark.parametrize("band", [-1.0, np.nan, "1e-3"])
+def test_paper_parameterization_rejects_a_bad_band(band):
+    with pytest.raises(ParameterizationError, match=r"^coulomb_band must be"):
+        PaperTwoLinkParameterization(coulomb_band=band)

@@ -18,6 +18,9 @@ from holoforce.robot.parameters import (
     BaseParameterization,
     CustomParameterization,
     StandardParameterization,
+    check_coulomb_band,
+    coulomb_column,
+    coulomb_columns,
 )
 
 ROBOTS = ("panda", "ur5", "paper_two_link")
@@ -194,6 +197,116 @@ def test_regressor_rejects_wrong_sizes_naming_the_argument(robots, position):
     name = ("q", "dq", "u", "du")[position]
     with pytest.raises(DimensionError, match=rf"^{name} must have shape \(7,\), got shape \(6,\)"):
         robot.regressor(*state)
+
+
+# --- the Coulomb band: sat(q̇/ε) in place of sign(q̇) -----------------------------------------
+
+#: Velocities inside (|q̇| < ε), at the edge of and outside the band ε = 1e-3, at round-off
+#: (a joint at rest) and exactly 0 (both signs).
+BAND = 1e-3
+VELOCITIES = np.array([0.0, -0.0, 1e-20, -1e-20, 3e-4, -7e-4, 1e-3, -1e-3, 2e-3, -1.5, 4.0])
+
+
+def test_coulomb_columns_are_the_saturation_inside_the_band_and_the_sign_outside():
+    got = coulomb_columns(VELOCITIES, BAND)
+    inside = np.abs(VELOCITIES) < BAND
+    np.testing.assert_array_equal(got[inside], VELOCITIES[inside] / BAND)
+    np.testing.assert_array_equal(got[~inside], np.sign(VELOCITIES[~inside]))
+    assert abs(got[2]) < 1e-16 and got[3] == -got[2]  # round-off stays round-off, not ±1
+    assert [coulomb_column(v, BAND) for v in VELOCITIES.tolist()] == got.tolist()
+    # the band 0 is sign(q̇) itself, sign(0) = 0
+    np.testing.assert_array_equal(coulomb_columns(VELOCITIES, 0.0), np.sign(VELOCITIES))
+    assert [coulomb_column(v, 0.0) for v in VELOCITIES.tolist()] == np.sign(VELOCITIES).tolist()
+
+
+def test_coulomb_columns_are_continuous_in_the_velocity():
+    """|sat(a/ε) − sat(b/ε)| ≤ |a − b|/ε (plus the two divisions' rounding): a round-off
+    change of q̇ moves the column by round-off."""
+    rng = np.random.default_rng(12)
+    a = BAND * rng.uniform(-3.0, 3.0, 200)
+    b = a + 1e-15 * rng.standard_normal(200)
+    jump = np.abs(coulomb_columns(a, BAND) - coulomb_columns(b, BAND))
+    assert np.all(jump <= np.abs(a - b) / BAND + 2 * np.finfo(float).eps)
+    assert np.max(jump) > 0.0  # inside the band the column moves (sign would not, or by 2)
+
+
+@pytest.mark.parametrize("friction", ["joint", "shared"])
+def test_the_band_replaces_the_coulomb_columns_only(robots, friction):
+    """Y θ = M u̇ + C u + g + F_v q̇ + F_c sat(q̇/ε); every other column is Y of ε = 0."""
+    robot = robots["ur5"]
+    plain = StandardParameterization(robot, friction=friction)
+    banded = StandardParameterization(robot, friction=friction, coulomb_band=BAND)
+    assert banded.coulomb_band == BAND and plain.coulomb_band == 0.0
+    assert banded.names == plain.names
+    np.testing.assert_array_equal(banded.parameters(), plain.parameters())
+    theta = banded.parameters()
+    start, nv = 10 * robot.nv, robot.nv
+    coulomb = slice(start + nv, start + 2 * nv) if friction == "joint" else slice(start + 1, None)
+    for k, (q, dq, u, du) in enumerate(random_states(robot, 4, seed=13)):
+        dq[:5] = VELOCITIES[2 * k : 2 * k + 5]  # inside, at the edge, outside, at 0
+        Y, Y0 = banded.regressor(q, dq, u, du), plain.regressor(q, dq, u, du)
+        sat = coulomb_columns(dq, BAND)
+        if friction == "joint":
+            np.testing.assert_array_equal(Y[:, coulomb], np.diag(sat))
+        else:
+            np.testing.assert_array_equal(Y[:, coulomb][:, 0], sat)
+        rest = np.ones(Y.shape[1], bool)
+        rest[coulomb] = False
+        np.testing.assert_array_equal(Y[:, rest], Y0[:, rest])
+        expected = reference_torque(robot, q, dq, u, du, friction=False)
+        expected += robot.model.damping * dq + robot.model.friction * sat
+        np.testing.assert_allclose(Y @ theta, expected, rtol=0, atol=1e-10)
+
+
+def test_the_band_zero_is_the_sign_regressor_bit_for_bit(robots):
+    robot = robots["panda"]
+    default = StandardParameterization(robot)
+    zero = StandardParameterization(robot, coulomb_band=0)
+    for q, dq, u, du in random_states(robot, 3, seed=14):
+        dq[:4] = [0.0, 1e-20, -1e-20, 5e-4]
+        np.testing.assert_array_equal(zero.regressor(q, dq, u, du), default.regressor(q, dq, u, du))
+
+
+def test_the_base_columns_of_a_banded_regressor(robots):
+    """The base parameterisation keeps the Coulomb columns (sat(q̇/ε) is no combination of
+    the others) and reproduces the full banded Y θ."""
+    robot = robots["ur5"]
+    banded = StandardParameterization(robot, coulomb_band=BAND)
+    base = BaseParameterization(banded)
+    fc = [banded.names.index(f"{d}.fc") for d in ("shoulder_pan_joint", "wrist_3_joint")]
+    assert set(fc) <= set(base.independent.tolist())
+    theta = banded.parameters()
+    for q, dq, u, du in random_states(robot, 3, seed=15):
+        dq[0] = 2e-4
+        np.testing.assert_allclose(
+            base.regressor(q, dq, u, du) @ base.parameters(),
+            banded.regressor(q, dq, u, du) @ theta,
+            rtol=0,
+            atol=1e-10,
+        )
+
+
+@pytest.mark.parametrize(
+    ("band", "words"),
+    [
+        (-1e-3, "a finite number >= 0"),
+        (np.nan, "a finite number >= 0"),
+        (np.inf, "a finite number >= 0"),
+        ("0.001", "a number >= 0"),
+        (True, "a number >= 0"),
+        (None, "a number >= 0"),
+    ],
+)
+def test_the_band_is_checked_at_construction(robots, band, words):
+    with pytest.raises(ParameterizationError, match=rf"^coulomb_band must be {words}"):
+        StandardParameterization(robots["paper_two_link"], coulomb_band=band)
+    with pytest.raises(ParameterizationError, match=rf"^coulomb_band must be {words}"):
+        check_coulomb_band(band)
+
+
+def test_the_band_accepts_integers_and_numpy_floats():
+    assert check_coulomb_band(0) == 0.0 and type(check_coulomb_band(0)) is float
+    assert check_coulomb_band(np.float32(0.5)) == 0.5
 
 
 def test_unknown_friction_model_lists_the_valid_ones(robots):

@@ -215,6 +215,42 @@ def test_projection_puts_the_state_on_the_manifold(panda):
     assert np.linalg.matrix_rank(np.column_stack([corr, A.T]), tol=1e-9) == 1
 
 
+def _near_the_manifold(true, plant, phi_target, t, seed):
+    """A state whose φ is φ_target (to O(φ²)): a projected random state, then
+    q + A⁺(φ_target − φ)."""
+    rng = np.random.default_rng(seed)
+    q, dq = plant.project(true.reference_q + rng.normal(scale=0.03, size=7), rng.normal(size=7), t)
+    A = true.jacobian(q, t)
+    phi = np.atleast_1d(true.value(q, t))
+    return q + A.T @ np.linalg.solve(A @ A.T, phi_target - phi), dq
+
+
+@pytest.mark.parametrize("name", ["panda_tilted_moving_plane", "panda_line"])
+def test_projection_takes_one_step_below_the_tolerance_and_is_continuous_in_phi(name):
+    """‖φ‖∞ ≤ 1e-10: exactly one step q ← q − A⁺φ, also when ‖φ‖∞ ≤ projection_tol (m = 1 and
+    m = 2), so two states on either side of the tolerance are moved to the same q (up to
+    round-off), not one by −A⁺φ and the other not at all."""
+    true = load_constraint(name, Robot.load("panda")).true
+    plant = TruePlant(true.robot, true)
+    tol, t = plant.projection_tol, 0.4
+    direction = np.ones(true.m)  # ‖φ‖∞ = the size
+    moved = {}
+    for label, size in (("below", tol * (1 - 1e-3)), ("above", tol * (1 + 1e-3)), ("small", 3e-11)):
+        q, dq = _near_the_manifold(true, plant, size * direction, t, seed=3)
+        phi = np.atleast_1d(true.value(q, t))
+        assert (np.max(np.abs(phi)) <= tol) == (label == "below")  # the case it stands for
+        A = true.jacobian(q, t)
+        q2, dq2 = plant.project(q, dq, t)
+        np.testing.assert_allclose(q2, q - A.T @ np.linalg.solve(A @ A.T, phi), rtol=0, atol=1e-16)
+        assert np.max(np.abs(q2 - q)) > 0.5 * size / np.max(np.linalg.norm(A, axis=1))
+        assert np.max(np.abs(true.value(q2, t))) <= 1e-15  # O(‖φ‖²) and round-off
+        r = A @ dq + true.time_derivative(q, t)
+        np.testing.assert_allclose(dq2, dq - A.T @ np.linalg.solve(A @ A.T, r), atol=1e-13)
+        moved[label] = q2
+    # φ 2e-15 apart on either side of the tolerance: q after the projection 1e-16 apart
+    assert np.max(np.abs(moved["below"] - moved["above"])) <= 1e-15
+
+
 def test_initial_state_is_projected_onto_the_true_wall(paper, caplog):
     """docs/example.md#initial-state: q2(0) = 0.868385, q̇2(0) = v2(0) = −0.030484.
 

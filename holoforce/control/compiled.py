@@ -125,13 +125,16 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
 
 
 def _set_regressor(law, param) -> None:
-    """The parameterisation's regressor Y: Pinocchio's (standard, base) or the paper's."""
+    """The parameterisation's regressor Y: Pinocchio's (standard, base) or the paper's, with
+    its Coulomb columns' band ε."""
     standard = standard_parameterization(param)
     if standard is not None:  # Pinocchio's regressor of the model it was built on
         std, columns = standard
         law.set_standard(std.model.saveToString(), std.friction, std.armature, columns)
+        law.coulomb_band = std.coulomb_band
     else:
         law.kappa, law.g = param.kappa, param.g
+        law.coulomb_band = param.coulomb_band
 
 
 def _computed_torque(law, ctrl: ComputedTorqueController):

@@ -8,7 +8,7 @@ model factor κ (4/5 in the paper), ``Y θ = M* u̇ + C* u + F*``:
     Y[:,3] = κ [u̇2 + g c12;  u̇1 + u̇2 + g c12]
     Y[:,4] = κ [g c1; 0]
     Y[:,5] =   [q̇1; q̇2]
-    Y[:,6] =   [sign q̇1; sign q̇2]
+    Y[:,6] =   [sign q̇1; sign q̇2]       (sat(q̇ᵢ/ε) = clip(q̇ᵢ/ε, −1, 1) with a Coulomb band ε > 0)
 
 with θ1 = (m1+m2) l1² + m2, θ2 = m2 l1, θ3 = m2, θ4 = (m1+m2) l1 (l2 = 1), θ5 the viscous and
 θ6 the Coulomb friction coefficient. With κ = 1 and zero friction, Y θ is the physical arm of
@@ -22,7 +22,12 @@ import math
 import numpy as np
 
 from ..exceptions import NonFiniteError
-from ..robot.parameters import Parameterization, check_state
+from ..robot.parameters import (
+    Parameterization,
+    check_coulomb_band,
+    check_state,
+    coulomb_column,
+)
 from ..robot.validation import as_vector
 
 #: Parameter names, in the paper's order.
@@ -59,18 +64,24 @@ class PaperTwoLinkParameterization(Parameterization):
         g: gravity (m/s²).
         theta: the parameter vector :meth:`parameters` returns (default :func:`paper_theta`,
             the nominal arm with l1 = 1 and the paper's friction θ5 = 0.2, θ6 = 0.5).
+        coulomb_band: ε (rad/s, ≥ 0) of the Coulomb column: 0 (default, the paper's) gives
+            sign(q̇ᵢ), ε > 0 the boundary layer sat(q̇ᵢ/ε) (:func:`~holoforce.robot.parameters.
+            coulomb_columns`).
     """
 
     nq = 2
     nv = 2
     names = PAPER_THETA_NAMES
 
-    def __init__(self, kappa: float = 0.8, g: float = 9.81, theta=None) -> None:
+    def __init__(
+        self, kappa: float = 0.8, g: float = 9.81, theta=None, coulomb_band: float = 0.0
+    ) -> None:
         kappa, g = float(kappa), float(g)
         if not (math.isfinite(kappa) and math.isfinite(g)):
             raise NonFiniteError(f"kappa and g must be finite, got kappa={kappa}, g={g}")
         self.kappa = kappa
         self.g = g
+        self.coulomb_band = check_coulomb_band(coulomb_band)
         self._theta = paper_theta() if theta is None else as_vector(theta, 6, "theta").copy()
 
     def regressor(self, q, dq, u, du) -> np.ndarray:
@@ -84,7 +95,7 @@ class PaperTwoLinkParameterization(Parameterization):
         dq1, dq2 = dq.tolist()
         u1, u2 = u.tolist()
         du1, du2 = du.tolist()
-        k, g = self.kappa, self.g
+        k, g, band = self.kappa, self.g, self.coulomb_band
         c2, s2 = math.cos(q2), math.sin(q2)
         gc1, gc12 = g * math.cos(q1), g * math.cos(q1 + q2)
         return np.array(
@@ -95,7 +106,7 @@ class PaperTwoLinkParameterization(Parameterization):
                     k * (du2 + gc12),
                     k * gc1,
                     dq1,
-                    _sign(dq1),
+                    coulomb_column(dq1, band),
                 ],
                 [
                     0.0,
@@ -103,7 +114,7 @@ class PaperTwoLinkParameterization(Parameterization):
                     k * (du1 + du2 + gc12),
                     0.0,
                     dq2,
-                    _sign(dq2),
+                    coulomb_column(dq2, band),
                 ],
             ]
         )
@@ -111,7 +122,3 @@ class PaperTwoLinkParameterization(Parameterization):
     def parameters(self) -> np.ndarray:
         """θ given at construction (a copy)."""
         return self._theta.copy()
-
-
-def _sign(x: float) -> float:
-    return float(x > 0.0) - float(x < 0.0)

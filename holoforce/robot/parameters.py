@@ -6,7 +6,10 @@ velocity ``u`` and its derivative ``u̇``,
     Y(q, q̇, u, u̇) θ = M(q) u̇ + C(q, q̇) u + g(q) + f(q̇),
 
 with ``C`` in Christoffel form (so ``C(q, a) b = C(q, b) a``) and ``f`` the joint friction
-``f(q̇) = F_v q̇ + F_c sign(q̇)``. Three kinds are provided:
+``f(q̇) = F_v q̇ + F_c sign(q̇)``. With a Coulomb band ε > 0 (``coulomb_band``, rad/s) the
+Coulomb columns are the saturation sat(q̇/ε) = clip(q̇/ε, −1, 1) instead of sign(q̇): Y is
+then continuous in q̇, and f's Coulomb term is F_c sat(q̇/ε) (equal to F_c sign(q̇) for
+|q̇| ≥ ε; ε = 0, the default, is the paper's sign). Three kinds are provided:
 
 * :class:`StandardParameterization`: Pinocchio's ten inertial parameters per body, plus
   optional friction and armature columns;
@@ -19,6 +22,7 @@ with ``C`` in Christoffel form (so ``C(q, a) b = C(q, b) a``) and ``f`` the join
 from __future__ import annotations
 
 import math
+import numbers
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
@@ -39,6 +43,42 @@ INERTIAL_NAMES = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "
 
 #: Friction models accepted by :class:`StandardParameterization`.
 FRICTION_MODELS = ("joint", "shared", "none")
+
+
+def check_coulomb_band(value) -> float:
+    """The Coulomb band ε (rad/s) as a float: a finite number ≥ 0 (0 keeps sign(q̇)).
+
+    Raises:
+        ParameterizationError: not a number (a bool included), negative, NaN or infinite.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterizationError(f"coulomb_band must be a number >= 0 (rad/s), got {value!r}")
+    band = float(value)
+    if not (math.isfinite(band) and band >= 0.0):
+        raise ParameterizationError(
+            f"coulomb_band must be a finite number >= 0 (rad/s), got {band}"
+        )
+    return band
+
+
+def coulomb_columns(dq: np.ndarray, band: float, out: np.ndarray | None = None) -> np.ndarray:
+    """The Coulomb columns' entries: sign(q̇) for ε = 0, sat(q̇/ε) = clip(q̇/ε, −1, 1) for ε > 0.
+
+    Division and clip only (no tanh), so that the compiled core's mirror agrees to the bit;
+    sign(0) = sat(0) = 0. ``out`` (a view, e.g. the regressor's diagonal) receives them.
+    """
+    if band > 0.0:
+        return np.clip(dq / band, -1.0, 1.0, out=out)
+    return np.sign(dq, out=out)
+
+
+def coulomb_column(dq: float, band: float) -> float:
+    """:func:`coulomb_columns` of one float (the paper's 2×6 regressor builds its rows of them)."""
+    if band > 0.0:
+        x = dq / band
+        return -1.0 if x < -1.0 else 1.0 if x > 1.0 else x
+    return float(dq > 0.0) - float(dq < 0.0)
+
 
 _RNEA_REGRESSOR = pin.computeJointTorqueRegressor
 _F64 = np.dtype(np.float64)
@@ -133,8 +173,9 @@ class StandardParameterization(Parameterization):
 
     Columns, in order: ``10·nb`` inertial parameters (for each joint's body, ``[m, m c_x,
     m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz]`` in the joint frame, from
-    ``model.inertias[1:]``), then viscous friction (q̇), Coulomb friction (sign q̇) and
-    armature (u̇ on the diagonal). The parameter values come from ``model.damping`` (F_v),
+    ``model.inertias[1:]``), then viscous friction (q̇), Coulomb friction (sign q̇, or
+    sat(q̇/ε) = clip(q̇/ε, −1, 1) with a band ε = ``coulomb_band`` > 0) and armature (u̇ on
+    the diagonal). The parameter values come from ``model.damping`` (F_v),
     ``model.friction`` (F_c) and ``model.armature``.
 
     The Coriolis term uses the polarisation of the quadratic RNEA term. Write Pinocchio's
@@ -160,13 +201,24 @@ class StandardParameterization(Parameterization):
             F_c for all joints) or ``"none"``.
         armature: add one armature column per joint (``diag(u̇)``). Without it, a model with
             nonzero ``model.armature`` has ``Y θ = M u̇ + … − armature·u̇``.
+        coulomb_band: ε (rad/s, ≥ 0) of the Coulomb columns: 0 (default) gives sign(q̇ᵢ), ε > 0
+            the boundary layer sat(q̇ᵢ/ε), linear for |q̇ᵢ| < ε, so that a joint at rest
+            (q̇ᵢ at round-off, e.g. held by a plant's stiction) does not flip its column
+            between −1 and 1. Then ``Y θ = M u̇ + C u + g + F_v q̇ + F_c sat(q̇/ε)``.
     """
 
-    def __init__(self, robot: Robot, friction: str = "joint", armature: bool = False) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        friction: str = "joint",
+        armature: bool = False,
+        coulomb_band: float = 0.0,
+    ) -> None:
         if friction not in FRICTION_MODELS:
             raise ParameterizationError(
                 f"unknown friction model {friction!r}; valid: {format_choices(FRICTION_MODELS)}"
             )
+        self.coulomb_band = check_coulomb_band(coulomb_band)
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
@@ -220,7 +272,8 @@ class StandardParameterization(Parameterization):
         return tuple(names)
 
     def regressor(self, q, dq, u, du) -> np.ndarray:
-        """Y(q, q̇, u, u̇) (nv×r): Y θ = M(q) u̇ + C(q, q̇) u + g(q) + F_v q̇ + F_c sign(q̇)."""
+        """Y(q, q̇, u, u̇) (nv×r): Y θ = M(q) u̇ + C(q, q̇) u + g(q) + F_v q̇ + F_c sign(q̇)
+        (F_c sat(q̇/ε) with a Coulomb band ε > 0)."""
         nq, nv = self.nq, self.nv
         if (
             type(q) is np.ndarray and type(dq) is np.ndarray
@@ -249,7 +302,7 @@ class StandardParameterization(Parameterization):
         flat = extra.reshape(-1)
         if self._viscous is not None:
             flat[self._viscous] = dq
-            np.sign(dq, out=flat[self._coulomb])
+            coulomb_columns(dq, self.coulomb_band, out=flat[self._coulomb])
         if self._armature is not None:
             flat[self._armature] = du
         return _concatenate((first, extra), axis=1)

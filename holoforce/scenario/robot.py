@@ -20,13 +20,19 @@ class ParameterizationSpec(Part):
 
     ``paper_two_link`` is the paper's six-parameter model of its two-link arm (θ scaled by the
     nominal factor κ); ``standard`` the ten inertial parameters per body (plus friction
-    columns); ``base`` its identifiable base parameters.
+    columns); ``base`` its identifiable base parameters. ``coulomb_band`` ε > 0 replaces
+    the Coulomb columns sign(q̇ᵢ) of any of them by sat(q̇ᵢ/ε) (holoforce.robot.parameters).
     """
 
     kind: str = key(choice(PARAMETERIZATIONS), "standard", "the regressor")
     kappa: float = key(number(positive=True), 0.8, "paper_two_link: the nominal factor κ")
     theta: list | None = key(numbers(), None, "paper_two_link: θ of the nominal model")
     friction: str = key(choice(FRICTION_MODELS), "joint", "standard/base: friction columns")
+    coulomb_band: float = key(
+        number(nonneg=True),
+        0.0,
+        "the Coulomb columns' band ε (rad/s): sat(q̇/ε) = clip(q̇/ε, −1, 1); 0 keeps sign(q̇)",
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -42,7 +42,7 @@ _dposv = scipy.linalg.lapack.dposv
 SOLVERS = ("kkt", "pinocchio")
 
 
-#: Residual below which one Gauss–Newton step of :meth:`TruePlant.project` is final.
+#: Residual up to which :meth:`TruePlant.project` takes exactly one Gauss–Newton step.
 _ONE_STEP = 1e-10
 
 
@@ -380,12 +380,14 @@ class TruePlant:
     def project(self, q: np.ndarray, dq: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(q, q̇) moved onto φ(·, t) = 0 and φ̇ = 0.
 
-        q: least-norm Gauss–Newton steps q ← q − A⁺φ in all joints, A⁺ = Aᵀ(AAᵀ)⁻¹, until
-        ‖φ‖∞ ≤ ``projection_tol`` (at most ``projection_iterations``); then
+        q: least-norm Gauss–Newton steps q ← q − A⁺φ in all joints, A⁺ = Aᵀ(AAᵀ)⁻¹; then
         q̇ ← q̇ − A⁺(A q̇ + ∂φ/∂t). After an integration step φ is tiny (‖φ‖∞ ≤ 1e-10; about
-        1e-12 with RK4 and the Baumgarte terms): one step then leaves O(‖φ‖²), and A, ∂φ/∂t
-        of the same evaluation serve the velocity (they change by O(‖φ‖) over the move), so
-        one constraint evaluation suffices.
+        1e-12 with RK4 and the Baumgarte terms): exactly one step is taken, whatever ‖φ‖∞
+        (it leaves O(‖φ‖²)), and A, ∂φ/∂t of the same evaluation serve the velocity (they
+        change by O(‖φ‖) over the move), so one constraint evaluation suffices. The move is
+        then continuous in φ (−A⁺φ, zero at φ = 0): no threshold decides whether a state a
+        round-off away from another is moved. Above 1e-10 the steps repeat, each with A at
+        the new q, until ‖φ‖∞ ≤ ``projection_tol`` (at most ``projection_iterations``).
 
         Raises:
             ProjectionError: the residual is still above the tolerance after the iterations.
@@ -393,14 +395,13 @@ class TruePlant:
         q = q.copy()
         values = self._static_values(q, t)
         err = _max_abs(values.phi)
-        if self.m == 1 and err <= _ONE_STEP:  # the usual case after a step: scalar A Aᵀ
-            a = values.A[0]
-            aa = a.dot(a)
-            if self.projection_tol < err:
+        if err <= _ONE_STEP:  # the usual case after a step: one Gauss–Newton step, always
+            if self.m == 1:  # scalar A Aᵀ
+                a = values.A[0]
+                aa = a.dot(a)
                 q -= a * (values.phi.item(0) / aa)
-            r = a.dot(dq) + values.phi_t.item(0)
-            return q, dq - a * (r / aa)
-        if self.projection_tol < err <= _ONE_STEP:
+                r = a.dot(dq) + values.phi_t.item(0)
+                return q, dq - a * (r / aa)
             q -= values.A.T @ _solve_spd(values.A @ values.A.T, values.phi)
         else:
             for _ in range(self.projection_iterations):

@@ -212,12 +212,16 @@ def _parameterization(scn: Scenario, robot: Robot):
         return _guard(
             scn,
             "robot.parameterization",
-            lambda: PaperTwoLinkParameterization(kappa=spec.kappa, theta=spec.theta),
+            lambda: PaperTwoLinkParameterization(
+                kappa=spec.kappa, theta=spec.theta, coulomb_band=spec.coulomb_band
+            ),
         )
     standard = _guard(
         scn,
         "robot.parameterization",
-        lambda: StandardParameterization(robot, friction=spec.friction),
+        lambda: StandardParameterization(
+            robot, friction=spec.friction, coulomb_band=spec.coulomb_band
+        ),
     )
     if spec.kind == "standard":
         return standard

@@ -1,12 +1,12 @@
 """Every compiled example beside the paper's, over its whole run, against the Python reference.
 
 Each example that the compiled path runs is run on both paths over ``WHOLE_RUN`` seconds (each
-example's own duration by default) and held to 1e-9 in every logged array; three do not reach
-it over 10 s (``NOT_REACHED``: strict expected failures from the time their gap first exceeds
-it, with the cause), and two of those reach it without the cause (``CASES``). rfc/0008's
-agreement table records the max |difference| reached per array. paper_ellipse's constraint is
-a user's Python φ: it stays on the Python path (tests/test_compiled.py). A file of its own so
-that the suite's workers run it beside test_compiled_agreement.py.
+example's own duration by default) and held to 1e-9 in every logged array; one does not reach
+it over 10 s (``NOT_REACHED``: a strict expected failure from the time its gap first exceeds
+it, with the cause). rfc/0008's agreement table records the max |difference| reached per
+array. paper_ellipse's constraint is a user's Python φ: it stays on the Python path
+(tests/test_compiled.py). A file of its own so that the suite's workers run it beside
+test_compiled_agreement.py.
 """
 
 from __future__ import annotations
@@ -42,50 +42,26 @@ NOT_REACHED = {
         "accepted by stiction.solve_sticking) amplifies round-off (Eigen's LLT and LU beside "
         "LAPACK's) and the stick–slip transitions that follow part the runs (λ 0.19 N, τ 1e-2)",
     ),
-    "panda_wipe_plane": (
-        0.0,  # its q1d is built for the run's duration: 10 s part at 0.0315 s, 0.03 s at once
-        "sign(q̇ᵢ) of the joints at rest (q̇ᵢ = ±1e-20, round-off) in the base model's Coulomb "
-        "columns, which θ̂ integrates (λ 1.6e-6, τ 2.7e-6)",
-    ),
-    "ur5_sphere": (
-        1.27,
-        "sign(q̇ᵢ) of wrist 3, which does not move tool0's origin (τ 1.5e-4, θ̂ 3.2e-5), and "
-        "one step whose φ lands on either side of the projection's tolerance 1e-12 (λ 1.6e-9)",
-    ),
 }
 
-#: The overrides that drop the joint friction columns sign(q̇ᵢ) of an example's base model.
-WITHOUT_SIGN = {"robot.parameterization.friction": "none"}
-
-#: The comparisons: (example, overrides, the plant's projection tolerance or None). Each
-#: example's own settings; then the two whose gap is sign(q̇) of joints at rest, without those
-#: columns (and, for the sphere, with the projection's tolerance at 1e-14, so that the step
-#: that lands on either side of it moves λ by β² (A M⁻¹ Aᵀ)⁻¹ · 1e-14 only).
-CASES = [
-    ("panda_plane", {}, None),
-    ("panda_slot_line", {}, None),
-    ("panda_wipe_plane", {}, None),
-    ("ur5_sphere", {}, None),
-    ("panda_wipe_plane", WITHOUT_SIGN, None),
-    ("ur5_sphere", WITHOUT_SIGN, 1e-14),
-]
+#: The examples compared, each with its own settings.
+CASES = ["panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere"]
 
 
 def case_params():
-    for name, overrides, tol in CASES:
+    for name in CASES:
         marks = []
-        if name in NOT_REACHED and not overrides:
+        if name in NOT_REACHED:
             since, reason = NOT_REACHED[name]
             long_run = WHOLE_RUN is None or since <= WHOLE_RUN
             marks = [pytest.mark.xfail(long_run, reason=reason, strict=True)]
-        label = name + ("" if not overrides else "-without_sign")
-        yield pytest.param(name, overrides, tol, marks=marks, id=label)
+        yield pytest.param(name, marks=marks, id=name)
 
 
-@pytest.mark.parametrize("name, overrides, tol", list(case_params()))
-def test_the_example_agrees_over_the_whole_run(name, overrides, tol):
+@pytest.mark.parametrize("name", list(case_params()))
+def test_the_example_agrees_over_the_whole_run(name):
     """Compiled (``auto``) against Python over the whole run: every logged array to 1e-9."""
-    overrides = dict(overrides)
+    overrides = {}
     if WHOLE_RUN is not None:
         overrides["simulation.duration"] = WHOLE_RUN
     logs = {}
@@ -93,8 +69,6 @@ def test_the_example_agrees_over_the_whole_run(name, overrides, tol):
         warnings.simplefilter("ignore")
         for backend in ("auto", "python"):
             sim = build_simulation(name, overrides={**overrides, "simulation.backend": backend})
-            if tol is not None:
-                sim.plant.projection_tol = tol  # read by both paths (core_plant)
             logs[backend] = sim.run()
     cc, py = logs["auto"], logs["python"]
     assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
@@ -102,6 +76,6 @@ def test_the_example_agrees_over_the_whole_run(name, overrides, tol):
     assert len(py) == len(cc) and cc.t[-1] == py.t[-1]
     assert abs(cc.t[-1] - (sim.options.t0 + sim.options.duration)) < 1e-9  # the whole run
     diffs = max_differences(py, cc)
-    print(name, overrides, diffs)
+    print(name, diffs)
     for key, diff in diffs.items():
         assert diff <= AGREEMENT, (key, diff)
