@@ -64,5 +64,7 @@ def test_the_law_options_agree(example, duration, options):
     py, cc = logs["python"], logs["compiled"]
     assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
     assert len(py) == len(cc)
-    for name, diff in max_differences(py, cc).items():
+    diffs = max_differences(py, cc)
+    print(example, options, diffs)
+    for name, diff in diffs.items():
         assert diff <= AGREEMENT, (name, diff)

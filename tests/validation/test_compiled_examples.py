@@ -37,10 +37,10 @@ WHOLE_RUN: float | None = None
 #: that long is an expected failure (strict: a fix shows).
 NOT_REACHED = {
     "panda_plane": (
-        4.719,
+        4.72,
         "from t ≈ 4.7 s six joints are stuck at once: the Karnopp system S (7×7, cond ≤ 1e10 "
         "accepted by stiction.solve_sticking) amplifies round-off (Eigen's LLT and LU beside "
-        "LAPACK's) and the stick–slip transitions that follow part the runs (λ 0.19 N, τ 1e-2)",
+        "LAPACK's) and the stick–slip transitions that follow part the runs (λ 0.15 N, τ 7e-3)",
     ),
 }
 
