@@ -87,6 +87,7 @@ def test_defaults_are_filled_in():
     assert s.get("plant.friction.viscous") == 0.0
     assert s.get("plant.initial.project") is True
     assert s.get("robot.parameterization.kind") == "standard"
+    assert s.get("robot.parameterization.coulomb_band") == 0.0  # sign(q̇), the paper's
     assert s.get("plant.disturbance") is None
 
 
@@ -126,6 +127,18 @@ def test_the_parts_are_frozen_and_tables_are_copies():
         ({"plant.tangential_friction.direction": "x"}, r"direction.*'tangent', 'normal'"),
         ({"plant.link_lengths": 0.95}, r"plant\.link_lengths.*joint = length"),
         ({"plant.friction": 0.2}, r"key 'plant\.friction': expected a table"),
+        (
+            {"robot.parameterization.coulomb_band": -1e-3},
+            r"key 'robot\.parameterization\.coulomb_band': expected a number >= 0",
+        ),
+        (
+            {"robot.parameterization.coulomb_band": float("nan")},
+            r"key 'robot\.parameterization\.coulomb_band': expected a number >= 0",
+        ),
+        (
+            {"robot.parameterization.coulomb_band": "1e-3"},
+            r"key 'robot\.parameterization\.coulomb_band': expected a number >= 0",
+        ),
     ],
 )
 def test_bad_values_name_the_file_and_the_key(overrides, match):

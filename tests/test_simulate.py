@@ -366,6 +366,23 @@ def test_scenario_errors_name_the_key():
         build_simulation(PAPER, overrides={"desired.q1": [0.1, 0.2]})
 
 
+@pytest.mark.parametrize(
+    ("scenario", "overrides", "band"),
+    [
+        (PAPER, {}, 0.0),  # the paper's sign(q̇)
+        (PAPER, {"robot.parameterization.coulomb_band": 2e-3}, 2e-3),
+        ("examples/ur5_sphere.toml", {}, 1e-3),  # base of a standard one: set on the standard
+        ("examples/ur5_sphere.toml", {"robot.parameterization.kind": "standard"}, 1e-3),
+        ("examples/ur5_sphere.toml", {"robot.parameterization.coulomb_band": 0.0}, 0.0),
+    ],
+)
+def test_the_coulomb_band_reaches_the_parameterisation(scenario, overrides, band):
+    sim = build_simulation(scenario, overrides={**overrides, "simulation.duration": 0.01})
+    param = sim.parameterization
+    assert getattr(param, "standard", param).coulomb_band == band
+    assert sim.controller.parameterization is param
+
+
 @pytest.mark.validation
 def test_the_paper_scenario_runs_its_ten_seconds():
     log = simulate(PAPER)

@@ -65,8 +65,8 @@ class PaperTwoLinkParameterization(Parameterization):
         theta: the parameter vector :meth:`parameters` returns (default :func:`paper_theta`,
             the nominal arm with l1 = 1 and the paper's friction θ5 = 0.2, θ6 = 0.5).
         coulomb_band: ε (rad/s, ≥ 0) of the Coulomb column: 0 (default, the paper's) gives
-            sign(q̇ᵢ), ε > 0 the boundary layer sat(q̇ᵢ/ε) (:func:`~holoforce.robot.parameters.
-            coulomb_columns`).
+            sign(q̇ᵢ), ε > 0 the boundary layer sat(q̇ᵢ/ε) = clip(q̇ᵢ/ε, −1, 1)
+            (:func:`~holoforce.robot.parameters.coulomb_columns`).
     """
 
     nq = 2

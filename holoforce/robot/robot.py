@@ -328,7 +328,9 @@ class Robot:
         """Joint friction of the model: f(q̇) = F_v q̇ + F_c sign(q̇).
 
         ``F_v`` is ``model.damping`` and ``F_c`` is ``model.friction`` (the URDF's
-        ``<dynamics damping friction>``). Pinocchio's dynamics leave both out.
+        ``<dynamics damping friction>``). Pinocchio's dynamics leave both out. This is the
+        model's friction, the counterpart of :attr:`parameterization` (Coulomb band 0); a
+        regressor with a Coulomb band ε > 0 models F_c sat(q̇/ε) instead.
         """
         dq = self.check_dq(dq)
         return self.model.damping * dq + self.model.friction * np.sign(dq)
