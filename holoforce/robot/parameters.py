@@ -65,10 +65,16 @@ def coulomb_columns(dq: np.ndarray, band: float, out: np.ndarray | None = None) 
     """The Coulomb columns' entries: sign(q̇) for ε = 0, sat(q̇/ε) = clip(q̇/ε, −1, 1) for ε > 0.
 
     Division and clip only (no tanh), so that the compiled core's mirror agrees to the bit;
-    sign(0) = sat(0) = 0. ``out`` (a view, e.g. the regressor's diagonal) receives them.
+    sign(0) = sat(0) = 0. ``out`` (a view, e.g. the regressor's diagonal) receives them. The
+    clip is done on the Python floats of q̇/ε: for a few joints it is faster than
+    ``np.clip``'s wrapper (and gives the same values).
     """
     if band > 0.0:
-        return np.clip(dq / band, -1.0, 1.0, out=out)
+        values = [-1.0 if x < -1.0 else 1.0 if x > 1.0 else x for x in (dq / band).tolist()]
+        if out is None:
+            return np.array(values)
+        out[...] = values
+        return out
     return np.sign(dq, out=out)
 
 
