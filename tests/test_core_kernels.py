@@ -288,22 +288,28 @@ def test_standard_and_base_regressors(panda):
             close(law.regressor(q, dq, u, du), param.regressor(q, dq, u, du))
 
 
-def test_stick_slip_plant():
-    """The Panda example's plant with stuck joints (Karnopp rows in the KKT system)."""
-    sim = build_simulation("panda_plane", overrides={"simulation.duration": 0.01})
+@pytest.mark.parametrize("name", ["panda_plane", "panda_slot_line"])
+def test_stick_slip_plant(name):
+    """The Panda examples' plants (m = 1, 2) with stuck joints (stiction.solve_sticking: the
+    stuck joints eliminated): a few, six, all seven in the band; held (τ ~ 1) and slipping
+    (τ ~ 30); the free joint 7 that does not move the tool point, and no free joint, release."""
+    sim = build_simulation(name, overrides={"simulation.duration": 0.01})
     plant = sim.plant
     p = core_plant(core, plant)
     rng = np.random.default_rng(9)
+    two_alpha = 2.0 * plant.stiction_alpha
     for t in (0.0, 0.5):
-        q, _ = near_manifold(plant.constraint, rng, t, spread=0.02)
-        dq = 0.005 * rng.standard_normal(plant.n)  # inside the band |q̇| < 0.01
-        dq[:3] = rng.standard_normal(3)
-        assert plant.friction.sticking(dq).size
-        tau = rng.standard_normal(plant.n)
-        ddq, lam, _ = p.solve(t, q, dq, tau)
-        sol = plant.solve(t, q, dq, tau)
-        close(ddq, sol.ddq)
-        close(lam, sol.lam)
+        for moving in ([0, 1, 2], [0], [6], [], [3, 4]):  # the joints outside the band
+            q, _ = near_manifold(plant.constraint, rng, t, spread=0.02)
+            dq = rng.uniform(-0.009, 0.009, plant.n)  # inside the band |q̇| < 0.01
+            dq[moving] = rng.choice([-1.0, 1.0], len(moving)) * rng.uniform(0.2, 1.5, len(moving))
+            assert plant.friction.sticking(dq).size == plant.n - len(moving)
+            for size in (1.0, 30.0):
+                tau = size * rng.standard_normal(plant.n)
+                check_plant(p, plant, t, q, dq, tau)
+                if len(moving) <= 1 and moving != [0]:  # fewer free joints than normals
+                    held = plant.solve(t, q, dq, tau).ddq == -two_alpha * dq
+                    assert np.count_nonzero(~held) > len(moving)  # released
 
 
 def test_plant_kernels(paper):
