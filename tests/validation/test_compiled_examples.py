@@ -3,7 +3,7 @@
 Each example that the compiled path runs is run on both paths over ``WHOLE_RUN`` seconds (each
 example's own duration by default) and held to 1e-9 in every logged array; three do not reach
 it over 10 s (``NOT_REACHED``: strict expected failures from the time their gap first exceeds
-it, with the cause), and two of those reach it without the cause (``CASES``). rfc/0008's
+it, with the cause), and all three reach it without the cause (``CASES``). rfc/0008's
 agreement table records the max |difference| reached per array. paper_ellipse's constraint is
 a user's Python φ: it stays on the Python path (tests/test_compiled.py). A file of its own so
 that the suite's workers run it beside test_compiled_agreement.py.
@@ -37,10 +37,11 @@ WHOLE_RUN: float | None = None
 #: that long is an expected failure (strict: a fix shows).
 NOT_REACHED = {
     "panda_plane": (
-        4.719,
-        "from t ≈ 4.7 s six joints are stuck at once: the Karnopp system S (7×7, cond ≤ 1e10 "
-        "accepted by stiction.solve_sticking) amplifies round-off (Eigen's LLT and LU beside "
-        "LAPACK's) and the stick–slip transitions that follow part the runs (λ 0.19 N, τ 1e-2)",
+        4.721,
+        "the surface's Coulomb friction ϑ3 w/‖w‖ (0.5 N) as the tool comes to rest along the "
+        "plane (‖w‖ ≈ 1e-5 m/s from t ≈ 4.71 s, a gain ϑ3/‖w‖ ≈ 5e4 N·s/m): the stick–slip "
+        "chatter of six joints held in the Karnopp band amplifies round-off ×10 every few "
+        "steps (λ 0.11 N, τ 1e-2); the Python run itself parts so from a 1e-14 change",
     ),
     "panda_wipe_plane": (
         0.0,  # its q1d is built for the run's duration: 10 s part at 0.0315 s, 0.03 s at once
@@ -57,10 +58,18 @@ NOT_REACHED = {
 #: The overrides that drop the joint friction columns sign(q̇ᵢ) of an example's base model.
 WITHOUT_SIGN = {"robot.parameterization.friction": "none"}
 
+#: The override that drops the surface's Coulomb friction ϑ3 w/‖w‖ (its viscous part stays).
+WITHOUT_SURFACE_COULOMB = {"plant.tangential_friction.coulomb": 0.0}
+
+#: The test ids' suffixes of the overrides.
+LABELS = {"": "", repr(WITHOUT_SIGN): "-without_sign",
+          repr(WITHOUT_SURFACE_COULOMB): "-without_surface_coulomb"}  # fmt: skip
+
 #: The comparisons: (example, overrides, the plant's projection tolerance or None). Each
 #: example's own settings; then the two whose gap is sign(q̇) of joints at rest, without those
 #: columns (and, for the sphere, with the projection's tolerance at 1e-14, so that the step
-#: that lands on either side of it moves λ by β² (A M⁻¹ Aᵀ)⁻¹ · 1e-14 only).
+#: that lands on either side of it moves λ by β² (A M⁻¹ Aᵀ)⁻¹ · 1e-14 only), and the plane
+#: without the surface's Coulomb friction (its stick–slip episodes of six joints stay).
 CASES = [
     ("panda_plane", {}, None),
     ("panda_slot_line", {}, None),
@@ -68,6 +77,7 @@ CASES = [
     ("ur5_sphere", {}, None),
     ("panda_wipe_plane", WITHOUT_SIGN, None),
     ("ur5_sphere", WITHOUT_SIGN, 1e-14),
+    ("panda_plane", WITHOUT_SURFACE_COULOMB, None),
 ]
 
 
@@ -78,7 +88,7 @@ def case_params():
             since, reason = NOT_REACHED[name]
             long_run = WHOLE_RUN is None or since <= WHOLE_RUN
             marks = [pytest.mark.xfail(long_run, reason=reason, strict=True)]
-        label = name + ("" if not overrides else "-without_sign")
+        label = name + LABELS[repr(overrides) if overrides else ""]
         yield pytest.param(name, overrides, tol, marks=marks, id=label)
 
 
