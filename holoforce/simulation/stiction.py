@@ -86,10 +86,11 @@ def solve_sticking(
 
     with r = b + the slipped joints' friction; the stiction torques are the stuck rows'
     remainder f_s = (M q̈ − r − Aᵀλ)_s. S_r is the Schur complement of the stuck block of the
-    adjoined system R M⁻¹ Rᵀ, R = [A; E_s]: the same solution, without the round-off that
-    system's condition number amplifies. A joint with |f_i| > F_c,i + F_s,i slips (freed, with
-    friction (F_c,i + F_s,i) sign f_i); if no joint is free or λ_min(S_r) ≤ RELEASE ·
-    λ_max(A M⁻¹ Aᵀ), the held joint with the largest ‖A e_i‖ is released.
+    adjoined system R M⁻¹ Rᵀ, R = [A; E_s]: the same solution, from the constraint's own m×m
+    system (R M⁻¹ Rᵀ's conditioning mixes in M's and the units of A). A joint with
+    |f_i| > F_c,i + F_s,i slips (freed, with friction (F_c,i + F_s,i) sign f_i); if no joint
+    is free or λ_min(S_r) ≤ RELEASE · λ_max(A M⁻¹ Aᵀ), the held joint with the largest
+    ‖A e_i‖ is released.
 
     Args:
         M: the true mass matrix (n×n, symmetric positive definite).
