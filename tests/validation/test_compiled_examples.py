@@ -37,10 +37,11 @@ WHOLE_RUN: float | None = None
 #: that long is an expected failure (strict: a fix shows).
 NOT_REACHED = {
     "panda_plane": (
-        4.72,
-        "from t ≈ 4.7 s six joints are stuck at once: the Karnopp system S (7×7, cond ≤ 1e10 "
-        "accepted by stiction.solve_sticking) amplifies round-off (Eigen's LLT and LU beside "
-        "LAPACK's) and the stick–slip transitions that follow part the runs (λ 0.15 N, τ 7e-3)",
+        4.721,
+        "the surface's Coulomb friction ϑ3 w/‖w‖ (0.5 N) as the tool comes to rest along the "
+        "plane (‖w‖ ≈ 1e-5 m/s from t ≈ 4.71 s, a gain ϑ3/‖w‖ ≈ 5e4 N·s/m): the stick–slip "
+        "chatter of six joints held in the Karnopp band amplifies round-off ×10 every few "
+        "steps (λ 0.11 N, τ 1e-2); the Python run itself parts so from a 1e-14 change",
     ),
 }
 
