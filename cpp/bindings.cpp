@@ -124,7 +124,11 @@ PYBIND11_MODULE(_core, mod) {
         return c;
       }))
       .def_readwrite("name", &Constraint::name)
-      .def_readwrite("kind", &Constraint::kind)
+      .def_property(
+          "kind", [](const Constraint& c) { return to_name(SURFACE_KINDS, c.kind); },
+          [](Constraint& c, const std::string& name) {
+            c.kind = from_name<SurfaceKind>(SURFACE_KINDS, "constraint kind", name);
+          })
       .def_readwrite("m", &Constraint::m)
       .def_readwrite("q1", &Constraint::q1)
       .def_readwrite("q2", &Constraint::q2)
@@ -196,7 +200,13 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("adapt", &Law::adapt)
       .def_readwrite("jacobian_at_measured", &Law::jacobian_at_measured)
       .def_readwrite("evaluate_at_measured", &Law::evaluate_at_measured)
-      .def_readwrite("force_extension", &Law::force_extension)
+      .def_property(
+          "force_extension",
+          [](const Law& law) { return to_name(FORCE_EXTENSIONS, law.force_extension); },
+          [](Law& law, const std::string& name) {
+            law.force_extension =
+                from_name<ForceExtension>(FORCE_EXTENSIONS, "force extension", name);
+          })
       .def_readwrite("ki_f", &Law::ki_f)
       .def_readwrite("kc", &Law::kc)
       .def_readwrite("int_M2", &Law::int_M2)
@@ -208,7 +218,11 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("theta0", &Law::theta0)
       .def("set_robot",
            [](Law& law, const std::string& model_text) { law.robot = make_kinematics(model_text); })
-      .def_readwrite("projection", &Law::projection)
+      .def_property(
+          "projection", [](const Law& law) { return to_name(PROJECTION_KINDS, law.projection); },
+          [](Law& law, const std::string& name) {
+            law.projection = from_name<ProjectionKind>(PROJECTION_KINDS, "projection", name);
+          })
       .def_readwrite("M", &Law::M)
       .def_readwrite("M2", &Law::M2)
       .def_readwrite("inv_den", &Law::inv_den)
@@ -374,7 +388,8 @@ PYBIND11_MODULE(_core, mod) {
               bool project_every_step) {
              run.opt.step = step, run.opt.t0 = t0, run.opt.n_steps = n_steps;
              run.opt.per_sample = per_sample, run.opt.log_every = log_every;
-             run.opt.integrator = integrator, run.opt.max_residual = max_residual;
+             run.opt.integrator = from_name<Integrator>(INTEGRATORS, "integrator", integrator);
+             run.opt.max_residual = max_residual;
              run.opt.max_torque = max_torque, run.opt.project_every_step = project_every_step;
              run.rows.reserve(size_t(n_steps / log_every + 2) * run.row_size());
            })

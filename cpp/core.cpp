@@ -463,7 +463,7 @@ void Constraint::motion_at(double t) const {
 }
 
 void Constraint::surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) const {
-  if (kind == "line") {
+  if (kind == SurfaceKind::line) {
     // LineConstraint._residual: h = Nᵀ p − Nᵀ c (at rest), Nᵀ (p − c_m) − Nᵀ c, ∂h/∂t = −Nᵀ ċ_m
     G = normals_t;
     if (!moving) {
@@ -477,7 +477,7 @@ void Constraint::surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) cons
     h_t = -(normals_t * dc);
     return;
   }
-  if (kind == "point") {
+  if (kind == SurfaceKind::point) {
     // PointConstraint._residual: h = p − c (− c_m(t)), G = I, ∂h/∂t = −ċ_m
     G = Mat::Identity(3, 3);
     if (!moving) {
@@ -491,7 +491,7 @@ void Constraint::surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) cons
     h_t = -dc;
     return;
   }
-  if (kind == "sphere") {
+  if (kind == SurfaceKind::sphere) {
     // SphereConstraint._residual (and _centre): e = p − c(t), h = ‖e‖ − r, G = n̂ᵀ = eᵀ/‖e‖,
     // ∂h/∂t = −n̂ᵀ ċ
     Vec3 c = center;
@@ -527,11 +527,11 @@ void Constraint::surface(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) cons
 bool Constraint::h_tt(double t, Vec& out) const {  // PlaneConstraint._h_tt: −d̈ (None at rest)
   if (!moving) return false;
   motion_at(t);
-  if (kind == "line") {  // LineConstraint._h_tt: −Nᵀ c̈_m
+  if (kind == SurfaceKind::line) {  // LineConstraint._h_tt: −Nᵀ c̈_m
     out = -(normals_t * motion_ddd);
     return true;
   }
-  if (kind == "point") {  // PointConstraint._h_tt: −c̈_m
+  if (kind == SurfaceKind::point) {  // PointConstraint._h_tt: −c̈_m
     out = -motion_ddd;
     return true;
   }
@@ -577,7 +577,7 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
   }
   Mat& G = w.G;
   surface(p, t, v.phi, G, v.phi_t);
-  if (direct && (G.rows() != 1 || kind == "sphere")) {  // the copies the kinds read
+  if (direct && (G.rows() != 1 || kind == SurfaceKind::sphere)) {  // the copies the kinds read
     Jp = Jf.topRows<3>();
     if (rates) Jdp = w.Jfd.topRows<3>();
   }
@@ -589,7 +589,7 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
     v.A.noalias() = G * Jp;
   v.rates = rates;
   if (!rates) return;
-  if (kind == "sphere") {  // a G that varies with p: the kind's _rates
+  if (kind == SurfaceKind::sphere) {  // a G that varies with p: the kind's _rates
     sphere_rates(p, Jp, Jdp, *dq, G, t, v);
     return;
   }
@@ -929,7 +929,7 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
 
 void Law::set_standard(const std::string& model_text, const std::string& fr, bool arm,
                        const Idx& cols) {
-  regressor_kind = "standard";
+  regressor_kind = RegressorKind::standard;
   reg = make_kinematics(model_text);
   reg_2g = make_kinematics(model_text);
   reg_2g->model.gravity.linear(2.0 * reg->model.gravity.linear());
@@ -987,7 +987,7 @@ Mat Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) con
 }
 
 void Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, Mat& Y) const {
-  if (regressor_kind == "standard") return standard_regressor(q, dq, u, du, Y);
+  if (regressor_kind == RegressorKind::standard) return standard_regressor(q, dq, u, du, Y);
   // models/paper_two_link.py::PaperTwoLinkParameterization.regressor_unchecked
   const double q1 = q[0], q2 = q[1], dq1 = dq[0], dq2 = dq[1], u1 = u[0], u2 = u[1],
                du1 = du[0], du2 = du[1];
@@ -1054,7 +1054,7 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   regressor(q_e, dq_e, u, du, Y);
   Vec& force = w.force;
   force = out.lam_d + kf * out.e_f;
-  if (force_extension != "none") extension_force(out, x, Y, A, force);  // + η
+  if (force_extension != ForceExtension::none) extension_force(out, x, Y, A, force);  // + η
   if (m == 1) {
     gemv(Y, out.theta_hat, w.y_theta, false);  // Y θ̂
     out.tau = w.y_theta - A.row(0).transpose() * force[0];
@@ -1135,11 +1135,11 @@ Vec Law::project(const Vec& theta_hat, const Vec& rho) const {
 
 void Law::project(const Vec& theta_hat, const Vec& rho, Vec& out) const {
   // projection.py::Projection.__call__ (11), Remark 2, none (into out)
-  if (projection == "pomet_praly") {
+  if (projection == ProjectionKind::pomet_praly) {
     pomet_praly(theta_hat, rho, M2, inv_den, out);
     return;
   }
-  if (projection == "simplified") {
+  if (projection == ProjectionKind::simplified) {
     out = rho;
     for (int i = 0; i < r; ++i)
       if (!(std::abs(theta_hat[i]) <= M[i])) out[i] = 0.0;
@@ -1167,7 +1167,7 @@ void Law::derivative(const ControlOutput& out, const Vec& lam, Vec& dx) const {
   lam_tilde = out.lam_d - lam;        // errors.py::force_error
   filter.apply(out.e_f, w.filtered);  // force_filter.py::force_filter_rate
   de_f = lam_tilde - w.filtered;
-  if (force_extension != "none") {
+  if (force_extension != ForceExtension::none) {
     dx = extension_derivative(out, lam_tilde, de_f);
     return;
   }
@@ -1187,8 +1187,8 @@ int Law::state_size() const {
   // RobustAdaptiveController.state_size: r + m, + m (integral η), + r (normal θ̂_n);
   // ComputedTorqueController.state_size: m
   if (computed_torque) return m;
-  if (force_extension == "integral") return r + 2 * m;
-  if (force_extension == "normal_adaptive") return 2 * r + m;
+  if (force_extension == ForceExtension::integral) return r + 2 * m;
+  if (force_extension == ForceExtension::normal_adaptive) return 2 * r + m;
   return r + m;
 }
 
@@ -1234,17 +1234,17 @@ Vec Law::composite_rate(const Mat& Y_n, const Vec& z) const {
 void Law::extension_force(ControlOutput& out, const Vec& x, const Mat& Y, const Mat& A,
                           Vec& force) const {
   // RobustAdaptiveController.compute, the extension's terms: λd + kf e_f + η
-  if (force_extension == "integral") {
+  if (force_extension == ForceExtension::integral) {
     out.eta = x.segment(r + m, m);
     out.eta_signal = "force_integral";
     force = force + out.eta;  // the integral's normal force
-  } else if (force_extension == "normal_adaptive") {
+  } else if (force_extension == ForceExtension::normal_adaptive) {
     out.eta_signal = "normal_feedforward";
     out.Y_n = normal_regressor(Y, A);
     out.theta_n = x.segment(r + m, r);
     out.eta = out.Y_n * (out.theta_hat - out.theta_n);  // NormalAdaptation.force
     force = force + out.eta;                            // the normal rows get Y_n θ̂_n
-  } else if (force_extension == "composite" && adapt) {
+  } else if (force_extension == ForceExtension::composite && adapt) {
     out.Y_n = normal_regressor(Y, A);  // for ρ_c in derivative (law.py: from cache Y, A*)
   }
 }
@@ -1253,7 +1253,7 @@ Vec Law::extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
                               const Vec& de_f) const {
   // RobustAdaptiveController.derivative with a force extension
   Vec dx(state_size());
-  if (force_extension == "composite" && out.has_rho) {
+  if (force_extension == ForceExtension::composite && out.has_rho) {
     // ρ + ρ_c, z = λ̃ + kf e_f the normal prediction error
     const Vec rho = out.rho + composite_rate(out.Y_n, lam_tilde + kf * out.e_f);
     dx.head(r) = project(out.theta_hat, rho);
@@ -1261,9 +1261,9 @@ Vec Law::extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
     dx.head(r) = out.has_rho ? project(out.theta_hat, out.rho) : Vec::Zero(r);
   }
   dx.segment(r, m) = de_f;
-  if (force_extension == "integral") {  // ForceIntegral.rate: η̇ = Proj_η(η, ki_f λ̃)
+  if (force_extension == ForceExtension::integral) {  // ForceIntegral.rate: η̇ = Proj_η(η, ki_f λ̃)
     dx.tail(m) = pomet_praly(out.eta, ki_f * lam_tilde, int_M2, int_inv_den);
-  } else if (force_extension == "normal_adaptive") {
+  } else if (force_extension == ForceExtension::normal_adaptive) {
     // NormalAdaptation.rate: θ̂̇_n = Proj(θ̂_n, ρ_c(Y_n, z_n)), z_n = λ̃ + kf e_f
     const Vec z_n = lam_tilde + kf * out.e_f;
     dx.tail(r) = project(out.theta_n, composite_rate(out.Y_n, z_n));
@@ -1778,7 +1778,7 @@ void Run::step(double t, const Vec& X, double h, const Vec& first, bool is_held,
   // integrator.py: RK4.step, RK2.step, SemiImplicitEuler.step (out must not alias X)
   Eval& ev = w.ev_step;
   Vec& Xs = w.Xs;
-  if (opt.integrator == "rk4") {
+  if (opt.integrator == Integrator::rk4) {
     const Vec& k1 = first;
     Vec &k2 = w.k2, &k3 = w.k3, &k4 = w.k4;
     Xs = X + (0.5 * h) * k1;
@@ -1790,7 +1790,7 @@ void Run::step(double t, const Vec& X, double h, const Vec& first, bool is_held,
     out = X + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4);
     return;
   }
-  if (opt.integrator == "rk2") {
+  if (opt.integrator == Integrator::rk2) {
     Vec& k2 = w.k2;
     Xs = X + (0.5 * h) * first;
     rhs(t + 0.5 * h, Xs, is_held, ev, k2);
@@ -1805,8 +1805,8 @@ int Run::row_size() const {
   // t, q, dq, lam, lam_d, q1d, dq1d, tau, theta_hat, e_m, s, e_f, phi, lam_meas, v_a
   const int n1 = n - m, r = law->r;
   const int ext = law->computed_torque                        ? m       // lam_int
-                  : law->force_extension == "integral"        ? m       // force_integral
-                  : law->force_extension == "normal_adaptive" ? m + r   // η, θ̂_n
+                  : law->force_extension == ForceExtension::integral        ? m       // force_integral
+                  : law->force_extension == ForceExtension::normal_adaptive ? m + r   // η, θ̂_n
                                                               : 0;
   return 1 + n + n + m + m + n1 + n1 + n + r + n1 + n1 + m + m + m + n1 + ext;
 }
@@ -1844,9 +1844,9 @@ void Run::append_row(double t, const Vec& X, const Eval& ev) {
   if (law->computed_torque) {
     put_vec(o.eta);  // lam_int
   } else {
-    if (law->force_extension == "integral" || law->force_extension == "normal_adaptive")
+    if (law->force_extension == ForceExtension::integral || law->force_extension == ForceExtension::normal_adaptive)
       put_vec(o.eta);
-    if (law->force_extension == "normal_adaptive") put_vec(o.theta_n);
+    if (law->force_extension == ForceExtension::normal_adaptive) put_vec(o.theta_n);
   }
   ++n_rows;
 }

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
 #include <limits>
 #include <memory>
 #include <stdexcept>
@@ -29,6 +30,36 @@ struct CoreError : std::runtime_error {
   std::string kind;
   CoreError(std::string k, const std::string& msg) : std::runtime_error(msg), kind(std::move(k)) {}
 };
+
+// The names the Python side gives a kind or an option, as the enums the hot path tests: the
+// bindings convert each name once (from_name), so no kernel compares strings per call. The
+// enumerators are in the order of their names in the tables below.
+enum class SurfaceKind { plane, line, sphere, point };  // the compiled FrameConstraint kinds
+enum class ProjectionKind { pomet_praly, simplified, none };  // projection.py::PROJECTIONS
+enum class ForceExtension { none, integral, composite, normal_adaptive };  // LawOptions
+enum class RegressorKind { paper, standard };  // paper_two_link's, or set_standard's
+enum class Integrator { rk4, rk2, semi_implicit_euler };  // integrator.py::INTEGRATORS
+inline constexpr const char* SURFACE_KINDS[] = {"plane", "line", "sphere", "point"};
+inline constexpr const char* PROJECTION_KINDS[] = {"pomet_praly", "simplified", "none"};
+inline constexpr const char* FORCE_EXTENSIONS[] = {"none", "integral", "composite",
+                                                   "normal_adaptive"};
+inline constexpr const char* INTEGRATORS[] = {"rk4", "rk2", "semi_implicit_euler"};
+
+// The enumerator named ``name`` in ``names``; an unknown name is a std::invalid_argument
+// (ValueError in Python) naming ``what`` and the valid names.
+template <class E, std::size_t N>
+E from_name(const char* const (&names)[N], const char* what, const std::string& name) {
+  for (std::size_t i = 0; i < N; ++i)
+    if (name == names[i]) return static_cast<E>(i);
+  std::string valid;
+  for (std::size_t i = 0; i < N; ++i) valid += (i ? ", '" : "'") + std::string(names[i]) + "'";
+  throw std::invalid_argument("unknown " + std::string(what) + " '" + name + "' (compiled: " +
+                              valid + ")");
+}
+template <class E, std::size_t N>
+const char* to_name(const char* const (&names)[N], E value) {
+  return names[static_cast<std::size_t>(value)];
+}
 
 // x(t), ẋ(t), ẍ(t) of a signal: a sum of constants, sinusoids, polynomials, splines and
 // piecewise cubics, element-wise (holoforce.signals Constant, Sinusoid, Polynomial, Spline,
@@ -96,7 +127,8 @@ struct VelocityMap {
 // A frame point on a surface h(p, t) = 0 (constraints/frame_point.py::FrameConstraint) with
 // the ψ solver of constraints/psi.py::ManifoldSolver. The surface is a kind (plane, ...).
 struct Constraint {
-  std::string name, kind;
+  std::string name;
+  SurfaceKind kind = SurfaceKind::plane;
   int n = 0, m = 0;
   Idx q1, q2;
   int frame_id = 0;
@@ -206,7 +238,7 @@ struct Law {
   int n = 0, m = 0, n1 = 0, r = 0;
   bool use_robust = true, adapt = true;
   bool evaluate_at_measured = true, jacobian_at_measured = false;
-  std::string projection = "pomet_praly";
+  ProjectionKind projection = ProjectionKind::pomet_praly;
   Vec M, M2, inv_den;
   bool small = true;
   Gain Lm, K, Gamma, two_Pm, filter;
@@ -215,7 +247,7 @@ struct Law {
   double kappa = 0.8, g = 9.81;
   // regressor: "paper" (models/paper_two_link.py) or "standard" (parameters.py
   // StandardParameterization, with ``columns`` of BaseParameterization when not empty)
-  std::string regressor_kind = "paper";
+  RegressorKind regressor_kind = RegressorKind::paper;
   std::shared_ptr<Kinematics> reg, reg_2g;  // the model, and its copy with gravity 2g
   std::string friction = "joint";
   bool armature = false;
@@ -241,7 +273,7 @@ struct Law {
   Vec project(const Vec& theta_hat, const Vec& rho) const;  // control/projection.py::Projection
   // --- evaluate_at = "nominal_manifold" and the force extensions ---------------------------
   // force_extension: "none", "integral", "composite", "normal_adaptive" (LawOptions)
-  std::string force_extension = "none";
+  ForceExtension force_extension = ForceExtension::none;
   double ki_f = 0.0, kc = 0.0;  // ForceIntegral.ki_f; CompositeAdaptation / NormalAdaptation.kc
   Vec int_M2, int_inv_den;      // ForceIntegral.clamp: (11) with M = L, ε = L/10
   int state_size() const;       // RobustAdaptiveController.state_size
@@ -357,7 +389,7 @@ struct Options {
   double step = 1e-3, t0 = 0.0, max_residual = 0.1, max_torque = 1e4;
   long n_steps = 0;
   int per_sample = 0, log_every = 1;
-  std::string integrator = "rk4";
+  Integrator integrator = Integrator::rk4;
   bool project_every_step = true;
 };
 

@@ -180,6 +180,31 @@ def test_psi_failure_is_a_projection_error(paper):
     assert core_err.value.args[0] == type(py_err.value).__name__
 
 
+def test_names_are_converted_once(paper):
+    """The kinds and options Python names (the constraint kind, the projection, the force
+    extension, the integrator) are stored as the core's enums: each valid name reads back the
+    same, an unknown one is a ValueError naming the valid ones (not another kind's branch)."""
+    law = core_law(core, paper.controller)
+    c = core_constraint(core, paper.controller.constraint)
+    for obj, attr, names in (
+        (c, "kind", ("plane", "line", "sphere", "point")),
+        (law, "projection", ("pomet_praly", "simplified", "none")),
+        (law, "force_extension", ("none", "integral", "composite", "normal_adaptive")),
+    ):
+        for name in names:
+            setattr(obj, attr, name)
+            assert getattr(obj, attr) == name
+        with pytest.raises(ValueError, match=f"unknown .*'plane_x'.*'{names[-1]}'"):
+            setattr(obj, attr, "plane_x")
+        assert getattr(obj, attr) == names[-1]  # unchanged by the refused name
+    runner = core.Run(core_law(core, paper.controller), core_plant(core, paper.plant),
+                      np.zeros(2 * 2 + paper.controller.state_size))  # fmt: skip
+    with pytest.raises(ValueError, match=r"unknown integrator 'rk5'.*'semi_implicit_euler'"):
+        runner.configure(1e-3, 0.0, 10, 0, 1, "rk5", 0.1, 1e4, True)
+    for name in ("rk4", "rk2", "semi_implicit_euler"):
+        runner.configure(1e-3, 0.0, 10, 0, 1, name, 0.1, 1e4, True)
+
+
 def test_law_kernels(paper):
     """τ (9), the logged signals and ẋ_c = [Proj(θ̂, ρ); ė_f] at random states."""
     ctrl = paper.controller
