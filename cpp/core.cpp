@@ -1732,13 +1732,14 @@ void Run::rhs(double t, const Vec& X, bool is_held, Eval& ev, Vec& dX) {
   q = X.head(n);
   dq = X.segment(n, n);
   if (is_held) {
-    ev.out = held;
+    ev.held = &held;  // read in place: no copy of the held output per evaluation
   } else {
+    ev.held = nullptr;
     w.xc = X.segment(2 * n, nc);
     control(t, q, dq, w.xc, ev.out);
   }
   PlantSolution& sol = w.sol;
-  plant->solve(t, q, dq, ev.out.tau, sol);
+  plant->solve(t, q, dq, ev.output().tau, sol);
   ev.lam = sol.lam;
   if (nl)
     ev.lam_meas = X.segment(2 * n + nc, nl);  // the sensor's state λ_s
@@ -1813,7 +1814,7 @@ int Run::row_size() const {
 
 void Run::append_row(double t, const Vec& X, const Eval& ev) {
   // ClosedLoop.row: the references from the law when it evaluated them at this t
-  const ControlOutput& o = ev.out;
+  const ControlOutput& o = ev.output();
   const Vec *q1d = &o.q1d, *dq1d = &o.dq1d, *lam_d = &o.lam_d;
   if (o.t != t) {
     law->q1d.value(t, w.q1d, w.dq1d, w.s1);
@@ -1857,7 +1858,7 @@ std::string Run::problem(const Vec& first, const Eval& ev) const {  // closed_lo
   if (!(resid <= opt.max_residual))
     return "|φ_true| = " + fmt("%.3g", resid) + " exceeds max_residual = " +
            fmt("%g", opt.max_residual);
-  const double peak = max_abs(ev.out.tau);
+  const double peak = max_abs(ev.output().tau);
   if (!(peak <= opt.max_torque))
     return "|τ| = " + fmt("%.3g", peak) + " exceeds max_torque = " + fmt("%g", opt.max_torque);
   return "";

@@ -410,7 +410,9 @@ struct Run {
   std::vector<double> rows;  // the log, row after row (see row_layout)
   long n_rows = 0;
   struct Eval {
-    ControlOutput out;
+    ControlOutput out;  // the law's output at this evaluation (rhs without the hold)
+    const ControlOutput* held = nullptr;  // under the zero-order hold: the held output
+    const ControlOutput& output() const { return held != nullptr ? *held : out; }
     Vec lam, lam_meas, phi;
   };
   // Measurement noise (ClosedLoop.draw_noise, noise.py::MeasurementNoise.sample): the draws
