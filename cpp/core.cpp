@@ -956,7 +956,8 @@ void Law::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Ve
   w1 = dq + u;
   w1 *= 0.5;
   Mat& Y = columns.empty() ? Y_out : w.Ystd;
-  Y.setZero(nv, n_standard);
+  Y.resize(nv, n_standard);  // the inertial columns are assigned next: zero the others only
+  Y.rightCols(n_standard - n_inertial).setZero();
   Y.leftCols(n_inertial) =
       pinocchio::computeJointTorqueRegressor(reg_2g->model, reg_2g->data, q, w1, du);
   Vec &w2 = w.w2, &zero = w.zero;  // VectorXd: the exported instantiation
