@@ -153,7 +153,10 @@ class optional_build_ext(build_ext):  # noqa: N801 (a setuptools command's name)
         cached = CORE_CACHE / (core_key(ext, self.compiler.compiler_so) + target.suffix)
         target.parent.mkdir(parents=True, exist_ok=True)
         if cached.is_file():
-            shutil.copy2(cached, target)
+            # A fresh mtime: an editable install copies the module into the source tree only
+            # when it is newer than the one there (copy2 kept the cache's older time, so going
+            # back to older sources silently kept a newer in-place module).
+            shutil.copy(cached, target)
             print(f"holoforce: compiled core taken from the build cache ({cached.name})")
             return
         compile_one = self.compiler.compile
