@@ -353,6 +353,7 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("tangential_n", &Plant::tangential_n)
       .def_readwrite("t_coulomb", &Plant::t_coulomb)
       .def_readwrite("t_viscous", &Plant::t_viscous)
+      .def_readwrite("t_coulomb_band", &Plant::t_coulomb_band)
       .def_readwrite("has_disturbance", &Plant::has_disturbance)
       .def_property(
           "disturbance", [](const Plant& p) { return p.disturbance; },

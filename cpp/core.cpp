@@ -1576,7 +1576,8 @@ void Plant::tangential_torque(const Vec& dq, const Mat* A, Vec& f) {
                                              : normal_part(Jp, *A, pdot);
   const Vec3 w = tangential_normal_dir ? pn : Vec3(pdot - pn);
   const double nw = std::sqrt(w.dot(w));
-  const double gain = t_viscous + (nw > 0.0 ? t_coulomb / nw : 0.0);
+  const double denom = nw > t_coulomb_band ? nw : t_coulomb_band;  // max(‖w‖, ε)
+  const double gain = t_viscous + (denom > 0.0 ? t_coulomb / denom : 0.0);
   f.noalias() = Jp.transpose() * (gain * w);
 }
 

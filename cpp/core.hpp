@@ -353,6 +353,7 @@ struct Plant {
   Vec3 tangential_point = Vec3::Zero(), tangential_n = Vec3::UnitX();
   bool tangential_offset = false;
   double t_coulomb = 0.0, t_viscous = 0.0;
+  double t_coulomb_band = 0.0;  // ε: ϑ3 w / max(‖w‖, ε) (TangentialFriction.coulomb_band)
   bool has_disturbance = false;
   Signal disturbance;
   Vec friction_torque(const Vec& dq) const;                      // JointFriction.torque

@@ -186,3 +186,111 @@ def test_public_read_only_coefficients():
                       (TangentialFriction("ee", 0.2), "has_offset")):  # fmt: skip
         with pytest.raises(AttributeError):
             setattr(obj, name, 0)
+
+
+#: ϑ3, ϑ4 and ε of the boundary-layer tests.
+TH3, TH4, EPS = 0.5, 0.2, 1e-3
+
+
+def _at_ydot(robot, constraint, ydot: float, xdot: float = 0.0):
+    """(config, A, J_q) of the paper's arm with the tool's velocity (ẋ, ẏ) (the paper's
+    plane; w is ẏ along the wall, ‖w‖ = |ẏ| to round-off relative to ẏ)."""
+    q = np.array([0.6, 0.9])
+    Jq = _paper_jq(q, 0.95)
+    config = Configuration(robot, q, np.linalg.solve(Jq, [xdot, ydot]))
+    return config, constraint.evaluate(config, 0.3).A, Jq
+
+
+@pytest.mark.parametrize(
+    "ydot, force",
+    [
+        (3 * EPS, TH3 + TH4 * 3 * EPS),  # outside: ϑ3 sign ẏ + ϑ4 ẏ
+        (-1.7, -TH3 - TH4 * 1.7),
+        (EPS, TH3 + TH4 * EPS),  # at the edge: both laws agree
+        (-EPS, -TH3 - TH4 * EPS),
+        (0.4 * EPS, (TH3 / EPS + TH4) * 0.4 * EPS),  # inside: viscous-like of gain ϑ3/ε
+        (-0.9 * EPS, -(TH3 / EPS + TH4) * 0.9 * EPS),
+        (1e-20, (TH3 / EPS + TH4) * 1e-20),  # round-off at rest: no ±ϑ3 flip
+        (0.0, 0.0),
+    ],
+)
+def test_coulomb_band_values(paper, ydot, force):
+    """J_qᵀ [0; ϑ3 ẏ / max(|ẏ|, ε) + ϑ4 ẏ] inside, at the edge of and outside the band."""
+    robot, constraint = paper
+    banded = TangentialFriction("ee", TH3, TH4, coulomb_band=EPS)
+    config, A, Jq = _at_ydot(robot, constraint, ydot)
+    w, _ = banded.sliding_velocity(config, A)
+    np.testing.assert_allclose(np.linalg.norm(w), abs(ydot), rtol=1e-12, atol=0)
+    ref = Jq.T @ np.array([0.0, force])
+    np.testing.assert_allclose(banded.torque(config, A), ref, rtol=1e-10, atol=1e-22)
+    if abs(ydot) > EPS:  # outside the band: exactly the unbanded law, bit for bit
+        plain = TangentialFriction("ee", TH3, TH4)
+        np.testing.assert_array_equal(banded.torque(config, A), plain.torque(config, A))
+
+
+def test_coulomb_band_zero_is_the_discontinuous_law(paper):
+    """ε = 0 (the default) is J_pᵀ (ϑ3 w/‖w‖ + ϑ4 w) to the bit, 0 at w = 0, and jumps by
+    2ϑ3 across w = 0."""
+    robot, constraint = paper
+    default, zero = TangentialFriction("ee", TH3, TH4), TangentialFriction(
+        "ee", TH3, TH4, coulomb_band=0
+    )
+    assert default.coulomb_band == 0.0 and zero.coulomb_band == 0.0
+    for ydot in (0.7, -1e-3, 4e-4, 1e-20, -1e-20):
+        config, A, _ = _at_ydot(robot, constraint, ydot, xdot=0.3)
+        w, Jp = default.sliding_velocity(config, A)
+        norm = np.sqrt(w @ w)
+        want = Jp.T.dot((TH4 + TH3 / norm) * w)  # the law before the band, as it was written
+        np.testing.assert_array_equal(default.torque(config, A), want)
+        np.testing.assert_array_equal(zero.torque(config, A), want)
+    config, A, _ = _at_ydot(robot, constraint, 0.0)
+    np.testing.assert_array_equal(default.torque(config, A), np.zeros(2))
+    up, down = (default.torque(*_at_ydot(robot, constraint, s * 1e-12)[:2]) for s in (1, -1))
+    np.testing.assert_allclose(up - down, 2 * TH3 * _paper_jq([0.6, 0.9], 0.95)[1], rtol=1e-9)
+
+
+@pytest.mark.parametrize("centre", [EPS, -EPS, 0.0, 0.3 * EPS])
+def test_coulomb_band_is_continuous_in_w(paper, centre):
+    """‖f(ẏ + δ) − f(ẏ − δ)‖ = O(δ) at the band's edges, at w = 0 and inside: at most the
+    largest slope (ϑ3/ε + ϑ4) ‖J_q‖ times 2δ."""
+    robot, constraint = paper
+    banded = TangentialFriction("ee", TH3, TH4, coulomb_band=EPS)
+    slope = (TH3 / EPS + TH4) * np.abs(_paper_jq([0.6, 0.9], 0.95)[1]).max()
+    for delta in (1e-6, 1e-9, 1e-12):
+        a, b = (banded.torque(*_at_ydot(robot, constraint, centre + s * delta)[:2])
+                for s in (1, -1))  # fmt: skip
+        assert np.abs(a - b).max() <= 2.0 * delta * slope * (1 + 1e-6)
+
+
+def test_coulomb_band_in_three_dimensions():
+    """The Panda on a tilted plane: inside the band f_t = J_pᵀ (ϑ3/ε + ϑ4) w along any w in
+    the plane, outside it J_pᵀ (ϑ3 w/‖w‖ + ϑ4 w)."""
+    robot = Robot.load("panda")
+    c = load_constraint("panda_tilted_moving_plane", robot).true
+    tf = TangentialFriction(c.frame, TH3, TH4, local_point=c.local_point, coulomb_band=EPS)
+    rng = np.random.default_rng(7)
+    for scale in (1e-5, 3e-4, 0.5):
+        q = robot.random_configuration(rng) * 0.5
+        config0 = Configuration(robot, q, rng.normal(size=robot.nv))
+        A = c.evaluate(config0, 0.2).A
+        w0, _ = tf.sliding_velocity(config0, A)
+        dq = config0.dq * (scale / np.linalg.norm(w0))  # ‖w‖ = scale (w is linear in q̇)
+        config = Configuration(robot, q, dq)
+        w, Jp = tf.sliding_velocity(config, A)
+        norm = np.linalg.norm(w)
+        np.testing.assert_allclose(norm, scale, rtol=1e-12)
+        gain = TH4 + (TH3 / EPS if norm < EPS else TH3 / norm)
+        np.testing.assert_allclose(tf.torque(config, A), Jp.T @ (gain * w), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "band", [-1e-3, float("nan"), float("inf"), True, "1e-3", None, [1e-3]]
+)
+def test_bad_coulomb_band(band):
+    with pytest.raises(SimulationError, match=r"coulomb_band must be a finite number >= 0"):
+        TangentialFriction("ee", 0.5, coulomb_band=band)
+
+
+def test_coulomb_band_accepts_numbers():
+    for band in (0, 1e-3, np.float64(2e-3), np.int64(1)):
+        assert TangentialFriction("ee", 0.5, coulomb_band=band).coulomb_band == float(band)

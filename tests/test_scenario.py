@@ -88,6 +88,7 @@ def test_defaults_are_filled_in():
     assert s.get("plant.initial.project") is True
     assert s.get("robot.parameterization.kind") == "standard"
     assert s.get("robot.parameterization.coulomb_band") == 0.0  # sign(q̇), the paper's
+    assert s.get("plant.tangential_friction.coulomb_band") == 0.0  # ϑ3 w/‖w‖, the paper's
     assert s.get("plant.disturbance") is None
 
 
@@ -134,6 +135,18 @@ def test_the_parts_are_frozen_and_tables_are_copies():
         (
             {"robot.parameterization.coulomb_band": float("nan")},
             r"key 'robot\.parameterization\.coulomb_band': expected a number >= 0",
+        ),
+        (
+            {"plant.tangential_friction.coulomb_band": -1e-3},
+            r"key 'plant\.tangential_friction\.coulomb_band': expected a number >= 0",
+        ),
+        (
+            {"plant.tangential_friction.coulomb_band": float("inf")},
+            r"key 'plant\.tangential_friction\.coulomb_band': expected a number >= 0",
+        ),
+        (
+            {"plant.tangential_friction.coulomb_band": True},
+            r"key 'plant\.tangential_friction\.coulomb_band': expected a number >= 0",
         ),
         (
             {"robot.parameterization.coulomb_band": "1e-3"},

@@ -105,6 +105,10 @@ class TangentialFrictionSpec(Part):
     direction: str = key(choice(DIRECTIONS), "tangent", "what it opposes")
     frame: str | None = key(string(), None, "the contact frame (default: the constraint's)")
     local_point: list | None = key(numbers(3), None, "the point in that frame (m)")
+    coulomb_band: float = key(
+        number(nonneg=True), 0.0,
+        "m/s: the Coulomb part ϑ3 w/max(‖w‖, ε), viscous-like inside (0: ϑ3 w/‖w‖)",
+    )  # fmt: skip
 
     @property
     def active(self) -> bool:

@@ -138,6 +138,7 @@ def core_plant(core: ModuleType, plant):
         if tf.normal is not None:
             p.tangential_n = tf.normal
         p.t_coulomb, p.t_viscous = tf.coulomb, tf.viscous
+        p.t_coulomb_band = tf.coulomb_band
     if plant.disturbance is not None:
         p.has_disturbance = True
         p.disturbance = core_signal(core, plant.disturbance.signal, plant.n)

@@ -19,6 +19,9 @@ positive value *resists* the motion. With sign(0) = 0 (docs/example.md#initial-s
   Jacobian as N = A J_p⁺, which is exact when φ depends on q through the point's position
   p(q) and J_p has full row rank within the robot's workspace (the paper's planar arm: N = e_x).
   For the paper, w = ẏ e_y (tangent) and f_t = J_qᵀ [0; ϑ3 sign ẏ + ϑ4 ẏ].
+
+  With a boundary layer ε > 0 (``coulomb_band``) the Coulomb part is ϑ3 w / max(‖w‖, ε):
+  exactly ϑ3 w/‖w‖ for ‖w‖ ≥ ε, viscous-like of gain ϑ3/ε inside (continuous in w).
 """
 
 from __future__ import annotations
@@ -150,6 +153,18 @@ class JointFriction:
         return f
 
 
+def _band(value) -> float:
+    """ε of :class:`TangentialFriction` (a finite number ≥ 0, not a bool)."""
+    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
+        value, (bool, np.bool_)
+    )
+    if not ok or not math.isfinite(value) or value < 0:
+        raise SimulationError(
+            f"surface friction coulomb_band must be a finite number >= 0 (m/s), got {value!r}"
+        )
+    return float(value)
+
+
 class TangentialFriction:
     """Friction of the constraint surface on a robot frame (the paper's ϑ3, ϑ4 term).
 
@@ -164,6 +179,22 @@ class TangentialFriction:
             docs/reconstruction.md#item-6).
         normal: the surface's Cartesian normal when it is constant (a plane: m = 1); default
             ``None`` recovers N = A J_p⁺ at every call.
+        coulomb_band: ε (m/s, ≥ 0), a boundary layer of the Coulomb part. With ε > 0,
+
+                f_t = J_pᵀ (ϑ3 w / max(‖w‖, ε) + ϑ4 w),
+
+            exactly ϑ3 w/‖w‖ for ‖w‖ ≥ ε and the viscous-like (ϑ3/ε) w inside the band:
+            continuous in w, of bounded gain. ε = 0 (the default) is the discontinuous
+            ϑ3 w/‖w‖ with w/‖w‖ = 0 at w = 0, bit for bit.
+
+            Why: as the contact point comes to rest along the surface, ‖w‖ → 0 and the
+            direction's gain ϑ3/‖w‖ grows without bound. On a tool of effective mass m the
+            explicit step h sees the eigenvalue −(ϑ3/‖w‖)/m; once (ϑ3/‖w‖)·h/m exceeds RK4's
+            real-axis stability limit (≈ 2.785) every step amplifies round-off, and two
+            evaluations of the same run that differ by 1e-14 part (rfc/0008, "Agreement
+            reached"). With the band the gain is at most ϑ3/ε: choose ε so that
+            (ϑ3/ε)·h/m stays well inside the limit (ϑ3 = 0.5 N, ε = 1e-3 m/s, h = 5e-4 s,
+            m ≈ 1 kg: 0.25).
     """
 
     def __init__(
@@ -174,6 +205,7 @@ class TangentialFriction:
         direction: str = "tangent",
         local_point=None,
         normal=None,
+        coulomb_band: float = 0.0,
     ) -> None:
         if direction not in SURFACE_DIRECTIONS:
             raise SimulationError(
@@ -207,6 +239,7 @@ class TangentialFriction:
         self.coulomb = float(coulomb)
         self.viscous = float(viscous)
         self.direction = direction
+        self.coulomb_band = _band(coulomb_band)
 
     @property
     def has_offset(self) -> bool:
@@ -248,10 +281,12 @@ class TangentialFriction:
         return N[0] * (float(N[0] @ pdot) / norm2) if norm2 > 0 else np.zeros(3)
 
     def torque(self, config: Configuration, A: np.ndarray) -> np.ndarray:
-        """f_t = J_pᵀ (ϑ3 w/‖w‖ + ϑ4 w) (n,), with w/‖w‖ = 0 at w = 0."""
+        """f_t = J_pᵀ (ϑ3 w / max(‖w‖, ε) + ϑ4 w) (n,); with ε = 0, w/‖w‖ = 0 at w = 0."""
         w, Jp = self.sliding_velocity(config, A)
         norm = math.sqrt(w.dot(w))
-        gain = self.viscous + (self.coulomb / norm if norm > 0.0 else 0.0)
+        band = self.coulomb_band
+        denom = norm if norm > band else band  # max(‖w‖, ε); ‖w‖ itself when ε = 0
+        gain = self.viscous + (self.coulomb / denom if denom > 0.0 else 0.0)
         return Jp.T.dot(gain * w)
 
 
