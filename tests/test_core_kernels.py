@@ -363,6 +363,40 @@ def test_the_examples_law_carries_its_coulomb_band():
     close(law.regressor(q, dq, u, du), ctrl.parameterization.regressor(q, dq, u, du))
 
 
+@pytest.mark.parametrize("name", ["panda_plane", "ur5_sphere"])
+def test_surface_coulomb_band(name):
+    """Plant::tangential_torque with the boundary layer ϑ3 w / max(‖w‖, ε) (ε = 1e-3 m/s, the
+    examples') and without it (ε = 0): ‖w‖ deep inside the band, inside, at its edge, outside;
+    a constant normal (the plane) and N = A J_p⁺ (the sphere). The external forces and the
+    KKT solve to round-off; inside the band the two laws differ, outside they are one."""
+    sim = build_simulation(name, overrides={"simulation.duration": 0.01})
+    plant = sim.plant
+    tf = plant.tangential_friction
+    assert tf.coulomb_band == 1e-3  # examples/<name>.toml
+    assert core_plant(core, plant).t_coulomb_band == 1e-3
+    rng = np.random.default_rng(23)
+    for t in (0.0, 0.4):
+        for size in (1e-7, 4e-4, 1e-3, 2.5e-3, 0.3):  # ‖w‖ (m/s)
+            q, dq = near_manifold(plant.constraint, rng, t, spread=0.02)
+            A = plant.constraint.jacobian(q, t)
+            w, _ = tf.sliding_velocity(Configuration(plant.robot, q, dq), A)
+            dq *= size / np.linalg.norm(w)  # w is linear in q̇
+            config = Configuration(plant.robot, q, dq)
+            tau = rng.standard_normal(plant.n)
+            torques = {}
+            for band in (1e-3, 0.0):
+                tf.coulomb_band = band
+                p = core_plant(core, plant)
+                assert p.t_coulomb_band == band
+                torques[band] = tf.torque(config, A)
+                close(p.external_forces(q, dq, t), plant.external_forces(config, A, t))
+                check_plant(p, plant, t, q, dq, tau)
+            tf.coulomb_band = 1e-3
+            if size != 1e-3:  # at the edge, round-off in ‖w‖ decides which law is taken
+                same = np.array_equal(torques[1e-3], torques[0.0])
+                assert same == (size > 1e-3), size  # the band acts inside it only
+
+
 @pytest.mark.parametrize("name", ["panda_plane", "panda_slot_line"])
 def test_stick_slip_plant(name):
     """The Panda examples' plants (m = 1, 2) with stuck joints (stiction.solve_sticking: the
