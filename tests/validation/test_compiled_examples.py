@@ -1,12 +1,12 @@
 """Every compiled example beside the paper's, over its whole run, against the Python reference.
 
 Each example that the compiled path runs is run on both paths over ``WHOLE_RUN`` seconds (each
-example's own duration by default) and held to 1e-9 in every logged array; one does not reach
-it over 10 s (``NOT_REACHED``: a strict expected failure from the time its gap first exceeds
-it, with the cause). rfc/0008's agreement table records the max |difference| reached per
-array. paper_ellipse's constraint is a user's Python φ: it stays on the Python path
-(tests/test_compiled.py). A file of its own so that the suite's workers run it beside
-test_compiled_agreement.py.
+example's own duration by default) and held to 1e-9 in every logged array (the stick–slip
+examples with the surface's Coulomb boundary layer, ``plant.tangential_friction.coulomb_band``:
+without it panda_plane parts from t ≈ 4.72 s, rfc/0008's "Agreement reached", item (a)).
+rfc/0008's agreement table records the max |difference| reached per array. paper_ellipse's
+constraint is a user's Python φ: it stays on the Python path (tests/test_compiled.py). A file
+of its own so that the suite's workers run it beside test_compiled_agreement.py.
 """
 
 from __future__ import annotations
@@ -32,34 +32,11 @@ AGREEMENT = 1e-9
 #: shortens every run to it.
 WHOLE_RUN: float | None = None
 
-#: Why an example's own whole run does not reach 1e-9 (measured over 10 s, rfc/0008's
-#: "Agreement reached"), and the time (s) from which an array first differs by more: a run
-#: that long is an expected failure (strict: a fix shows).
-NOT_REACHED = {
-    "panda_plane": (
-        4.721,
-        "the surface's Coulomb friction ϑ3 w/‖w‖ (0.5 N) as the tool comes to rest along the "
-        "plane (‖w‖ ≈ 1e-5 m/s from t ≈ 4.71 s, a gain ϑ3/‖w‖ ≈ 5e4 N·s/m): the stick–slip "
-        "chatter of six joints held in the Karnopp band amplifies round-off ×10 every few "
-        "steps (λ 0.11 N, τ 1e-2); the Python run itself parts so from a 1e-14 change",
-    ),
-}
-
 #: The examples compared, each with its own settings.
 CASES = ["panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere"]
 
 
-def case_params():
-    for name in CASES:
-        marks = []
-        if name in NOT_REACHED:
-            since, reason = NOT_REACHED[name]
-            long_run = WHOLE_RUN is None or since <= WHOLE_RUN
-            marks = [pytest.mark.xfail(long_run, reason=reason, strict=True)]
-        yield pytest.param(name, marks=marks, id=name)
-
-
-@pytest.mark.parametrize("name", list(case_params()))
+@pytest.mark.parametrize("name", CASES)
 def test_the_example_agrees_over_the_whole_run(name):
     """Compiled (``auto``) against Python over the whole run: every logged array to 1e-9."""
     overrides = {}
