@@ -5,6 +5,8 @@ through holoforce's public API (``load_scenario``, ``build_simulation``, ``make_
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from holoforce.control import make_controller
@@ -86,3 +88,30 @@ def max_differences(py, cc) -> dict[str, float]:
         assert py[name].shape == cc[name].shape, name
         out[name] = float(np.max(np.abs(py[name] - cc[name]), initial=0.0))
     return out
+
+
+#: compiled and Python logs of an example agree to this over its whole run (issue #13)
+AGREEMENT = 1e-9
+
+
+def check_the_whole_run(name: str, duration: float | None = None) -> dict[str, float]:
+    """Run example ``name`` compiled (``auto``) and in Python over its whole run (or
+    ``duration`` s), assert every logged array agrees to :data:`AGREEMENT` and return the
+    max |difference| per array."""
+    overrides = {} if duration is None else {"simulation.duration": duration}
+    logs = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for backend in ("auto", "python"):
+            sim = build_simulation(name, overrides={**overrides, "simulation.backend": backend})
+            logs[backend] = sim.run()
+    cc, py = logs["auto"], logs["python"]
+    assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
+    assert py.meta["backend"]["name"] == "python"
+    assert len(py) == len(cc) and cc.t[-1] == py.t[-1]
+    assert abs(cc.t[-1] - (sim.options.t0 + sim.options.duration)) < 1e-9  # the whole run
+    diffs = max_differences(py, cc)
+    print(name, diffs)
+    for key, diff in diffs.items():
+        assert diff <= AGREEMENT, (key, diff)
+    return diffs

@@ -5,7 +5,8 @@ built (``backend = "auto"``); the Python run of the same scenario must agree wit
 logged array to 1e-9 (rfc/0008-performance.md: at h = 1 ms the largest difference reached is
 ≈ 1e-12, in λ). paper_two_link (3 s) and panda_plane (1 s) run on both paths under each law
 option the core compiles (and under noise with the force low-pass), held to the same figure.
-The other examples' whole runs: test_compiled_examples.py.
+The other examples' whole runs: test_compiled_examples_planes.py and
+test_compiled_examples_line_sphere.py.
 """
 
 from __future__ import annotations
