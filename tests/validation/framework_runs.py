@@ -8,7 +8,9 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
+import pytest
 
+from holoforce.compiled import core_module
 from holoforce.control import make_controller
 from holoforce.models import PaperTwoLinkParameterization
 from holoforce.robot import CustomParameterization
@@ -93,8 +95,22 @@ def max_differences(py, cc) -> dict[str, float]:
 #: compiled and Python logs of an example agree to this over its whole run (issue #13)
 AGREEMENT = 1e-9
 
+#: The length of the examples' whole-run comparisons (s): None runs each example's own
+#: duration (10 s); a number shortens every run to it (test_compiled_examples_*.py).
+WHOLE_RUN: float | None = None
 
-def check_the_whole_run(name: str, duration: float | None = None) -> dict[str, float]:
+
+def compiled_marks() -> list:
+    """The marks of a test module that needs the compiled core: validation, and skipped (with
+    the reason) where the core is not built."""
+    core, reason = core_module()
+    return [
+        pytest.mark.validation,
+        pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {reason}"),
+    ]
+
+
+def check_the_whole_run(name: str, duration: float | None = WHOLE_RUN) -> dict[str, float]:
     """Run example ``name`` compiled (``auto``) and in Python over its whole run (or
     ``duration`` s), assert every logged array agrees to :data:`AGREEMENT` and return the
     max |difference| per array."""

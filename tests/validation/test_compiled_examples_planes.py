@@ -1,7 +1,7 @@
 """The compiled plane examples over their whole runs against the Python reference.
 
-panda_plane and panda_wipe_plane are run on both paths over ``WHOLE_RUN`` seconds (each
-example's own duration by default) and held to 1e-9 in every logged array
+panda_plane and panda_wipe_plane are run on both paths over ``framework_runs.WHOLE_RUN``
+seconds (each example's own duration by default) and held to 1e-9 in every logged array
 (``framework_runs.check_the_whole_run``); the line and sphere examples are in
 test_compiled_examples_line_sphere.py. Two files of about the same CI time (the Python runs of
 the Panda/UR5 examples, ≈ 1–3 min each), so that the suite's two workers share them. The
@@ -16,22 +16,12 @@ test_compiled_agreement.py.
 from __future__ import annotations
 
 import pytest
-from framework_runs import check_the_whole_run
+from framework_runs import check_the_whole_run, compiled_marks
 
-from holoforce.compiled import core_module
-
-core, REASON = core_module()
-pytestmark = [
-    pytest.mark.validation,
-    pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}"),
-]
-
-#: The length of the examples' runs (s): None runs each example's own duration (10 s); a
-#: number shortens every run to it.
-WHOLE_RUN: float | None = None
+pytestmark = compiled_marks()
 
 
 @pytest.mark.parametrize("name", ["panda_plane", "panda_wipe_plane"])
 def test_the_example_agrees_over_the_whole_run(name):
     """Compiled (``auto``) against Python over the whole run: every logged array to 1e-9."""
-    check_the_whole_run(name, WHOLE_RUN)
+    check_the_whole_run(name)
