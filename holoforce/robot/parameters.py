@@ -66,11 +66,11 @@ def coulomb_columns(dq: np.ndarray, band: float, out: np.ndarray | None = None) 
 
     Division and clip only (no tanh), so that the compiled core's mirror agrees to the bit;
     sign(0) = sat(0) = 0. ``out`` (a view, e.g. the regressor's diagonal) receives them. The
-    clip is done on the Python floats of q̇/ε: for a few joints it is faster than
-    ``np.clip``'s wrapper (and gives the same values).
+    band is :func:`coulomb_column` on each Python float of q̇: for a few joints it is faster
+    than ``np.clip``'s wrapper (and gives the same values).
     """
     if band > 0.0:
-        values = [-1.0 if x < -1.0 else 1.0 if x > 1.0 else x for x in (dq / band).tolist()]
+        values = [coulomb_column(x, band) for x in dq.tolist()]
         if out is None:
             return np.array(values)
         out[...] = values

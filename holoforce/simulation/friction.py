@@ -153,14 +153,15 @@ class JointFriction:
         return f
 
 
-def _band(value) -> float:
-    """ε of :class:`TangentialFriction` (a finite number ≥ 0, not a bool)."""
+def _nonneg(value, name: str) -> float:
+    """A coefficient of :class:`TangentialFriction` as a float: a finite number ≥ 0 (not a
+    bool, not a string), else :class:`SimulationError` naming it."""
     ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
         value, (bool, np.bool_)
     )
     if not ok or not math.isfinite(value) or value < 0:
         raise SimulationError(
-            f"surface friction coulomb_band must be a finite number >= 0 (m/s), got {value!r}"
+            f"surface friction {name} must be a finite number >= 0, got {value!r}"
         )
     return float(value)
 
@@ -212,11 +213,9 @@ class TangentialFriction:
                 f"surface friction direction must be one of {list(SURFACE_DIRECTIONS)}, "
                 f"got {direction!r}"
             )
-        for name, value in (("coulomb", coulomb), ("viscous", viscous)):
-            if not np.isfinite(value) or value < 0:
-                raise SimulationError(
-                    f"surface friction {name} must be finite and >= 0, got {value}"
-                )
+        self.coulomb = _nonneg(coulomb, "coulomb")
+        self.viscous = _nonneg(viscous, "viscous")
+        self.coulomb_band = _nonneg(coulomb_band, "coulomb_band (m/s)")
         if not isinstance(frame, str) or not frame:
             raise SimulationError(f"surface friction needs a frame name, got {frame!r}")
         self.frame = frame
@@ -236,10 +235,7 @@ class TangentialFriction:
                     f"surface friction normal must be 3 numbers, not all zero, got {normal!r}"
                 )
             self.normal = nrm / norm
-        self.coulomb = float(coulomb)
-        self.viscous = float(viscous)
         self.direction = direction
-        self.coulomb_band = _band(coulomb_band)
 
     @property
     def has_offset(self) -> bool:
