@@ -153,3 +153,34 @@ def test_sweep_axes_carry_units_where_known():
     assert axis_label("simulation.step") == "simulation.step [s]"
     assert axis_label("plant.link_lengths.joint2") == "plant.link_lengths.joint2 [m]"
     assert axis_label("wall.amplitude") == "wall.amplitude"  # an alias: no unit guessed
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        "constraint.amplitude",  # the alias of examples/paper_two_link.toml
+        "constraint.overrides.uncertainty.motion.amplitude",  # a named definition's override
+        "constraint.overrides.offset",
+        "constraint.params.radius",  # a python kind's [constraint.params]
+        "constraint.true.r",  # the expression kind's true and nominal tables
+        "constraint.nominal.cx",
+        "constraint.name",
+    ],
+)
+def test_a_numeric_sweep_of_any_dotted_constraint_key_writes_its_report(tmp_path, key):
+    """Issue #25 / #29 (4): the ``[constraint]`` table's keys are free (the kind checks them),
+    so the axis has no unit to read, and no ``KeyError: 'check'`` after every case has run."""
+    from holoforce.sweep.report import axis_label
+
+    assert axis_label(key) == key
+    spec = SweepSpec([parse_axis(f"{key}=0:0.02:3")], seed=1)
+    cases = spec.cases()
+    rows = [
+        make_row(c, CaseResult(c.index, "ok", metrics={"max_e_m_after": 0.1 * (c.index + 1)}))
+        for c in cases
+    ]
+    path = write_report(
+        tmp_path, rows, cases, scenario="ex.toml", params=spec.keys, numeric_params=[key]
+    )
+    assert (tmp_path / PLOTS_DIR / f"{key}.png").is_file()
+    assert "3 runs: 3 finished" in path.read_text()

@@ -286,8 +286,11 @@ def field_docs(cls: type[Part], prefix: str = "") -> dict[str, str]:
             out.update(field_docs(sub, name + "."))
             continue
         doc = f.metadata.get("doc", "")
-        expected = f.metadata["check"].expected
-        out[name] = f"{expected}; {doc}" if doc else expected
+        check = f.metadata.get("check")
+        if check is None:  # a free table ([constraint]: the constraint's kind checks its keys)
+            out[name] = doc
+            continue
+        out[name] = f"{check.expected}; {doc}" if doc else check.expected
     return out
 
 
