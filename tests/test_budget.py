@@ -109,3 +109,23 @@ def test_a_bad_limit_names_its_key():
 
 def test_format_bytes():
     assert format_bytes(1.5e9) == "1.5 GB" and format_bytes(12) == "12 B"
+
+
+def test_mujoco_substeps_count_in_the_estimated_time():
+    """#29 (15): plant.mujoco.substeps = 1e8 was accepted (the time ignored the substeps)."""
+    message = _refused({"plant.engine": "mujoco", "plant.mujoco.substeps": 100_000_000})
+    assert "MuJoCo steps a step" in message and "plant.mujoco.substeps" in message
+    assert "simulation.limits.max_hours = 12" in message
+    ideal = Budget.of(10.0, 1e-3, 1, n=2, m=1)
+    mujoco = Budget.of(10.0, 1e-3, 1, n=2, m=1, substeps=1000)
+    assert mujoco.seconds > 10 * ideal.seconds
+
+
+def test_the_laws_matrices_count_in_the_memory_of_a_run():
+    """#29 (6): the adaptation gain Γ is r × r; a robot of many joints is refused by its memory
+    against what the machine has."""
+    small = Budget.of(1.0, 1e-3, 1, n=2, m=1, parameters=6)
+    large = Budget.of(1.0, 1e-3, 1, n=300, m=1, parameters=3000)
+    assert large.working_bytes >= 8 * 3000 * 3000 > 1000 * small.working_bytes
+    found = large.problems(LimitsSpec(), available=large.log_bytes + 1)
+    assert any("of the law's matrices" in p for p in found)

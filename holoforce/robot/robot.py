@@ -31,7 +31,7 @@ from .examples import example_names, find_example
 from .joints import check_joints, limit_problem, one_coordinate_model
 from .meshes import check_meshes, geometry_urdf
 from .parameters import StandardParameterization
-from .validation import as_vector
+from .validation import MAX_JOINTS, MAX_LINKS, as_vector, check_urdf
 
 if TYPE_CHECKING:  # pragma: no cover
     from .configuration import Kinematics
@@ -110,6 +110,9 @@ class Robot:
         package_dirs: Sequence[str | Path] | str | Path | None = None,
         lock: Sequence[str] | None = None,
         name: str | None = None,
+        *,
+        max_links: int = MAX_LINKS,
+        max_joints: int = MAX_JOINTS,
     ) -> Robot:
         """Build a robot from a URDF file.
 
@@ -122,6 +125,8 @@ class Robot:
                 view draws its link without it.
             lock: names of joints to lock at their neutral position (e.g. gripper fingers).
             name: a name for the robot (default: the file stem).
+            max_links, max_joints: a larger URDF is refused before it is parsed
+                (:class:`~holoforce.exceptions.ResourceLimitError`).
         """
         path = Path(path)
         if not path.is_file():
@@ -130,7 +135,7 @@ class Robot:
             package_dirs = [package_dirs]
         package_dirs = [Path(p) for p in package_dirs or ()]
         package_dirs += [p for p in (path.parent.parent, path.parent) if p not in package_dirs]
-        model = urdf_model(path)
+        model = urdf_model(path, max_links=max_links, max_joints=max_joints)
         if model.nq == 0:
             raise MalformedURDFError(f"URDF {path} defines no movable joint")
         model.name = name or path.stem
@@ -155,6 +160,7 @@ class Robot:
         lock: Sequence[str] | None = None,
         package_dirs: Sequence[str | Path] | None = None,
         base: str = "auto",
+        **limits: int,
     ) -> Robot:
         """Build a robot of the installed ``example-robot-data`` by name ("panda", "ur5", ...).
 
@@ -179,7 +185,7 @@ class Robot:
             if name.startswith("panda"):
                 lock = ["panda_finger_joint1", "panda_finger_joint2"]
         dirs = [*(package_dirs or ()), example.package_dir.parent.parent, example.package_dir]
-        return cls.from_urdf(example.urdf, dirs, lock=lock, name=name)
+        return cls.from_urdf(example.urdf, dirs, lock=lock, name=name, **limits)
 
     @classmethod
     def load(
@@ -188,6 +194,7 @@ class Robot:
         lock: Sequence[str] | None = None,
         package_dirs: Sequence[str | Path] | None = None,
         base: str = "auto",
+        **limits: int,
     ) -> Robot:
         """Load a robot from a URDF path, a name in the project's ``urdf/``, or an example name.
 
@@ -196,16 +203,19 @@ class Robot:
         more folders that resolve the URDF's ``package://`` meshes (searched first).
         ``base``: ``"fixed"`` loads a floating-base example robot bolted to the world, which
         ``"auto"`` refuses (:meth:`from_example`); a URDF's root link is fixed in any case.
+        ``limits``: ``max_links``, ``max_joints`` of :meth:`from_urdf`.
         """
         _check_base(base)
         path = Path(spec)
         if path.suffix == ".urdf" or path.is_file():
-            return cls.from_urdf(path, package_dirs, lock=lock)
+            return cls.from_urdf(path, package_dirs, lock=lock, **limits)
         project = PROJECT_URDF_DIR / f"{spec}.urdf"
         if project.is_file():
-            return cls.from_urdf(project, package_dirs, lock=lock)
+            return cls.from_urdf(project, package_dirs, lock=lock, **limits)
         try:
-            return cls.from_example(str(spec), lock=lock, package_dirs=package_dirs, base=base)
+            return cls.from_example(
+                str(spec), lock=lock, package_dirs=package_dirs, base=base, **limits
+            )
         except UnknownRobotError:
             raise UnknownRobotError(
                 f"unknown robot {str(spec)!r}: not a file, not in the project's urdf/ "
@@ -442,8 +452,16 @@ def _check_base(base: str) -> str:
     return base
 
 
-def urdf_model(path: Path) -> pin.Model:
-    """Pinocchio's model of a URDF, with continuous joints as revolute ones (robot.joints)."""
+def urdf_model(
+    path: Path, *, max_links: int = MAX_LINKS, max_joints: int = MAX_JOINTS
+) -> pin.Model:
+    """Pinocchio's model of a URDF, with continuous joints as revolute ones (robot.joints).
+
+    Read first as XML (:func:`holoforce.robot.validation.check_urdf`): a URDF larger than
+    ``max_links`` or ``max_joints``, or with an ``<inertial>`` that is not finite, is refused
+    naming it before Pinocchio parses it.
+    """
+    check_urdf(path, max_links=max_links, max_joints=max_joints)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError) as exc:

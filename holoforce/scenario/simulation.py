@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..robot.validation import MAX_JOINTS, MAX_LINKS
 from .fields import Part, boolean, choice, integer, key, number, part
 
 #: Integration schemes (``simulation.integrator``).
@@ -27,6 +28,8 @@ class LimitsSpec(Part):
     max_steps: int = key(integer(1), 100_000_000, "most integration steps of one run")
     max_log_mb: float = key(number(positive=True), 2000.0, "largest log kept in memory (MB)")
     max_hours: float = key(number(positive=True), 12.0, "longest estimated wall time (h)")
+    max_links: int = key(integer(1), MAX_LINKS, "most links of the robot's URDF")
+    max_joints: int = key(integer(1), MAX_JOINTS, "most movable joints of the robot's URDF")
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -4,8 +4,11 @@ A run of duration T with step h takes N = T / h integration steps and logs one r
 ``log_every`` (plus the last), each row about ``8 (1 + 4n + 4m + 4(n − m) + r)`` bytes (q, q̇,
 τ, λ, λd, λ_meas, φ, q1d, q̇1d, e_m, s and θ̂, r the parameters). The wall time is
 estimated at :data:`SECONDS_PER_STEP` a step, a typical cost of one RK4 step of a small arm on
-one core (a rough figure: larger robots take longer). :meth:`Budget.check` refuses a run beyond
-the scenario's ``[simulation.limits]`` (or the memory this machine has free) with the numbers
+one core (a rough figure: larger robots take longer), and each MuJoCo step of the contact engine
+(``plant.mujoco.substeps`` of them per step) at :data:`SECONDS_PER_SUBSTEP`. The memory of the
+run is the log and the law's working matrices, about ``8 (r² + n r + n²)`` bytes a few times
+over (the adaptation gain Γ is r × r, the regressor n × r). :meth:`Budget.check` refuses a run
+beyond the scenario's ``[simulation.limits]`` (or the memory this machine has free) with the numbers
 and what to change.
 """
 
@@ -19,6 +22,12 @@ from ..exceptions import ResourceLimitError
 
 #: Estimated wall-clock seconds of one integration step (one core, a small arm, RK4).
 SECONDS_PER_STEP = 1e-3
+
+#: Estimated wall-clock seconds of one MuJoCo step (``plant.engine = "mujoco"``: a small model).
+SECONDS_PER_SUBSTEP = 2e-5
+
+#: Copies of the law's r × r and n × r matrices counted in the working memory.
+_WORKING_COPIES = 4
 
 #: Bytes of one float in the log.
 _FLOAT = 8
@@ -59,20 +68,35 @@ class Budget:
     row_bytes: int
     seconds: float
     log_every: int
+    substeps: int = 0  #: MuJoCo steps per step (0: the ideal plant)
+    working_bytes: int = 0  #: the law's matrices (Γ, the regressor, M)
 
     @classmethod
     def of(
-        cls, duration: float, step: float, log_every: int, *, n: int, m: int, parameters: int = 0
+        cls,
+        duration: float,
+        step: float,
+        log_every: int,
+        *,
+        n: int,
+        m: int,
+        parameters: int = 0,
+        substeps: int = 0,
     ) -> Budget:
-        """The budget of a run of ``duration`` s at ``step`` s for n joints and m constraints."""
+        """The budget of a run of ``duration`` s at ``step`` s for n joints and m constraints
+        (``parameters`` r of the law, ``substeps`` MuJoCo steps per step)."""
         steps = steps_of(duration, step)
         floats = 1 + 4 * n + 4 * m + 4 * (n - m) + parameters
+        r = parameters
+        per_step = SECONDS_PER_STEP + substeps * SECONDS_PER_SUBSTEP
         return cls(
             steps=steps,
             rows=steps // log_every + 1,
             row_bytes=_FLOAT * floats,
-            seconds=steps * SECONDS_PER_STEP,
+            seconds=float(steps) * per_step,
             log_every=int(log_every),
+            substeps=int(substeps),
+            working_bytes=_WORKING_COPIES * _FLOAT * (r * r + n * r + n * n),
         )
 
     @property
@@ -94,16 +118,21 @@ class Budget:
                 f"a log of {format_bytes(self.log_bytes)} in memory "
                 f"(simulation.limits.max_log_mb = {limits.max_log_mb:g})"
             )
-        elif available is not None and self.log_bytes > available:
+        elif available is not None and self.log_bytes + self.working_bytes > available:
             found.append(
-                f"a log of {format_bytes(self.log_bytes)}, more than the "
+                f"a log of {format_bytes(self.log_bytes)} and "
+                f"{format_bytes(self.working_bytes)} of the law's matrices, more than the "
                 f"{format_bytes(available)} of memory available"
             )
         hours = self.seconds / 3600
         if hours > limits.max_hours:
+            mujoco = (
+                f" and {self.substeps:.3g} MuJoCo steps a step at ~{SECONDS_PER_SUBSTEP:g} s "
+                "each (plant.mujoco.substeps)" if self.substeps else ""
+            )
             found.append(
                 f"about {format_duration(self.seconds)} of wall time at ~{SECONDS_PER_STEP:g} s "
-                f"a step (simulation.limits.max_hours = {limits.max_hours:g})"
+                f"a step{mujoco} (simulation.limits.max_hours = {limits.max_hours:g})"
             )
         return found
 

@@ -172,7 +172,10 @@ def budget(scn: Scenario, n: int, m: int, parameterization=None) -> Budget:
     """
     sim = scn.simulation
     parameters = len(getattr(parameterization, "names", ()) or ())
-    cost = Budget.of(sim.duration, sim.step, sim.log_every, n=n, m=m, parameters=parameters)
+    substeps = scn.plant.mujoco.substeps if scn.plant.engine == "mujoco" else 0
+    cost = Budget.of(
+        sim.duration, sim.step, sim.log_every, n=n, m=m, parameters=parameters, substeps=substeps
+    )
     cost.check(sim.limits, source=scn.source, duration=sim.duration, step=sim.step)
     return cost
 
@@ -188,13 +191,16 @@ def _guard(scn: Scenario, key: str, build):
 
 
 def _nominal_robot(scn: Scenario) -> Robot:
-    spec = scn.robot
+    spec, limits = scn.robot, scn.simulation.limits
     base = Path(scn.base_dir) if scn.base_dir else Path.cwd()
     dirs = [base / d for d in spec.package_dirs] if spec.package_dirs else None
     return _guard(
         scn,
         "robot.model",
-        lambda: Robot.load(spec.model, lock=spec.lock, package_dirs=dirs, base=spec.base),
+        lambda: Robot.load(
+            spec.model, lock=spec.lock, package_dirs=dirs, base=spec.base,
+            max_links=limits.max_links, max_joints=limits.max_joints,
+        ),
     )
 
 
