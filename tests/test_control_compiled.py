@@ -204,6 +204,18 @@ def test_what_the_core_cannot_mirror_is_a_backend_error():
 
 
 @needs_core
+def test_a_controller_on_a_python_kind_constraint_is_a_backend_error():
+    """#29 (14): compile_controller on a user's φ raised AttributeError (no frame_id)."""
+    sim = build_simulation(
+        "examples/paper_ellipse.toml",
+        overrides={"simulation.duration": 0.1, "simulation.backend": "python"},
+    )
+    assert law_unsupported(sim.controller).startswith("the nominal constraint kind")
+    with pytest.raises(BackendError, match="the core cannot mirror the nominal constraint kind"):
+        compile_controller(sim.controller)
+
+
+@needs_core
 @pytest.mark.parametrize("example", ["paper_two_link", "panda_plane"])
 def test_computed_torque_on_the_parameterisation_agrees(example):
     """ComputedTorqueController(model="parameterization"): τ = Y(q, q̇, q̇, a) θ̂(0) − A*ᵀ(…)."""

@@ -30,7 +30,7 @@ import numpy as np
 
 from .. import exceptions
 from ..compiled import core_module, core_signal, flat_terms
-from ..constraints.compiled import core_constraint
+from ..constraints.compiled import constraint_unsupported, core_constraint
 from ..exceptions import BackendError
 from ..models.paper_two_link import PaperTwoLinkParameterization
 from ..robot.parameters import BaseParameterization, StandardParameterization
@@ -67,6 +67,9 @@ def law_unsupported(ctrl) -> str | None:
     """Why the compiled core cannot mirror controller ``ctrl`` (None when it can)."""
     if type(ctrl) not in COMPILED_LAWS:
         return f"controller {type(ctrl).__name__}"
+    reason = constraint_unsupported(ctrl.constraint, "nominal")  # the law's own φ (a user's?)
+    if reason:
+        return reason
     param = ctrl.parameterization
     needs_regressor = type(ctrl) is not ComputedTorqueController or ctrl.model != "robot"
     if (
