@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -69,6 +70,37 @@ def check_writable(path: str | Path, *, folder: bool = False, what: str = "") ->
     os.close(fd)
     os.unlink(tmp)
     return path
+
+
+def open_regular(path: str | Path, mode: str = "a+") -> IO:
+    """Open ``path`` to read (``"r"``) or append (``"a"``, ``"a+"``: created if missing) as a
+    regular file of its folder, never through a symbolic link (``O_NOFOLLOW``: a ``.lock`` or
+    journal that is a link to a file elsewhere would truncate or append to that file) and
+    never a FIFO or device (opened without blocking, then refused).
+
+    Raises:
+        OutputPathError: ``path`` is a symbolic link or not a regular file, or cannot be opened.
+    """
+    access = {"r": os.O_RDONLY, "a": os.O_WRONLY | os.O_APPEND | os.O_CREAT,
+              "a+": os.O_RDWR | os.O_APPEND | os.O_CREAT}.get(mode)  # fmt: skip
+    if access is None:
+        raise ValueError(f"open_regular: mode must be 'r', 'a' or 'a+', got {mode!r}")
+    path = Path(path)
+    flags = access | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0)
+    try:
+        fd = os.open(path, flags | getattr(os, "O_CLOEXEC", 0), file_mode())
+    except OSError as exc:
+        if path.is_symlink():
+            raise OutputPathError(
+                f"refused {path}: it is a symbolic link (to {os.readlink(path)}); holoforce "
+                "writes its own files only, never through a link. Remove it"
+            ) from None
+        raise OutputPathError(f"cannot open {path}: {exc.strerror or exc}") from None
+    if not stat.S_ISREG(os.fstat(fd).st_mode):
+        os.close(fd)
+        raise OutputPathError(f"refused {path}: it is not a regular file (a FIFO, a device?)")
+    os.set_blocking(fd, True)
+    return os.fdopen(fd, mode, encoding="utf-8")
 
 
 @contextlib.contextmanager

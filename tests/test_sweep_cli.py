@@ -165,3 +165,79 @@ def test_an_unknown_rank_by_metric_is_refused_before_any_run(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--rank-by" in err and "'max_error'" in err and "max_e_m_after" in err
     assert "l2_margin" in err and not out.exists()
+
+
+# --- what a sweep trusts: its inputs, its workers, its exit status (#29) -------------------
+
+
+class FailingRunner(ToyRunner):
+    def run(self, overrides):
+        raise RuntimeError("every case fails")
+
+
+def test_a_sweep_in_which_every_case_fails_exits_1(scenario, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sweep_module, "SimulationRunner", FailingRunner)
+    args = ["sweep", str(scenario), "--vary", "plant.l1=0.95,1.0", "--engine", "serial",
+            "--out", str(tmp_path / "sw"), "--no-progress"]  # fmt: skip
+    assert main(args) == 1
+    captured = capsys.readouterr()
+    assert "2 runs (2 now, 0 resumed): 0 finished, 0 diverged, 2 failed" in captured.out
+    assert "every one of the 2 runs diverged or failed" in captured.err
+
+
+def test_workers_are_capped_at_the_cores_and_the_cases_with_the_key_named():
+    from holoforce.scenario.scenario import SweepDefaults
+    from holoforce.sweep.sweep import check_workers
+
+    limits = SweepDefaults()
+    workers, note = check_workers(10_000, 100, limits=limits, cores=2)
+    assert workers == 2
+    assert "--workers 10000 capped at 2, the 2 cores of this machine" in note
+    assert "--set sweep.max_workers=N" in note
+    assert check_workers(64, 2, limits=limits, cores=64)[0] == 2  # no more workers than cases
+    assert check_workers(None, 100, limits=limits, cores=2) == (2, "")
+    assert check_workers(8, 100, limits=SweepDefaults(max_workers=8), cores=2) == (8, "")
+
+
+def test_the_cli_starts_no_more_workers_than_cores(scenario, tmp_path, monkeypatch, capsys):
+    from holoforce.cli import sweep as cli_sweep
+    from holoforce.sweep.engines import SerialEngine
+
+    seen = {}
+
+    def engine(name, *, workers=None, scheduler=None):
+        seen["workers"] = workers  # what the local engine would start
+        return SerialEngine()
+
+    monkeypatch.setattr(cli_sweep, "make_engine", engine)
+    monkeypatch.setattr(sweep_module, "default_workers", lambda: 2)
+    args = ["sweep", str(scenario), "--vary", "plant.l1=0.95:1.0:5", "--workers", "10000",
+            "--out", str(tmp_path / "sw"), "--no-progress"]  # fmt: skip
+    assert main(args) == 0
+    assert seen["workers"] == 2
+    assert "capped at 2" in capsys.readouterr().err
+
+
+def test_resume_after_an_edit_of_the_factory_file_is_refused_naming_it(
+    tmp_path, monkeypatch, capsys
+):
+    """#29 (5): the fingerprint covers the files the scenario names (URDF, constraint TOML,
+    factory file), not only the scenario TOML."""
+    monkeypatch.setattr(sweep_module, "SimulationRunner", ToyRunner)
+    examples = Path(__file__).resolve().parents[1] / "examples"
+    (tmp_path / "paper_ellipse.py").write_text((examples / "paper_ellipse.py").read_text())
+    scenario = tmp_path / "ellipse.toml"
+    scenario.write_text((examples / "paper_ellipse.toml").read_text())
+    args = ["sweep", str(scenario), "--vary", "plant.link_lengths.joint2=0.95,1.0",
+            "--engine", "serial", "--out", str(tmp_path / "sw"), "--no-progress"]  # fmt: skip
+    assert main(args) == 0
+    description = (tmp_path / "sw" / "sweep.json").read_text()
+    assert str((tmp_path / "paper_ellipse.py").resolve()) in description
+    assert "paper_two_link.urdf" in description
+    capsys.readouterr()
+    with (tmp_path / "paper_ellipse.py").open("a") as fh:
+        fh.write("\n# an edit\n")
+    assert main([*args, "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert f"{(tmp_path / 'paper_ellipse.py').resolve()} was edited" in err
+    assert "--force" in err

@@ -221,3 +221,45 @@ def test_a_sweep_that_finished_no_case_does_not_block_the_next(tmp_path):
         pass  # an engine that failed to start: no case finished
     with _open(tmp_path / "sw") as store:  # neither --resume nor --force needed
         assert store.done == set()
+
+
+@pytest.mark.parametrize("name", [".lock", "journal.jsonl"])
+def test_a_lock_or_journal_that_is_a_symlink_is_refused_and_its_target_untouched(tmp_path, name):
+    """#29 (11): the sweep's .lock as a symlink led outside the folder; its target was
+    truncated and overwritten."""
+    from holoforce.exceptions import OutputPathError
+
+    target = tmp_path / "precious.txt"
+    target.write_text("keep me\n")
+    folder = tmp_path / "sw"
+    with _open(folder) as store:
+        store.add(_cases()[0], CaseResult(0, "ok", metrics={"e": 1.0}))
+    (folder / name).unlink()
+    (folder / name).symlink_to(target)
+    with pytest.raises(OutputPathError, match=f"{name}: it is a symbolic link"):
+        _open(folder, resume=True)
+    assert target.read_text() == "keep me\n"
+
+
+def test_a_lock_that_is_a_fifo_is_refused_without_hanging(tmp_path):
+    import os
+
+    from holoforce.exceptions import OutputPathError
+
+    folder = tmp_path / "sw"
+    folder.mkdir()
+    os.mkfifo(folder / ".lock")
+    with pytest.raises(OutputPathError, match="not a regular file"):
+        _open(folder, force=True)
+
+
+def test_resume_after_an_input_file_changed_names_the_file(tmp_path):
+    """#29 (5): sweep.json hashed only the scenario TOML; an edited factory file merged old
+    and new results silently."""
+    old = {**DESCRIPTION, "inputs_sha256": {"/x/phi.py": "aa", "/x/robot.urdf": "bb"}}
+    with ResultStore.open(tmp_path / "sw", old, ["x"], interval=0.0) as store:
+        store.add(_cases()[0], CaseResult(0, "ok", metrics={"e": 1.0}))
+    new = {**DESCRIPTION, "inputs_sha256": {"/x/phi.py": "cc", "/x/robot.urdf": "bb"}}
+    with pytest.raises(SweepMismatchError, match=r"/x/phi\.py was edited") as info:
+        ResultStore.open(tmp_path / "sw", new, ["x"], interval=0.0, resume=True)
+    assert "robot.urdf" not in str(info.value) and "--force" in str(info.value)

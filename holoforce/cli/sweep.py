@@ -11,11 +11,13 @@ Example (the paper's uncertainty set: link length and wall motion amplitude)::
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from ..scenario import load_scenario
 from ..sweep.engines import ENGINES, make_engine
 from ..sweep.spec import DEFAULT_SEED_KEY, SweepSpecError, parse_assignment
-from ..sweep.sweep import build_spec, sweep_scenario
+from ..sweep.sweep import all_failed, build_spec, check_workers, sweep_scenario
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -116,7 +118,13 @@ def run(args: argparse.Namespace) -> int:
         seed_key=seed_key,
         common_seed=args.common_seed,
     )
-    engine = make_engine(args.engine, workers=args.workers, scheduler=args.scheduler)
+    workers = args.workers
+    if args.engine != "serial" and args.scheduler is None:  # processes of this machine
+        limits = load_scenario(scenario, overrides=dict(spec.case(0).overrides)).sweep
+        workers, note = check_workers(workers, len(spec.cases()), limits=limits)
+        if note:
+            print(f"note: {note}", file=sys.stderr)
+    engine = make_engine(args.engine, workers=workers, scheduler=args.scheduler)
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.stem}_sweep"
     outcome = sweep_scenario(
         scenario,
@@ -133,6 +141,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"{outcome.summary}")
     print(f"results: {out / 'results.csv'}")
     print(f"report:  {out / 'report.md'}")
+    if all_failed(outcome):
+        print(
+            f"error: every one of the {len(outcome.rows)} runs diverged or failed "
+            f"(see {out / 'report.md'})",
+            file=sys.stderr,
+        )
+        return 1
     bad = outcome.count("diverged") + outcome.count("failed")
     return 1 if args.fail_on_diverged and bad else 0
 

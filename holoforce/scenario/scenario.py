@@ -69,6 +69,9 @@ class SweepDefaults(Part):
     max_hours: float = key(
         number(positive=True), 24.0, "longest estimated sweep wall time (h; more: --allow-large)"
     )
+    max_workers: int = key(
+        integer(0), 0, "most local worker processes (0: the cores of this machine)"
+    )
 
 
 #: The scenario's tables and the part that reads each.

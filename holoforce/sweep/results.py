@@ -33,7 +33,7 @@ import warnings
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 
-from ..atomic import atomic_open, atomic_path, check_writable
+from ..atomic import atomic_open, atomic_path, check_writable, open_regular
 from ..exceptions import HoloforceError, OutputExistsError, ScenarioError
 from .runner import CaseResult
 from .spec import Case
@@ -72,7 +72,7 @@ def lock_folder(folder: Path):
     except ImportError:  # not POSIX: no lock
         return None
     path = folder / LOCK_FILE
-    fh = open(path, "a+", encoding="utf-8")  # noqa: SIM115 (held while the sweep runs)
+    fh = open_regular(path, "a+")  # held while the sweep runs; never a symbolic link
     try:
         fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
     except OSError:
@@ -88,6 +88,21 @@ def lock_folder(folder: Path):
     fh.write(f"{os.getpid()}\n")
     fh.flush()
     return fh
+
+
+def changed_inputs(old, new) -> list[str]:
+    """The input files (``{path: sha256}`` of ``sweep.json``) that differ, described."""
+    old = old if isinstance(old, Mapping) else {}
+    new = new if isinstance(new, Mapping) else {}
+    found = []
+    for path in sorted(set(old) | set(new)):
+        if path not in old:
+            found.append(f"{path} is new")
+        elif path not in new:
+            found.append(f"{path} is no longer used")
+        elif old[path] != new[path]:
+            found.append(f"{path} was edited" if new[path] != "missing" else f"{path} is gone")
+    return found
 
 
 def make_row(case: Case, result: CaseResult) -> dict:
@@ -254,7 +269,7 @@ class ResultStore:
         except BaseException:
             store._release()
             raise
-        store._journal = open(folder / JOURNAL_FILE, "a", encoding="utf-8")  # noqa: SIM115
+        store._journal = open_regular(folder / JOURNAL_FILE, "a")
         return store
 
     def _prepare(self, description: Mapping, *, resume: bool, force: bool, new: bool) -> None:
@@ -294,6 +309,13 @@ class ResultStore:
     def _check_description(self, old: Mapping, new: Mapping) -> None:
         if old == new:
             return
+        changed = changed_inputs(old.get("inputs_sha256"), new.get("inputs_sha256"))
+        if changed:
+            raise SweepMismatchError(
+                f"{self.directory}: an input of the sweep changed since its cases ran: "
+                f"{'; '.join(changed)}. Resuming would mix results of the old and the new "
+                "file: use --force to start over, or another --out"
+            )
         keys = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
         diffs = "; ".join(f"{k}: {old.get(k)!r} there, {new.get(k)!r} now" for k in keys)
         raise SweepMismatchError(
@@ -303,10 +325,12 @@ class ResultStore:
 
     def _load_journal(self) -> None:
         path = self.directory / JOURNAL_FILE
-        if not path.exists():
+        if not path.exists() and not path.is_symlink():
             return
         good, dropped = [], 0
-        for line in path.read_text(encoding="utf-8").splitlines():
+        with open_regular(path, "r") as fh:  # never a symbolic link's target
+            text = fh.read()
+        for line in text.splitlines():
             try:
                 row = json.loads(line)
             except json.JSONDecodeError:

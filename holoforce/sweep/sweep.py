@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -14,11 +15,11 @@ from pathlib import Path
 
 from tqdm.auto import tqdm
 
-from ..exceptions import ResourceLimitError, ScenarioError, format_choices
+from ..exceptions import HoloforceError, ResourceLimitError, ScenarioError, format_choices
 from ..scenario import load_scenario, scenario_path
 from ..scenario.scenario import SweepDefaults
 from ..simulation.budget import format_duration
-from .engines import Engine, LocalEngine
+from .engines import Engine, LocalEngine, _check_workers, default_workers
 from .metrics import l2_margin
 from .report import write_report
 from .results import ResultStore, SweepMismatchError
@@ -176,6 +177,38 @@ def check_size(
     )
 
 
+def check_workers(
+    workers: int | None, cases: int, *, limits: SweepDefaults, cores: int | None = None
+) -> tuple[int, str]:
+    """The local workers of a sweep, and a note when fewer than asked: at most the cores of
+    this machine (``sweep.max_workers``, 0 = the cores) and at most the cases.
+
+    Returns ``(workers, note)`` (``note`` empty when ``workers`` is what was asked).
+    """
+    asked = _check_workers(workers)
+    cores = default_workers() if cores is None else cores
+    cap = limits.max_workers or cores
+    chosen = max(1, min(asked, cap, cases))
+    if workers is None or chosen == asked:
+        return chosen, ""
+    if chosen == cases and cases < min(asked, cap):
+        return chosen, f"--workers {asked}: {chosen} worker(s), one per case"
+    where = (
+        f"the {cores} cores of this machine (sweep.max_workers = 0)" if not limits.max_workers
+        else f"sweep.max_workers = {limits.max_workers}"
+    )  # fmt: skip
+    return chosen, (
+        f"--workers {asked} capped at {chosen}, {where}: more processes than cores only slow "
+        "the sweep down; --set sweep.max_workers=N allows N"
+    )
+
+
+def all_failed(outcome: SweepOutcome) -> bool:
+    """True when the sweep has cases and none of them finished (every one diverged or failed):
+    ``holoforce sweep`` then exits with status 1."""
+    return bool(outcome.rows) and outcome.count(OK) == 0
+
+
 def _check_resumed(store: ResultStore, cases: Sequence[Case]) -> None:
     for row in store.rows():
         index = row["case"]
@@ -189,6 +222,52 @@ def _check_resumed(store: ResultStore, cases: Sequence[Case]) -> None:
 
 
 # --- scenarios ----------------------------------------------------------------------------
+
+
+def file_sha256(path: Path) -> str:
+    """The SHA-256 of a file's bytes (``"missing"`` if it cannot be read)."""
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as fh:
+            for block in iter(lambda: fh.read(1 << 20), b""):
+                digest.update(block)
+    except OSError:
+        return "missing"
+    return digest.hexdigest()
+
+
+def input_files(scn) -> list[Path]:
+    """The files a scenario names besides itself, resolved: its robot's URDF, its constraint's
+    TOML and a python kind's factory file (the fingerprint of a sweep covers them, so that
+    ``--resume`` after an edit of one is refused naming it). A factory given as a module
+    (``package.module:FUNCTION``) is not a file of the scenario's and is not covered."""
+    from ..constraints.loader import _read_toml, constraint_path
+    from ..robot.examples import find_example
+    from ..robot.robot import PROJECT_URDF_DIR
+
+    base = Path(scn.base_dir) if scn.base_dir else Path.cwd()
+    files: list[Path] = []
+    model = Path(scn.robot.model)
+    candidates = [model, base / model, PROJECT_URDF_DIR / f"{scn.robot.model}.urdf"]
+    urdf = next((p for p in candidates if p.suffix == ".urdf" and p.is_file()), None)
+    if urdf is None:
+        with contextlib.suppress(HoloforceError):
+            urdf = find_example(scn.robot.model).urdf
+    if urdf is not None:
+        files.append(Path(urdf))
+    spec = scn.constraint
+    definition, folder = spec.definition, base
+    if definition is None and spec.name is not None:
+        with contextlib.suppress(HoloforceError, OSError):
+            toml = constraint_path(spec.name, base)
+            files.append(toml)
+            definition = _read_toml(toml, spec.dotted_overrides())
+            folder = toml.parent
+    factory = (definition or {}).get("factory")
+    if isinstance(factory, str) and factory.rpartition(":")[0].endswith(".py"):
+        target = Path(factory.rpartition(":")[0]).expanduser()
+        files.append(target if target.is_absolute() else folder / target)
+    return [p.resolve() for p in files]
 
 
 def scenario_aliases(scenario: str | Path) -> dict[str, str]:
@@ -245,11 +324,13 @@ def sweep_scenario(
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {path}: {exc}") from exc
     runner = SimulationRunner(path, metrics=[l2_margin])
-    limits = load_scenario(path, overrides=dict(spec.case(0).overrides)).sweep
+    first = load_scenario(path, overrides=dict(spec.case(0).overrides))
     description = {
         "scenario": str(path.resolve()),
         "scenario_sha256": hashlib.sha256(text).hexdigest(),
+        "inputs_sha256": {str(p): file_sha256(p) for p in input_files(first)},
     }
+    limits = first.sweep
     return run_sweep(
         runner,
         spec,
