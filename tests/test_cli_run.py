@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rogue_code import rogue_scenario
 
 import holoforce.outputs.run
 from holoforce.cli import main
@@ -290,6 +291,57 @@ def test_a_python_phi_that_raises_mid_run_keeps_the_partial_log(tmp_path, capsys
     assert "flaky.py" in err and "partial log written" in err and "Traceback" not in err
     log = Log.load(out / "log.npz")
     assert 0.01 < log.t[-1] <= 0.021
+
+
+@pytest.mark.parametrize(
+    ("action", "said", "function"),
+    [
+        ("sys.exit(3)", "SystemExit: it called sys.exit(3)", "failing"),
+        ("raise KeyboardInterrupt", "KeyboardInterrupt: it raised KeyboardInterrupt", "failing"),
+        ("os.chdir('/')", "os.chdir('/') is refused while holoforce runs user code", "failing"),
+        ("deep(0)", "RecursionError: maximum recursion depth", "deep"),
+    ],
+)
+def test_user_code_that_exits_interrupts_moves_or_recurses_mid_run_is_its_failure(
+    tmp_path, monkeypatch, capsys, action, said, function
+):
+    """#29 (3, 13): sys.exit() in a φ made run exit 0 with nothing written; os.chdir moved the
+    outputs away from the checked folder. Each is that φ's failure, named, with the log kept."""
+    import os
+
+    scenario = rogue_scenario(tmp_path, action)
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    args = ["run", str(scenario), "--out", "run", "--log-only", "--no-progress",
+            "--set", "simulation.duration=0.2"]  # fmt: skip
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert said in err and f"{function}() at" in err and "rogue.py" in err, err
+    assert "partial log written" in err and "Traceback" not in err
+    assert os.getcwd() == str(work)
+    log = Log.load(work / "run" / "log.npz")  # where it was checked, not below "/"
+    assert 0.01 < log.t[-1] <= 0.021
+
+
+@pytest.mark.parametrize(
+    ("code", "said"),
+    [
+        ("sys.exit(0)", "SystemExit: it called sys.exit(0)"),
+        ("os.chdir('/')", "ChdirRefusedError: os.chdir('/') is refused"),
+    ],
+)
+def test_a_factory_file_that_exits_or_moves_at_import_is_refused_naming_it(
+    tmp_path, monkeypatch, capsys, code, said
+):
+    import os
+
+    scenario = rogue_scenario(tmp_path, module_code=code)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", str(scenario), "--out", "run", "--log-only", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert f"importing {tmp_path / 'rogue.py'} failed: {said}" in err
+    assert os.getcwd() == str(tmp_path) and not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize(

@@ -445,3 +445,18 @@ def test_noise_draws_are_the_draws_of_the_python_loop_in_its_order(rate):
     assert rows.shape == (len(made), 5)
     expected = np.array([np.concatenate([s.q, s.dq, s.lam]) for s in made])
     np.testing.assert_array_equal(rows, expected)
+
+
+@pytest.mark.parametrize("action", ["raise ValueError('bad phi')", "sys.exit(4)"])
+def test_a_phi_that_fails_in_the_pre_run_check_is_a_user_code_error_naming_it(tmp_path, action):
+    """#29 (12): a φ raising during the pre-run check of the desired motion gave a raw
+    traceback (CLI and hf.simulate), with no function named."""
+    from rogue_code import rogue_scenario
+
+    from holoforce.exceptions import UserCodeError
+
+    scenario = rogue_scenario(tmp_path, action, part="nominal", after=0.05)
+    with pytest.raises(UserCodeError, match=r"pre-run check of desired\.q1") as info:
+        simulate(scenario, overrides={"simulation.duration": 0.2})
+    assert info.value.function.startswith("failing() at") and "rogue.py" in str(info.value)
+    assert info.value.log is None

@@ -74,7 +74,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     if getattr(args, "html", None) and not args.no_html:
-        check_writable(args.html, what="--html file")  # before any work
+        args.html = str(check_writable(args.html, what="--html file").absolute())  # before work
     with ProgressBar(enabled=not (args.no_progress or getattr(args, "quiet", False))) as bar:
         result = run_scenario(
             args.scenario,

@@ -49,6 +49,7 @@ import numpy as np
 
 from ..exceptions import ConstraintDefinitionError
 from ..robot import Robot
+from ..usercode import USER_ERRORS, describe, guard
 from .constraint import Constraint
 from .definition import DESCRIPTION_KEYS, ROBOT_TABLE, check_robot_errors, true_robot_of
 from .table import TableReader
@@ -200,10 +201,11 @@ def _load_file(reader: TableReader, path: Path):
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module  # dataclasses and typing look the module up while it runs
     try:
-        spec.loader.exec_module(module)
-    except Exception as exc:
+        with guard():  # its module code runs: no os.chdir (holoforce.usercode)
+            spec.loader.exec_module(module)
+    except USER_ERRORS as exc:
         raise ConstraintDefinitionError(
-            f"{reader.source}: key 'factory': importing {path} failed: {type(exc).__name__}: {exc}"
+            f"{reader.source}: key 'factory': importing {path} failed: {describe(exc)}"
         ) from exc
     finally:
         sys.modules.pop(name, None)
@@ -212,14 +214,15 @@ def _load_file(reader: TableReader, path: Path):
 
 def _import_module(reader: TableReader, target: str):
     try:
-        return importlib.import_module(target)
+        with guard():
+            return importlib.import_module(target)
     except ModuleNotFoundError as exc:
         if exc.name and target.startswith(exc.name):
             reader.fail("factory", f"an importable module ({FACTORY})", f"{target}: {exc}")
         raise ConstraintDefinitionError(
             f"{reader.source}: key 'factory': importing module {target!r} failed: {exc}"
         ) from exc
-    except Exception as exc:
+    except USER_ERRORS as exc:
         raise ConstraintDefinitionError(
             f"{reader.source}: key 'factory': importing module {target!r} failed: "
             f"{type(exc).__name__}: {exc}"
@@ -237,9 +240,9 @@ def _accepts(fn: Callable, name: str) -> bool:
 def _call(reader: TableReader, fn: Callable, label: str, robot: Robot, params, extra):
     try:
         return fn(robot, **params, **extra)
-    except Exception as exc:
+    except USER_ERRORS as exc:
         raise ConstraintDefinitionError(
-            f"{reader.source}: key 'factory': {label} raised {type(exc).__name__}: {exc} "
+            f"{reader.source}: key 'factory': {label} raised {describe(exc)} "
             f"(called as {getattr(fn, '__name__', 'FUNCTION')}(robot, "
             f"{', '.join(f'{k}=...' for k in params) or 'no params'}))"
         ) from exc
@@ -266,7 +269,7 @@ def _check_constraints(reader: TableReader, label: str, uc: UncertainConstraint,
         q = c.reference_q
         try:
             raw = {"value": c.value(q, 0.0), "jacobian": c.jacobian(q, 0.0)}
-        except Exception as exc:
+        except USER_ERRORS as exc:
             raise ConstraintDefinitionError(
                 f"{reader.source}: key 'factory': the {part} constraint of {label} fails at "
                 f"its reference_q {np.round(q, 4).tolist()}, t = 0: {type(exc).__name__}: {exc}"

@@ -164,7 +164,8 @@ def run(
     check_format(format)
     if outputs and report:
         check_report_options(scn, baselines=baselines)
-    folder = check_out(out if out is not None else default_out(scn), force)
+    # absolute before any user code runs: a factory's os.chdir cannot move the outputs
+    folder = check_out(out if out is not None else default_out(scn), force).absolute()
     sim = build_simulation(scn)
     try:
         log = sim.run(progress=progress)

@@ -37,6 +37,7 @@ from ..exceptions import (
     UserCodeError,
 )
 from ..signals import Signal
+from ..usercode import USER_ERRORS, describe, from_signal, user_function
 from .integrator import INTEGRATORS, make_integrator
 from .log import REQUIRED, Log, LogRecorder
 from .noise import ForceLowPass, MeasurementNoise, NoiseSample
@@ -346,22 +347,6 @@ def _problem(first: np.ndarray, ev: _Eval, options: SimulationOptions) -> str | 
     return None
 
 
-def user_function(exc: BaseException) -> str:
-    """``name() at file:line`` of the innermost frame of ``exc`` outside holoforce and the
-    Python installation (the user's function that raised), or ``""``."""
-    import os
-    import sys
-    import traceback
-
-    package = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    installed = tuple({os.path.abspath(p) for p in (sys.prefix, sys.base_prefix)})
-    for frame in reversed(traceback.extract_tb(exc.__traceback__)):
-        path = os.path.abspath(frame.filename)
-        if not path.startswith(package + os.sep) and not path.startswith(installed):
-            return f"{frame.name}() at {frame.filename}:{frame.lineno}"
-    return ""
-
-
 def run_meta(loop: ClosedLoop, options: SimulationOptions, meta: dict | None) -> dict:
     """A copy of ``meta`` with the run's options, controller class, sizes and partition."""
     meta = dict(meta or {})
@@ -420,9 +405,9 @@ def run(
         err.__cause__ = cause
         return err
 
-    def user_error(exc: Exception) -> UserCodeError:
+    def user_error(exc: BaseException) -> UserCodeError:
         where = user_function(exc)
-        message = f"{type(exc).__name__}: {exc}" + (f", raised in {where}" if where else "")
+        message = describe(exc) + (f", raised in {where}" if where else "")
         return UserCodeError(
             f"the run stopped at t = {t:.6g} s: {message}; the log up to then is kept",
             log=partial(message),
@@ -464,9 +449,11 @@ def run(
     except (HoloforceError, np.linalg.LinAlgError, FloatingPointError) as exc:
         raise fail(f"{type(exc).__name__}: {exc}", exc) from exc
     except KeyboardInterrupt as exc:  # Ctrl-C: keep what was simulated
+        if not from_signal(exc):  # raised by user code, not SIGINT: that code's failure
+            raise user_error(exc) from exc
         log = partial("interrupted (Ctrl-C)")
         raise RunInterrupted(f"interrupted at t = {t:.6g} s", log=log, time=t) from exc
-    except Exception as exc:  # user code (a Python φ, a controller): keep the log, name it
+    except USER_ERRORS as exc:  # user code (a Python φ, a controller, sys.exit): keep the log
         raise user_error(exc) from exc
     meta["wall_time"] = time.perf_counter() - wall
     if progress is not None:

@@ -20,20 +20,28 @@ the key (:class:`ScenarioError`).
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .. import usercode
 from ..constraints import build_constraint, load_constraint
 from ..constraints.constraint import Constraint
 from ..constraints.plane import PlaneConstraint
 from ..control.controller import Controller
 from ..control.factory import make_controller
-from ..exceptions import HoloforceError, ScenarioError, SimulationError
+from ..exceptions import (
+    HoloforceError,
+    RunInterrupted,
+    ScenarioError,
+    SimulationError,
+    UserCodeError,
+)
 from ..reference.task_space import task_space_from_spec
 from ..robot import Robot
 from ..robot.parameters import BaseParameterization, StandardParameterization
@@ -80,18 +88,20 @@ class Simulation:
         backend = choose_backend(self)  # BackendError for an impossible "compiled"
         self.meta["backend"] = backend.to_dict()
         try:
-            if self.engine is not None:
-                return self.engine.run(
-                    self.loop, self.q0, self.dq0, self.options, callback, self.meta
-                )
-            if backend.name == "compiled":
-                return run_compiled(self, callback)
-            return run(
-                self.loop, self.q0, self.dq0, self.options, progress=callback, meta=self.meta
-            )
+            with isolated("during the run"):
+                return self._run(backend, callback)
         finally:
             if isinstance(callback, ProgressBar):
                 callback.close()
+
+    def _run(self, backend, callback) -> Log:
+        if self.engine is not None:
+            return self.engine.run(
+                self.loop, self.q0, self.dq0, self.options, callback, self.meta
+            )
+        if backend.name == "compiled":
+            return run_compiled(self, callback)
+        return run(self.loop, self.q0, self.dq0, self.options, progress=callback, meta=self.meta)
 
 
 def simulate(
@@ -118,7 +128,51 @@ def build_simulation(
     scenario_or_path: Scenario | str | Path | None = None,
     overrides: Mapping[str, Any] | None = None,
 ) -> Simulation:
-    """Build the robot, constraint, controller, plant and initial state of a scenario."""
+    """Build the robot, constraint, controller, plant and initial state of a scenario.
+
+    User code that it runs (a python constraint's factory and φ) runs isolated
+    (:mod:`holoforce.usercode`): ``sys.exit()``, a ``KeyboardInterrupt`` it raises, an
+    ``os.chdir`` or any error of its own is a :class:`UserCodeError` naming its function.
+    """
+    with isolated("while the simulation was built (before the run)"):
+        return _build(scenario_or_path, overrides)
+
+
+@contextlib.contextmanager
+def isolated(stage: str) -> Iterator[None]:
+    """Run holoforce code that calls user code: an error that user code raised (and that no
+    holoforce layer reported) becomes a :class:`UserCodeError` naming the function and the
+    stage; holoforce's own errors and a Ctrl-C pass unchanged."""
+    with usercode.guard():
+        try:
+            yield
+        except (HoloforceError, RunInterrupted):
+            raise
+        except KeyboardInterrupt as exc:
+            if usercode.from_signal(exc):
+                raise
+            raise _user_failure(exc, stage) from exc
+        except usercode.USER_ERRORS as exc:
+            failure = _user_failure(exc, stage)
+            if failure is None:
+                raise
+            raise failure from exc
+
+
+def _user_failure(exc: BaseException, stage: str) -> UserCodeError | None:
+    """The UserCodeError of ``exc`` raised by user code ``stage``, or None when no user
+    function raised it (an error of holoforce's own, or of a library: raised unchanged)."""
+    where = usercode.user_function(exc)
+    if not where and not isinstance(exc, SystemExit | KeyboardInterrupt):
+        return None
+    return UserCodeError(
+        f"user code failed {stage}: {usercode.describe(exc)}"
+        + (f", raised in {where}" if where else ""),
+        function=where,
+    )
+
+
+def _build(scenario_or_path, overrides) -> Simulation:
     if isinstance(scenario_or_path, Scenario):
         scn = scenario_or_path.with_overrides(overrides)
     else:
@@ -312,7 +366,8 @@ def _check_desired(scn: Scenario, controller) -> None:
         return
     duration = scn.simulation.duration
     count = min(MAX_TRAJECTORY_CHECKS, math.ceil(duration / TRAJECTORY_CHECK_SPACING)) + 1
-    _guard(scn, "desired.q1", lambda: check(np.linspace(0.0, duration, count)))
+    with isolated("in the pre-run check of desired.q1 (q2 = ψ*(q1d(t), t) at the run's times)"):
+        _guard(scn, "desired.q1", lambda: check(np.linspace(0.0, duration, count)))
 
 
 def _plant(scn: Scenario, true) -> TruePlant:
