@@ -61,6 +61,16 @@ def test_a_failed_case_is_recorded_not_raised():
     assert result.diverged_at is None
 
 
+def test_a_case_whose_code_calls_sys_exit_is_failed_and_the_sweep_goes_on():
+    """#29 (3): sys.exit() in user code stopped a sweep after its first case, exit 0."""
+
+    def exits(overrides):
+        raise SystemExit(5)
+
+    result = FunctionRunner(exits)(_case(0.0))
+    assert result.status == FAILED and result.error == "SystemExit: 5"
+
+
 def test_warnings_are_kept_with_the_case():
     assert FunctionRunner(toy)(_case(1)).warnings == "x is one"
     assert FunctionRunner(toy)(_case(1.5)).warnings == ""

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..exceptions import DivergenceError, HoloforceError, ScenarioError, UserCodeError
+from ..usercode import USER_ERRORS
 from .spec import Case
 
 #: Status of a run: finished, stopped by the simulator's divergence checks, or raised an error.
@@ -79,7 +80,7 @@ class CaseRunner(ABC):
                 return _failure(case, FAILED, exc, getattr(exc, "time", None), caught)
             except DivergenceError as exc:
                 return _failure(case, DIVERGED, exc, getattr(exc, "time", None), caught)
-            except Exception as exc:  # a failed run is a result of the sweep, not its end
+            except USER_ERRORS as exc:  # a failed run (sys.exit too) is a result, not the end
                 return _failure(case, FAILED, exc, None, caught)
         return CaseResult(case.index, OK, metrics=metrics, warnings=_warning_text(caught))
 
