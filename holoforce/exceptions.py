@@ -185,6 +185,11 @@ class OutputPathError(HoloforceError, OSError):
     regular file, no permission); checked before the work starts."""
 
 
+class CacheError(HoloforceError):
+    """The per-user cache folder cannot be used (a symbolic link, another user's, not
+    writable): the message names it and ``HOLOFORCE_CACHE_DIR``, which moves the cache."""
+
+
 class ScenarioError(HoloforceError):
     """A scenario file is malformed: the message names the file and the key."""
 

@@ -264,3 +264,28 @@ def test_robot_without_urdf_cannot_be_perturbed(arm):
     bare = Robot(arm.model, name="bare")
     with pytest.raises(RobotModelError, match="not built from a URDF"):
         bare.perturbed(mass_scale=2.0)
+
+
+def test_the_cache_is_per_user_and_a_hand_edited_entry_is_rebuilt_with_a_note(
+    arm, tmp_path, monkeypatch, caplog
+):
+    """#29 (2): the perturbed URDF cache lived in the shared temp folder and was reused by its
+    name: a hand-edited file changed a run's RMS λ̃ with no message."""
+    import logging
+
+    from holoforce import cache
+
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
+    path = perturb_urdf(arm, link_lengths={"joint2": 0.95})
+    assert path.parent == tmp_path / "cache" / "perturbed_urdf"
+    assert path.stem.split("-")[-1] == cache.content_key(path.read_bytes())
+    good = path.read_bytes()
+    path.write_bytes(good.replace(b'<mass value="2', b'<mass value="3'))  # a hand edit
+    with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
+        again = perturb_urdf(arm, link_lengths={"joint2": 0.95})
+    assert again == path and path.read_bytes() == good
+    assert "is rebuilt: its content does not match its hash" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
+        perturb_urdf(arm, link_lengths={"joint2": 0.95})
+    assert caplog.text == ""  # a sound entry is reused quietly

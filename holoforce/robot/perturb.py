@@ -5,8 +5,10 @@ controller knows (docs/example.md#geometry: l1 = 1 ± 0.05). :func:`perturb_urdf
 with
 `yourdfpy <https://github.com/clemense/yourdfpy>`_ (meshes are neither loaded nor renamed:
 ``package://`` paths stay as they are, relative ones are made absolute) and writes it
-atomically, under a name derived from its content, to a cache folder. The changes, applied
-in this order:
+atomically, under a name derived from its content (its SHA-256), to the per-user cache
+(:mod:`holoforce.cache`: ``~/.cache/holoforce/perturbed_urdf``), where a file of that name is
+reused only if its bytes still have that hash (an edited or planted copy is rebuilt, with a
+note). The changes, applied in this order:
 
 * ``link_lengths={joint: L}``: the link that ends at ``joint`` (the joint's parent link) is
   stretched along the direction û of the joint's origin t, so that ``|t| = L``. Every point
@@ -27,10 +29,7 @@ in this order:
 
 from __future__ import annotations
 
-import hashlib
-import json
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -38,7 +37,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..atomic import atomic_open
+from .. import cache
 from ..exceptions import (
     MalformedURDFError,
     PerturbationError,
@@ -53,10 +52,8 @@ if TYPE_CHECKING:
 
     from .robot import Robot
 
-#: Default folder of perturbed URDFs (one file per distinct content).
-# "holoforce-cache", not "holoforce": a folder named like the package in /tmp would shadow it
-# for any script run from /tmp.
-DEFAULT_CACHE_DIR = Path(tempfile.gettempdir()) / "holoforce-cache" / "perturbed_urdf"
+#: The cache kind of perturbed URDFs (:func:`holoforce.cache.path_for`).
+CACHE_KIND = "perturbed_urdf"
 
 _PARALLEL_TOL = 1e-9
 
@@ -82,11 +79,11 @@ def perturb_urdf(
         mass_scale: ``{link: s}`` or a scalar for all links (mass and rotational inertia).
         inertia_scale: ``{link: s}`` or a scalar (rotational inertia about the CoM only).
         payload: ``(link, mass, com)`` or a sequence of them: point masses to add.
-        out_dir: where to write (default :data:`DEFAULT_CACHE_DIR`).
+        out_dir: where to write (default: the per-user cache, :data:`CACHE_KIND`).
 
     Returns:
-        The written file, ``<stem>-<hash of content>.urdf``; the same request gives the same
-        file. It is checked to load in Pinocchio.
+        The written file, ``<stem>-<SHA-256 of its content>.urdf``; the same request gives the
+        same file. It is checked to load in Pinocchio.
     """
     source = _source_path(robot_or_path)
     urdf = load_urdf(source)
@@ -103,7 +100,7 @@ def perturb_urdf(
     for link, mass, com in _payloads(payload):
         add_point_mass(urdf, link, mass, com)
     _absolute_mesh_paths(urdf, source.parent)
-    return _write_atomic(urdf, source.stem, Path(out_dir) if out_dir else DEFAULT_CACHE_DIR)
+    return _write_cached(urdf, source.stem, Path(out_dir) if out_dir else None)
 
 
 def load_urdf(path: str | Path) -> yourdfpy.URDF:
@@ -330,17 +327,25 @@ def _absolute_mesh_paths(urdf: yourdfpy.URDF, base: Path) -> None:
             mesh.filename = str((base / mesh.filename).resolve())
 
 
-def _write_atomic(urdf: yourdfpy.URDF, stem: str, out_dir: Path) -> Path:
-    """Write to ``out_dir/<stem>-<hash>.urdf`` via a temporary file and ``os.replace``."""
+def _write_cached(urdf: yourdfpy.URDF, stem: str, out_dir: Path | None) -> Path:
+    """``<stem>-<SHA-256 of the text>.urdf`` in the cache (or ``out_dir``): reused when its
+    bytes have that hash, else (missing, edited, a link, another user's) written atomically."""
     text = urdf.write_xml_string()
-    digest = hashlib.sha256(text + json.dumps(stem).encode()).hexdigest()[:16]
-    out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f"{stem}-{digest}.urdf"
-    if path.is_file():
+    digest = cache.content_key(text)
+    name = f"{_safe_stem(stem)}-{digest}"
+    if out_dir is None:
+        path = cache.path_for(CACHE_KIND, name, ".urdf")
+    else:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        path = out_dir / f"{name}.urdf"
+    if cache.read(path, digest) is not None:
         return path
-    with atomic_open(path, "wb", check=_check_loads) as f:
-        f.write(text)
-    return path
+    return cache.write(path, text, check=_check_loads, record=False)
+
+
+def _safe_stem(stem: str) -> str:
+    """The URDF's stem as a short plain file-name part."""
+    return "".join(c if c.isalnum() or c in "._-" else "_" for c in stem)[:64].lstrip(".") or "urdf"
 
 
 def _check_loads(urdf_file: str) -> None:
