@@ -190,12 +190,24 @@ class CacheError(HoloforceError):
     writable): the message names it and ``HOLOFORCE_CACHE_DIR``, which moves the cache."""
 
 
+class OutputWriteError(HoloforceError):
+    """The run finished and its log is written, but an output after it (a plot, the 3-D view,
+    the report) could not be: the message says where the log is and what failed."""
+
+
 class ScenarioError(HoloforceError):
     """A scenario file is malformed: the message names the file and the key."""
 
 
 class LogError(HoloforceError):
     """A log file is missing, truncated or does not match what it is used with."""
+
+
+class UntrustedCodeError(LogError):
+    """Rebuilding a run from a log read from a file would import and run the Python code its
+    scenario names (a ``kind = "python"`` constraint's factory): a log is data, so this is
+    refused unless asked (``--trust-code``, ``Log.load(path, trust_code=True)``); the message
+    names the file it would run."""
 
 
 class OutputExistsError(HoloforceError, FileExistsError):

@@ -192,3 +192,68 @@ def test_plot_returns_the_named_figures():
     np.testing.assert_array_equal(fig.axes[0].lines[0].get_ydata(), log.q[:, 0])
     with pytest.raises(LogError, match="unknown figure 'nope'; expected one of tracking"):
         log.plot("nope")
+
+
+# --- a log is data: read within bounds (#29 defect 10) ----------------------------------
+
+
+def _forged_header(path, name, shape):
+    """Replace the member ``name`` of an npz by an .npy header declaring ``shape`` floats
+    (and no data): what a hand-made file can claim."""
+    import io
+
+    buffer = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buffer, {"descr": "<f8", "fortran_order": False, "shape": shape}
+    )
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files if k != name}
+    np.savez(path, **arrays)
+    with zipfile.ZipFile(path, "a") as archive:
+        archive.writestr(f"{name}.npy", buffer.getvalue())
+
+
+def test_a_header_declaring_ten_trillion_floats_is_refused_before_reading(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    _forged_header(path, "tau", (10**13,))
+    with pytest.raises(LogError, match=r"array 'tau' declares 8e\+07 MB.*max_mb"):
+        Log.load(path)
+
+
+def test_a_zip_bomb_is_refused_by_its_declared_size(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    with zipfile.ZipFile(path, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+        archive.writestr("extra.bomb.npy", b"\0" * 30_000_000)  # 30 MB of zeros, ~30 kB
+    assert path.stat().st_size < 1_000_000
+    with pytest.raises(LogError, match=r"extra\.bomb.*declares 30 MB.*more than the 10 MB"):
+        Log.load(path, max_mb=10)
+
+
+def test_deeply_nested_meta_is_refused_not_a_recursion_error(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    _rewrite(path, replace={"meta_json": np.array('{"a": ' + "[" * 100_000 + "]" * 100_000 + "}")})
+    with pytest.raises(LogError, match="meta is nested 100001 levels deep"):
+        Log.load(path)
+
+
+def test_a_huge_meta_is_refused(tmp_path):
+    log = make_log()
+    log.meta["description"] = "x" * 11_000_000
+    path = log.save(tmp_path / "log.npz")
+    with pytest.raises(LogError, match=r"meta declares .* MB, more than the 10 MB.*max_meta_mb"):
+        Log.load(path)
+
+
+def test_a_pickled_array_is_refused(tmp_path):
+    path = make_log().save(tmp_path / "log.npz")
+    _rewrite(path, replace={"extra.obj": np.array([{"a": 1}] * 50, dtype=object)})
+    with pytest.raises(LogError, match="dtype object, not a number"):
+        Log.load(path)
+
+
+def test_a_loaded_log_does_not_trust_code_and_a_made_one_does(tmp_path):
+    log = make_log()
+    assert log.trust_code and log.truncated(5).trust_code
+    back = Log.load(log.save(tmp_path / "log.npz"))
+    assert not back.trust_code and not back.truncated(5).trust_code
+    assert Log.load(tmp_path / "log.npz", trust_code=True).trust_code

@@ -12,6 +12,7 @@ from typing import Any
 
 from ..outputs.plots import DEFAULT_DPI, FORMATS
 from ..scenario import DEFAULT_SCENARIO_NAME, parse_override
+from ..simulation.log import MAX_LOG_MB, Log
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser, *, optional: bool = True) -> None:
@@ -58,4 +59,30 @@ def add_figure_arguments(parser) -> None:
     parser.add_argument(
         "--dpi", type=_dpi, metavar="N",
         help=f"resolution of PNG figures (default {DEFAULT_DPI})",
+    )  # fmt: skip
+
+
+def add_log_arguments(parser: argparse.ArgumentParser) -> None:
+    """How a command reads a log from a file (``view``, ``plot``): a log is data."""
+    parser.add_argument(
+        "--trust-code",
+        action="store_true",
+        help="let the rebuild of the run import and run the Python code its scenario names "
+        "(a python constraint's factory file); without it such a log is refused, naming the "
+        "file",
+    )
+    parser.add_argument(
+        "--max-log-mb",
+        type=float,
+        default=MAX_LOG_MB,
+        metavar="MB",
+        help=f"largest log read, by its arrays' declared sizes (default {MAX_LOG_MB:g})",
+    )
+
+
+def load_log(args: argparse.Namespace):
+    """The log of ``args.log``, read as :func:`add_log_arguments` says."""
+    return Log.load(
+        args.log, trust_code=getattr(args, "trust_code", False),
+        max_mb=getattr(args, "max_log_mb", MAX_LOG_MB),
     )  # fmt: skip

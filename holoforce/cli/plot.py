@@ -15,8 +15,7 @@ from pathlib import Path
 from ..atomic import check_writable
 from ..outputs.hooks import is_paper_run
 from ..outputs.plots import paper_figures, plot_run
-from ..simulation.log import Log
-from .options import add_figure_arguments
+from .options import add_figure_arguments, add_log_arguments, load_log
 
 LOGGER = logging.getLogger("holoforce.cli")
 
@@ -40,6 +39,7 @@ def register(subparsers) -> argparse.ArgumentParser:
     # the old name of --paper-figures, kept working for a release
     parser.add_argument("--paper", action="store_true", help=argparse.SUPPRESS)
     add_figure_arguments(parser)
+    add_log_arguments(parser)
     parser.set_defaults(func=run)
     return parser
 
@@ -47,7 +47,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     if args.paper:
         LOGGER.warning("plot --paper is deprecated: use --paper-figures (as holoforce run does)")
-    log = Log.load(args.log)
+    log = load_log(args)
     out = Path(args.out) if args.out else Path(args.log).resolve().parent
     check_writable(out, folder=True, what="plot folder")
     written = plot_run(log, out, format=args.format, dpi=args.dpi)

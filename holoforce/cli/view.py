@@ -27,7 +27,7 @@ from ..outputs.rebuild import scene_from_log
 from ..outputs.recording import write_html
 from ..outputs.scene import DEFAULT_FPS
 from ..robot import Robot
-from ..simulation.log import Log
+from .options import add_log_arguments, load_log
 
 
 def _positive(text: str) -> float:
@@ -92,6 +92,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         metavar="SPEC",
         help="the run's robot (URDF path or name) if the log's meta does not name it",
     )
+    add_log_arguments(parser)
     _add_playback(parser)
     parser.set_defaults(func=run)
     return parser
@@ -100,7 +101,7 @@ def register(subparsers) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     if args.html:
         check_writable(args.html, what="--html file")
-    log = Log.load(args.log)
+    log = load_log(args)
     robot = Robot.load(args.robot) if getattr(args, "robot", None) else None
     if args.html:
         path = write_html(log, args.html, fps=args.fps, speed=args.speed, robot=robot)

@@ -104,6 +104,38 @@ class ConstraintSpec(Part):
         return flatten(self.overrides)
 
 
+def code_of_table(table: Any, base_dir: str | Path | None = None) -> list[str]:
+    """The Python code a ``[constraint]`` table would import and run, found without running
+    it: the ``factory`` (``FILE.py:FUNCTION`` made absolute, or ``module:FUNCTION``) of a
+    ``kind = "python"`` definition, inline or in the named constraint TOML (read as data, with
+    the table's overrides). ``[]`` for the built-in kinds."""
+    if not isinstance(table, Mapping):
+        return []
+    base = Path(base_dir) if base_dir else Path.cwd()
+    definition, folder = table, base
+    if "kind" not in table and isinstance(table.get("name"), str):
+        import tomllib
+
+        from ..constraints.loader import apply_overrides, constraint_path
+
+        try:
+            path = constraint_path(table["name"], base)
+            definition = tomllib.loads(path.read_text())
+            overrides = flatten(table.get("overrides") or {})
+            definition = apply_overrides(definition, overrides, path) if overrides else definition
+        except (HoloforceError, OSError, ValueError):
+            return []  # a definition that cannot be read imports nothing (it fails to load)
+        folder = path.parent
+    factory = definition.get("factory") if definition.get("kind") == "python" else None
+    if not isinstance(factory, str):
+        return []  # no factory: the definition is refused before anything is imported
+    target, _, function = factory.rpartition(":")
+    if target.endswith(".py"):
+        file = Path(target).expanduser()
+        return [f"{(file if file.is_absolute() else folder / file).resolve()}:{function}"]
+    return [factory]
+
+
 def _resolve_name(name: str, base_dir: str | None) -> str:
     """A path relative to the scenario's folder made absolute; a name left as it is."""
     path = Path(name)

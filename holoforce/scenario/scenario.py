@@ -30,9 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from ..dotted import get_dotted
-from ..exceptions import LogError, ScenarioError
+from ..exceptions import LogError, ScenarioError, UntrustedCodeError
 from ..resources import data_dir
-from .constraint import ConstraintSpec
+from .constraint import ConstraintSpec, code_of_table
 from .controller import ControllerSpec
 from .desired import DesiredSpec
 from .fields import Check, Part, apply_overrides, integer, key, number, string
@@ -177,10 +177,16 @@ class Scenario:
         )  # fmt: skip
 
     @classmethod
-    def from_log(cls, log) -> Scenario:
+    def from_log(cls, log, trust_code: bool | None = None) -> Scenario:
         """The scenario of a logged run (``log.meta["scenario"]``), to rebuild the run.
 
+        A log is data: a scenario that names Python code (a ``kind = "python"`` constraint's
+        factory) is read back only if ``trust_code`` (default: the log's own ``trust_code``,
+        true for a log made in this process, false for one read by ``Log.load``), since
+        reading it back imports that code.
+
         Raises:
+            UntrustedCodeError: the scenario names code and it is not trusted (names the file).
             LogError: the log has no scenario, or it cannot be read back.
         """
         meta = getattr(log, "meta", None)
@@ -193,6 +199,15 @@ class Scenario:
             )
         source = meta.get("scenario_path") or "<log>"
         base = meta.get("scenario_base_dir")
+        trusted = getattr(log, "trust_code", False) if trust_code is None else trust_code
+        code = code_of_table(table.get("constraint"), base)
+        if code and not trusted:
+            raise UntrustedCodeError(
+                f"rebuilding this run from its log would import and run {', '.join(code)} "
+                "(the scenario's constraint.factory): a log is data, so holoforce does not run "
+                "the code it names. If you trust that file, pass --trust-code "
+                "(Log.load(path, trust_code=True) or Scenario.from_log(log, trust_code=True))"
+            )
         try:
             return cls.from_table(table, source=f"{source} (from the log)", base_dir=base)
         except ScenarioError as exc:

@@ -54,6 +54,13 @@ REQUIRED = (
 _EXTRA_PREFIX = "extra."
 _META_KEY = "meta_json"
 
+#: Limits of a log read from a file (``Log.load``; ``--max-log-mb`` of view and plot): the
+#: arrays' declared size (MB), the meta's size (MB) and nesting depth, the number of arrays.
+MAX_LOG_MB = 2000.0
+MAX_META_MB = 10.0
+MAX_META_DEPTH = 64
+MAX_ARRAYS = 1000
+
 
 def _starts_like_a_zip(path: Path) -> bool:
     """True if the file begins as a zip archive does (a truncated npz still does)."""
@@ -80,6 +87,9 @@ class Log:
     phi: np.ndarray
     extra: dict[str, np.ndarray] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    #: may a rebuild of this run import the code its scenario names? True for a log made in
+    #: this process (that code has run), False for one read by :meth:`load` (a log is data)
+    trust_code: bool = field(default=True, compare=False, repr=False)
 
     def __post_init__(self) -> None:
         self.t = np.asarray(self.t, dtype=float).reshape(-1)
@@ -138,7 +148,7 @@ class Log:
         """The first ``rows`` rows (e.g. a partial log up to a divergence)."""
         arrays = {name: getattr(self, name)[:rows] for name in REQUIRED}
         return Log(**arrays, extra={k: v[:rows] for k, v in self.extra.items()},
-                   meta=dict(self.meta))
+                   meta=dict(self.meta), trust_code=self.trust_code)
 
     # --- as a table -------------------------------------------------------------------------
 
@@ -221,9 +231,23 @@ class Log:
         return path
 
     @classmethod
-    def load(cls, path: str | Path) -> Log:
+    def load(
+        cls,
+        path: str | Path,
+        *,
+        trust_code: bool = False,
+        max_mb: float = MAX_LOG_MB,
+        max_meta_mb: float = MAX_META_MB,
+    ) -> Log:
         """Read a log written by :meth:`save`; a missing, truncated or inconsistent file raises
-        :class:`LogError`."""
+        :class:`LogError`.
+
+        A log is data, read within bounds before anything is decompressed
+        (:func:`check_archive`): its arrays' declared shapes × dtypes at most ``max_mb`` MB in
+        all, its ``meta`` at most ``max_meta_mb`` MB and :data:`MAX_META_DEPTH` levels deep,
+        plain numbers only (no pickles). ``trust_code``: may a rebuild of the run import the
+        code its scenario names (:meth:`holoforce.scenario.Scenario.from_log`)?
+        """
         path = Path(path)
         if not path.is_file():
             raise LogError(f"log file not found: {path}")
@@ -232,6 +256,7 @@ class Log:
                 f"{path}: not a log: a log is the .npz file (a zip archive) that holoforce run "
                 "writes as DIR/log.npz"
             )
+        check_archive(path, max_mb=max_mb, max_meta_mb=max_meta_mb)
         try:
             with np.load(path, allow_pickle=False) as data:
                 contents = {k: data[k] for k in data.files}
@@ -242,19 +267,105 @@ class Log:
         missing = [n for n in (*REQUIRED, _META_KEY) if n not in contents]
         if missing:
             raise LogError(f"{path}: missing arrays {missing}; a log needs {list(REQUIRED)}")
-        try:
-            meta = json.loads(str(contents.pop(_META_KEY)))
-        except json.JSONDecodeError as exc:
-            raise LogError(f"{path}: meta is not valid JSON: {exc}") from None
+        meta = _read_meta(path, contents.pop(_META_KEY))
         extra = {k[len(_EXTRA_PREFIX):]: v for k, v in contents.items()
                  if k.startswith(_EXTRA_PREFIX)}
         unknown = [k for k in contents if k not in REQUIRED and not k.startswith(_EXTRA_PREFIX)]
         if unknown:
             raise LogError(f"{path}: unexpected arrays {unknown}")
         try:
-            return cls(**{n: contents[n] for n in REQUIRED}, extra=extra, meta=meta)
+            arrays = {n: contents[n] for n in REQUIRED}
+            return cls(**arrays, extra=extra, meta=meta, trust_code=trust_code)
         except LogError as exc:
             raise LogError(f"{path}: {exc}") from None
+
+
+def check_archive(path: Path, *, max_mb: float = MAX_LOG_MB, max_meta_mb: float = MAX_META_MB):
+    """Refuse a log whose arrays would not fit the limits, from its zip directory and the
+    ``.npy`` headers alone (nothing is decompressed but the headers): too many members, a
+    member whose declared size, or whose shape × dtype, passes the limit (a zip bomb, a
+    header that declares 10¹³ floats), a dtype that is not a plain number or string.
+
+    Raises:
+        LogError: names the member, its size and the limit.
+    """
+    limit = max_mb * 1e6
+    try:
+        with zipfile.ZipFile(path) as archive:
+            members = archive.infolist()
+            if len(members) > MAX_ARRAYS:
+                raise LogError(f"{path}: {len(members)} arrays; a log has at most {MAX_ARRAYS}")
+            total = 0
+            for info in members:
+                name = info.filename.removesuffix(".npy")
+                cap = max_meta_mb * 1e6 if name == _META_KEY else limit
+                size = info.file_size  # the zip's own record first (a bomb), then the header
+                if size <= cap:
+                    size = max(size, _declared_bytes(archive, info, path))
+                if size > cap:
+                    what = "meta" if name == _META_KEY else f"array {name!r}"
+                    key = "max_meta_mb" if name == _META_KEY else "max_mb (--max-log-mb)"
+                    raise LogError(
+                        f"{path}: {what} declares {size / 1e6:.4g} MB, more than the "
+                        f"{cap / 1e6:g} MB a log may hold ({key}): refused before reading it"
+                    )
+                total += size
+            if total > limit + max_meta_mb * 1e6:
+                raise LogError(
+                    f"{path}: its arrays declare {total / 1e6:.4g} MB in all, more than "
+                    f"{max_mb:g} MB (--max-log-mb): refused before reading them"
+                )
+    except zipfile.BadZipFile as exc:
+        raise LogError(f"{path}: not a readable log (truncated or corrupt npz): {exc}") from None
+
+
+def _declared_bytes(archive: zipfile.ZipFile, info: zipfile.ZipInfo, path: Path) -> int:
+    """shape × itemsize of an ``.npy`` member, from its header only."""
+    try:
+        with archive.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            read = (
+                np.lib.format.read_array_header_1_0 if version == (1, 0)
+                else np.lib.format.read_array_header_2_0
+            )  # fmt: skip
+            shape, _, dtype = read(fh)
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise LogError(f"{path}: array {info.filename!r} has no readable header: {exc}") from None
+    if dtype.hasobject or dtype.kind not in "biufcUS":
+        raise LogError(f"{path}: array {info.filename!r} has dtype {dtype}, not a number")
+    count = 1
+    for n in shape:
+        count *= int(n)
+    return count * dtype.itemsize
+
+
+def _read_meta(path: Path, raw) -> dict:
+    """The log's meta (JSON), at most :data:`MAX_META_DEPTH` levels deep."""
+    text = str(raw)
+    depth = _nesting(text)
+    if depth > MAX_META_DEPTH:
+        raise LogError(
+            f"{path}: meta is nested {depth} levels deep (at most {MAX_META_DEPTH}): refused"
+        )
+    try:
+        meta = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise LogError(f"{path}: meta is not valid JSON: {exc}") from None
+    if not isinstance(meta, dict):
+        raise LogError(f"{path}: meta is a {type(meta).__name__}, not a JSON object")
+    return meta
+
+
+def _nesting(text: str) -> int:
+    """The deepest nesting of ``[``/``{`` in a JSON text, strings skipped."""
+    import re
+
+    bare = re.sub(r'"(?:[^"\\]|\\.)*"', '""', text)
+    depth = deepest = 0
+    for char in re.sub(r"[^\[\]{}]", "", bare):
+        depth += 1 if char in "[{" else -1
+        deepest = max(deepest, depth)
+    return deepest
 
 
 def _column_labels(meta: dict) -> dict[str, Sequence[str]]:
