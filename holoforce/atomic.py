@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 import stat
 import tempfile
 from collections.abc import Callable, Iterator
@@ -48,8 +49,13 @@ def check_writable(path: str | Path, *, folder: bool = False, what: str = "") ->
         OutputPathError: the path lies below a regular file, in a folder that cannot be
             written (permissions, ``/proc``, a read-only file system), or is of the wrong kind.
     """
-    path = Path(path)
     what = what or ("output folder" if folder else "output file")
+    path = check_names(Path(path), what=what)
+    if path.is_symlink() and not path.exists():
+        raise OutputPathError(
+            f"cannot write the {what} {path}: it is a symbolic link to {os.readlink(path)}, "
+            "which does not exist"
+        )
     if path.exists() and path.is_dir() != folder:
         kind = "a folder" if path.is_dir() else "a file"
         raise OutputPathError(f"cannot write the {what} {path}: it exists and is {kind}")
@@ -60,6 +66,7 @@ def check_writable(path: str | Path, *, folder: bool = False, what: str = "") ->
         raise OutputPathError(
             f"cannot write the {what} {path}: {probe} is a file, not a folder"
         )
+    _check_path_length(path, probe, what)
     try:
         fd, tmp = tempfile.mkstemp(prefix=".holoforce-probe.", dir=probe)
     except OSError as exc:
@@ -101,6 +108,60 @@ def open_regular(path: str | Path, mode: str = "a+") -> IO:
         raise OutputPathError(f"refused {path}: it is not a regular file (a FIFO, a device?)")
     os.set_blocking(fd, True)
     return os.fdopen(fd, mode, encoding="utf-8")
+
+
+#: The longest file name (bytes) of the usual file systems (``NAME_MAX``).
+NAME_MAX = 255
+
+
+def check_names(path: Path, *, what: str = "output") -> Path:
+    """Refuse a path with a component longer than :data:`NAME_MAX` bytes (the file system
+    would refuse the first file written in it, after the work); return ``path``."""
+    longest = max(path.parts, key=lambda p: len(os.fsencode(p)), default="")
+    size = len(os.fsencode(longest))
+    if size > NAME_MAX:
+        raise OutputPathError(
+            f"cannot write the {what} {str(path)[:80]}...: the name {longest[:40]}... is "
+            f"{size} bytes long, more than the {NAME_MAX} a file name may have; choose a "
+            "shorter --out (or scenario.name)"
+        )
+    return path
+
+
+def _check_path_length(path: Path, probe: Path, what: str) -> None:
+    """The whole path within the file system's ``PATH_MAX``, with room for the files in it."""
+    try:
+        path_max = os.pathconf(probe, "PC_PATH_MAX")
+    except (OSError, ValueError, AttributeError):
+        path_max = 4096
+    if len(os.fsencode(str(path.absolute()))) + 64 > path_max:  # room for the files in it
+        raise OutputPathError(
+            f"cannot write the {what}: its path is too long for this file system "
+            f"({len(str(path.absolute()))} characters, at most {path_max})"
+        )
+
+
+def check_free_space(folder: str | Path, needed: int, *, what: str = "the run's log") -> None:
+    """Raise unless the file system of ``folder`` (or its nearest existing ancestor) has
+    ``needed`` bytes free, and a margin (a tenth more, and 10 MB for the plots).
+
+    Raises:
+        OutputPathError: with the bytes needed and free, before the work that fills it.
+    """
+    probe = Path(folder)
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    try:
+        free = shutil.disk_usage(probe).free
+    except OSError:
+        return  # unknown: the write itself will say
+    wanted = int(needed * 1.1) + 10_000_000
+    if free < wanted:
+        raise OutputPathError(
+            f"not enough free disk space for {what} in {folder}: about {wanted / 1e6:.4g} MB "
+            f"needed, {free / 1e6:.4g} MB free; free some space, choose another --out, or log "
+            "less (simulation.log_every)"
+        )
 
 
 @contextlib.contextmanager

@@ -75,3 +75,106 @@ def test_a_forced_run_in_a_folder_of_an_older_version_removes_its_known_files(tm
     names = {p.name for p in out.iterdir()}
     assert "tracking.pdf" not in names and "fig2_position.pdf" not in names
     assert {"notes.pdf", "tracking.png", "log.npz"} <= names
+
+
+# --- outputs fail before the simulation, or keep it (#29 defect 7) ------------------------
+
+
+def _no_simulation(monkeypatch):
+    """Make any run fail loudly: a refusal must come before the simulation."""
+    from holoforce.simulation.simulate import Simulation
+
+    def forbidden(self, progress=None):
+        raise AssertionError("the run was simulated before the refusal")
+
+    monkeypatch.setattr(Simulation, "run", forbidden)
+
+
+def test_a_dangling_symlink_as_out_is_refused_before_the_run(tmp_path, monkeypatch):
+    from holoforce.exceptions import OutputPathError
+
+    _no_simulation(monkeypatch)
+    (tmp_path / "out").symlink_to(tmp_path / "gone")
+    with pytest.raises(OutputPathError, match=r"symbolic link to .*gone, which does not exist"):
+        hf.run(overrides=SHORT, out=tmp_path / "out", outputs=False)
+
+
+def test_a_300_character_name_gets_a_folder_that_fits(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = hf.run(overrides={**SHORT, "scenario.name": "n" * 300}, outputs=False)
+    assert len(result.out.name) <= 80 and (result.out / "log.npz").is_file()
+
+
+def test_an_out_name_too_long_for_the_file_system_is_refused_before_the_run(
+    tmp_path, monkeypatch
+):
+    from holoforce.exceptions import OutputPathError
+
+    _no_simulation(monkeypatch)
+    with pytest.raises(OutputPathError, match="300 bytes long, more than the 255"):
+        hf.run(overrides=SHORT, out=tmp_path / ("x" * 300), outputs=False)
+
+
+def test_a_disk_without_room_for_the_log_is_refused_before_the_run(tmp_path, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    from holoforce.exceptions import OutputPathError
+
+    _no_simulation(monkeypatch)
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 10**6, 10**6))
+    with pytest.raises(OutputPathError, match=r"not enough free disk space.*MB free"):
+        hf.run(overrides=SHORT, out=tmp_path / "o", outputs=False)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder", "symlink"])
+def test_a_manifest_that_is_not_a_file_is_refused_before_the_run_without_hanging(
+    tmp_path, monkeypatch, kind
+):
+    import os
+
+    from holoforce.exceptions import OutputPathError
+    from holoforce.outputs.manifest import MANIFEST
+
+    _no_simulation(monkeypatch)
+    out = tmp_path / "o"
+    out.mkdir()
+    manifest = out / MANIFEST
+    {"fifo": lambda: os.mkfifo(manifest), "folder": manifest.mkdir,
+     "symlink": lambda: manifest.symlink_to(tmp_path / "elsewhere")}[kind]()  # fmt: skip
+    with pytest.raises(OutputPathError, match="manifest"):
+        hf.run(overrides=SHORT, out=out, force=True, outputs=False)
+
+
+def test_a_log_that_cannot_be_written_after_the_run_is_kept_elsewhere(tmp_path, monkeypatch):
+    """A full disk after the run (here: the log's write fails) loses nothing: the log goes to
+    a private folder of the cache and the error says where."""
+    from holoforce import cache
+    from holoforce.exceptions import OutputPathError
+    from holoforce.outputs import run as run_module
+
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
+
+    def full(log, out):
+        raise OutputPathError(f"cannot write {out / 'log.npz'}: No space left on device")
+
+    monkeypatch.setattr(run_module, "write_log_and_summary", full)
+    with pytest.raises(OutputPathError, match="the run's log is kept at") as info:
+        hf.run(overrides=SHORT, out=tmp_path / "o", outputs=False)
+    kept = str(info.value).split("the run's log is kept at ")[1].split(" ")[0]
+    assert kept.startswith(str(tmp_path / "cache" / "rescued"))
+    assert len(Log.load(kept).t) == 21
+
+
+def test_an_output_that_fails_after_the_log_says_the_log_is_kept(tmp_path, monkeypatch):
+    from holoforce.exceptions import OutputWriteError
+    from holoforce.outputs import run as run_module
+
+    def broken(*args, **kwargs):
+        raise ValueError("mesh.stl is not a mesh")
+
+    monkeypatch.setattr(run_module, "write_run_outputs", broken)
+    with pytest.raises(OutputWriteError, match=r"its log is written .*log\.npz.*not a mesh"):
+        hf.run(overrides=SHORT, out=tmp_path / "o", report=False)
+    assert Log.load(tmp_path / "o" / "log.npz").t[-1] == pytest.approx(0.02)

@@ -15,10 +15,11 @@ format or another.
 from __future__ import annotations
 
 import json
+import stat
 from collections.abc import Iterable
 from pathlib import Path
 
-from ..atomic import write_text
+from ..atomic import open_regular, write_text
 from ..exceptions import OutputPathError
 from .hooks import VIEW_HTML
 from .plots import FORMATS, PAPER_FIGURES, RUN_PLOTS
@@ -33,13 +34,45 @@ KNOWN_FILES = frozenset(
 )
 
 
-def previous_files(folder: Path) -> list[Path]:
-    """The files of the run that wrote ``folder`` before (the manifest's, else the known names),
-    that are regular files directly in it."""
+#: The largest manifest read (bytes): a list of file names.
+MAX_MANIFEST_BYTES = 1_000_000
+
+
+def check_manifest(folder: Path) -> None:
+    """Refuse, before a run, a manifest that is not a regular file of the folder (a FIFO would
+    block its reading forever, a folder or a link cannot be replaced by the new one).
+
+    Raises:
+        OutputPathError: names it and says to remove it.
+    """
     manifest = folder / MANIFEST
     try:
-        names = json.loads(manifest.read_text())["files"]
-    except (OSError, ValueError, KeyError, TypeError):
+        info = manifest.lstat()
+    except (FileNotFoundError, NotADirectoryError):
+        return
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a symbolic link" if stat.S_ISLNK(info.st_mode) else (
+            "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a FIFO?)"
+        )  # fmt: skip
+        raise OutputPathError(
+            f"the run folder's manifest {manifest} is {kind}: holoforce writes it as a regular "
+            "file; remove it, or choose another --out"
+        )
+
+
+def previous_files(folder: Path) -> list[Path]:
+    """The files of the run that wrote ``folder`` before (the manifest's, else the known names),
+    that are regular files directly in it. The manifest is read only if it is a regular file
+    (never a FIFO: no wait) of at most :data:`MAX_MANIFEST_BYTES`; a corrupt one counts as
+    none."""
+    manifest = folder / MANIFEST
+    try:
+        check_manifest(folder)
+        if manifest.stat().st_size > MAX_MANIFEST_BYTES:
+            raise ValueError("too large")
+        with open_regular(manifest, "r") as fh:
+            names = json.loads(fh.read())["files"]
+    except (OSError, ValueError, KeyError, TypeError, RecursionError):
         names = None
     if not isinstance(names, list):
         names = sorted(KNOWN_FILES)

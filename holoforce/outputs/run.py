@@ -19,6 +19,7 @@ new ones) once the new run is simulated, and nothing else.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -28,14 +29,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..atomic import check_writable
-from ..exceptions import DivergenceError, OutputExistsError, RunInterrupted
+from ..atomic import check_free_space, check_names, check_writable
+from ..exceptions import (
+    DivergenceError,
+    HoloforceError,
+    OutputExistsError,
+    OutputPathError,
+    OutputWriteError,
+    RunInterrupted,
+)
 from ..scenario import Scenario, load_scenario
 from ..simulation.log import Log
 from ..simulation.progress import Progress
 from ..simulation.simulate import Simulation, build_simulation
 from .hooks import check_report_options, write_report, write_run_outputs
-from .manifest import remove_previous, write_manifest
+from .manifest import check_manifest, remove_previous, write_manifest
 from .summary import summarize, write_summary
 
 LOGGER = logging.getLogger(__name__)
@@ -69,7 +77,10 @@ def default_out(scenario: Scenario, root: str | Path = RUNS_DIR) -> Path:
     """``runs/<name>``, with ``+key=value`` for each override (``runs/paper_two_link+``
     ``controller.kind=no_robust``); a hash of the overrides when that is longer than
     :data:`MAX_NAME`."""
-    name = scenario.folder_name  # one safe path component (a name that is a path is refused)
+    base = scenario.folder_name  # one safe path component (a name that is a path is refused)
+    if len(base) > MAX_NAME:  # a 300-character name: too long for a file name
+        base = f"{base[: MAX_NAME - 11]}-{hashlib.sha1(base.encode()).hexdigest()[:10]}"
+    name = base
     overrides = scenario.overrides or {}
     if overrides:
         parts = [f"{key}={_slug(json.dumps(value) if not isinstance(value, str) else value)}"
@@ -79,7 +90,7 @@ def default_out(scenario: Scenario, root: str | Path = RUNS_DIR) -> Path:
             digest = hashlib.sha1(
                 json.dumps(overrides, sort_keys=True, default=str).encode()
             ).hexdigest()[:10]
-            name = f"{scenario.folder_name}+{digest}"
+            name = f"{base[: MAX_NAME - 11]}+{digest}"
     return Path(root) / name
 
 
@@ -93,7 +104,7 @@ def check_out(out: str | Path, force: bool = False) -> Path:
     Raises:
         OutputExistsError: names the folder and the way out (``force``, another folder).
     """
-    out = Path(out)
+    out = check_names(Path(out), what="output folder")  # before any stat of a too-long name
     if out.exists() and not out.is_dir():
         raise OutputExistsError(f"output path {out} exists and is not a folder")
     if out.is_dir() and any(out.iterdir()) and not force:
@@ -101,6 +112,7 @@ def check_out(out: str | Path, force: bool = False) -> Path:
             f"output folder {out} exists and is not empty; use --force (force=True) to write "
             "into it or --out (out=...) to choose another"
         )
+    check_manifest(out)  # a FIFO, folder or link as manifest: refused now, not after the run
     return check_writable(out, folder=True)
 
 
@@ -110,6 +122,70 @@ def write_log_and_summary(log: Log, out: Path) -> tuple[Path, Path, dict[str, An
     log_path = log.save(out / LOG_FILE)
     summary = summarize(log)
     return log_path, write_summary(summary, out / SUMMARY_FILE), summary
+
+
+def keep_log(log: Log, folder: Path) -> tuple[Path, Path, dict[str, Any]]:
+    """:func:`write_log_and_summary` into ``folder`` after the older run's files are removed
+    (``force``); when that fails (a full disk, a folder removed during the run), the log is
+    written to a new private folder that works (:func:`rescue_folder`) and the error says
+    where: a simulated run is never lost to an output failure.
+
+    Raises:
+        OutputPathError: the folder cannot take the log (the message names where it is).
+    """
+    try:
+        remove_previous(folder)  # a forced run: the older run's files (outputs.manifest)
+        return write_log_and_summary(log, folder)
+    except (HoloforceError, OSError) as exc:
+        for place in rescue_folders():
+            try:
+                kept = log.save(place / LOG_FILE)
+            except (HoloforceError, OSError):
+                continue
+            raise OutputPathError(
+                f"{exc}; the run's log is kept at {kept} (view or plot it from there)"
+            ) from exc
+        raise
+
+
+def rescue_folders():
+    """Folders to keep a log in when its run folder fails, in order: a new private folder in
+    the per-user cache, then in the temporary folder."""
+    import tempfile
+
+    from ..cache import cache_dir
+
+    for parent in (lambda: cache_dir() / "rescued", lambda: Path(tempfile.gettempdir())):
+        try:
+            root = parent()
+            root.mkdir(mode=0o700, parents=True, exist_ok=True)
+            yield Path(tempfile.mkdtemp(prefix="holoforce-log-", dir=root))
+        except (HoloforceError, OSError):
+            continue
+
+
+@contextlib.contextmanager
+def _after_the_log(log_path: Path):
+    """An output after the log (plots, view, report, manifest) that fails is an error that
+    says the log is kept, and how to redraw the rest."""
+    try:
+        yield
+    except (HoloforceError, KeyboardInterrupt):
+        raise
+    except Exception as exc:  # a mesh that is no mesh, a renderer's error, ...
+        raise OutputWriteError(
+            f"the run finished and its log is written ({log_path}), but writing its outputs "
+            f"failed: {type(exc).__name__}: {exc}; redraw them with holoforce plot / "
+            f"holoforce view {log_path}"
+        ) from exc
+
+
+def _log_bytes(sim: Simulation) -> int:
+    """The estimated size of the run's log file (its budget's log, :mod:`..simulation.budget`)."""
+    from ..simulation.simulate import budget
+
+    nominal = sim.constraint.nominal
+    return budget(sim.scenario, sim.robot.nv, nominal.m, sim.parameterization).log_bytes
 
 
 def run(
@@ -167,24 +243,24 @@ def run(
     # absolute before any user code runs: a factory's os.chdir cannot move the outputs
     folder = check_out(out if out is not None else default_out(scn), force).absolute()
     sim = build_simulation(scn)
+    check_free_space(folder, _log_bytes(sim))  # a full disk: refused now, not after the run
     try:
         log = sim.run(progress=progress)
     except (DivergenceError, RunInterrupted) as exc:  # keep what was simulated
         if exc.log is not None:
-            remove_previous(folder)
-            paths = write_log_and_summary(exc.log, folder)[:2]
+            paths = keep_log(exc.log, folder)[:2]
             write_manifest(folder, paths)
             LOGGER.warning("partial log written: %s", ", ".join(map(str, paths)))
         raise
-    remove_previous(folder)  # a forced run: the older run's files (outputs.manifest)
-    log_path, summary_path, summary = write_log_and_summary(log, folder)
+    log_path, summary_path, summary = keep_log(log, folder)
     files = [log_path, summary_path]
-    if outputs:
-        files += write_run_outputs(
-            log, folder, plots=plots, paper_figures=paper_figures, html=html, fps=fps,
-            speed=speed, format=format, dpi=dpi,
-        )  # fmt: skip
-        if report:
-            files += write_report(log, folder, baselines=baselines, on_baseline=on_baseline)
-    files.append(write_manifest(folder, files))
+    with _after_the_log(log_path):
+        if outputs:
+            files += write_run_outputs(
+                log, folder, plots=plots, paper_figures=paper_figures, html=html, fps=fps,
+                speed=speed, format=format, dpi=dpi,
+            )  # fmt: skip
+            if report:
+                files += write_report(log, folder, baselines=baselines, on_baseline=on_baseline)
+        files.append(write_manifest(folder, files))
     return RunResult(folder, log, summary, files, sim)
