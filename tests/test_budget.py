@@ -129,3 +129,9 @@ def test_the_laws_matrices_count_in_the_memory_of_a_run():
     assert large.working_bytes >= 8 * 3000 * 3000 > 1000 * small.working_bytes
     found = large.problems(LimitsSpec(), available=large.log_bytes + 1)
     assert any("of the law's matrices" in p for p in found)
+
+
+def test_a_huge_description_is_refused_before_the_run():
+    """#29 (10): a 100 MB scenario.description made an 800 MB log that no reader takes."""
+    message = _refused({"scenario.description": "x" * 20_000_000})
+    assert "metadata would be" in message and "scenario.description" in message

@@ -21,6 +21,7 @@ the key (:class:`ScenarioError`).
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ from ..control.controller import Controller
 from ..control.factory import make_controller
 from ..exceptions import (
     HoloforceError,
+    ResourceLimitError,
     RunInterrupted,
     ScenarioError,
     SimulationError,
@@ -52,7 +54,7 @@ from .closed_loop import ClosedLoop, SimulationOptions, run
 from .compiled import choose_backend, run_compiled
 from .disturbance import SignalDisturbance
 from .friction import JointFriction, TangentialFriction
-from .log import Log
+from .log import MAX_META_MB, Log
 from .noise import ForceLowPass, MeasurementNoise
 from .plant import TruePlant, Unstructured
 from .progress import Progress, ProgressBar, progress_callback
@@ -194,6 +196,7 @@ def _build(scenario_or_path, overrides) -> Simulation:
     options = _options(scn)
     q0, dq0, initial_meta = _initial_state(scn, plant)
     meta = _meta(scn, robot, true.robot, parameterization, uc, controller, plant, initial_meta)
+    _check_meta_size(scn, meta)
     meta["true_robot_source"] = (
         "scenario [plant]" if true_robot_given is not None
         else "constraint [uncertainty.robot]" if true.robot is not robot
@@ -232,6 +235,19 @@ def budget(scn: Scenario, n: int, m: int, parameterization=None) -> Budget:
     )
     cost.check(sim.limits, source=scn.source, duration=sim.duration, step=sim.step)
     return cost
+
+
+def _check_meta_size(scn: Scenario, meta: dict) -> None:
+    """Refuse, before the run, metadata larger than a log may hold when it is read back
+    (:data:`~holoforce.simulation.log.MAX_META_MB`): a 100 MB ``scenario.description`` would
+    make an 800 MB log that no reader accepts."""
+    size = len(json.dumps(meta))
+    if size > MAX_META_MB * 1e6:
+        raise ResourceLimitError(
+            f"{scn.source}: the run's metadata would be {size / 1e6:.4g} MB (the scenario's "
+            f"text and table, its scenario.description...), more than the {MAX_META_MB:g} MB a "
+            "log may hold; shorten the scenario's text (scenario.description)"
+        )
 
 
 def _guard(scn: Scenario, key: str, build):
