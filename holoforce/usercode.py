@@ -65,11 +65,13 @@ def guard() -> Iterator[None]:
     previous = None
     if depth == 0:
         _STATE.sigint = False
+        _STATE.ignored = False
         if threading.current_thread() is threading.main_thread():
             current = signal.getsignal(signal.SIGINT)
             if current is signal.default_int_handler:
                 previous = current
                 signal.signal(signal.SIGINT, _on_sigint)
+            _STATE.ignored = current is signal.SIG_IGN  # a pool worker: no Ctrl-C arrives
     try:
         yield
     finally:
@@ -89,6 +91,8 @@ def from_signal(exc: BaseException) -> bool:
     raised it."""
     if not isinstance(exc, KeyboardInterrupt):
         return False
+    if getattr(_STATE, "ignored", False) and getattr(_STATE, "depth", 0) > 0:
+        return False  # SIGINT is ignored here (a sweep's worker): user code raised it
     if getattr(_STATE, "sigint", None) is None or not _recording():
         return True
     return bool(_STATE.sigint)

@@ -55,6 +55,21 @@ def test_a_non_finite_inertial_is_refused_naming_the_link(tmp_path, field, value
     assert message in str(info.value)
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ('<origin xyz="0 0 0.1"/><axis', '<origin xyz="0 nan 0.1"/><axis', "<origin xyz="),
+        ('<axis xyz="0 1 0"/>', '<axis xyz="0 inf 0"/>', "<axis xyz="),
+    ],
+)
+def test_a_joint_origin_or_axis_that_is_not_finite_is_refused(tmp_path, old, new, message):
+    path = chain(tmp_path, 2)
+    path.write_text(path.read_text().replace(old, new, 1))
+    with pytest.raises(MalformedURDFError, match="joint 'j1'") as info:
+        Robot.load(path)
+    assert message in str(info.value)
+
+
 def test_a_robot_beyond_the_joint_limit_is_refused_before_it_is_parsed(tmp_path):
     """#29 (6): 300 joints took 12.4 GB for 3 steps; 5 000 links crashed Pinocchio's parser."""
     path = chain(tmp_path, 150)

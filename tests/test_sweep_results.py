@@ -263,3 +263,20 @@ def test_resume_after_an_input_file_changed_names_the_file(tmp_path):
     with pytest.raises(SweepMismatchError, match=r"/x/phi\.py was edited") as info:
         ResultStore.open(tmp_path / "sw", new, ["x"], interval=0.0, resume=True)
     assert "robot.urdf" not in str(info.value) and "--force" in str(info.value)
+
+
+@pytest.mark.parametrize("content", ["fifo", "[" * 100_000, "not json", "[1, 2]"])
+def test_a_sweep_json_that_is_no_description_is_refused_on_resume(tmp_path, content):
+    import os
+
+    folder = tmp_path / "sw"
+    with _open(folder) as store:
+        store.add(_cases()[0], CaseResult(0, "ok", metrics={"e": 1.0}))
+    spec = folder / "sweep.json"
+    spec.unlink()
+    if content == "fifo":
+        os.mkfifo(spec)
+    else:
+        spec.write_text(content)
+    with pytest.raises(SweepMismatchError, match="is not a sweep description"):
+        _open(folder, resume=True)

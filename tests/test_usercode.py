@@ -54,3 +54,16 @@ def test_what_user_code_did_is_described():
     assert usercode.describe(SystemExit(3)) == "SystemExit: it called sys.exit(3)"
     assert usercode.describe(KeyboardInterrupt()).startswith("KeyboardInterrupt: it raised")
     assert usercode.describe(ValueError("x")) == "ValueError: x"
+
+
+def test_where_sigint_is_ignored_every_keyboard_interrupt_is_user_code():
+    """A sweep's pool worker ignores SIGINT: a KeyboardInterrupt there was raised by code."""
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with usercode.guard():
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as exc:
+                assert not usercode.from_signal(exc)
+    finally:
+        signal.signal(signal.SIGINT, previous)

@@ -67,9 +67,9 @@ def check_urdf(path: str | Path, *, max_links: int = MAX_LINKS, max_joints: int 
             "more memory and time than a run is meant to take); raise the limit to load it "
             "anyway, e.g. --set simulation.limits.max_joints=N"
         )
-    inertial = inertial_problem(root)
-    if inertial is not None:
-        raise MalformedURDFError(f"URDF {path}: {inertial}")
+    problem = inertial_problem(root) or joint_problem(root)
+    if problem is not None:
+        raise MalformedURDFError(f"URDF {path}: {problem}")
 
 
 def urdf_size_problem(root, *, max_links: int = MAX_LINKS, max_joints: int = MAX_JOINTS):
@@ -111,6 +111,21 @@ def inertial_problem(root) -> str | None:
             text = None if origin is None else origin.get(key)
             if text is not None and any(_number(v) is None for v in text.split()):
                 return f"link {name!r}: <inertial><origin {key}={text!r}/> is not finite"
+    return None
+
+
+def joint_problem(root) -> str | None:
+    """A joint whose ``<origin>`` or ``<axis>`` is not finite (``xyz="nan 0 0"``), or
+    ``None``: Pinocchio would take it and every kinematic quantity would be NaN."""
+    for joint in root.iter("joint"):
+        for tag, keys in (("origin", ("xyz", "rpy")), ("axis", ("xyz",))):
+            element = joint.find(tag)
+            for key in keys:
+                text = None if element is None else element.get(key)
+                if text is not None and any(_number(v) is None for v in text.split()):
+                    return (
+                        f"joint {joint.get('name')!r}: <{tag} {key}={text!r}/> is not finite"
+                    )
     return None
 
 

@@ -278,7 +278,7 @@ class ResultStore:
         if force:
             self._remove_own_files()
         elif resume and spec_path.exists():
-            self._check_description(json.loads(spec_path.read_text()), description)
+            self._check_description(self._read_description(spec_path), description)
             self._load_journal()
         elif not new and not self._unused() and any(p.name != LOCK_FILE for p in folder.iterdir()):
             what = "a sweep" if spec_path.exists() else "files"
@@ -287,6 +287,23 @@ class ResultStore:
                 "over, or choose another --out"
             )
         atomic_write(spec_path, lambda f: f.write(json.dumps(description, indent=2) + "\n"))
+
+    def _read_description(self, path: Path) -> dict:
+        """The folder's ``sweep.json``: a regular file of at most 10 MB holding a JSON table
+        (never a FIFO, a link's target, or a nesting that recurses without end)."""
+        try:
+            if path.lstat().st_size > 10_000_000:
+                raise ValueError("larger than 10 MB")
+            with open_regular(path, "r") as fh:
+                old = json.loads(fh.read())
+        except (OSError, ValueError, RecursionError) as exc:
+            raise SweepMismatchError(
+                f"{path} is not a sweep description ({exc}): use --force to start the folder "
+                "over, or another --out"
+            ) from None
+        if not isinstance(old, dict):
+            raise SweepMismatchError(f"{path} is not a sweep description (not a JSON table)")
+        return old
 
     def _unused(self) -> bool:
         """True if the folder holds only a sweep that finished no case (an engine that did not
