@@ -101,6 +101,12 @@ def read(path: str | Path, digest: str | None = None) -> bytes | None:
     return None
 
 
+def verified(path: str | Path, digest: str | None = None) -> Path | None:
+    """``path`` if its entry is sound (:func:`read`), else ``None``: for an entry used by its
+    path (a compiled library handed to ``ctypes.CDLL``)."""
+    return Path(path) if read(path, digest) is not None else None
+
+
 def write(
     path: str | Path, data: bytes, *, check: Callable[[str], None] | None = None,
     record: bool = True,

@@ -53,7 +53,7 @@ def test_keys_are_plain_names(root, bad):
 def test_an_entry_reads_back_and_a_tampered_one_is_rebuilt_with_a_note(root, caplog):
     path = cache.path_for("expr", "k1", ".so")
     cache.write(path, b"library bytes")
-    assert cache.read(path) == b"library bytes"
+    assert cache.read(path) == b"library bytes" and cache.verified(path) == path
     path.write_bytes(b"library bytes, edited")
     with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
         assert cache.read(path) is None
