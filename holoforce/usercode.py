@@ -87,9 +87,12 @@ def _on_sigint(signum, frame) -> None:
 
 def from_signal(exc: BaseException) -> bool:
     """True when a KeyboardInterrupt came from SIGINT (Ctrl-C), or when that cannot be told
-    (no guard recorded signals: another thread, another handler); False when user code
-    raised it."""
+    (no guard recorded signals: another handler); False when user code raised it, which is
+    always the case outside the main thread (Python delivers signals to the main thread only:
+    a sweep's thread pool)."""
     if not isinstance(exc, KeyboardInterrupt):
+        return False
+    if threading.current_thread() is not threading.main_thread():
         return False
     if getattr(_STATE, "ignored", False) and getattr(_STATE, "depth", 0) > 0:
         return False  # SIGINT is ignored here (a sweep's worker): user code raised it

@@ -67,3 +67,40 @@ def test_where_sigint_is_ignored_every_keyboard_interrupt_is_user_code():
                 assert not usercode.from_signal(exc)
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_outside_the_main_thread_a_keyboard_interrupt_is_user_code():
+    import threading
+
+    seen = []
+
+    def worker():
+        with usercode.guard():
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as exc:
+                seen.append(usercode.from_signal(exc))
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join()
+    assert seen == [False]
+
+
+def test_chdir_is_refused_in_the_thread_that_runs_user_code_only(tmp_path):
+    import threading
+
+    errors = []
+
+    def worker():
+        with usercode.guard():
+            try:
+                os.chdir(tmp_path)
+            except usercode.ChdirRefusedError as exc:
+                errors.append(exc)
+
+    here = os.getcwd()
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join()
+    assert len(errors) == 1 and os.getcwd() == here
