@@ -2,6 +2,7 @@
 unless trusted (#29 defect 1)."""
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -77,3 +78,22 @@ def test_a_log_of_built_in_kinds_rebuilds_without_trust(tmp_path):
     back = Log.load(log.save(tmp_path / "log.npz"))
     assert not back.trust_code
     assert scene_from_log(back).true_constraint is not None
+
+
+def test_a_named_python_definition_is_found_without_importing_it(tmp_path):
+    """The factory of a named constraint TOML (kind python), as the log's scenario names it."""
+    from types import SimpleNamespace
+
+    marker = tmp_path / "ran"
+    (tmp_path / "phi.py").write_text(f"open({str(marker)!r}, 'w')\ndef make(robot): pass\n")
+    (tmp_path / "mine.toml").write_text('kind = "python"\nfactory = "phi.py:make"\n')
+    table = {"robot": {"model": "paper_two_link"}, "constraint": {"name": "mine.toml"}}
+    log = SimpleNamespace(meta={"scenario": table, "scenario_base_dir": str(tmp_path)})
+    with pytest.raises(UntrustedCodeError, match=re.escape(f"{tmp_path / 'phi.py'}:make")):
+        Scenario.from_log(log)
+    overridden = {**table, "constraint": {"name": "mine.toml",
+                                          "overrides": {"factory": "other.py:f"}}}  # fmt: skip
+    log = SimpleNamespace(meta={"scenario": overridden, "scenario_base_dir": str(tmp_path)})
+    with pytest.raises(UntrustedCodeError, match=r"other\.py:f"):
+        Scenario.from_log(log)
+    assert not marker.exists()
