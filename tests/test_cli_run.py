@@ -161,10 +161,10 @@ def test_a_users_own_constraint_runs_views_and_sweeps_from_the_command_line(
     assert main([*args, "--set", "simulation.duration=0.3"]) == 0
     names = {p.name for p in out.iterdir()}
     assert {"log.npz", "summary.json", "view.html", "tracking.png", "force.png"} <= names
-    log = Log.load(out / "log.npz")
+    log = Log.load(out / "log.npz", trust_code=True)  # its factory is ours: trusted
     assert log.meta["scenario"]["constraint"]["kind"] == "python"
     assert Path(log.meta["scenario"]["constraint"]["factory"].split(":")[0]).is_absolute()
-    # the view rebuilds the run from its log alone, with the constraint's sampled curve
+    # the view rebuilds the run from its log and the trusted factory, with the sampled curve
     from holoforce.outputs.rebuild import scene_from_log
 
     scene = scene_from_log(log)
@@ -172,7 +172,10 @@ def test_a_users_own_constraint_runs_views_and_sweeps_from_the_command_line(
     state = scene.state(0.2)
     assert state.true_surface is not None and state.true_surface.kind == "curve"
     assert np.linalg.norm(state.force) == pytest.approx(abs(log.lam[-1, 0]), rel=0.5)
-    assert main(["view", str(out / "log.npz"), "--html", str(tmp_path / "again.html")]) == 0
+    again = ["view", str(out / "log.npz"), "--html", str(tmp_path / "again.html")]
+    assert main(again) == 2  # a log is data: its code is not run unasked (rfc/0014)
+    assert "paper_ellipse.py:ellipse" in capsys.readouterr().err
+    assert main([*again, "--trust-code"]) == 0
     # a sweep varies the factory's params like any key
     sweep_out = tmp_path / "sweep"
     code = main([
