@@ -127,6 +127,7 @@ def test_the_laws_matrices_count_in_the_memory_of_a_run():
     small = Budget.of(1.0, 1e-3, 1, n=2, m=1, parameters=6)
     large = Budget.of(1.0, 1e-3, 1, n=300, m=1, parameters=3000)
     assert large.working_bytes >= 8 * 3000 * 3000 > 1000 * small.working_bytes
+    assert 10e9 < large.working_bytes < 20e9  # a 300-joint chain took 12.4 GB
     found = large.problems(LimitsSpec(), available=large.log_bytes + 1)
     assert any("of the law's matrices" in p for p in found)
 

@@ -6,10 +6,12 @@ A run of duration T with step h takes N = T / h integration steps and logs one r
 estimated at :data:`SECONDS_PER_STEP` a step, a typical cost of one RK4 step of a small arm on
 one core (a rough figure: larger robots take longer), and each MuJoCo step of the contact engine
 (``plant.mujoco.substeps`` of them per step) at :data:`SECONDS_PER_SUBSTEP`. The memory of the
-run is the log and the law's working matrices, about ``8 (r² + n r + n²)`` bytes a few times
-over (the adaptation gain Γ is r × r, the regressor n × r). :meth:`Budget.check` refuses a run
-beyond the scenario's ``[simulation.limits]`` (or the memory this machine has free) with the numbers
-and what to change.
+run is the log and the working memory of the law and the plant: ``8 (r² + n r + n²)`` bytes a
+few times over (the adaptation gain Γ is r × r, the regressor n × r) and
+:data:`BYTES_PER_JOINT_CUBED` n³, measured (the peak resident memory of 3-step runs of chains
+of 20, 40 and 80 joints grows as n³: +280 MB at n = 80; a 300-joint chain took 12.4 GB).
+:meth:`Budget.check` refuses a run beyond the scenario's ``[simulation.limits]`` (or the memory
+this machine has free) with the numbers and what to change.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ SECONDS_PER_SUBSTEP = 2e-5
 
 #: Copies of the law's r × r and n × r matrices counted in the working memory.
 _WORKING_COPIES = 4
+
+#: The working memory that grows as n³ (bytes per joint³; measured on chains, see above).
+BYTES_PER_JOINT_CUBED = 550
 
 #: Bytes of one float in the log.
 _FLOAT = 8
@@ -96,7 +101,8 @@ class Budget:
             seconds=float(steps) * per_step,
             log_every=int(log_every),
             substeps=int(substeps),
-            working_bytes=_WORKING_COPIES * _FLOAT * (r * r + n * r + n * n),
+            working_bytes=_WORKING_COPIES * _FLOAT * (r * r + n * r + n * n)
+            + BYTES_PER_JOINT_CUBED * n**3,
         )
 
     @property
