@@ -146,8 +146,8 @@ def test_contact_point_jacobian_matches_finite_differences():
     [
         ({"direction": "along_x"}, "direction"),
         ({"coulomb": -1.0}, "coulomb"),
-        ({"coulomb": "0.5"}, "coulomb must be a finite number"),
-        ({"viscous": float("nan")}, "viscous must be a finite number"),
+        ({"coulomb": "0.5"}, "coulomb must be a number >= 0"),
+        ({"viscous": float("nan")}, "viscous must be a number >= 0"),
         ({"local_point": [0, 0]}, "local_point"),
     ],
 )
@@ -289,7 +289,7 @@ def test_coulomb_band_in_three_dimensions():
     "band", [-1e-3, float("nan"), float("inf"), True, "1e-3", None, [1e-3]]
 )
 def test_bad_coulomb_band(band):
-    with pytest.raises(SimulationError, match=r"coulomb_band \(m/s\) must be a finite number >= 0"):
+    with pytest.raises(SimulationError, match=r"coulomb_band must be a number >= 0"):
         TangentialFriction("ee", 0.5, coulomb_band=band)
 
 

@@ -109,7 +109,7 @@ def test_the_parts_are_frozen_and_tables_are_copies():
     d = s.to_table()
     d["plant"]["friction"]["viscous"] = 9.0
     d["controller"]["gains"]["K"] = 1.0
-    assert s.get("plant.friction.viscous") == 0.2 and s.controller.gains["K"] == 20
+    assert s.get("plant.friction.viscous") == 0.2 and s.controller.gains.K == 20
 
 
 @pytest.mark.parametrize(
@@ -225,8 +225,14 @@ def test_unknown_top_level_and_missing_tables():
 
 
 def test_gains_and_options_are_checked_when_loaded():
-    with pytest.raises(ScenarioError, match=r"controller\.gains.*unknown gain.*'Kx'"):
+    with pytest.raises(ScenarioError, match=r"unknown key 'controller\.gains\.Kx'.*'Kd'"):
         load_scenario(PAPER, overrides={"controller.gains.Kx": 1.0})
+    with pytest.raises(ScenarioError, match=r"key 'controller\.gains\.K':.*positive definite"):
+        load_scenario(PAPER, overrides={"controller.gains.K": -1.0})
+    with pytest.raises(ScenarioError, match=r"key 'controller\.gains\.kf':.*> 0"):
+        load_scenario(PAPER, overrides={"controller.gains.kf": 0.0})
+    with pytest.raises(ScenarioError, match=r"key 'controller\.options\.bound_floor':"):
+        load_scenario(PAPER, overrides={"controller.options.bound_floor": 0.0})
     with pytest.raises(ScenarioError, match=r"controller\.options.*projection"):
         load_scenario(PAPER, overrides={"controller.options.projection": "clip"})
     with pytest.raises(ScenarioError, match=r"controller\.kind.*one of.*'paper'"):
@@ -286,8 +292,9 @@ def test_force_extension_is_a_controller_key():
     scn = load_scenario(PAPER, overrides={"controller.force_extension": "integral"})
     assert scn.controller.force_extension == "integral"
     paper_options = load_scenario(PAPER).controller.law_options()
-    assert "force_extension" not in paper_options  # "none": the options exactly as written
-    assert scn.controller.law_options() == {**paper_options, "force_extension": "integral"}
+    assert paper_options.force_extension == "none"  # the paper's law exactly
+    assert scn.controller.law_options() == paper_options.replace(force_extension="integral")
+    assert "force_extension" not in scn.to_table()["controller"]["options"]  # one key for it
     with pytest.raises(ScenarioError, match=r"controller\.force_extension.*'composite'"):
         load_scenario(PAPER, overrides={"controller.force_extension": "pid"})
     with pytest.raises(ScenarioError, match=r"controller\.options\.force_extension"):

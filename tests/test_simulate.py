@@ -185,7 +185,7 @@ def test_sampled_control_converges_to_continuous_as_the_rate_grows():
         ({"step": 2e-3, "control_rate": 1000.0}, "a step larger than the control period"),
         ({"duration": 2.0, "step": 4e-4, "control_rate": 1000.0}, "must divide the control"),
         ({"duration": 1.0, "step": 3e-3}, "not a whole number of steps"),
-        ({"integrator": "euler"}, "unknown integrator"),
+        ({"integrator": "euler"}, r"integrator must be one of \[.rk4."),
         ({"log_every": 0}, "log_every"),
         ({"step": -1e-3}, "step"),
     ],

@@ -34,6 +34,7 @@ Problems raise :class:`~holoforce.exceptions.GainError` naming the gain.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -46,6 +47,12 @@ from ..exceptions import GainError, format_choices
 #: The reading of the paper's printed "= 5" (docs/example.md#gains, docs/reconstruction.md#item-1).
 FIVE_READINGS = ("rho4", "delta")
 
+#: Defaults of the force extensions' gains when unset (resolved by :meth:`Gains.resolve`):
+#: ki_f = kf, integral_limit (N), and kc = COMPOSITE_RATE / λmax(Γ), so that kc Γ, the
+#: composite update's largest rate, is 5 /s.
+DEFAULT_INTEGRAL_LIMIT = 100.0
+COMPOSITE_RATE = 5.0
+
 #: δ used when the gains leave it unset under the default reading (docs/reconstruction.md#item-2).
 DEFAULT_DELTA = 0.1
 
@@ -54,30 +61,44 @@ DEFAULT_DELTA = 0.1
 PAPER_BOUNDS = (4.3075, 1.05, 1.05, 3.15, 0.4, 1.0)
 PAPER_THETA0 = (4.0, 1.0, 1.0, 3.0, 0.0, 0.0)
 
-# Which size each matrix / vector gain has: "n1" = n − m, "m", "r", "e" = 2(n − m) + 2m.
-_MATRIX_ROLES = {
-    "Lambda_m": "n1",
-    "K": "n1",
-    "Pm": "n1",
-    "Lambda_f": "m",
-    "Gamma": "r",
-    "Kp": "n1",
-    "Kd": "n1",
-    "Q": "e",
-}
-_VECTOR_ROLES = {"M": "r", "theta0": "r"}
-_SYMBOLS = {
-    "Lambda_m": "Λm",
-    "K": "K",
-    "Pm": "Pm",
-    "Lambda_f": "Λf",
-    "Gamma": "Γ",
-    "Kp": "Kp",
-    "Kd": "Kd",
-    "Q": "Q",
-    "M": "M",
-    "theta0": "θ̂(0)",
-}
+def _gain(default: Any, role: str, symbol: str, vector: bool = False) -> Any:
+    """A matrix (or, with ``vector``, a per-parameter vector) field of :class:`Gains`: its
+    default, its size role (``"n1"`` = n − m, ``"m"``, ``"r"``, ``"e"`` = 2(n − m) + 2m) and
+    the paper's symbol."""
+    return field(default=default, metadata={"role": role, "symbol": symbol, "vector": vector})
+
+
+def gain_error(name: str, message: str) -> GainError:
+    """A :class:`GainError` about gain ``name`` (its ``.key``)."""
+    exc = GainError(message)
+    exc.key = name
+    return exc
+
+
+def _scalar(default: float | None, rule: str, optional: bool = False) -> Any:
+    """A scalar field of :class:`Gains`: its default and its rule (``"> 0"`` or ``">= 0"``);
+    an ``optional`` one may be unset (``None``: chosen when the law is resolved)."""
+    return field(default=default, metadata={"rule": rule, "optional": optional})
+
+
+@contextlib.contextmanager
+def _about(name: str):
+    """Errors raised inside name gain ``name`` (``.key``), so that a scenario's error names
+    ``controller.gains.<name>``."""
+    try:
+        yield
+    except GainError as exc:
+        if getattr(exc, "key", None) is None:
+            exc.key = name
+        raise
+
+
+def frozen(arr: np.ndarray) -> np.ndarray:
+    """``arr`` made read only (a record's arrays are values, never changed in place)."""
+    arr.flags.writeable = False
+    return arr
+
+
 _ROLE_NAMES = {"n1": "n − m", "m": "m", "r": "r", "e": "2(n − m) + 2m"}
 _SYM_TOL = 1e-9
 
@@ -157,75 +178,81 @@ class Gains:
     bounds M and θ̂(0) default to ``None`` = chosen by the controller's options.
     """
 
-    Lambda_m: Any = 10.0
-    K: Any = 20.0
-    Pm: Any = 5.0
-    Lambda_f: Any = 10.0
-    Gamma: Any = 0.5
-    kf: float = 20.0
-    k_theta: float = 5.0
-    km: float = 5.0
-    gamma: float = 2.0
-    rho4: float = 5.0
-    delta: float | None = None
-    epsilon: float = 0.5
-    M: Any = None
-    theta0: Any = None
-    k_bar: float | None = None
-    d3_bar: float | None = None
-    Q: Any = None
-    Kp: Any = None
-    Kd: Any = None
-    ki: float | None = None
-    ki_f: float | None = None
-    integral_limit: float | None = None
-    kc: float | None = None
+    Lambda_m: Any = _gain(10.0, "n1", "Λm")
+    K: Any = _gain(20.0, "n1", "K")
+    Pm: Any = _gain(5.0, "n1", "Pm")
+    Lambda_f: Any = _gain(10.0, "m", "Λf")
+    Gamma: Any = _gain(0.5, "r", "Γ")
+    kf: float = _scalar(20.0, "> 0")
+    k_theta: float = _scalar(5.0, "> 0")
+    km: float = _scalar(5.0, ">= 0")
+    gamma: float = _scalar(2.0, "> 0")
+    rho4: float = _scalar(5.0, "> 0")
+    delta: float | None = _scalar(None, ">= 0", optional=True)
+    epsilon: float = _scalar(0.5, "> 0")
+    M: Any = _gain(None, "r", "M", vector=True)
+    theta0: Any = _gain(None, "r", "θ̂(0)", vector=True)
+    k_bar: float | None = _scalar(None, ">= 0", optional=True)
+    d3_bar: float | None = _scalar(None, ">= 0", optional=True)
+    Q: Any = _gain(None, "e", "Q")
+    Kp: Any = _gain(None, "n1", "Kp")
+    Kd: Any = _gain(None, "n1", "Kd")
+    ki: float | None = _scalar(None, ">= 0", optional=True)
+    ki_f: float | None = _scalar(None, "> 0", optional=True)
+    integral_limit: float | None = _scalar(None, "> 0", optional=True)
+    kc: float | None = _scalar(None, "> 0", optional=True)
     _sizes: tuple[int, int, int] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
-        set_ = object.__setattr__
-        for name in _MATRIX_ROLES:
-            value = getattr(self, name)
-            if value is None:
-                continue
-            arr = _as_gain_array(value, name)
-            if name == "Q":
-                check_spd(_as_matrix(arr), "Q", semidefinite=True)
-            elif name == "Gamma" and arr.ndim == 0 and float(arr) == 0.0:
-                raise GainError(
-                    "gain Gamma must be positive definite; Γ = 0 (no adaptation) is the "
-                    "'no_adaptation' controller kind"
-                )
-            else:
-                check_spd(_as_matrix(arr), name)
-            set_(self, name, arr)
+        for name, role in _MATRIX_ROLES.items():
+            with _about(name):
+                self._check_matrix(name, role)
         for name in _VECTOR_ROLES:
+            with _about(name):
+                self._check_vector(name)
+        for name, (rule, optional) in _SCALARS.items():
             value = getattr(self, name)
-            if value is None:
-                continue
-            arr = _as_gain_array(value, name, allow_empty=True)
-            if arr.ndim != 1:
-                raise GainError(f"{name} must be a vector (one entry per parameter), got {value!r}")
-            set_(self, name, arr)
-        for name in ("kf", "k_theta", "gamma", "rho4", "epsilon"):
-            set_(self, name, _positive(getattr(self, name), name))
-        set_(self, "km", _positive(self.km, "km", allow_zero=True))
-        for name in ("delta", "k_bar", "d3_bar", "ki"):
-            if getattr(self, name) is not None:
-                set_(self, name, _positive(getattr(self, name), name, allow_zero=True))
-        for name in ("ki_f", "integral_limit", "kc"):  # the force extensions' gains
-            if getattr(self, name) is not None:
-                set_(self, name, _positive(getattr(self, name), name))
-        if self.M is not None and np.any(self.M <= 0):
-            raise GainError(f"parameter bounds M_i must be > 0, got {self.M}")
+            if value is not None or not optional:
+                with _about(name):
+                    value = _positive(value, name, allow_zero=rule == ">= 0")
+                object.__setattr__(self, name, value)
+        with _about("M"):
+            if self.M is not None and np.any(self.M <= 0):
+                raise GainError(f"parameter bounds M_i must be > 0, got {self.M}")
         if self.M is not None and self.theta0 is not None:
-            if len(self.M) != len(self.theta0):
-                raise GainError(
-                    f"M has {len(self.M)} entries but theta0 has {len(self.theta0)}: "
-                    "both need one per parameter"
-                )
-            self._check_theta0_inside(self.theta0, self.M)
+            with _about("theta0"):
+                if len(self.M) != len(self.theta0):
+                    raise GainError(
+                        f"M has {len(self.M)} entries but theta0 has {len(self.theta0)}: "
+                        "both need one per parameter"
+                    )
+                self._check_theta0_inside(self.theta0, self.M)
         self._check_consistent_sizes()
+
+    def _check_matrix(self, name: str, role: str) -> None:
+        value = getattr(self, name)
+        if value is None:
+            return
+        arr = _as_gain_array(value, name)
+        if role == "e":  # Q of the criterion (6): semidefinite
+            check_spd(_as_matrix(arr), name, semidefinite=True)
+        elif role == "r" and arr.ndim == 0 and float(arr) == 0.0:
+            raise GainError(
+                f"gain {name} must be positive definite; Γ = 0 (no adaptation) is the "
+                "'no_adaptation' controller kind"
+            )
+        else:
+            check_spd(_as_matrix(arr), name)
+        object.__setattr__(self, name, frozen(arr))
+
+    def _check_vector(self, name: str) -> None:
+        value = getattr(self, name)
+        if value is None:
+            return
+        arr = _as_gain_array(value, name, allow_empty=True)
+        if arr.ndim != 1:
+            raise GainError(f"{name} must be a vector (one entry per parameter), got {value!r}")
+        object.__setattr__(self, name, frozen(arr))
 
     @staticmethod
     def _check_theta0_inside(theta0: np.ndarray, M: np.ndarray) -> None:
@@ -286,22 +313,9 @@ class Gains:
                 f"{format_choices(FIVE_READINGS)}"
             )
         rho4, delta = (5.0, DEFAULT_DELTA) if five_reading == "rho4" else (1.0, 5.0)
+        # Every other gain is the field's default: the paper's value.
         return cls(
-            Lambda_m=10.0,
-            K=20.0,
-            Pm=5.0,
-            Lambda_f=10.0,
-            Gamma=0.5,
-            kf=20.0,
-            k_theta=5.0,
-            km=5.0,
-            gamma=2.0,
-            rho4=rho4,
-            delta=delta,
-            epsilon=0.5,
-            M=PAPER_BOUNDS,
-            theta0=PAPER_THETA0,
-            Q=1.0,
+            rho4=rho4, delta=delta, M=PAPER_BOUNDS, theta0=PAPER_THETA0, Q=1.0
         )
 
     def replace(self, **changes: Any) -> Gains:
@@ -341,7 +355,8 @@ class Gains:
                 continue
             size = sizes[role]
             if arr.ndim > 0 and arr.shape[0] != size:
-                raise GainError(
+                raise gain_error(
+                    name,
                     f"gain {name} ({_SYMBOLS[name]}) must be {size}×{size} "
                     f"({_ROLE_NAMES[role]} = {size} here), got size {arr.shape[0]}"
                 )
@@ -349,30 +364,19 @@ class Gains:
         if diagonal_gamma and values["Gamma"] is not None:
             G = values["Gamma"]
             if np.any(G - np.diag(np.diag(G))):
-                raise GainError(
+                raise gain_error(
+                    "Gamma",
                     "gain Gamma (Γ) must be diagonal for the element-wise projection (11); use "
                     "a diagonal Γ or projection='none'"
                 )
         for name, default in (("theta0", theta0), ("M", M)):
-            if sizes["r"] == 0:  # a law without parameters (the computed-torque baseline)
-                values[name] = np.zeros(0)
-                continue
-            arr = getattr(self, name)
-            if arr is None and default is not None:
-                arr = _as_gain_array(default, name)
-            if arr is None:
-                raise GainError(f"{name} ({_SYMBOLS[name]}) is not set and has no default")
-            if arr.ndim == 0:
-                arr = np.full(sizes["r"], float(arr))
-            if arr.shape != (sizes["r"],):
-                raise GainError(
-                    f"{name} ({_SYMBOLS[name]}) must have one entry per parameter (r = {r}), "
-                    f"got {arr.shape[0]}"
-                )
-            values[name] = arr.astype(float)
-        if np.any(values["M"] <= 0):
-            raise GainError(f"parameter bounds M_i must be > 0, got {values['M']}")
-        self._check_theta0_inside(values["theta0"], values["M"])
+            with _about(name):
+                values[name] = self._resolve_vector(name, default, sizes["r"])
+        with _about("M"):
+            if np.any(values["M"] <= 0):
+                raise GainError(f"parameter bounds M_i must be > 0, got {values['M']}")
+        with _about("theta0"):
+            self._check_theta0_inside(values["theta0"], values["M"])
         d = self.delta if self.delta is not None else delta
         values["delta"] = DEFAULT_DELTA if d is None else _positive(d, "delta", allow_zero=True)
         if values["Kp"] is None:
@@ -380,7 +384,31 @@ class Gains:
         if values["Kd"] is None:
             values["Kd"] = 2.0 * values["Lambda_m"]
         values["ki"] = self.kf if self.ki is None else self.ki
+        values["ki_f"] = self.kf if self.ki_f is None else self.ki_f
+        if self.integral_limit is None:
+            values["integral_limit"] = DEFAULT_INTEGRAL_LIMIT
+        if self.kc is None and values["Gamma"] is not None:
+            values["kc"] = COMPOSITE_RATE / float(np.linalg.eigvalsh(values["Gamma"])[-1])
+        # dataclasses.replace checks every value again and makes its arrays read only
         return dataclasses.replace(self, _sizes=(int(n1), int(m), int(r)), **values)
+
+    def _resolve_vector(self, name: str, default: Any, r: int) -> np.ndarray:
+        """M or θ̂(0) with one entry per parameter: the gain, else ``default``."""
+        if r == 0:  # a law without parameters (the computed-torque baseline)
+            return np.zeros(0)
+        arr = getattr(self, name)
+        if arr is None and default is not None:
+            arr = _as_gain_array(default, name)
+        if arr is None:
+            raise GainError(f"{name} ({_SYMBOLS[name]}) is not set and has no default")
+        if arr.ndim == 0:
+            arr = np.full(r, float(arr))
+        if arr.shape != (r,):
+            raise GainError(
+                f"{name} ({_SYMBOLS[name]}) must have one entry per parameter (r = {r}), "
+                f"got {arr.shape[0]}"
+            )
+        return arr.astype(float)
 
     # --- views ------------------------------------------------------------------------------
 
@@ -396,6 +424,25 @@ class Gains:
             out[name] = value
         return out
 
+    def __eq__(self, other: object) -> bool:
+        """Equal values (arrays compared by value) and the same resolved sizes."""
+        if not isinstance(other, Gains):
+            return NotImplemented
+        return self.to_dict() == other.to_dict() and self._sizes == other._sizes
+
+    __hash__ = None  # type: ignore[assignment]
+
     def __repr__(self) -> str:
         items = ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items())
         return f"Gains({items})"
+
+
+#: The matrix gains and their size roles, the per-parameter vectors, the scalar gains' rules
+#: and the symbols, as the fields of :class:`Gains` declare them.
+_FIELDS = [f for f in dataclasses.fields(Gains) if not f.name.startswith("_")]
+_MATRIX_ROLES = {f.name: f.metadata["role"] for f in _FIELDS if "role" in f.metadata
+                 and not f.metadata["vector"]}  # fmt: skip
+_VECTOR_ROLES = {f.name: f.metadata["role"] for f in _FIELDS if f.metadata.get("vector")}
+_SYMBOLS = {f.name: f.metadata["symbol"] for f in _FIELDS if "symbol" in f.metadata}
+_SCALARS = {f.name: (f.metadata["rule"], f.metadata["optional"]) for f in _FIELDS
+            if "rule" in f.metadata}  # fmt: skip

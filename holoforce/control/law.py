@@ -62,15 +62,12 @@ from .gains import Gains
 from .operator import GainOperator
 from .options import LawOptions
 from .projection import Projection
+from .record import LawRecord
 from .robust import RobustTerm, y2_norm_squared
 
 #: The signals every controller of this package logs, in this order.
 SIGNAL_NAMES = ("e_m", "s", "q1d", "dq1d", "lam_d", "e_f", "theta_hat", "v_a")
 
-#: Defaults of the force extensions' gains when unset: ki_f = kf, integral_limit (N), and
-#: kc = COMPOSITE_RATE / λmax(Γ), so that kc Γ, the composite update's largest rate, is 5 /s.
-DEFAULT_INTEGRAL_LIMIT = 100.0
-COMPOSITE_RATE = 5.0
 
 
 class NominalTerms(NamedTuple):
@@ -184,7 +181,7 @@ class MotionForceController(Controller):
         self.q1d = signal_from_spec(q1d, self.n1, "desired motion q1d")
         self.lambda_d = signal_from_spec(lambda_d, self.m, "desired force lambda_d")
         self._references = _references(self.q1d, self.lambda_d)
-        self.options = LawOptions.from_dict(options)
+        self.options = LawOptions.from_dict(options)  # read by _needs_diagonal_gamma
         self.partition = self.constraint.partition
         self._q1_idx = self.partition.q1
         self._q2_idx = self.partition.q2
@@ -192,20 +189,15 @@ class MotionForceController(Controller):
         self._E1 = self.partition.E1  # E1 (n×(n−m)), read only
         #: The controller's own pin.Data for the nominal constraint's kinematics.
         self.kinematics = Kinematics(self.constraint.robot)
-        g = Gains.from_dict(gains)
-        if self.options.five_reading == "delta" and g.delta is not None:
-            g = g.replace(delta=None)  # the reading *is* δ = 5 (LawOptions.default_delta)
-        theta0 = self.options.default_theta0(nominal_theta) if g.theta0 is None else g.theta0
-        bounds = self.options.default_bounds(theta0) if g.M is None else g.M
-        self.gains = g.resolve(
-            self.n1,
-            self.m,
-            self.r,
-            delta=self.options.default_delta(),
-            theta0=theta0,
-            M=bounds,
+        #: The resolved law (:class:`~holoforce.control.record.LawRecord`): every gain and
+        #: option this controller runs with, as the compiled core is built from it.
+        self.record = LawRecord.resolve(
+            getattr(self, "kind", type(self).__name__), gains, options,
+            (self.n1, self.m, self.r), nominal_theta,
             diagonal_gamma=self._needs_diagonal_gamma(),
-        )
+        )  # fmt: skip
+        self.gains = self.record.gains
+        self.options = self.record.options
 
     def _needs_diagonal_gamma(self) -> bool:
         return False
@@ -434,11 +426,9 @@ class RobustAdaptiveController(MotionForceController):
         """
         kind = self.options.force_extension
         if kind == "integral":
-            ki_f = g.kf if g.ki_f is None else g.ki_f
-            limit = DEFAULT_INTEGRAL_LIMIT if g.integral_limit is None else g.integral_limit
-            return ForceIntegral(ki_f, limit, self.m), None
+            return ForceIntegral(g.ki_f, g.integral_limit, self.m), None
         if kind == "composite" and self.adapt:
-            return None, CompositeAdaptation(self._composite_gain(g), self._Gamma)
+            return None, CompositeAdaptation(g.kc, self._Gamma)
         return None, None
 
     def _normal_adaptation(self, g: Gains) -> NormalAdaptation | None:
@@ -449,12 +439,7 @@ class RobustAdaptiveController(MotionForceController):
         """
         if self.options.force_extension != "normal_adaptive":
             return None
-        return NormalAdaptation(self._composite_gain(g), self._Gamma, self.projection)
-
-    @staticmethod
-    def _composite_gain(g: Gains) -> float:
-        """kc, or COMPOSITE_RATE / λmax(Γ) when unset (so that kc Γ ≤ 5 /s)."""
-        return COMPOSITE_RATE / float(np.linalg.eigvalsh(g.Gamma)[-1]) if g.kc is None else g.kc
+        return NormalAdaptation(g.kc, self._Gamma, self.projection)
 
     def _needs_diagonal_gamma(self) -> bool:
         if self.options.projection == "none":

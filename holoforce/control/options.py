@@ -36,7 +36,8 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 import numpy as np
@@ -46,65 +47,94 @@ from .force_extension import FORCE_EXTENSIONS
 from .gains import DEFAULT_DELTA, FIVE_READINGS
 from .projection import PROJECTIONS
 
+
+def choices(name: str, values: tuple[str, ...]) -> type[StrEnum]:
+    """A string enum of ``values`` (declared where they are used: the projection's kinds in
+    projection.py, ...): a record's choice field holds one of its members, which compares
+    equal to its string."""
+    return StrEnum(name, {v.upper(): v for v in values})
+
+
+#: The reading of the printed "= 5" (docs/reconstruction.md#item-1).
+FiveReading = choices("FiveReading", FIVE_READINGS)
+
 #: Where the nominal terms are evaluated (docs/reconstruction.md#item-8).
-EVALUATION_POINTS = ("measured", "nominal_manifold")
+EvaluationPoint = choices("EvaluationPoint", ("measured", "nominal_manifold"))
+EVALUATION_POINTS = tuple(EvaluationPoint)
 
 #: How θ̂(0) is chosen when the gains do not give it.
-THETA0_CHOICES = ("nominal", "zero")
+Theta0Choice = choices("Theta0Choice", ("nominal", "zero"))
+THETA0_CHOICES = tuple(Theta0Choice)
 
 #: How ‖Y2‖ of (13) is obtained (Remark 2).
-Y2_NORMS = ("online", "bound")
+Y2Norm = choices("Y2Norm", ("online", "bound"))
+Y2_NORMS = tuple(Y2Norm)
+
+#: The projection of (11) and the force loop beyond the paper.
+ProjectionKind = choices("ProjectionKind", PROJECTIONS)
+ForceExtension = choices("ForceExtension", FORCE_EXTENSIONS)
 
 #: δ under the reading "= 5 is δ" (docs/example.md#gains, reading 2).
 PRINTED_FIVE = 5.0
 
 
+def _choice(enum: type[StrEnum], default: str) -> Any:
+    return field(default=enum(default), metadata={"choices": enum})
+
+
+def _number(default: float | None, rule: str) -> Any:
+    return field(default=default, metadata={"rule": rule})
+
+
+def option_error(name: str, message: str) -> ControlError:
+    """A :class:`ControlError` about option ``name`` (its ``.key``: a scenario's error names
+    ``controller.options.<name>``)."""
+    exc = ControlError(message)
+    exc.key = name
+    return exc
+
+
 @dataclass(frozen=True)
 class LawOptions:
-    """Reconstruction choices of the paper's law (see the module docstring)."""
+    """Reconstruction choices of the paper's law (see the module docstring): each choice a
+    string enum, each number with its rule; checked once, here."""
 
-    five_reading: str = "rho4"
-    evaluate_at: str = "measured"
-    jacobian_at: str = "nominal_manifold"
-    projection: str = "pomet_praly"
-    theta0: str = "nominal"
-    bound_scale: float = 2.0
-    bound_floor: float = 1.0
-    y2_norm: str = "online"
-    y2_bound: float | None = None
-    force_extension: str = "none"
+    five_reading: FiveReading = _choice(FiveReading, "rho4")
+    evaluate_at: EvaluationPoint = _choice(EvaluationPoint, "measured")
+    jacobian_at: EvaluationPoint = _choice(EvaluationPoint, "nominal_manifold")
+    projection: ProjectionKind = _choice(ProjectionKind, "pomet_praly")
+    theta0: Theta0Choice = _choice(Theta0Choice, "nominal")
+    bound_scale: float = _number(2.0, ">= 0")
+    bound_floor: float = _number(1.0, "> 0")
+    y2_norm: Y2Norm = _choice(Y2Norm, "online")
+    y2_bound: float | None = _number(None, ">= 0")
+    force_extension: ForceExtension = _choice(ForceExtension, "none")
 
     def __post_init__(self) -> None:
-        for name, valid in (
-            ("five_reading", FIVE_READINGS),
-            ("evaluate_at", EVALUATION_POINTS),
-            ("jacobian_at", EVALUATION_POINTS),
-            ("projection", PROJECTIONS),
-            ("theta0", THETA0_CHOICES),
-            ("y2_norm", Y2_NORMS),
-            ("force_extension", FORCE_EXTENSIONS),
-        ):
-            value = getattr(self, name)
-            if value not in valid:
-                raise ControlError(
-                    f"controller option {name} = {value!r} is not valid; valid: "
-                    f"{format_choices(valid)}"
-                )
-        for name in ("bound_scale", "bound_floor"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and np.isfinite(value) and value >= 0):
-                raise ControlError(f"controller option {name} must be a number ≥ 0, got {value!r}")
-        if self.bound_floor <= 0:
-            raise ControlError(
-                f"controller option bound_floor must be > 0 (M_i > 0), got {self.bound_floor}"
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            enum = f.metadata.get("choices")
+            if enum is not None:
+                if value not in tuple(enum):
+                    raise option_error(
+                        f.name,
+                        f"controller option {f.name} = {value!r} is not valid; valid: "
+                        f"{format_choices(tuple(enum))}",
+                    )
+                object.__setattr__(self, f.name, enum(value))
+            elif value is not None or f.name != "y2_bound":
+                object.__setattr__(self, f.name, _checked_number(f.name, value, f.metadata["rule"]))
+        if self.y2_norm == "bound" and self.y2_bound is None:
+            raise option_error(
+                "y2_bound",
+                "controller option y2_norm = 'bound' needs y2_bound, a number ≥ 0 bounding "
+                "‖Y2‖ (Remark 2), got None",
             )
-        if self.y2_norm == "bound":
-            b = self.y2_bound
-            if b is None or not (isinstance(b, int | float) and np.isfinite(b) and b >= 0):
-                raise ControlError(
-                    "controller option y2_norm = 'bound' needs y2_bound, a number ≥ 0 bounding "
-                    f"‖Y2‖ (Remark 2), got {b!r}"
-                )
+
+    @classmethod
+    def field_names(cls) -> list[str]:
+        """The keys accepted by :meth:`from_dict` (and a scenario's ``[controller.options]``)."""
+        return [f.name for f in dataclasses.fields(cls)]
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any] | LawOptions | None) -> LawOptions:
@@ -115,13 +145,17 @@ class LawOptions:
             return values
         if not isinstance(values, Mapping):
             raise ControlError(f"controller options must be a table, got {values!r}")
-        valid = [f.name for f in dataclasses.fields(cls)]
+        valid = cls.field_names()
         unknown = sorted(set(values) - set(valid))
         if unknown:
             raise ControlError(
                 f"unknown controller option(s) {unknown}; valid: {format_choices(valid)}"
             )
         return cls(**dict(values))
+
+    def replace(self, **changes: Any) -> LawOptions:
+        """A copy with some options changed (checked again)."""
+        return dataclasses.replace(self, **changes)
 
     def default_delta(self) -> float:
         """δ of (13) when the gains leave it unset: 0.1 (a guess: docs/reconstruction.md#item-2),
@@ -138,5 +172,17 @@ class LawOptions:
         return self.bound_scale * np.abs(np.asarray(theta0, dtype=float)) + self.bound_floor
 
     def to_dict(self) -> dict[str, Any]:
-        """The choices as plain data (for a log's metadata)."""
-        return dataclasses.asdict(self)
+        """The choices as plain data (strings and numbers: for a log's metadata)."""
+        return {k: (str(v) if isinstance(v, StrEnum) else v) for k, v in
+                dataclasses.asdict(self).items()}  # fmt: skip
+
+
+def _checked_number(name: str, value: Any, rule: str) -> float:
+    """A number option: finite, ≥ 0 (``rule`` ``">= 0"``) or > 0 (``"> 0"``)."""
+    ok = isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
+    if not ok or value < 0 or (rule == "> 0" and value == 0):
+        bound = "≥ 0" if rule == ">= 0" else "> 0"
+        raise option_error(
+            name, f"controller option {name} must be a number {bound}, got {value!r}"
+        )
+    return float(value)

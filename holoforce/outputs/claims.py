@@ -330,7 +330,7 @@ def _fmt(x, digits: int = 6) -> str:
 def integral_bound(log) -> dict[str, Any] | None:
     """max_t |η_i| of the integral extension against its guarantee (1 + ε/L) L (else None)."""
     from ..control.force_extension import INTEGRAL_EPSILON
-    from ..control.law import DEFAULT_INTEGRAL_LIMIT
+    from ..control.gains import DEFAULT_INTEGRAL_LIMIT
 
     extra = getattr(log, "extra", {}) or {}
     if "force_integral" not in extra:

@@ -26,10 +26,11 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Any, ClassVar, Self
 
 from ..dotted import apply_dotted
-from ..exceptions import ScenarioError, TrajectoryError
+from ..exceptions import HoloforceError, ScenarioError, TrajectoryError
 from ..signals import signal_from_spec
 
 _MISSING = dataclasses.MISSING
@@ -44,6 +45,8 @@ class Check:
 
     test: Callable[[Any], bool]
     expected: str
+    #: What a valid value becomes in the part (a choice's enum member); None: kept as it is.
+    convert: Callable[[Any], Any] | None = None
 
     def __call__(self, value: Any) -> bool:
         return bool(self.test(value))
@@ -70,8 +73,13 @@ def strings() -> Check:
 
 
 def choice(choices) -> Check:
-    choices = tuple(choices)
-    return Check(lambda v: isinstance(v, str) and v in choices, f"one of {list(choices)}")
+    """One of ``choices``: a tuple of strings, or a string enum (the value then becomes its
+    member)."""
+    convert = choices if isinstance(choices, type) and issubclass(choices, StrEnum) else None
+    choices = tuple(str(c) for c in choices)
+    return Check(
+        lambda v: isinstance(v, str) and v in choices, f"one of {list(choices)}", convert
+    )
 
 
 def number(positive: bool = False, nonneg: bool = False) -> Check:
@@ -105,7 +113,7 @@ def number_or_numbers(nonneg: bool = False) -> Check:
         return values is not None and (not nonneg or all(x >= 0 for x in values))
 
     sign = "non-negative " if nonneg else ""
-    return Check(test, f"a {sign}number or a list of {sign}numbers (one per joint)")
+    return Check(test, f"a finite {sign}number or a list of them (one per joint)")
 
 
 def table() -> Check:
@@ -173,6 +181,14 @@ def part(cls: type[Part], doc: str = "") -> Any:
     return dataclasses.field(default_factory=cls, metadata={"part": cls, "doc": doc})
 
 
+def record(cls: type, doc: str = "") -> Any:
+    """A field holding a record of a lower layer (``Gains``, ``LawOptions``): a sub-table read
+    by the record's own ``from_dict`` (its fields, defaults and checks are declared there and
+    nowhere else), written back by its ``to_dict``. An error names the record's field
+    (``controller.gains.K``) when the record's exception says which (its ``.key``)."""
+    return dataclasses.field(default_factory=cls, metadata={"record": cls, "doc": doc})
+
+
 def required_part(cls: type[Part], doc: str = "") -> Any:
     """A nested part the table must give (it has required keys of its own)."""
     return dataclasses.field(metadata={"part": cls, "doc": doc, "required": True})
@@ -235,12 +251,15 @@ class Part:
             if sub is not None:
                 values[f.name] = sub.from_table(value, source, dotted + ".")
                 continue
+            if "record" in f.metadata:
+                values[f.name] = _read_record(f.metadata["record"], value, source, dotted)
+                continue
             check: Check = f.metadata["check"]
             if not check(value):
                 raise ScenarioError(
                     f"{source}: key {dotted!r}: expected {check.expected}, got {value!r}"
                 )
-            values[f.name] = _plain(value)
+            values[f.name] = _plain(value) if check.convert is None else check.convert(value)
         obj = cls(**values)
         obj.check(source, prefix)
         return obj
@@ -255,11 +274,38 @@ class Part:
             value = getattr(self, f.name)
             if value is None:
                 continue
-            out[_toml_name(f)] = value.to_table() if isinstance(value, Part) else _plain(value)
+            if isinstance(value, Part):
+                out[_toml_name(f)] = value.to_table()
+            elif "record" in f.metadata:
+                table = value.to_dict()  # unset (None) entries left out, as TOML has no null
+                out[_toml_name(f)] = _plain({k: v for k, v in table.items() if v is not None})
+            else:
+                out[_toml_name(f)] = _plain(value)
         return out
 
     def error(self, source: str, dotted: str, message: str) -> ScenarioError:
         return ScenarioError(f"{source}: key {dotted!r}: {message}")
+
+
+def _read_record(cls: type, value: Any, source: str, dotted: str) -> Any:
+    """``cls.from_dict(value)``, its errors as ScenarioErrors naming the key."""
+    if not isinstance(value, Mapping):
+        raise ScenarioError(f"{source}: key {dotted!r}: expected a table, got {value!r}")
+    valid = cls.field_names()
+    unknown = sorted(set(value) - set(valid))
+    if unknown:
+        raise ScenarioError(
+            f"{source}: unknown key {dotted + '.' + str(unknown[0])!r}; valid keys in "
+            f"[{dotted}]: {sorted(valid)}"
+        )
+    try:
+        return cls.from_dict(_plain(value))
+    except HoloforceError as exc:
+        key = getattr(exc, "key", None)
+        where = f"{dotted}.{key}" if key else dotted
+        raise ScenarioError(f"{source}: key {where!r}: {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise ScenarioError(f"{source}: key {dotted!r}: {exc}") from None
 
 
 def _toml_name(f: dataclasses.Field) -> str:
@@ -269,11 +315,33 @@ def _toml_name(f: dataclasses.Field) -> str:
 
 def _plain(value: Any) -> Any:
     """Plain TOML data: tables as dicts, lists as lists, deep-copied."""
+    if isinstance(value, StrEnum):
+        return str(value)
     if isinstance(value, Mapping):
         return {str(k): _plain(v) for k, v in value.items()}
     if isinstance(value, list | tuple):
         return [_plain(v) for v in value]
+    if hasattr(value, "tolist") and hasattr(value, "dtype"):  # a resolved record's array
+        return value.tolist()
     return copy.deepcopy(value)
+
+
+def check_values(
+    cls: type[Part], values: Mapping[str, Any], error: type[Exception], what: str
+) -> None:
+    """Check ``values`` by the checks of ``cls``'s keys (a runtime class built without a
+    scenario: the rule is declared once, on the key, as its default is: a runtime class's
+    default is the part's, ``FrictionSpec.stick_velocity``).
+
+    Raises:
+        error: ``"<what> <key> must be <expected>, got <value>"`` for the first that fails.
+    """
+    fields = {_toml_name(f): f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    for name, value in values.items():
+        check: Check = fields[name].metadata["check"]
+        plain = value.tolist() if hasattr(value, "tolist") else value
+        if not check(plain):
+            raise error(f"{what} {name} must be {check.expected}, got {value!r}")
 
 
 def field_docs(cls: type[Part], prefix: str = "") -> dict[str, str]:
@@ -286,7 +354,7 @@ def field_docs(cls: type[Part], prefix: str = "") -> dict[str, str]:
             out.update(field_docs(sub, name + "."))
             continue
         doc = f.metadata.get("doc", "")
-        expected = f.metadata["check"].expected
+        expected = "a table" if "record" in f.metadata else f.metadata["check"].expected
         out[name] = f"{expected}; {doc}" if doc else expected
     return out
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Any
 
 from .fields import (
@@ -31,11 +32,24 @@ from .fields import (
     string,
 )
 
-#: Joint friction laws (``plant.friction.model``; holoforce.simulation.friction has them).
-FRICTION_MODELS = ("sign", "stick_slip")
 
-#: Which direction surface friction opposes (``plant.tangential_friction.direction``).
-DIRECTIONS = ("tangent", "normal")
+class FrictionModel(StrEnum):
+    """Joint friction laws (``plant.friction.model``): the paper's sign(q̇) Coulomb law, or
+    Karnopp stick-slip (holoforce.simulation.stiction)."""
+
+    SIGN = "sign"
+    STICK_SLIP = "stick_slip"
+
+
+class SurfaceDirection(StrEnum):
+    """Which direction surface friction opposes (``plant.tangential_friction.direction``)."""
+
+    TANGENT = "tangent"
+    NORMAL = "normal"
+
+
+FRICTION_MODELS = tuple(FrictionModel)
+DIRECTIONS = tuple(SurfaceDirection)
 
 #: The engines of the true plant (``plant.engine``).
 ENGINES = ("ideal", "mujoco")
@@ -80,14 +94,17 @@ class UnstructuredSpec(Part):
 
 @dataclass(frozen=True, kw_only=True)
 class FrictionSpec(Part):
-    """``[plant.friction]``: joint friction F(q̇) (numbers, or one per joint)."""
+    """``[plant.friction]``: joint friction F(q̇) (numbers, or one per joint): the friction
+    record, the one home of its defaults and checks
+    (:class:`~holoforce.simulation.friction.JointFriction` is built from it; its resolved
+    form has one value per joint)."""
 
     viscous: Any = key(number_or_numbers(nonneg=True), 0.0, "N·m·s/rad")
     coulomb: Any = key(number_or_numbers(nonneg=True), 0.0, "N·m")
     stribeck_magnitude: Any = key(number_or_numbers(nonneg=True), 0.0, "N·m")
     stribeck_velocity: Any = key(number_or_numbers(nonneg=True), 1.0, "rad/s")
-    model: str = key(
-        choice(FRICTION_MODELS), "sign",
+    model: FrictionModel = key(
+        choice(FrictionModel), FrictionModel.SIGN,
         "the dry friction: sign(q̇) (the paper's) or Karnopp stick-slip",
     )  # fmt: skip
     stick_velocity: float = key(
@@ -98,11 +115,14 @@ class FrictionSpec(Part):
 
 @dataclass(frozen=True, kw_only=True)
 class TangentialFrictionSpec(Part):
-    """``[plant.tangential_friction]``: friction of the contact point on the true surface."""
+    """``[plant.tangential_friction]``: friction of the contact point on the true surface
+    (the record :class:`~holoforce.simulation.friction.TangentialFriction` is built from)."""
 
     coulomb: float = key(number(nonneg=True), 0.0, "μ (force per unit normal force)")
     viscous: float = key(number(nonneg=True), 0.0, "N·s/m")
-    direction: str = key(choice(DIRECTIONS), "tangent", "what it opposes")
+    direction: SurfaceDirection = key(
+        choice(SurfaceDirection), SurfaceDirection.TANGENT, "what it opposes"
+    )
     frame: str | None = key(string(), None, "the contact frame (default: the constraint's)")
     local_point: list | None = key(numbers(3), None, "the point in that frame (m)")
     coulomb_band: float = key(

@@ -3,14 +3,28 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import StrEnum
 
 from .fields import Part, boolean, choice, integer, key, number, part
 
-#: Integration schemes (``simulation.integrator``).
-INTEGRATORS = ("rk4", "rk2", "semi_implicit_euler")
 
-#: How the true plant solves for q̈ and λ (``simulation.solver``).
-SOLVERS = ("kkt", "pinocchio")
+class Integrator(StrEnum):
+    """Integration schemes (``simulation.integrator``; holoforce.simulation.integrator)."""
+
+    RK4 = "rk4"
+    RK2 = "rk2"
+    SEMI_IMPLICIT_EULER = "semi_implicit_euler"
+
+
+class Solver(StrEnum):
+    """How the true plant solves for q̈ and λ (``simulation.solver``)."""
+
+    KKT = "kkt"
+    PINOCCHIO = "pinocchio"
+
+
+INTEGRATORS = tuple(Integrator)
+SOLVERS = tuple(Solver)
 
 #: Which implementation runs the closed loop (``simulation.backend``; rfc/0008).
 BACKENDS = ("auto", "compiled", "python")
@@ -31,14 +45,17 @@ class LimitsSpec(Part):
 
 @dataclass(frozen=True, kw_only=True)
 class SimulationSpec(Part):
-    """``[simulation]``: duration, step, control rate, integrator, logging and guards."""
+    """``[simulation]``: duration, step, control rate, integrator, logging and guards: the run's
+    record, the one home of these keys' defaults and checks (the run's
+    :class:`~holoforce.simulation.closed_loop.SimulationOptions` and the plant's Baumgarte
+    gains and solver are built from it)."""
 
     duration: float = key(number(positive=True), 10.0, "simulated time (s)")
     step: float = key(number(positive=True), 5e-4, "integration step (s)")
     control_rate: float = key(
         number(nonneg=True), 0.0, "controller rate (Hz; 0: continuous control)"
     )
-    integrator: str = key(choice(INTEGRATORS), "rk4", "the integration scheme")
+    integrator: Integrator = key(choice(Integrator), Integrator.RK4, "the integration scheme")
     seed: int = key(integer(0), 0, "seed of the measurement noise")
     log_every: int = key(integer(1), 1, "log every k-th step")
     max_residual: float = key(number(positive=True), 0.1, "largest |φ| before divergence")
@@ -47,7 +64,7 @@ class SimulationSpec(Part):
     project_every_step: bool = key(boolean(), True, "project q, q̇ onto φ = 0 after each step")
     baumgarte_alpha: float = key(number(nonneg=True), 20.0, "Baumgarte α (1/s)")
     baumgarte_beta: float = key(number(nonneg=True), 20.0, "Baumgarte β (1/s²)")
-    solver: str = key(choice(SOLVERS), "kkt", "the plant's solver")
+    solver: Solver = key(choice(Solver), Solver.KKT, "the plant's solver")
     backend: str = key(
         choice(BACKENDS),
         "auto",

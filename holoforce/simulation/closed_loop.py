@@ -36,8 +36,10 @@ from ..exceptions import (
     SimulationError,
     UserCodeError,
 )
+from ..scenario.fields import check_values
+from ..scenario.simulation import Integrator, SimulationSpec
 from ..signals import Signal
-from .integrator import INTEGRATORS, make_integrator
+from .integrator import make_integrator
 from .log import REQUIRED, Log, LogRecorder
 from .noise import ForceLowPass, MeasurementNoise, NoiseSample
 from .plant import TruePlant
@@ -48,6 +50,13 @@ _REFERENCES = frozenset({"q1d", "dq1d", "lam_d"})
 
 #: Signals of a ControlOutput that the simulator computes itself from the true state.
 _SIMULATOR_SIGNALS = frozenset({"e_m", "q1d", "dq1d", "lam_d", "lam", "phi", "tau"})
+
+
+#: The keys of ``[simulation]`` that make the run's options (:class:`SimulationOptions`).
+RUN_KEYS = (
+    "duration", "step", "control_rate", "integrator", "log_every", "max_residual",
+    "max_torque", "project_every_step",
+)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -66,29 +75,22 @@ class SimulationOptions:
         t0: initial time.
     """
 
-    duration: float = 10.0
-    step: float = 5e-4
-    control_rate: float = 0.0
-    integrator: str = "rk4"
-    log_every: int = 1
-    max_residual: float = 0.1
-    max_torque: float = 1e4
-    project_every_step: bool = True
+    duration: float = SimulationSpec.duration
+    step: float = SimulationSpec.step
+    control_rate: float = SimulationSpec.control_rate
+    integrator: str = SimulationSpec.integrator
+    log_every: int = SimulationSpec.log_every
+    max_residual: float = SimulationSpec.max_residual
+    max_torque: float = SimulationSpec.max_torque
+    project_every_step: bool = SimulationSpec.project_every_step
     t0: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("duration", "step", "max_residual", "max_torque"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise SimulationError(f"simulation {name} must be finite and > 0, got {value}")
-        if not (math.isfinite(self.control_rate) and self.control_rate >= 0):
-            raise SimulationError(f"control_rate must be >= 0 Hz, got {self.control_rate}")
-        if self.integrator not in INTEGRATORS:
-            raise SimulationError(
-                f"unknown integrator {self.integrator!r}; valid: {list(INTEGRATORS)}"
-            )
-        if int(self.log_every) != self.log_every or self.log_every < 1:
-            raise SimulationError(f"log_every must be an integer >= 1, got {self.log_every}")
+        values = {k: getattr(self, k) for k in RUN_KEYS}
+        check_values(SimulationSpec, values, SimulationError, "simulation")  # the record's rules
+        if not math.isfinite(self.t0):
+            raise SimulationError(f"simulation t0 must be finite, got {self.t0}")
+        object.__setattr__(self, "integrator", Integrator(self.integrator))
         self.n_steps  # noqa: B018 - validates duration / step
         self.steps_per_sample  # noqa: B018
 
@@ -120,6 +122,11 @@ class SimulationOptions:
                 f"(1/control_rate); e.g. step = {period / math.ceil(period / self.step):g}"
             )
         return int(k)
+
+    @classmethod
+    def from_record(cls, record: SimulationSpec) -> SimulationOptions:
+        """The run's options from ``[simulation]`` (its step, duration, integrator, guards)."""
+        return cls(**{k: getattr(record, k) for k in RUN_KEYS})
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -33,28 +33,37 @@ import scipy.linalg.lapack
 
 from ..exceptions import SimulationError
 from ..robot import Configuration
+from ..scenario.fields import check_values
+from ..scenario.plant import (
+    FRICTION_MODELS,
+    FrictionModel,
+    FrictionSpec,
+    SurfaceDirection,
+    TangentialFrictionSpec,
+)
 
 _dgelss = scipy.linalg.lapack.dgelss
 
-#: Joint friction laws (``plant.friction.model``): the paper's sign(q̇) Coulomb law, or
-#: Karnopp stick-slip (:mod:`holoforce.simulation.stiction`).
-FRICTION_MODELS = ("sign", "stick_slip")
+#: Directions accepted by :class:`TangentialFriction` (``plant.tangential_friction.direction``).
+SURFACE_DIRECTIONS = tuple(SurfaceDirection)
 
-#: Directions accepted by :class:`TangentialFriction`.
-SURFACE_DIRECTIONS = ("tangent", "normal")
+__all__ = ["FRICTION_MODELS", "SURFACE_DIRECTIONS", "JointFriction", "TangentialFriction"]
 
 
 def _per_joint(value, n: int, name: str) -> np.ndarray:
+    """A coefficient (checked by the record's rule) as one value per joint."""
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
-    if arr.shape != (n,) or not np.isfinite(arr).all():
-        raise SimulationError(
-            f"friction {name} must be a finite scalar or {n} values, got {value!r}"
-        )
-    if np.any(arr < 0):
-        raise SimulationError(f"friction {name} must be non-negative, got {arr.tolist()}")
+    if arr.shape != (n,):
+        raise SimulationError(f"friction {name} must be a scalar or {n} values, got {value!r}")
     return arr
+
+
+#: The keys of ``[plant.friction]``, the arguments of :class:`JointFriction`.
+_FRICTION_KEYS = (
+    "viscous", "coulomb", "stribeck_magnitude", "stribeck_velocity", "model", "stick_velocity"
+)  # fmt: skip
 
 
 class JointFriction:
@@ -76,26 +85,24 @@ class JointFriction:
     def __init__(
         self,
         n: int,
-        viscous=0.0,
-        coulomb=0.0,
-        stribeck_magnitude=0.0,
-        stribeck_velocity=1.0,
-        model: str = "sign",
-        stick_velocity: float = 0.01,
+        viscous=FrictionSpec.viscous,
+        coulomb=FrictionSpec.coulomb,
+        stribeck_magnitude=FrictionSpec.stribeck_magnitude,
+        stribeck_velocity=FrictionSpec.stribeck_velocity,
+        model: str = FrictionSpec.model,
+        stick_velocity: float = FrictionSpec.stick_velocity,
     ) -> None:
         self.n = int(n)
-        if model not in FRICTION_MODELS:
-            raise SimulationError(
-                f"friction model must be one of {list(FRICTION_MODELS)}, got {model!r}"
-            )
-        if not (np.isfinite(stick_velocity) and stick_velocity > 0):
-            raise SimulationError(f"friction stick_velocity must be > 0, got {stick_velocity}")
-        self.model = model
+        coefficients = {
+            "viscous": viscous, "coulomb": coulomb, "stribeck_magnitude": stribeck_magnitude,
+            "stribeck_velocity": stribeck_velocity,
+        }  # fmt: skip
+        values = {**coefficients, "model": model, "stick_velocity": stick_velocity}
+        check_values(FrictionSpec, values, SimulationError, "friction")  # the record's rules
+        self.model = FrictionModel(model)
         self.stick_velocity = float(stick_velocity)
-        self.viscous = _per_joint(viscous, self.n, "viscous")
-        self.coulomb = _per_joint(coulomb, self.n, "coulomb")
-        self.stribeck_magnitude = _per_joint(stribeck_magnitude, self.n, "stribeck_magnitude")
-        self.stribeck_velocity = _per_joint(stribeck_velocity, self.n, "stribeck_velocity")
+        for name, value in coefficients.items():
+            setattr(self, name, _per_joint(value, self.n, name))
         if np.any((self.stribeck_magnitude != 0) & (self.stribeck_velocity <= 0)):
             raise SimulationError(
                 "friction stribeck_velocity must be > 0 where the magnitude is not 0"
@@ -104,6 +111,20 @@ class JointFriction:
         self._inv_vs = 1.0 / vs
         self._neg_inv_vs = -self._inv_vs
         self._has_stribeck = bool(np.any(self.stribeck_magnitude != 0))
+
+    @classmethod
+    def from_record(cls, record: FrictionSpec, n: int) -> JointFriction:
+        """The friction of ``[plant.friction]`` for n joints."""
+        return cls(n, **{k: getattr(record, k) for k in _FRICTION_KEYS})
+
+    @property
+    def record(self) -> FrictionSpec:
+        """The resolved friction record: one value per joint (read-only arrays)."""
+        values = {k: getattr(self, k) for k in _FRICTION_KEYS}
+        for k in ("viscous", "coulomb", "stribeck_magnitude", "stribeck_velocity"):
+            values[k] = values[k].copy()
+            values[k].flags.writeable = False
+        return FrictionSpec(**values)
 
     @property
     def has_stribeck(self) -> bool:
@@ -153,19 +174,6 @@ class JointFriction:
         return f
 
 
-def _nonneg(value, name: str) -> float:
-    """A coefficient of :class:`TangentialFriction` as a float: a finite number ≥ 0 (not a
-    bool, not a string), else :class:`SimulationError` naming it."""
-    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)
-    )
-    if not ok or not math.isfinite(value) or value < 0:
-        raise SimulationError(
-            f"surface friction {name} must be a finite number >= 0, got {value!r}"
-        )
-    return float(value)
-
-
 class TangentialFriction:
     """Friction of the constraint surface on a robot frame (the paper's ϑ3, ϑ4 term).
 
@@ -201,21 +209,20 @@ class TangentialFriction:
     def __init__(
         self,
         frame: str,
-        coulomb: float = 0.0,
-        viscous: float = 0.0,
-        direction: str = "tangent",
+        coulomb: float = TangentialFrictionSpec.coulomb,
+        viscous: float = TangentialFrictionSpec.viscous,
+        direction: str = TangentialFrictionSpec.direction,
         local_point=None,
         normal=None,
-        coulomb_band: float = 0.0,
+        coulomb_band: float = TangentialFrictionSpec.coulomb_band,
     ) -> None:
-        if direction not in SURFACE_DIRECTIONS:
-            raise SimulationError(
-                f"surface friction direction must be one of {list(SURFACE_DIRECTIONS)}, "
-                f"got {direction!r}"
-            )
-        self.coulomb = _nonneg(coulomb, "coulomb")
-        self.viscous = _nonneg(viscous, "viscous")
-        self.coulomb_band = _nonneg(coulomb_band, "coulomb_band (m/s)")
+        values = {
+            "coulomb": coulomb, "viscous": viscous, "direction": direction,
+            "coulomb_band": coulomb_band,
+        }  # fmt: skip
+        check_values(TangentialFrictionSpec, values, SimulationError, "surface friction")
+        self.coulomb, self.viscous = float(coulomb), float(viscous)
+        self.coulomb_band = float(coulomb_band)
         if not isinstance(frame, str) or not frame:
             raise SimulationError(f"surface friction needs a frame name, got {frame!r}")
         self.frame = frame
@@ -235,7 +242,7 @@ class TangentialFriction:
                     f"surface friction normal must be 3 numbers, not all zero, got {normal!r}"
                 )
             self.normal = nrm / norm
-        self.direction = direction
+        self.direction = SurfaceDirection(direction)
 
     @property
     def has_offset(self) -> bool:

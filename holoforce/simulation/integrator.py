@@ -18,6 +18,10 @@ from collections.abc import Callable
 import numpy as np
 
 from ..exceptions import SimulationError
+from ..scenario.simulation import INTEGRATORS
+from ..scenario.simulation import Integrator as IntegratorKind
+
+__all__ = ["INTEGRATORS", "RK2", "RK4", "Integrator", "SemiImplicitEuler", "make_integrator"]
 
 #: f(t, x) -> (ẋ, aux)
 Rhs = Callable[[float, np.ndarray], tuple[np.ndarray, object]]
@@ -77,16 +81,13 @@ class SemiImplicitEuler(Integrator):
         return out
 
 
-#: Integrator names accepted by :func:`make_integrator`.
-INTEGRATORS = ("rk4", "rk2", "semi_implicit_euler")
-
-
 def make_integrator(name: str, n: int) -> Integrator:
-    """An integrator by name; ``n`` is the size of q (for the semi-implicit split)."""
-    if name == "rk4":
-        return RK4()
-    if name == "rk2":
-        return RK2()
-    if name == "semi_implicit_euler":
+    """An integrator by name (``simulation.integrator``: one of
+    :class:`~holoforce.scenario.simulation.Integrator`); ``n`` is the size of q (for the
+    semi-implicit split)."""
+    schemes = {IntegratorKind.RK4: RK4, IntegratorKind.RK2: RK2}
+    if name in schemes:
+        return schemes[IntegratorKind(name)]()
+    if name == IntegratorKind.SEMI_IMPLICIT_EULER:
         return SemiImplicitEuler(n)
     raise SimulationError(f"unknown integrator {name!r}; valid: {list(INTEGRATORS)}")

@@ -32,14 +32,17 @@ import scipy.linalg.lapack
 from ..constraints import Constraint
 from ..exceptions import ConstraintError, ProjectionError, SimulationError
 from ..robot import Configuration, Kinematics, Robot
+from ..scenario.fields import check_values
+from ..scenario.simulation import SimulationSpec, Solver
 from .disturbance import Disturbance
 from .friction import JointFriction, TangentialFriction
 from .stiction import solve_sticking
 
 _dposv = scipy.linalg.lapack.dposv
 
-#: Solvers of the constrained dynamics accepted by :class:`TruePlant`.
-SOLVERS = ("kkt", "pinocchio")
+#: The Baumgarte gains when a plant is built without a scenario: ``[simulation]``'s defaults.
+BAUMGARTE_ALPHA = SimulationSpec.baumgarte_alpha
+BAUMGARTE_BETA = SimulationSpec.baumgarte_beta
 
 
 #: Residual up to which :meth:`TruePlant.project` takes exactly one Gauss–Newton step.
@@ -145,9 +148,9 @@ class TruePlant:
         tangential_friction: TangentialFriction | None = None,
         disturbance: Disturbance | None = None,
         unstructured: Unstructured | None = None,
-        baumgarte_alpha: float = 20.0,
-        baumgarte_beta: float = 20.0,
-        solver: str = "kkt",
+        baumgarte_alpha: float = BAUMGARTE_ALPHA,
+        baumgarte_beta: float = BAUMGARTE_BETA,
+        solver: str = SimulationSpec.solver,
         projection_tol: float = 1e-12,
         projection_iterations: int = 5,
     ) -> None:
@@ -165,14 +168,12 @@ class TruePlant:
                 f"constraint {constraint.name!r} has n = {constraint.n} joints, "
                 f"robot {robot.name!r} has {robot.nv}"
             )
-        if solver not in SOLVERS:
-            raise SimulationError(f"plant solver must be one of {list(SOLVERS)}, got {solver!r}")
+        values = {"solver": solver, "baumgarte_alpha": baumgarte_alpha,
+                  "baumgarte_beta": baumgarte_beta}  # fmt: skip
+        check_values(SimulationSpec, values, SimulationError, "plant")  # the record's rules
         unstructured = unstructured if unstructured is not None else Unstructured()
         if solver == "pinocchio" and not unstructured.is_zero:
             raise SimulationError("solver 'pinocchio' cannot apply unstructured scalings")
-        for name, value in (("alpha", baumgarte_alpha), ("beta", baumgarte_beta)):
-            if not np.isfinite(value) or value < 0:
-                raise SimulationError(f"baumgarte {name} must be finite and >= 0, got {value}")
         if friction is not None and friction.n != robot.nv:
             raise SimulationError(
                 f"joint friction is for {friction.n} joints, robot has {robot.nv}"
@@ -195,7 +196,7 @@ class TruePlant:
         self.beta = float(baumgarte_beta)
         self._two_alpha = 2.0 * self.alpha
         self._beta_sq = self.beta**2
-        self.solver = solver
+        self.solver = Solver(solver)
         self._data = robot.model.createData()  # dynamics (M, C q̇ + g)
         #: The plant's own pin.Data for the frame kinematics (and the constraint's robot's).
         self.kinematics = Kinematics(robot)
@@ -226,8 +227,8 @@ class TruePlant:
     @property
     def stiction_alpha(self) -> float:
         """The rate α_s of the stuck joints' rows q̈_i = −2α_s q̇_i (stiction.py): the
-        Baumgarte α when it is > 0, else 20 (read-only)."""
-        return self.alpha if self.alpha > 0 else 20.0
+        Baumgarte α when it is > 0, else its default (read-only)."""
+        return self.alpha if self.alpha > 0 else BAUMGARTE_ALPHA
 
     def _kinematics(self, q: np.ndarray, dq: np.ndarray, t: float):
         config = self.kinematics.configuration(q, dq, check=False)

@@ -281,7 +281,7 @@ def _controller(scn: Scenario, robot, parameterization, nominal, q1d, lambda_d) 
             constraint=nominal,
             q1d=q1d,
             lambda_d=lambda_d,
-            gains=dict(spec.gains),
+            gains=spec.gains,
             options=spec.law_options(),
         ),
     )
@@ -313,7 +313,7 @@ def _plant(scn: Scenario, true) -> TruePlant:
     robot, n = true.robot, true.robot.nv
     spec = scn.plant
     friction = _guard(
-        scn, "plant.friction", lambda: JointFriction(n, **spec.friction.to_table())
+        scn, "plant.friction", lambda: JointFriction.from_record(spec.friction, n)
     )
     tangential = _tangential_friction(scn, true) if spec.tangential_friction.active else None
     disturbance = None
@@ -382,14 +382,7 @@ def _sensors(scn: Scenario, n: int, m: int):
 
 
 def _options(scn: Scenario) -> SimulationOptions:
-    sim = scn.simulation
-    keys = (
-        "duration", "step", "control_rate", "integrator", "log_every", "max_residual",
-        "max_torque", "project_every_step",
-    )  # fmt: skip
-    return _guard(
-        scn, "simulation", lambda: SimulationOptions(**{k: getattr(sim, k) for k in keys})
-    )
+    return _guard(scn, "simulation", lambda: SimulationOptions.from_record(scn.simulation))
 
 
 def _initial_state(scn: Scenario, plant: TruePlant):
@@ -479,7 +472,7 @@ def _meta(scn, robot, true_robot, parameterization, uc, controller, plant, initi
                 "project_initial_state": bool(scn.plant.initial.project),
                 "control": "continuous" if not control_rate
                 else f"zero-order hold at {control_rate} Hz",
-                "controller_options": dict(scn.controller.options),
+                "controller_options": scn.controller.law_options().to_dict(),
                 "plant_solver": plant.solver,
                 "baumgarte": [plant.alpha, plant.beta],
                 "project_every_step": bool(scn.simulation.project_every_step),
