@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from holoforce.exceptions import LogError
+from holoforce.scenario.simulation import SimulationSpec
 from holoforce.simulation.log import REQUIRED, Log, LogRecorder
+from holoforce.simulation.records import RECORDS_FORMAT, RunRecords
 
 
 def make_log(N=50, n=2, m=1, r=6, extra=True):
@@ -31,6 +33,30 @@ def test_round_trip(tmp_path):
     assert back.meta == log.meta
     assert back.names == [*REQUIRED, "v_a"]
     assert sorted(p.name for p in path.parent.iterdir()) == ["log.npz"]  # no temp file left
+
+
+def test_a_log_without_records_still_loads_and_another_format_is_refused(tmp_path):
+    log = make_log()  # as a log written before meta["records"]: readable, no records
+    back = Log.load(log.save(tmp_path / "old.npz"))
+    assert back.records == RunRecords()
+    assert back.records.theta_bounds is None and back.records.name == ""
+    log.meta["records"] = {"format": RECORDS_FORMAT + 1, "name": "future"}
+    path = log.save(tmp_path / "future.npz")
+    with pytest.raises(LogError, match=rf"future\.npz: the log's records have format "
+                                       rf"{RECORDS_FORMAT + 1}"):  # fmt: skip
+        Log.load(path)
+
+
+def test_records_are_typed_and_round_trip(tmp_path):
+    log = make_log()
+    records = RunRecords(name="test", run=SimulationSpec(max_residual=0.05),
+                         parameter_names=("a", "b"))  # fmt: skip
+    log.meta["records"] = records.to_table()
+    back = Log.load(log.save(tmp_path / "log.npz"))
+    assert back.records == records and back.records.max_residual == 0.05
+    log.meta["records"] = {**records.to_table(), "run": {"step": -1.0}}
+    with pytest.raises(LogError, match=r"records cannot be read back.*simulation\.step"):
+        log.records  # noqa: B018
 
 
 def test_save_replaces_atomically(tmp_path, monkeypatch):

@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 
 from holoforce.atomic import file_mode
 from holoforce.cli import main
+from holoforce.control.record import LawRecord
 from holoforce.exceptions import LogError
 from holoforce.outputs import plots
 from holoforce.outputs.hooks import is_paper_run, write_run_outputs
@@ -22,10 +23,22 @@ from holoforce.outputs.plots import (
     plot_run,
     save_figure,
 )
+from holoforce.scenario.simulation import SimulationSpec
 from holoforce.simulation.log import Log
+from holoforce.simulation.records import RunRecords
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 BOUNDS = [4.3075, 1.05, 1.05, 3.15, 0.4, 1.0]
+
+
+def records(name, bounds=None, n1=1, names=(), max_residual=None) -> dict:
+    """A log's ``meta["records"]``: a paper law with bounds M = ``bounds`` (r = len(bounds))."""
+    law = None
+    if bounds is not None:
+        r = len(bounds)
+        law = LawRecord.resolve("paper", {"M": list(bounds)}, None, (n1, 1, r), np.zeros(r))
+    run = None if max_residual is None else SimulationSpec(max_residual=max_residual)
+    return RunRecords(name=name, law=law, run=run, parameter_names=tuple(names)).to_table()
 
 
 def synthetic_log(samples=201, q1_index=(0,), meta=None, seed=0) -> Log:
@@ -44,7 +57,7 @@ def synthetic_log(samples=201, q1_index=(0,), meta=None, seed=0) -> Log:
     phi[0] = 0.0  # an exact zero: the log-scale plot must still show a finite value
     base = {
         "partition": {"q1": q1, "q2": [i for i in range(2) if i not in q1]},
-        "theta_bounds": BOUNDS,
+        "records": records("synthetic", BOUNDS),
         "name": "synthetic",
     }
     return Log(
@@ -112,7 +125,7 @@ def test_estimates_draw_the_projection_bounds_dashed():
 
 def test_estimates_without_bounds_in_meta_draw_no_bound():
     log = synthetic_log()
-    log.meta.pop("theta_bounds")
+    log.meta["records"]["law"] = None
     fig = plots.figure_estimates(RunSeries.from_log(log))
     assert all(ln.get_linestyle() != "--" for ax in _axes(fig) for ln in ax.lines)
 
@@ -132,7 +145,7 @@ def test_torques_and_residual_have_units_and_the_residual_a_log_scale():
 
 
 def test_the_residual_is_the_running_maximum_against_the_runs_tolerance():
-    log = synthetic_log(samples=2000, meta={"scenario": {"simulation": {"max_residual": 0.05}}})
+    log = synthetic_log(samples=2000, meta={"records": records("x", BOUNDS, max_residual=0.05)})
     run = RunSeries.from_log(log)
     (res,) = _axes(plots.figure_residual(run))
     t, peak = res.lines[0].get_xdata(), res.lines[0].get_ydata()
@@ -163,7 +176,8 @@ def _panda_like_log(samples=60) -> Log:
         q1d=q[:, 1:], dq1d=q[:, 1:], tau=q, theta_hat=rng.normal(size=(samples, r)),
         e_m=q[:, 1:], s=q[:, 1:], e_f=np.zeros((samples, 1)), phi=np.zeros((samples, 1)),
         meta={"partition": {"q1": list(range(1, 7)), "q2": [0]}, "name": "seven",
-              "robot": {"parameter_names": names}, "theta_bounds": [5.0] * r},
+              "robot": {"parameter_names": names},
+              "records": records("seven", [5.0] * r, n1=6, names=names)},
     )  # fmt: skip
 
 

@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 
 from ..atomic import atomic_open
 from ..exceptions import LogError
+from ..simulation.records import RunRecords
 
 #: Arrays every log has (RFC 0001, "Simulation → outputs").
 REQUIRED_SIGNALS = ("t", "q", "dq", "lam", "lam_d", "q1d", "dq1d", "tau", "theta_hat", "phi")
@@ -150,7 +151,10 @@ class RunSeries:
             )
         else:
             names, units = _joint_names(meta, n), _joint_units(meta, n)
-        bounds = _theta_bounds(meta, arrays["theta_hat"].shape[1])
+        records = RunRecords.from_meta(meta)
+        r = arrays["theta_hat"].shape[1]
+        bounds = records.theta_bounds
+        bounds = bounds if bounds is not None and len(bounds) == r else None
         contact = getattr(log, "extra", {}).get("contact")
         if contact is not None:
             contact = np.asarray(contact, dtype=float).reshape(t.size, -1).min(axis=1) > 0.5
@@ -161,9 +165,9 @@ class RunSeries:
             joint_names=names,
             joint_units=units,
             theta_bounds=bounds,
-            title=run_title(meta),
-            parameter_names=_parameter_names(meta, arrays["theta_hat"].shape[1]),
-            max_residual=_max_residual(meta),
+            title=records.name,
+            parameter_names=records.parameter_names if len(records.parameter_names) == r else (),
+            max_residual=records.max_residual,
             **arrays,
         )
 
@@ -244,50 +248,9 @@ def _is_prismatic(kind: str) -> bool:
     return "prismatic" in kind.lower() or (len(short) == 2 and short[0] == "P")
 
 
-def _theta_bounds(meta: dict, r: int) -> np.ndarray | None:
-    for holder in (meta, meta.get("controller"), meta.get("gains")):
-        if not isinstance(holder, Mapping):
-            continue
-        for key in ("theta_bounds", "M", "bounds"):
-            if key in holder and holder[key] is not None:
-                try:
-                    arr = np.asarray(holder[key], dtype=float).reshape(-1)
-                except (TypeError, ValueError):
-                    continue
-                if arr.size == r and np.isfinite(arr).all():
-                    return arr
-    return None
-
-
-def _parameter_names(meta: dict, r: int) -> tuple[str, ...]:
-    robot = meta.get("robot")
-    names = robot.get("parameter_names") if isinstance(robot, Mapping) else None
-    if isinstance(names, Sequence) and not isinstance(names, str) and len(names) == r:
-        return tuple(str(x) for x in names)
-    return ()
-
-
-def _max_residual(meta: dict) -> float | None:
-    scenario = meta.get("scenario")
-    sim = scenario.get("simulation") if isinstance(scenario, Mapping) else None
-    value = sim.get("max_residual") if isinstance(sim, Mapping) else None
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        return None
-    return value if math.isfinite(value) and value > 0 else None
-
-
 def run_title(meta: dict) -> str:
-    """A short name of the run for titles (the scenario's name, else "")."""
-    for key in ("name", "scenario_name", "title"):
-        if isinstance(meta.get(key), str):
-            return meta[key]
-    scenario = meta.get("scenario")
-    if isinstance(scenario, Mapping) and isinstance(scenario.get("name"), str):
-        return scenario["name"]
-    path = meta.get("scenario_path")
-    return Path(path).stem if isinstance(path, str) else ""
+    """A short name of the run for titles: its records' scenario name ("" without one)."""
+    return RunRecords.from_meta(meta).name
 
 
 # --- figure helpers ------------------------------------------------------------------------

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..atomic import atomic_open, write_text
 from ..exceptions import LogError
+from .records import RunRecords
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -109,6 +110,16 @@ class Log:
             json.dumps(self.meta)
         except (TypeError, ValueError) as exc:
             raise LogError(f"{source}: meta is not JSON-serialisable: {exc}") from None
+
+    @property
+    def records(self) -> RunRecords:
+        """The typed records of the run (:class:`~holoforce.simulation.records.RunRecords`:
+        the resolved law, the friction, the run, the name), read from ``meta["records"]``.
+
+        Raises:
+            LogError: records of another format.
+        """
+        return RunRecords.from_meta(self.meta)
 
     def __len__(self) -> int:
         return len(self.t)
@@ -252,6 +263,7 @@ class Log:
         if unknown:
             raise LogError(f"{path}: unexpected arrays {unknown}")
         try:
+            RunRecords.from_meta(meta)  # a log of another records format is refused here
             return cls(**{n: contents[n] for n in REQUIRED}, extra=extra, meta=meta)
         except LogError as exc:
             raise LogError(f"{path}: {exc}") from None

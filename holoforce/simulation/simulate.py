@@ -48,6 +48,7 @@ from .log import Log
 from .noise import ForceLowPass, MeasurementNoise
 from .plant import TruePlant, Unstructured
 from .progress import Progress, ProgressBar, progress_callback
+from .records import RunRecords
 
 
 @dataclass
@@ -464,6 +465,13 @@ def _meta(scn, robot, true_robot, parameterization, uc, controller, plant, initi
                 **({"describe": describe()} if callable(describe) else {}),
             },
             "theta_bounds": getattr(gains, "M", None),
+            "records": RunRecords(
+                name=scn.name,
+                law=getattr(controller, "record", None),
+                run=scn.simulation,
+                friction=JointFriction.from_record(scn.plant.friction, plant.n).record,
+                parameter_names=tuple(getattr(parameterization, "names", ())),
+            ).to_table(),
             "initial": initial,
             "transient": scn.simulation.transient,
             "choices": {
