@@ -1,5 +1,6 @@
 """The resolved records are the one contract between the scenario, the Python path and the
-compiled core (holoforce.control.record, holoforce.simulation.records; rfc/0016).
+compiled core (holoforce.control.record, holoforce.simulation.records;
+rfc/0017-resolved-records.md).
 
 Python half: every field of a record is a scenario key and reaches the built objects, so a new
 option or friction model added to its record alone runs on the Python path (these tests iterate

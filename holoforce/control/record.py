@@ -6,7 +6,7 @@ limit and kc filled in) and its options (:class:`~holoforce.control.options.LawO
 Field names are the scenario's: ``gains.K`` is ``controller.gains.K``, ``options.projection``
 is ``controller.options.projection``. Every default and check is the one of
 :class:`~holoforce.control.gains.Gains` or :class:`LawOptions`; :meth:`LawRecord.resolve` is
-the one place the law's unset values are chosen (rfc/0016-resolved-records.md).
+the one place the law's unset values are chosen (rfc/0017-resolved-records.md).
 """
 
 from __future__ import annotations

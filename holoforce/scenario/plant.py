@@ -83,13 +83,19 @@ _OFFSETS = Check(
 _SCALE = either(number(positive=True), number_table("a table {link = scale}"))
 
 
+_SCALING = Check(
+    lambda v: is_number(v) and v > -1.0,
+    "a number > -1 (the true term is (1 + a) times the robot's)",
+)
+
+
 @dataclass(frozen=True, kw_only=True)
 class UnstructuredSpec(Part):
     """``[plant.unstructured]``: M, C, g of the true plant scaled by (1 + a)."""
 
-    mass: float = key(number(), 0.0, "a of M")
-    coriolis: float = key(number(), 0.0, "a of C")
-    gravity: float = key(number(), 0.0, "a of g")
+    mass: float = key(_SCALING, 0.0, "a of M")
+    coriolis: float = key(_SCALING, 0.0, "a of C")
+    gravity: float = key(_SCALING, 0.0, "a of g")
 
 
 @dataclass(frozen=True, kw_only=True)

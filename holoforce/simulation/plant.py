@@ -33,6 +33,7 @@ from ..constraints import Constraint
 from ..exceptions import ConstraintError, ProjectionError, SimulationError
 from ..robot import Configuration, Kinematics, Robot
 from ..scenario.fields import check_values
+from ..scenario.plant import UnstructuredSpec
 from ..scenario.simulation import SimulationSpec, Solver
 from .disturbance import Disturbance
 from .friction import JointFriction, TangentialFriction
@@ -90,18 +91,18 @@ class Unstructured:
     nominal model is 4/5 of it), so for §4 all three are zero.
     """
 
-    mass: float = 0.0
-    coriolis: float = 0.0
-    gravity: float = 0.0
+    mass: float = UnstructuredSpec.mass
+    coriolis: float = UnstructuredSpec.coriolis
+    gravity: float = UnstructuredSpec.gravity
 
     def __post_init__(self) -> None:
-        for name in ("mass", "coriolis", "gravity"):
-            value = getattr(self, name)
-            if not np.isfinite(value) or value <= -1.0:
-                raise SimulationError(
-                    f"unstructured {name} scaling must be finite and > -1 "
-                    f"(the true term is (1 + {name}) times the robot's), got {value}"
-                )
+        values = {"mass": self.mass, "coriolis": self.coriolis, "gravity": self.gravity}
+        check_values(UnstructuredSpec, values, SimulationError, "unstructured")
+
+    @classmethod
+    def from_record(cls, record: UnstructuredSpec) -> Unstructured:
+        """The scalings of ``[plant.unstructured]``."""
+        return cls(record.mass, record.coriolis, record.gravity)
 
     @property
     def is_zero(self) -> bool:

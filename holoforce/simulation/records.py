@@ -1,7 +1,7 @@
 """The typed part of a log's metadata: the records a run was built from (``meta["records"]``).
 
 A run stores, beside its scenario table, the resolved records of its parts
-(rfc/0016-resolved-records.md): the law (:class:`~holoforce.control.record.LawRecord`: every
+(rfc/0017-resolved-records.md): the law (:class:`~holoforce.control.record.LawRecord`: every
 gain at full size, every option), the joint friction resolved per joint
 (:class:`~holoforce.scenario.plant.FrictionSpec`), the run (:class:`~holoforce.scenario.
 simulation.SimulationSpec`), the scenario's name and the parameter names. Readers (plots,

@@ -323,7 +323,7 @@ def _plant(scn: Scenario, true) -> TruePlant:
             scn, "plant.disturbance", lambda: SignalDisturbance(spec.disturbance, n)
         )
     unstructured = _guard(
-        scn, "plant.unstructured", lambda: Unstructured(**spec.unstructured.to_table())
+        scn, "plant.unstructured", lambda: Unstructured.from_record(spec.unstructured)
     )
     sim = scn.simulation
     return _guard(

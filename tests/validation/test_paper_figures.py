@@ -1,5 +1,5 @@
 """The paper run's figures are today's: its metrics and θ̂(10) as recorded before the resolved
-records (rfc/0016-resolved-records.md), to 1e-9 relative, on both backends.
+records (rfc/0017-resolved-records.md), to 1e-9 relative, on both backends.
 
 ``paper_figures.json`` holds the summary of ``holoforce run paper_two_link`` on each backend
 (``--set simulation.backend=python`` and the compiled default) at the commit it names. A change
