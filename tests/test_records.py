@@ -77,6 +77,15 @@ def test_every_option_value_reaches_the_law_options(name, value):
     assert getattr(scn.controller.law_options(), name) == value
 
 
+@pytest.mark.parametrize(
+    "name", [f.name for f in dataclasses.fields(LawOptions) if "choices" not in f.metadata]
+)
+def test_every_number_option_reaches_the_law_options(name):
+    value = 2.0 * (getattr(LawOptions(), name) or 1.0) + 0.25
+    scn = load_scenario(PAPER, overrides={f"controller.options.{name}": value})
+    assert getattr(scn.controller.law_options(), name) == value
+
+
 def test_the_built_law_runs_with_the_scenarios_record():
     overrides = {**SHORT, **_option_overrides("projection", "simplified"),
                  "controller.gains.kc": 2.5, "controller.gains.K": 12.0}  # fmt: skip

@@ -83,8 +83,8 @@ def _scalar(default: float | None, rule: str, optional: bool = False) -> Any:
 
 @contextlib.contextmanager
 def _about(name: str):
-    """Errors raised inside name gain ``name`` (``.key``), so that a scenario's error names
-    ``controller.gains.<name>``."""
+    """A GainError raised inside is about gain ``name`` (its ``.key``): a scenario's error
+    then names ``controller.gains.<name>``."""
     try:
         yield
     except GainError as exc:

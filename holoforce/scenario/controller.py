@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from ..control.factory import CONTROLLER_KINDS
 from ..control.force_extension import FORCE_EXTENSIONS
 from ..control.gains import Gains
-from ..control.options import LawOptions
+from ..control.options import ForceExtension, LawOptions
 from ..exceptions import ScenarioError
 from .fields import Part, choice, key, record
 
@@ -27,8 +27,8 @@ class ControllerSpec(Part):
     kind: str = key(choice(CONTROLLER_KINDS), doc="the controller", required=True)
     gains: Gains = record(Gains, "the gains (Gains fields)")
     options: LawOptions = record(LawOptions, "the reconstruction choices (LawOptions fields)")
-    force_extension: str = key(
-        choice(FORCE_EXTENSIONS), "none",
+    force_extension: ForceExtension = key(
+        choice(ForceExtension), LawOptions.force_extension,
         "the force loop beyond the paper: none (the paper's law), integral, composite, "
         "normal_adaptive",
     )  # fmt: skip
