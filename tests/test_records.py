@@ -23,7 +23,7 @@ from holoforce.control.gains import Gains
 from holoforce.control.options import LawOptions
 from holoforce.control.record import LawRecord, record_fields
 from holoforce.exceptions import ControlError, LogError, ScenarioError
-from holoforce.scenario import load_scenario
+from holoforce.scenario import Scenario, load_scenario
 from holoforce.scenario.plant import FrictionModel, FrictionSpec, UnstructuredSpec
 from holoforce.scenario.simulation import SimulationSpec
 from holoforce.simulation import build_simulation
@@ -134,8 +134,12 @@ def test_the_law_record_round_trips_through_its_table():
 
 
 def test_the_run_records_round_trip_and_another_format_is_refused():
-    log = build_simulation(PAPER, overrides=SHORT).run()
+    sim = build_simulation(PAPER, overrides=SHORT)
+    log = sim.run()
     records = log.records
+    assert records.law == sim.controller.record  # the law the run ran with
+    again = Scenario.from_log(log)  # the scenario table still rebuilds the run
+    assert again.controller == sim.scenario.controller
     assert records.name == "paper_two_link" and records.law == log.records.law
     np.testing.assert_array_equal(records.theta_bounds, [4.3075, 1.05, 1.05, 3.15, 0.4, 1.0])
     assert records.max_residual == 0.1 and len(records.parameter_names) == 6
