@@ -143,7 +143,7 @@ def test_the_simulation_runner_rejects_an_unknown_key_before_running():
 def test_an_unknown_key_of_a_free_table_is_caught_by_building_the_first_and_last_cases():
     runner = SimulationRunner(_paper_scenario())
     bad_gain = {"controller.gains.Kx": 1.0}
-    with pytest.raises(ScenarioError, match=r"controller\.gains.*unknown gain"):
+    with pytest.raises(ScenarioError, match=r"unknown key 'controller\.gains\.Kx'"):
         runner.validate(_cases(bad_gain, bad_gain))
     bad_wall = {"constraint.overrides.uncertainty.motion.amplitud": 0.01}
     with pytest.raises(ScenarioError, match="cannot start"):
