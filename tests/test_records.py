@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from holoforce.compiled import core_module
+from holoforce.control.baselines import ComputedTorqueController
 from holoforce.control.gains import Gains
 from holoforce.control.options import LawOptions
 from holoforce.control.record import LawRecord, record_fields
@@ -124,11 +125,22 @@ def test_a_default_is_the_records_on_every_route():
     )  # fmt: skip
 
 
-def test_the_law_record_round_trips_through_its_table():
+def test_the_law_record_round_trips_through_its_table_and_builds_the_same_law():
     sim = build_simulation(PAPER, overrides=SHORT)
     record = sim.controller.record
     again = LawRecord.from_table(record.to_table())
     assert again == record
+    ctrl = sim.controller
+    twin = type(ctrl).from_record(
+        again, ctrl.robot, ctrl.parameterization, ctrl.constraint, ctrl.q1d, ctrl.lambda_d
+    )
+    assert twin.record == record
+    q, dq, x = sim.q0, sim.dq0, ctrl.initial_state()
+    np.testing.assert_array_equal(twin.compute(0.1, q, dq, x).tau, ctrl.compute(0.1, q, dq, x).tau)
+    with pytest.raises(ControlError, match="'paper' law record cannot build"):
+        ComputedTorqueController.from_record(
+            record, ctrl.robot, ctrl.parameterization, ctrl.constraint, ctrl.q1d, ctrl.lambda_d
+        )
     with pytest.raises(ControlError, match="not a law record"):
         LawRecord.from_table({"kind": "paper"})
 

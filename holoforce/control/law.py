@@ -199,6 +199,27 @@ class MotionForceController(Controller):
         self.gains = self.record.gains
         self.options = self.record.options
 
+    @classmethod
+    def from_record(
+        cls, record: LawRecord, robot: Robot, parameterization: Any, constraint: Any,
+        q1d: Signal | Any, lambda_d: Signal | Any,
+    ) -> MotionForceController:  # fmt: skip
+        """The law of a resolved record (a built law's ``record``, a log's
+        ``log.records.law``) on its nominal robot, model, constraint and references; its
+        ``record`` equals ``record``.
+
+        Raises:
+            ControlError: the record is of another kind than this class.
+        """
+        if record.kind != getattr(cls, "kind", cls.__name__):
+            raise ControlError(
+                f"a {record.kind!r} law record cannot build a {cls.__name__} "
+                "(make_controller(record.kind, ...) picks the class)"
+            )
+        return cls(
+            robot, parameterization, constraint, q1d, lambda_d, record.gains, record.options
+        )
+
     def _needs_diagonal_gamma(self) -> bool:
         return False
 
