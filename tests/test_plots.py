@@ -58,7 +58,6 @@ def synthetic_log(samples=201, q1_index=(0,), meta=None, seed=0) -> Log:
     base = {
         "partition": {"q1": q1, "q2": [i for i in range(2) if i not in q1]},
         "records": records("synthetic", BOUNDS),
-        "name": "synthetic",
     }
     return Log(
         t=t,
@@ -175,7 +174,7 @@ def _panda_like_log(samples=60) -> Log:
         t=t, q=q, dq=q, lam=np.ones((samples, m)), lam_d=np.ones((samples, m)),
         q1d=q[:, 1:], dq1d=q[:, 1:], tau=q, theta_hat=rng.normal(size=(samples, r)),
         e_m=q[:, 1:], s=q[:, 1:], e_f=np.zeros((samples, 1)), phi=np.zeros((samples, 1)),
-        meta={"partition": {"q1": list(range(1, 7)), "q2": [0]}, "name": "seven",
+        meta={"partition": {"q1": list(range(1, 7)), "q2": [0]},
               "robot": {"parameter_names": names},
               "records": records("seven", [5.0] * r, n1=6, names=names)},
     )  # fmt: skip
@@ -355,7 +354,8 @@ def test_a_log_from_another_robot_is_refused():
 
 
 def test_plot_cli_redraws_the_plots_of_a_saved_log(tmp_path, capsys):
-    path = synthetic_log(meta={"name": "paper_two_link"}).save(tmp_path / "run" / "log.npz")
+    log = synthetic_log(meta={"records": records("paper_two_link", BOUNDS)})
+    path = log.save(tmp_path / "run" / "log.npz")
     out = tmp_path / "figs"
     assert main(["plot", str(path), "--out", str(out)]) == 0
     names = {p.name for p in out.iterdir()}
@@ -380,7 +380,7 @@ def test_run_hook_writes_plots_and_no_html_when_told(tmp_path):
     assert {p.name for p in written} == {f"{n}.png" for n in RUN_PLOTS}
 
 
-def test_paper_runs_are_recognised_by_scenario_name_or_file():
-    assert is_paper_run(synthetic_log(meta={"scenario_path": "examples/paper_two_link.toml"}))
-    assert is_paper_run(synthetic_log(meta={"scenario": {"scenario": {"name": "paper_two_link"}}}))
-    assert not is_paper_run(synthetic_log(meta={"name": "panda_plane"}))
+def test_paper_runs_are_recognised_by_their_records_name():
+    assert is_paper_run(synthetic_log(meta={"records": records("paper_two_link")}))
+    assert not is_paper_run(synthetic_log(meta={"records": records("panda_plane")}))
+    assert not is_paper_run(synthetic_log(meta={"records": None}))  # no records: no name

@@ -25,6 +25,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+from ..simulation.records import RunRecords
 from .plots import log_meta, plot_run
 from .plots import paper_figures as paper_figures_of
 
@@ -36,19 +37,8 @@ PAPER_SCENARIOS = ("paper_two_link",)
 
 
 def is_paper_run(log) -> bool:
-    """Whether a log is a run of the paper's example (its scenario name or file stem)."""
-    meta = log_meta(log)
-    names = set()
-    scenario = meta.get("scenario")
-    if isinstance(scenario, dict):
-        names.add(str(scenario.get("scenario", {}).get("name", "")))
-    for key in ("name", "scenario_name"):
-        if isinstance(meta.get(key), str):
-            names.add(meta[key])
-    path = meta.get("scenario_path")
-    if isinstance(path, str):
-        names.add(Path(path).stem)
-    return bool(names & set(PAPER_SCENARIOS))
+    """Whether a log is a run of the paper's example (its records' scenario name)."""
+    return RunRecords.from_meta(log_meta(log)).name in PAPER_SCENARIOS
 
 
 def write_run_outputs(
