@@ -11,6 +11,7 @@ from matplotlib.figure import Figure
 
 from holoforce.atomic import file_mode
 from holoforce.cli import main
+from holoforce.control.record import LawRecord
 from holoforce.exceptions import LogError
 from holoforce.outputs import plots
 from holoforce.outputs.hooks import is_paper_run, write_run_outputs
@@ -22,10 +23,22 @@ from holoforce.outputs.plots import (
     plot_run,
     save_figure,
 )
+from holoforce.scenario.simulation import SimulationSpec
 from holoforce.simulation.log import Log
+from holoforce.simulation.records import RunRecords
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 BOUNDS = [4.3075, 1.05, 1.05, 3.15, 0.4, 1.0]
+
+
+def records(name, bounds=None, n1=1, names=(), max_residual=None) -> dict:
+    """A log's ``meta["records"]``: a paper law with bounds M = ``bounds`` (r = len(bounds))."""
+    law = None
+    if bounds is not None:
+        r = len(bounds)
+        law = LawRecord.resolve("paper", {"M": list(bounds)}, None, (n1, 1, r), np.zeros(r))
+    run = None if max_residual is None else SimulationSpec(max_residual=max_residual)
+    return RunRecords(name=name, law=law, run=run, parameter_names=tuple(names)).to_table()
 
 
 def synthetic_log(samples=201, q1_index=(0,), meta=None, seed=0) -> Log:
@@ -44,8 +57,7 @@ def synthetic_log(samples=201, q1_index=(0,), meta=None, seed=0) -> Log:
     phi[0] = 0.0  # an exact zero: the log-scale plot must still show a finite value
     base = {
         "partition": {"q1": q1, "q2": [i for i in range(2) if i not in q1]},
-        "theta_bounds": BOUNDS,
-        "name": "synthetic",
+        "records": records("synthetic", BOUNDS),
     }
     return Log(
         t=t,
@@ -112,7 +124,7 @@ def test_estimates_draw_the_projection_bounds_dashed():
 
 def test_estimates_without_bounds_in_meta_draw_no_bound():
     log = synthetic_log()
-    log.meta.pop("theta_bounds")
+    log.meta["records"]["law"] = None
     fig = plots.figure_estimates(RunSeries.from_log(log))
     assert all(ln.get_linestyle() != "--" for ax in _axes(fig) for ln in ax.lines)
 
@@ -132,7 +144,7 @@ def test_torques_and_residual_have_units_and_the_residual_a_log_scale():
 
 
 def test_the_residual_is_the_running_maximum_against_the_runs_tolerance():
-    log = synthetic_log(samples=2000, meta={"scenario": {"simulation": {"max_residual": 0.05}}})
+    log = synthetic_log(samples=2000, meta={"records": records("x", BOUNDS, max_residual=0.05)})
     run = RunSeries.from_log(log)
     (res,) = _axes(plots.figure_residual(run))
     t, peak = res.lines[0].get_xdata(), res.lines[0].get_ydata()
@@ -162,8 +174,9 @@ def _panda_like_log(samples=60) -> Log:
         t=t, q=q, dq=q, lam=np.ones((samples, m)), lam_d=np.ones((samples, m)),
         q1d=q[:, 1:], dq1d=q[:, 1:], tau=q, theta_hat=rng.normal(size=(samples, r)),
         e_m=q[:, 1:], s=q[:, 1:], e_f=np.zeros((samples, 1)), phi=np.zeros((samples, 1)),
-        meta={"partition": {"q1": list(range(1, 7)), "q2": [0]}, "name": "seven",
-              "robot": {"parameter_names": names}, "theta_bounds": [5.0] * r},
+        meta={"partition": {"q1": list(range(1, 7)), "q2": [0]},
+              "robot": {"parameter_names": names},
+              "records": records("seven", [5.0] * r, n1=6, names=names)},
     )  # fmt: skip
 
 
@@ -341,7 +354,8 @@ def test_a_log_from_another_robot_is_refused():
 
 
 def test_plot_cli_redraws_the_plots_of_a_saved_log(tmp_path, capsys):
-    path = synthetic_log(meta={"name": "paper_two_link"}).save(tmp_path / "run" / "log.npz")
+    log = synthetic_log(meta={"records": records("paper_two_link", BOUNDS)})
+    path = log.save(tmp_path / "run" / "log.npz")
     out = tmp_path / "figs"
     assert main(["plot", str(path), "--out", str(out)]) == 0
     names = {p.name for p in out.iterdir()}
@@ -366,7 +380,7 @@ def test_run_hook_writes_plots_and_no_html_when_told(tmp_path):
     assert {p.name for p in written} == {f"{n}.png" for n in RUN_PLOTS}
 
 
-def test_paper_runs_are_recognised_by_scenario_name_or_file():
-    assert is_paper_run(synthetic_log(meta={"scenario_path": "examples/paper_two_link.toml"}))
-    assert is_paper_run(synthetic_log(meta={"scenario": {"scenario": {"name": "paper_two_link"}}}))
-    assert not is_paper_run(synthetic_log(meta={"name": "panda_plane"}))
+def test_paper_runs_are_recognised_by_their_records_name():
+    assert is_paper_run(synthetic_log(meta={"records": records("paper_two_link")}))
+    assert not is_paper_run(synthetic_log(meta={"records": records("panda_plane")}))
+    assert not is_paper_run(synthetic_log(meta={"records": None}))  # no records: no name
