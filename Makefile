@@ -9,7 +9,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 # What a reinstall depends on: the packaging files and the compiled core's sources (cpp/), so
 # that a change to the C++ rebuilds the extension (rfc/0008-performance.md).
-PACKAGING := pyproject.toml setup.py $(wildcard cpp/*.cpp cpp/*.hpp)
+PACKAGING := pyproject.toml setup.py $(wildcard cpp/*.cpp cpp/*.hpp cpp/*/*.cpp cpp/*/*.hpp)
 RUN_ARGS ?=
 PYTEST_ARGS ?=
 # One pytest worker per core; a test file stays on one worker (its module fixtures run once).

@@ -48,8 +48,15 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
 
 
 #: The compiled core's sources (also the Makefile's PACKAGING: a change reinstalls).
-CORE_SOURCES = ["cpp/core.cpp", "cpp/model.cpp", "cpp/bindings.cpp"]
-CORE_HEADERS = ["cpp/core.hpp", "cpp/kinematics.hpp"]
+#: One source file per part (signal, constraint with its kinds/, law, plant, loop), each with
+#: its binding file in bind/; only kinematics.cpp and model.cpp include Pinocchio.
+CORE_SOURCES = [
+    "cpp/kinematics.cpp", "cpp/model.cpp", "cpp/signal.cpp", "cpp/constraint.cpp",
+    "cpp/law.cpp", "cpp/law_extensions.cpp", "cpp/plant.cpp", "cpp/stiction.cpp", "cpp/loop.cpp",
+    "cpp/bind/module.cpp", "cpp/bind/signal.cpp", "cpp/bind/constraint.cpp", "cpp/bind/law.cpp",
+    "cpp/bind/plant.cpp", "cpp/bind/loop.cpp",
+]  # fmt: skip
+CORE_HEADERS = sorted(str(p.relative_to(HERE)) for p in (HERE / "cpp").rglob("*.hpp"))
 
 
 def cmeel_prefix() -> Path | None:
@@ -62,8 +69,9 @@ def cmeel_prefix() -> Path | None:
 
 
 def core_extension() -> Extension:
-    """``holoforce._core``: one module, three translation units (only two include Pinocchio),
-    -O2, no FMA contraction (the compiled path must round as the Python one does)."""
+    """``holoforce._core``: one module, one translation unit per part and per binding file
+    (only two include Pinocchio), -O2, no FMA contraction (the rounding of each expression is
+    that of its C++ text on every machine, rfc/0008-performance.md)."""
     prefix = cmeel_prefix()
     include = [] if prefix is None else [str(prefix / "include"), str(prefix / "include/eigen3")]
     libdir = [] if prefix is None else [str(prefix / "lib")]

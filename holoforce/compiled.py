@@ -1,6 +1,6 @@
 """The compiled core ``holoforce._core``: loading it, and the signals every layer passes to it.
 
-``holoforce._core`` (C++, Pinocchio's C++ API; rfc/0008-performance.md, "The compiled core")
+``holoforce._core`` (C++, Pinocchio's C++ API; rfc/0008-performance.md, Decision 3)
 mirrors the Python functions one to one; Python is the reference. The objects it is built from
 live in their own layers: :mod:`holoforce.constraints.compiled` (the constraint kinds),
 :mod:`holoforce.control.compiled` (the law) and :mod:`holoforce.simulation.compiled` (the
@@ -10,7 +10,9 @@ core and translates signals, which every layer uses.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -85,3 +87,25 @@ def core_signal(core: ModuleType, sig: Signal, size: int):
 def _rows(c: np.ndarray, size: int) -> np.ndarray:
     """Polynomial coefficients as a (k, size) float array (k may be 0)."""
     return np.ascontiguousarray(np.reshape(c, (-1, size)), dtype=float)
+
+
+def core_struct(cls, values: Mapping[str, Any]):
+    """The core's parameter struct ``cls`` (a ``_core.*Params``) of a record's mapping: every
+    field by name, through the struct's own field list (cpp/bind/fields.hpp)."""
+    return cls.from_dict(dict(values))
+
+
+def unknown_to_core(cls, values: Mapping[str, Any], label: str) -> str | None:
+    """Why the core's struct ``cls`` cannot take the record ``values`` (None when it can): a
+    field it does not list, or an enumerated field's value it does not know, named as
+    ``label.field`` (the scenario key). A new option on the Python side is refused by name
+    here, never run as the old behaviour."""
+    fields = set(cls.fields())
+    unknown = [name for name in values if name not in fields]
+    if unknown:
+        return f"{label}.{unknown[0]} (the compiled core has no such field)"
+    for name, valid in cls.choices().items():
+        value = values.get(name)
+        if value not in valid:
+            return f"{label}.{name} = {value!r} (compiled: {', '.join(map(repr, valid))})"
+    return None

@@ -1,4 +1,4 @@
-"""The compiled core's kernels (cpp/core.cpp) against the Python reference at random states.
+"""The compiled core's kernels (cpp/) against the Python reference at random states.
 
 Each kernel is called on both sides at the same state: M, g, C q̇ + g, frame placements and
 Jacobians of the serialised model; φ, A, ∂φ/∂t, Ȧ, drift, J, v, J̇, v̇ and ψ of the plane kind;
@@ -7,6 +7,8 @@ held is 1e-12 relative to each quantity's size (round-off of a different summati
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pinocchio as pin
@@ -181,28 +183,24 @@ def test_psi_failure_is_a_projection_error(paper):
 
 
 def test_names_are_converted_once(paper):
-    """The kinds and options Python names (the constraint kind, the projection, the force
-    extension, the integrator) are stored as the core's enums: each valid name reads back the
-    same, an unknown one is a ValueError naming the valid ones (not another kind's branch)."""
-    law = core_law(core, paper.controller)
-    c = core_constraint(core, paper.controller.constraint)
-    for obj, attr, names in (
-        (c, "kind", ("plane", "line", "sphere", "point")),
-        (law, "projection", ("pomet_praly", "simplified", "none")),
-        (law, "force_extension", ("none", "integral", "composite", "normal_adaptive")),
-    ):
+    """The enumerated fields (the controller kind, the projection, the force extension, the
+    integrator, ...) are stored as the core's enums: each valid name reads back the same, an
+    unknown one is a ValueError naming the valid ones (not another kind's branch)."""
+    from holoforce.control.compiled import law_record
+
+    record = law_record(paper.controller)
+    for cls, values, field, names in (
+        (core.LawOptions, record["options"], "projection", ("pomet_praly", "simplified", "none")),
+        (core.LawOptions, record["options"], "force_extension",
+         ("none", "integral", "composite", "normal_adaptive")),
+        (core.RunOptions, dataclasses.asdict(paper.options), "integrator",
+         ("rk4", "rk2", "semi_implicit_euler")),
+    ):  # fmt: skip
+        assert cls.choices()[field] == list(names)
         for name in names:
-            setattr(obj, attr, name)
-            assert getattr(obj, attr) == name
+            assert getattr(cls.from_dict({**values, field: name}), field) == name
         with pytest.raises(ValueError, match=f"unknown .*'plane_x'.*'{names[-1]}'"):
-            setattr(obj, attr, "plane_x")
-        assert getattr(obj, attr) == names[-1]  # unchanged by the refused name
-    runner = core.Run(core_law(core, paper.controller), core_plant(core, paper.plant),
-                      np.zeros(2 * 2 + paper.controller.state_size))  # fmt: skip
-    with pytest.raises(ValueError, match=r"unknown integrator 'rk5'.*'semi_implicit_euler'"):
-        runner.configure(1e-3, 0.0, 10, 0, 1, "rk5", 0.1, 1e4, True)
-    for name in ("rk4", "rk2", "semi_implicit_euler"):
-        runner.configure(1e-3, 0.0, 10, 0, 1, name, 0.1, 1e4, True)
+            cls.from_dict({**values, field: "plane_x"})
 
 
 def test_law_kernels(paper):
@@ -301,16 +299,23 @@ def test_standard_and_base_regressors(panda):
     """Pinocchio's two-call regressor with friction columns, and its base columns."""
     from holoforce.robot.parameters import BaseParameterization, StandardParameterization
 
-    robot, uc = panda
+    robot, _ = panda
     standard = StandardParameterization(robot, friction="joint")
     base = BaseParameterization(standard)
     rng = np.random.default_rng(8)
     for param, columns in ((standard, []), (base, [int(i) for i in base.independent])):
-        law = core.Law(core_constraint(core, uc.nominal), robot.model.saveToString())
-        law.set_standard(robot.model.saveToString(), "joint", False, columns)
+        regressor = standard_regressor(robot, "joint", 0.0, columns)
         for _ in range(3):
             q, dq, u, du = (rng.standard_normal(7) for _ in range(4))
-            close(law.regressor(q, dq, u, du), param.regressor(q, dq, u, du))
+            close(regressor(q, dq, u, du), param.regressor(q, dq, u, du))
+
+
+def standard_regressor(robot, friction: str, band: float, columns: list[int]):
+    """The core's Pinocchio regressor of ``robot`` (its StandardRegressorParams' fields)."""
+    params = core.StandardRegressorParams.from_dict(
+        {"friction": friction, "armature": False, "coulomb_band": band, "columns": columns}
+    )
+    return core.Regressor(params, robot.model.saveToString())
 
 
 #: Joint velocities for the Coulomb columns: exactly 0 (both signs), round-off (a joint at
@@ -326,29 +331,27 @@ def test_coulomb_band_regressors(panda, band, friction):
     from holoforce.models import PaperTwoLinkParameterization
     from holoforce.robot.parameters import BaseParameterization, StandardParameterization
 
-    robot, uc = panda
+    robot, _ = panda
     standard = StandardParameterization(robot, friction=friction, coulomb_band=band)
     base = BaseParameterization(standard)
     rng = np.random.default_rng(18)
     fc = [i for i, name in enumerate(standard.names) if name.endswith("fc")]
     for param, columns in ((standard, []), (base, [int(i) for i in base.independent])):
-        law = core.Law(core_constraint(core, uc.nominal), robot.model.saveToString())
-        law.set_standard(robot.model.saveToString(), friction, False, columns)
-        law.coulomb_band = band
+        regressor = standard_regressor(robot, friction, band, columns)
         coulomb = [columns.index(i) for i in fc] if columns else fc
         for k in range(3):
             q, dq, u, du = (rng.standard_normal(7) for _ in range(4))
             dq[:] = BAND_VELOCITIES[2 * k : 2 * k + 7]
-            got, ref = law.regressor(q, dq, u, du), param.regressor(q, dq, u, du)
+            got, ref = regressor(q, dq, u, du), param.regressor(q, dq, u, du)
             close(got, ref)
             np.testing.assert_array_equal(got[:, coulomb], ref[:, coulomb])
-    paper_law = core.Law(core_constraint(core, uc.nominal), robot.model.saveToString())
     paper = PaperTwoLinkParameterization(kappa=0.8, coulomb_band=band)
-    paper_law.kappa, paper_law.g, paper_law.coulomb_band = paper.kappa, paper.g, band
+    paper_regressor = core.Regressor(core.PaperRegressorParams.from_dict(
+        {"kappa": paper.kappa, "g": paper.g, "coulomb_band": band}), None)  # fmt: skip
     for k in range(0, len(BAND_VELOCITIES) - 1):
         q, u, du = (rng.standard_normal(2) for _ in range(3))
         dq = np.array(BAND_VELOCITIES[k : k + 2])
-        got, ref = paper_law.regressor(q, dq, u, du), paper.regressor(q, dq, u, du)
+        got, ref = paper_regressor(q, dq, u, du), paper.regressor(q, dq, u, du)
         close(got, ref)
         np.testing.assert_array_equal(got[:, 5], ref[:, 5])
 
@@ -358,7 +361,7 @@ def test_the_examples_law_carries_its_coulomb_band():
     ctrl = sim.controller
     assert ctrl.parameterization.standard.coulomb_band == 1e-3  # examples/ur5_sphere.toml
     law = core_law(core, ctrl)
-    assert law.coulomb_band == 1e-3
+    assert law.regressor_params.coulomb_band == 1e-3
     q, dq, u, du = (np.full(6, 1e-20), np.full(6, -1e-20), np.ones(6), np.ones(6))
     close(law.regressor(q, dq, u, du), ctrl.parameterization.regressor(q, dq, u, du))
 
@@ -373,7 +376,7 @@ def test_surface_coulomb_band(name):
     plant = sim.plant
     tf = plant.tangential_friction
     assert tf.coulomb_band == 1e-3  # examples/<name>.toml
-    assert core_plant(core, plant).t_coulomb_band == 1e-3
+    assert core_plant(core, plant).tangential_friction.coulomb_band == 1e-3
     rng = np.random.default_rng(23)
     for t in (0.0, 0.4):
         for size in (1e-7, 4e-4, 1e-3, 2.5e-3, 0.3):  # ‖w‖ (m/s)
@@ -387,7 +390,7 @@ def test_surface_coulomb_band(name):
             for band in (1e-3, 0.0):
                 tf.coulomb_band = band
                 p = core_plant(core, plant)
-                assert p.t_coulomb_band == band
+                assert p.tangential_friction.coulomb_band == band
                 torques[band] = tf.torque(config, A)
                 close(p.external_forces(q, dq, t), plant.external_forces(config, A, t))
                 check_plant(p, plant, t, q, dq, tau)

@@ -1,17 +1,17 @@
 """The compiled core's constraint (``_core.Constraint``) built from a Python constraint kind.
 
-The C++ mirrors :class:`~holoforce.constraints.frame_point.FrameConstraint` and its kinds term
-by term (cpp/core.hpp ``Constraint``; rfc/0008-performance.md, "The compiled core").
+The C++ mirrors :class:`~holoforce.constraints.frame_point.FrameConstraint` and its kinds
+(cpp/constraint.hpp, one file per kind in cpp/kinds/; rfc/0008-performance.md). Each side lists
+its fields once: :func:`constraint_record` reads the Python constraint's values by the names of
+the core's field lists (``_core.ConstraintParams``, ``_core.KINDS[kind]``), and the core builds
+its structs from those mappings.
 """
 
 from __future__ import annotations
 
-import math
 from types import ModuleType
 
-import numpy as np
-
-from ..compiled import core_signal, flat_terms
+from ..compiled import core_signal, core_struct, flat_terms
 from .frame_point import FrameConstraint
 from .line import LineConstraint
 from .plane import PlaneConstraint
@@ -33,28 +33,31 @@ def constraint_unsupported(c, label: str) -> str | None:
     return None
 
 
+#: The FrameConstraint values that are not attributes of the same name.
+_SPECIAL = {
+    "q1": lambda core, c: c.partition.q1.tolist(),
+    "q2": lambda core, c: c.partition.q2.tolist(),
+    "motion": lambda core, c: (
+        None if c.motion is None else core_signal(core, c.motion.signal, c.motion.size)
+    ),
+}
+
+
+def constraint_record(core: ModuleType, c: FrameConstraint) -> tuple[dict, dict]:
+    """(the frame point's fields, the kind's fields) of ``c``, by the core's field names."""
+    common = {
+        name: _SPECIAL[name](core, c) if name in _SPECIAL else getattr(c, name)
+        for name in core.ConstraintParams.fields()
+    }
+    kind = {name: getattr(c, name) for name in core.KINDS[c.kind].fields()}
+    return common, kind
+
+
 def core_constraint(core: ModuleType, c: FrameConstraint):
     """A ``_core.Constraint`` with the kind's parameters and the robot's serialised model."""
-    cc = core.Constraint(c.robot.model.saveToString())
-    cc.name, cc.kind, cc.m = c.name, c.kind, c.m
-    part = c.partition
-    cc.q1, cc.q2 = part.q1.tolist(), part.q2.tolist()
-    cc.frame_id = c.frame_id
-    cc.local_point = np.asarray(c.local_point, dtype=float)
-    cc.has_offset = c.has_offset
-    cc.max_condition, cc.newton_tol = c.max_condition, c.newton_tol
-    cc.newton_max_iter = c.newton_max_iter
-    cc.curvature_bound = math.nan if c.curvature_bound is None else float(c.curvature_bound)
-    if type(c) is PlaneConstraint:
-        cc.normal, cc.offset = np.asarray(c.normal, dtype=float), float(c.offset)
-    elif type(c) is LineConstraint:  # G = Nᵀ (2×3), h = Nᵀ (p − c_m) − Nᵀ c
-        cc.normals_t = np.ascontiguousarray(np.asarray(c.normals, dtype=float).T)
-        cc.line_offsets = np.asarray(c.normal_offsets, dtype=float)
-    elif type(c) is SphereConstraint:
-        cc.center, cc.radius = np.asarray(c.center, dtype=float), float(c.radius)
-    else:
-        cc.point = np.asarray(c.point, dtype=float)
-    cc.moving = c.motion is not None
-    if c.motion is not None:
-        cc.motion = core_signal(core, c.motion.signal, c.motion.size)
-    return cc
+    common, kind = constraint_record(core, c)
+    return core.Constraint(
+        c.robot.model.saveToString(),
+        core_struct(core.ConstraintParams, common),
+        core_struct(core.KINDS[c.kind], kind),
+    )

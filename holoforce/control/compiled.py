@@ -1,11 +1,13 @@
 """The compiled core's law (``_core.Law``) built from a Python controller, and the controller a
 real robot calls on the compiled path (:func:`compile_controller`).
 
-The C++ mirrors :class:`~holoforce.control.law.RobustAdaptiveController` and its baselines term
-by term (cpp/core.hpp ``Law``; rfc/0008-performance.md, "The compiled core"): the same resolved
-gains (the matrices of the controller's own GainOperators), the same parameterisation, the same
-nominal constraint, the same options (``evaluate_at``, ``jacobian_at``, the projection,
-``y2_norm``) and force extensions (``integral``, ``composite``, ``normal_adaptive``).
+The C++ mirrors :class:`~holoforce.control.law.RobustAdaptiveController` and its baselines
+(cpp/law.hpp; rfc/0008-performance.md): it is built from the law's records — ``[controller]``,
+the resolved ``[controller.gains]`` and ``[controller.options]``, every field by name
+(:func:`law_record`) — and derives its constants (2 Pm, (1 + γ²) Λf, ¼ kθ δ², the projection's
+bounds) itself; plus the parameterisation's regressor, the nominal constraint and the
+references. A field or value the core does not know is a reason, by name
+(:func:`law_fields_unsupported`).
 
 On a real robot::
 
@@ -23,19 +25,21 @@ forward-Euler update x_c ← x_c + dt ẋ_c in one call into the core.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from types import ModuleType
 
 import numpy as np
 
 from .. import exceptions
-from ..compiled import core_module, core_signal, flat_terms
+from ..compiled import core_module, core_signal, core_struct, flat_terms, unknown_to_core
 from ..constraints.compiled import core_constraint
 from ..exceptions import BackendError
 from ..models.paper_two_link import PaperTwoLinkParameterization
 from ..robot.parameters import BaseParameterization, StandardParameterization
 from .baselines import ComputedTorqueController, NoAdaptationController, NoRobustController
 from .controller import Controller, ControlOutput, Measurement
+from .gains import Gains
 from .law import SIGNAL_NAMES, RobustAdaptiveController
 
 #: The force extensions' signals, in the order RobustAdaptiveController.compute logs them.
@@ -81,7 +85,8 @@ def law_unsupported(ctrl) -> str | None:
                 f"{what} is a {type(sig).__name__} signal (compiled: constants, sinusoids, "
                 "polynomials, splines, piecewise cubics and sums of them)"
             )
-    return None
+    core, _ = core_module()
+    return None if core is None else law_fields_unsupported(core, ctrl)
 
 
 def standard_parameterization(param) -> tuple[StandardParameterization, list[int]] | None:
@@ -93,79 +98,79 @@ def standard_parameterization(param) -> tuple[StandardParameterization, list[int
     return None
 
 
-def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
-    """A ``_core.Law`` with the controller's resolved gains (its own GainOperators' matrices)."""
-    model = ctrl.constraint.robot.model.saveToString()  # the controller's Kinematics' robot
-    law = core.Law(core_constraint(core, ctrl.constraint), model)
-    law.n, law.m, law.n1, law.r = ctrl.n, ctrl.m, ctrl.n1, ctrl.r
-    law.jacobian_at_measured = ctrl.options.jacobian_at == "measured"
-    law.evaluate_at_measured = ctrl.options.evaluate_at == "measured"
-    law.q1d = core_signal(core, ctrl.q1d, ctrl.n1)
-    law.lambda_d = core_signal(core, ctrl.lambda_d, ctrl.m)
-    if type(ctrl) is ComputedTorqueController:
-        return _computed_torque(law, ctrl)
-    law.use_robust, law.adapt = bool(ctrl.use_robust), bool(ctrl.adapt)
-    proj = ctrl.projection
-    law.projection = proj.kind
-    law.M, law.M2, law.inv_den = proj.M, proj.M_squared, proj.inverse_denominator
-    robust = ctrl.robust_term
-    law.coefficient, law.km, law.kf = robust.coefficient, robust.km, ctrl.kf
-    law.y2_fixed = math.nan if ctrl.y2_bound_squared is None else ctrl.y2_bound_squared
-    _set_force_extension(law, ctrl)
-    _set_regressor(law, ctrl.parameterization)
-    for name, op in (
-        ("Lambda_m", ctrl.Lambda_m),
-        ("K", ctrl.K),
-        ("Gamma", ctrl.Gamma),
-        ("two_Pm", robust.two_Pm),
-        ("filter", ctrl.filter_gain),
-    ):
-        law.set_gain(name, op.matrix)
-    return law
-
-
-def _set_regressor(law, param) -> None:
-    """The parameterisation's regressor Y: Pinocchio's (standard, base) or the paper's, with
-    its Coulomb columns' band ε."""
-    standard = standard_parameterization(param)
-    if standard is not None:  # Pinocchio's regressor of the model it was built on
-        std, columns = standard
-        law.set_standard(std.model.saveToString(), std.friction, std.armature, columns)
-        law.coulomb_band = std.coulomb_band
-    else:
-        law.kappa, law.g = param.kappa, param.g
-        law.coulomb_band = param.coulomb_band
-
-
-def _computed_torque(law, ctrl: ComputedTorqueController):
-    """The computed-torque law (baselines.py): M*, h* (or Y θ̂(0)), Λm, Kp, Kd, ki."""
+def law_record(ctrl) -> dict[str, dict]:
+    """The law's records as mappings, by part: ``controller`` (kind, the computed-torque
+    model), ``gains`` (the resolved :class:`~holoforce.control.gains.Gains`, every field, with
+    the law's own resolution of ki_f, integral_limit and kc) and ``options`` (its
+    :class:`~holoforce.control.options.LawOptions`, every field)."""
     g = ctrl.gains
-    law.computed_torque = True
-    law.set_robot(ctrl.robot.model.saveToString())
-    if ctrl.model == "parameterization":
-        law.ct_regressor = True
-        _set_regressor(law, ctrl.parameterization)
-    for name, matrix in (("Lambda_m", g.Lambda_m), ("Kp", g.Kp), ("Kd", g.Kd)):
-        law.set_gain(name, np.asarray(matrix, dtype=float))
-    law.ki, law.theta0 = float(g.ki), np.asarray(g.theta0, dtype=float)
-    return law
-
-
-def _set_force_extension(law, ctrl: RobustAdaptiveController) -> None:
-    """The force extension's kind and resolved gains (law.py ``_force_extension``)."""
-    integral, composite, normal = (
-        ctrl.force_integral,
-        ctrl.composite_adaptation,
-        ctrl.normal_adaptation,
+    gains = {name: getattr(g, name) for name in Gains.field_names()}
+    integral = getattr(ctrl, "force_integral", None)
+    extension = getattr(ctrl, "composite_adaptation", None) or getattr(
+        ctrl, "normal_adaptation", None
     )
-    if integral is not None:
-        law.force_extension, law.ki_f = "integral", integral.ki_f
-        law.int_M2, law.int_inv_den = integral.clamp.M_squared, integral.clamp.inverse_denominator
-    elif composite is not None:
-        law.force_extension, law.kc = "composite", composite.kc
-    elif normal is not None:
-        law.force_extension, law.kc = "normal_adaptive", normal.kc
-    # else "none": also "composite" without adaptation (law.py leaves the term out)
+    gains["ki_f"] = math.nan if integral is None else integral.ki_f
+    gains["integral_limit"] = math.nan if integral is None else integral.limit
+    gains["kc"] = math.nan if extension is None else extension.kc
+    return {
+        "controller": {"kind": ctrl.kind, "model": getattr(ctrl, "model", "robot")},
+        "gains": gains,
+        "options": dataclasses.asdict(ctrl.options),
+    }
+
+
+#: The core's struct of each part of :func:`law_record`, and the scenario key it is read from.
+LAW_PARTS = {
+    "controller": ("ControllerParams", "controller"),
+    "gains": ("LawGains", "controller.gains"),
+    "options": ("LawOptions", "controller.options"),
+}
+
+
+def law_fields_unsupported(core: ModuleType, ctrl) -> str | None:
+    """A field or enumerated value of the law's records the core does not know, by name."""
+    record = law_record(ctrl)
+    for part, (cls, label) in LAW_PARTS.items():
+        reason = unknown_to_core(getattr(core, cls), record[part], label)
+        if reason:
+            return reason
+    return None
+
+
+def regressor_record(param) -> tuple[str, dict, str | None]:
+    """(the core's regressor struct, its mapping, the standard regressor's model text) of a
+    parameterisation: Pinocchio's (standard, base) or the paper's, with its Coulomb band ε."""
+    standard = standard_parameterization(param)
+    if standard is None:
+        return "PaperRegressorParams", {
+            "kappa": param.kappa, "g": param.g, "coulomb_band": param.coulomb_band,
+        }, None  # fmt: skip
+    std, columns = standard
+    values = {
+        "friction": std.friction, "armature": std.armature, "coulomb_band": std.coulomb_band,
+        "columns": columns,
+    }  # fmt: skip
+    return "StandardRegressorParams", values, std.model.saveToString()
+
+
+def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
+    """A ``_core.Law`` of the controller's records (its resolved gains and options), its
+    regressor, nominal constraint and references."""
+    record = law_record(ctrl)
+    parts = {part: core_struct(getattr(core, cls), record[part]) for part, (cls, _) in
+             LAW_PARTS.items()}  # fmt: skip
+    ct = type(ctrl) is ComputedTorqueController
+    regressor = None
+    if not ct or ctrl.model == "parameterization":
+        cls, values, model_text = regressor_record(ctrl.parameterization)
+        regressor = core.Regressor(core_struct(getattr(core, cls), values), model_text)
+    return core.Law(
+        core_constraint(core, ctrl.constraint),
+        ctrl.constraint.robot.model.saveToString(),  # the controller's Kinematics' robot
+        parts["controller"], parts["gains"], parts["options"], regressor,
+        core_signal(core, ctrl.q1d, ctrl.n1), core_signal(core, ctrl.lambda_d, ctrl.m),
+        ctrl.robot.model.saveToString() if ct else None,
+    )  # fmt: skip
 
 
 # --- the controller a real robot calls ---------------------------------------------------------

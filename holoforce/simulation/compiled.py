@@ -1,6 +1,6 @@
 """The compiled backend: the same closed loop run by ``holoforce._core`` (C++, Pinocchio's C++ API).
 
-Python is the reference (rfc/0008-performance.md, "The compiled core"). ``simulation.backend``
+Python is the reference (rfc/0008-performance.md, Decision 3). ``simulation.backend``
 picks the path:
 
 * ``"python"`` — the Python closed loop (:func:`holoforce.simulation.closed_loop.run`);
@@ -11,13 +11,15 @@ picks the path:
 :func:`unsupported` is the ONE place that decides what the compiled path runs; the log's
 ``meta["backend"]`` and the run's summary say which path ran and why. Both paths share the
 model (passed through Pinocchio's serialisation, so locked joints and perturbed true robots
-come along), the constraint's parameters, the resolved gains and the initial state, and fill
-the same log arrays; the agreement tests (tests/test_core_*.py) hold them to 1e-9 over whole
-runs.
+come along), the records of each part (the core builds its parameter structs from their
+mappings, field by field, and refuses a field or value it does not know, by name) and the
+initial state, and fill the same log arrays; the agreement tests hold kernels, short runs and
+whole runs' metrics at stated tolerances (tests/test_core_kernels.py, tests/test_compiled.py).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 from types import ModuleType
@@ -25,11 +27,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..compiled import core_module, core_signal, flat_terms
+from ..compiled import core_module, core_signal, core_struct, flat_terms, unknown_to_core
 from ..constraints.compiled import constraint_unsupported, core_constraint
 from ..control.compiled import core_law, extension_signals, law_unsupported
 from ..exceptions import BackendError, DivergenceError, RunInterrupted
-from .closed_loop import ClosedLoop, SimulationOptions, run_meta
+from ..scenario.plant import FrictionSpec, TangentialFrictionSpec, UnstructuredSpec
+from .closed_loop import ClosedLoop, run_meta
 from .disturbance import SignalDisturbance
 from .log import Log
 
@@ -96,7 +99,18 @@ def unsupported(sim: Simulation) -> str | None:
     for failed, reason in checks:
         if failed:
             return reason
-    return _objects_unsupported(sim) or law_unsupported(sim.controller)
+    return _objects_unsupported(sim) or law_unsupported(sim.controller) or _fields_unsupported(sim)
+
+
+def _fields_unsupported(sim: Simulation) -> str | None:
+    """A field or enumerated value of the plant's or the run's records the core does not know
+    (the law's: :func:`~holoforce.control.compiled.law_unsupported`), named by its key."""
+    core, _ = core_module()
+    if core is None:
+        return None
+    return plant_fields_unsupported(core, sim.plant) or unknown_to_core(
+        core.RunOptions, dataclasses.asdict(sim.options), "simulation"
+    )
 
 
 def _objects_unsupported(sim: Simulation) -> str | None:
@@ -114,42 +128,71 @@ def _objects_unsupported(sim: Simulation) -> str | None:
     return None
 
 
+def plant_record(plant) -> dict[str, dict | None]:
+    """The plant's records as mappings, by part (None for a part it does not have): its own
+    numbers (Baumgarte α, β, the projection), ``[plant.unstructured]``, ``[plant.friction]``
+    and ``[plant.tangential_friction]`` (every key of the scenario's table, resolved by the
+    Python part, plus surface friction's resolved constant normal)."""
+    f, tf = plant.friction, plant.tangential_friction
+    return {
+        "params": {
+            "baumgarte_alpha": plant.alpha, "baumgarte_beta": plant.beta,
+            "projection_tol": plant.projection_tol,
+            "projection_iterations": plant.projection_iterations,
+        },
+        "unstructured": _values(plant.unstructured, UnstructuredSpec),
+        "friction": None if f is None else _values(f, FrictionSpec),
+        "tangential_friction": None if tf is None else {
+            **_values(tf, TangentialFrictionSpec), "normal": tf.normal,
+        },
+    }  # fmt: skip
+
+
+def _values(obj, spec) -> dict:
+    """The values of a Python part by the field names of its scenario table ``spec``."""
+    return {f.name: getattr(obj, f.name) for f in dataclasses.fields(spec)}
+
+
+#: The core's struct of each part of :func:`plant_record`, and the scenario key it is read from.
+PLANT_PARTS = {
+    "params": ("PlantParams", "plant"),
+    "unstructured": ("UnstructuredParams", "plant.unstructured"),
+    "friction": ("JointFrictionParams", "plant.friction"),
+    "tangential_friction": ("TangentialFrictionParams", "plant.tangential_friction"),
+}
+
+
+def plant_fields_unsupported(core: ModuleType, plant) -> str | None:
+    """A field or enumerated value of the plant's records the core does not know, by name."""
+    for part, values in plant_record(plant).items():
+        cls, label = PLANT_PARTS[part]
+        reason = None if values is None else unknown_to_core(getattr(core, cls), values, label)
+        if reason:
+            return reason
+    return None
+
+
 def core_plant(core: ModuleType, plant):
-    """A ``_core.Plant`` with the true robot's model, friction, surface friction, disturbance."""
-    p = core.Plant(core_constraint(core, plant.constraint), plant.robot.model.saveToString())
-    p.two_alpha, p.beta_sq = plant.two_alpha, plant.beta_squared
-    u = plant.unstructured
-    p.u_mass, p.u_coriolis, p.u_gravity = u.mass, u.coriolis, u.gravity
-    p.projection_tol, p.projection_iterations = plant.projection_tol, plant.projection_iterations
-    f = plant.friction
-    if f is not None:
-        p.has_friction, p.has_stribeck = True, f.has_stribeck
-        p.viscous, p.coulomb, p.stribeck = f.viscous, f.coulomb, f.stribeck_magnitude
-        p.neg_inv_vs = f.neg_inv_stribeck_velocity
-        p.stick_slip, p.stick_velocity = f.model == "stick_slip", f.stick_velocity
-        p.breakaway = f.breakaway
-        p.stick_alpha = plant.stiction_alpha  # TruePlant._solve_stuck
-    tf = plant.tangential_friction
-    if tf is not None:
-        p.has_tangential, p.tangential_normal_dir = True, tf.direction == "normal"
-        p.tangential_frame = plant.robot.frame_id(tf.frame)
-        p.tangential_point, p.tangential_offset = tf.local_point, tf.has_offset
-        p.tangential_constant_normal = tf.normal is not None  # else N = A J_p⁺ per call
-        if tf.normal is not None:
-            p.tangential_n = tf.normal
-        p.t_coulomb, p.t_viscous = tf.coulomb, tf.viscous
-        p.t_coulomb_band = tf.coulomb_band
-    if plant.disturbance is not None:
-        p.has_disturbance = True
-        p.disturbance = core_signal(core, plant.disturbance.signal, plant.n)
-    return p
+    """A ``_core.Plant`` of the plant's records: the true robot's model, friction, surface
+    friction, disturbance."""
+    record = plant_record(plant)
+    parts = {
+        part: None if values is None else core_struct(getattr(core, PLANT_PARTS[part][0]), values)
+        for part, values in record.items()
+    }
+    d = plant.disturbance
+    return core.Plant(
+        core_constraint(core, plant.constraint), plant.robot.model.saveToString(),
+        parts["params"], parts["unstructured"], parts["friction"], parts["tangential_friction"],
+        None if d is None else core_signal(core, d.signal, plant.n),
+    )  # fmt: skip
 
 
 # --- the run ----------------------------------------------------------------------------------
 
 
 def _layout(loop: ClosedLoop) -> list[tuple[str, int]]:
-    """The log row of the compiled run (core.cpp Run::append_row), name and width."""
+    """The log row of the compiled run (cpp/loop.cpp Run::append_row), name and width."""
     n, m = loop.n, loop.m
     ctrl = loop.controller
     n1, r = n - m, ctrl.r
@@ -185,8 +228,9 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
     runner = core.Run(
         core_law(core, loop.controller), core_plant(core, loop.plant),
         loop.initial_state(options.t0, sim.q0, sim.dq0, xc0),
+        core_struct(core.RunOptions, dataclasses.asdict(options)), options.n_steps,
+        options.steps_per_sample,
     )  # fmt: skip
-    _configure(runner, options)
     # the same noise draws as the Python loop's, and its force sensor (closed_loop.ClosedLoop)
     sensor = loop.force_sensor
     runner.measurement(
@@ -224,10 +268,3 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
     if progress is not None:
         progress(runner.t, runner.t)
     return _log(loop, runner.rows(), meta)
-
-
-def _configure(runner, options: SimulationOptions) -> None:
-    runner.configure(
-        options.step, options.t0, options.n_steps, options.steps_per_sample, options.log_every,
-        options.integrator, options.max_residual, options.max_torque, options.project_every_step,
-    )  # fmt: skip

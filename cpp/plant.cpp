@@ -1,0 +1,337 @@
+// The plant part (plant.hpp): TruePlant's dynamics (the KKT solve, φ̈ + 2α φ̇ + β² φ = 0),
+// its projection onto the true constraint, joint and surface friction, the disturbance.
+#include "plant.hpp"
+
+#include "numeric.hpp"
+
+namespace hfcore {
+
+namespace {
+
+//: plant.py::_ONE_STEP
+constexpr double ONE_STEP = 1e-10;
+
+Vec neg_inverse_velocity(const std::optional<JointFrictionParams>& f) {
+  // JointFriction.__init__: −1/v_s, v_s = 1 where v_s ≤ 0 (there F_s is 0)
+  if (!f) return Vec();
+  const Vec& v = f->stribeck_velocity;
+  return -((v.array() > 0.0).select(v.array(), 1.0).inverse()).matrix();
+}
+
+int frame_or_none(const Kinematics& kin, const std::optional<TangentialFrictionParams>& tf) {
+  if (!tf) return -1;
+  const int id = kin.frame_id(tf->frame);
+  if (id < 0) throw std::invalid_argument("the robot has no frame '" + tf->frame + "'");
+  return id;
+}
+
+}  // namespace
+
+Plant::Plant(std::shared_ptr<Constraint> c, std::shared_ptr<Kinematics> k,
+             const PlantParams& params, const UnstructuredParams& unstructured,
+             const std::optional<JointFrictionParams>& joint,
+             const std::optional<TangentialFrictionParams>& surface, const Signal& d)
+    : constraint(std::move(c)),
+      kin(std::move(k)),
+      dyn(kin->copy()),
+      p(params),
+      u(unstructured),
+      friction(joint),
+      tangential(surface),
+      disturbance(d),
+      n(kin->nv()),
+      m(constraint->m),
+      two_alpha(2.0 * params.baumgarte_alpha),
+      beta_sq(params.baumgarte_beta * params.baumgarte_beta),
+      stick_alpha(params.baumgarte_alpha > 0 ? params.baumgarte_alpha : 20.0),
+      has_stribeck(joint && (joint->stribeck_magnitude.array() != 0.0).any()),
+      stick_slip(joint && joint->model == FrictionModel::stick_slip),
+      neg_inv_vs(neg_inverse_velocity(joint)),
+      breakaway(joint ? Vec(joint->coulomb + joint->stribeck_magnitude) : Vec()),
+      tangential_frame(frame_or_none(*kin, surface)),
+      tangential_offset(surface && surface->local_point.cwiseAbs().maxCoeff() != 0.0),
+      tangential_constant_normal(!surface || surface->normal.size() == 3),
+      tangential_n(surface && surface->normal.size() == 3 ? Vec3(surface->normal)
+                                                          : Vec3::Zero()) {
+  if (joint && (joint->viscous.size() != n || joint->coulomb.size() != n ||
+                joint->stribeck_magnitude.size() != n || joint->stribeck_velocity.size() != n))
+    throw std::invalid_argument("friction: each coefficient needs one entry per joint");
+  if (surface && surface->normal.size() != 0 && surface->normal.size() != 3)
+    throw std::invalid_argument("tangential friction: normal must have 3 entries or none");
+  if (disturbance.size != 0 && disturbance.size != n)
+    throw std::invalid_argument("the disturbance signal needs one entry per joint");
+}
+
+Vec Plant::friction_torque(const Vec& dq) const {
+  Vec f;
+  friction_torque(dq, f);
+  return f;
+}
+
+void Plant::friction_torque(const Vec& dq, Vec& f) const {
+  // friction.py::JointFriction.torque (model "sign")
+  f.resize(n);
+  std::vector<char>& stuck = w.stuck;
+  stuck.assign(n, 0);
+  if (stick_slip)
+    for (int i : sticking(dq)) stuck[i] = 1;
+  for (int i = 0; i < n; ++i) {
+    const double sg = stuck[i] ? 0.0 : sign(dq[i]);
+    double fi = friction->viscous[i] * dq[i];
+    fi += friction->coulomb[i] * sg;
+    if (has_stribeck) {
+      double e = std::abs(dq[i]);
+      e *= neg_inv_vs[i];
+      e = std::exp(e);
+      e *= friction->stribeck_magnitude[i];
+      e *= sg;
+      fi += e;
+    }
+    f[i] = fi;
+  }
+}
+
+Idx Plant::sticking(const Vec& dq) const {
+  // JointFriction.sticking: |q̇_i| < v_th with dry friction (stick_slip only)
+  Idx out;
+  if (!stick_slip) return out;
+  for (int i = 0; i < n; ++i)
+    if (std::abs(dq[i]) < friction->stick_velocity && breakaway[i] > 0) out.push_back(i);
+  return out;
+}
+
+Mat Plant::mass_matrix(const Vec& q) {  // TruePlant.mass_matrix: symmetric, scaled
+  Mat M = dyn->mass_matrix(q);
+  if (u.mass != 0.0) M *= 1.0 + u.mass;
+  return M;
+}
+
+namespace {
+
+// friction.py::TangentialFriction._normal_part without a constant normal: N = A J_p⁺
+// (cartesian_normals: the minimum-norm solution of N J_p = A, singular values ≤ 1e-12 σ₁
+// dropped as LAPACK dgelss does), then N₀ (N₀ᵀṗ)/‖N₀‖² (m = 1) or N⁺ (N ṗ) (np.linalg.pinv)
+Vec3 normal_part(const Mat& Jp, const Mat& A, const Vec3& pdot) {
+  Eigen::JacobiSVD<Mat> svd(Mat(Jp.transpose()), Eigen::ComputeThinU | Eigen::ComputeThinV);
+  svd.setThreshold(1e-12);
+  const Mat N = Mat(svd.solve(Mat(A.transpose()))).transpose();  // m × 3
+  if (N.rows() > 1) {
+    Eigen::JacobiSVD<Mat> nsvd(N, Eigen::ComputeThinU | Eigen::ComputeThinV);
+    nsvd.setThreshold(1e-15);
+    return nsvd.solve(Vec(N * pdot));
+  }
+  const Vec3 n0 = N.row(0).transpose();
+  const double norm2 = n0.dot(n0);
+  return norm2 > 0 ? Vec3(n0 * (n0.dot(pdot) / norm2)) : Vec3::Zero();
+}
+
+}  // namespace
+
+Vec Plant::tangential_torque(const Vec& dq, const Mat* A) {
+  Vec f;
+  tangential_torque(dq, A, f);
+  return f;
+}
+
+void Plant::tangential_torque(const Vec& dq, const Mat* A, Vec& f) {
+  // friction.py::TangentialFriction.torque with a constant normal (a plane)
+  const Mat6x& Jf = kin->frame_jacobian_ref(tangential_frame);
+  Mat& Jp = w.Jp;
+  if (!tangential_offset) {
+    Jp = Jf.topRows<3>();
+  } else {
+    const Vec3 r = kin->frame_rotation(tangential_frame) * tangential->local_point;
+    w.P3.noalias() = Jf.topRows<3>() - skew(r) * Jf.bottomRows<3>();
+    Jp = w.P3;
+  }
+  const Vec3 pdot = Jp * dq;
+  const Vec3 pn = tangential_constant_normal ? Vec3(tangential_n * tangential_n.dot(pdot))
+                                             : normal_part(Jp, *A, pdot);
+  const Vec3 w = tangential->direction == SurfaceDirection::normal ? pn : Vec3(pdot - pn);
+  const double nw = std::sqrt(w.dot(w));
+  const double band = tangential->coulomb_band;
+  const double denom = nw > band ? nw : band;  // max(‖w‖, ε)
+  const double gain = tangential->viscous + (denom > 0.0 ? tangential->coulomb / denom : 0.0);
+  f.noalias() = Jp.transpose() * (gain * w);
+}
+
+Vec Plant::external_forces(const Vec& q, const Vec& dq, double t, const Mat* A) {
+  Vec f;
+  external_forces(q, dq, t, A, f);
+  return f;
+}
+
+void Plant::external_forces(const Vec& q, const Vec& dq, double t, const Mat* A, Vec& f) {
+  // TruePlant.external_forces: friction + surface friction + disturbance
+  (void)q;
+  bool any = false;
+  if (friction) {
+    friction_torque(dq, f);
+    any = true;
+  }
+  if (tangential) {
+    Vec& ft = w.ft;
+    tangential_torque(dq, A, ft);
+    if (any)
+      f += ft;
+    else
+      f = ft;
+    any = true;
+  }
+  if (disturbance.size > 0) {
+    Vec& d = w.d;
+    if (t != w.d_t) {  // memoised per t (RK4's two mid-step calls)
+      disturbance.value(t, d, w.d1, w.d2);
+      w.d_t = t;
+    }
+    if (any)
+      f = d + f;
+    else
+      f = d;
+    any = true;
+  }
+  if (!any) f.setZero(n);
+}
+
+Vec Plant::external_forces_at(const Vec& q, const Vec& dq, double t) {
+  kin->configure(q, &dq);
+  if (tangential_constant_normal) return external_forces(q, dq, t);
+  const Values values = constraint->evaluate(*kin, q, &dq, t, false);
+  return external_forces(q, dq, t, &values.A);
+}
+
+Vec Plant::bias(const Vec& q, const Vec& dq) {
+  Vec b;
+  bias(q, dq, b);
+  return b;
+}
+
+void Plant::bias(const Vec& q, const Vec& dq, Vec& b) {  // TruePlant._bias
+  const Vec& nle = dyn->nonlinear_effects(q, dq);
+  if (u.coriolis == u.gravity) {
+    if (u.coriolis != 0.0)
+      b = (1.0 + u.coriolis) * nle;
+    else
+      b = nle;
+    return;
+  }
+  const Vec& g = dyn->gravity(q);
+  b = (1.0 + u.coriolis) * (nle - g) + (1.0 + u.gravity) * g;
+}
+
+PlantSolution Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau) {
+  PlantSolution sol;
+  solve(t, q, dq, tau, sol);
+  return sol;
+}
+
+void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol) {
+  // TruePlant.solve (the "kkt" solver; _solve_single for m = 1), into sol; the intermediate
+  // vectors in the scratch buffers w (the same expressions, no allocation)
+  kin->configure(q, &dq, false);
+  Values& values = w.values;
+  constraint->evaluate(*kin, q, &dq, t, true, values);
+  Vec &extra = w.extra, &b0 = w.b0;
+  external_forces(q, dq, t, &values.A, extra);
+  bias(q, dq, b0);
+  const Idx stuck = sticking(dq);
+  if (!stuck.empty()) {  // TruePlant._solve_stuck
+    sol.phi = values.phi;
+    const Vec phi_dot = values.A * dq + values.phi_t;
+    const Vec gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
+    solve_sticking(mass_matrix(q), tau - b0 - extra, values.A, gamma, dq, stuck, breakaway,
+                   stick_alpha, sol.ddq, sol.lam);
+    return;
+  }
+  const Mat& M_upper = dyn->crba(q);  // the upper triangle
+  Eigen::LLT<Mat, Eigen::Upper>& llt = w.llt;
+  if (u.mass != 0.0) {
+    Mat& M = w.M;
+    M = M_upper;
+    M *= 1.0 + u.mass;
+    llt.compute(M);
+  } else {
+    llt.compute(M_upper);  // (LLT copies it)
+  }
+  if (llt.info() != Eigen::Success)
+    throw CoreError("LinAlgError",
+                    "the true mass matrix is not positive definite at q = " + rounded(q, 17));
+  const Mat& A = values.A;
+  sol.phi = values.phi;
+  Vec& rhs_b = w.rhs_b;
+  rhs_b = tau - b0 - extra;
+  Vec& b = w.b;
+  if (m == 1) {
+    Vec& a = w.a;
+    a = A.row(0).transpose();
+    const double phi_dot = a.dot(dq) + values.phi_t[0];
+    const double gamma = -values.drift[0] - two_alpha * phi_dot - beta_sq * values.phi[0];
+    b = llt.solve(rhs_b);
+    Vec& x_a = w.x_a;
+    x_a = llt.solve(a);
+    const double lam = (gamma - a.dot(b)) / a.dot(x_a);
+    sol.ddq = b + x_a * lam;
+    sol.lam.resize(1);
+    sol.lam[0] = lam;
+    return;
+  }
+  Vec &phi_dot = w.phi_dot, &gamma = w.gamma, &r = w.r;
+  w.Adq.noalias() = A * dq;
+  phi_dot = w.Adq + values.phi_t;
+  gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
+  b = llt.solve(rhs_b);
+  w.At = A.transpose();
+  Mat& XA = w.XA;
+  XA = llt.solve(w.At);
+  Mat& S = w.S;
+  S.noalias() = A * XA;
+  r.noalias() = gamma - A * b;
+  sol.lam = solve_spd(S, r);
+  sol.ddq.noalias() = b + XA * sol.lam;
+}
+
+void Plant::project(Vec& q, Vec& dq, double t) {
+  // TruePlant.project: q onto φ(·, t) = 0 (least-norm Gauss–Newton), then q̇ ← q̇ − A⁺(A q̇ + φ_t)
+  Values& values = w.pv;
+  auto static_values = [&](const Vec& qq) {  // TruePlant._static_values (into values)
+    kin->configure(qq, nullptr, false);
+    constraint->evaluate(*kin, qq, nullptr, t, false, values);
+  };
+  static_values(q);
+  double err = max_abs(values.phi);
+  // err ≤ ONE_STEP (the usual case after a step): one Gauss–Newton step, always (the move
+  // −A⁺φ is continuous in φ); above it, steps until err ≤ projection_tol
+  if (m == 1 && err <= ONE_STEP) {  // scalar A Aᵀ
+    Vec& a = w.pa;
+    a = values.A.row(0).transpose();
+    const double aa = a.dot(a);
+    q -= a * (values.phi[0] / aa);
+    const double r = a.dot(dq) + values.phi_t[0];
+    dq = dq - a * (r / aa);
+    return;
+  }
+  auto gn_step = [&]() {
+    const Mat& A = values.A;
+    q -= A.transpose() * solve_spd(A * A.transpose(), values.phi);
+  };
+  if (err <= ONE_STEP) {
+    gn_step();
+  } else {
+    for (int i = 0; i < p.projection_iterations; ++i) {
+      if (!(err > p.projection_tol)) break;
+      gn_step();
+      static_values(q);
+      err = max_abs(values.phi);
+    }
+    if (err > p.projection_tol)
+      throw CoreError("ProjectionError",
+                      constraint->p.name + ": projection onto the true constraint did not " +
+                          "converge at t = " + fmt("%g", t) + ": |φ| = " + fmt("%.3g", err) +
+                          " after " + std::to_string(p.projection_iterations) +
+                          " Gauss-Newton steps");
+  }
+  const Mat& A = values.A;
+  const Vec r = A * dq + values.phi_t;
+  dq = dq - A.transpose() * solve_spd(A * A.transpose(), r);
+}
+}  // namespace hfcore

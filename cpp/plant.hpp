@@ -1,0 +1,133 @@
+// The plant part: the true robot on the true constraint (simulation/plant.py::TruePlant) with
+// joint friction and stiction (friction.py::JointFriction, stiction.py), surface friction
+// (friction.py::TangentialFriction) and a signal disturbance (disturbance.py::SignalDisturbance)
+// (plant.cpp, stiction.cpp).
+#pragma once
+
+#include <optional>
+
+#include "constraint.hpp"
+
+namespace hfcore {
+
+enum class FrictionModel { sign, stick_slip };  // friction.py::FRICTION_MODELS
+HFCORE_ENUM_NAMES(FrictionModel, "friction model", "sign", "stick_slip");
+enum class SurfaceDirection { tangent, normal };  // friction.py::SURFACE_DIRECTIONS
+HFCORE_ENUM_NAMES(SurfaceDirection, "surface friction direction", "tangent", "normal");
+
+// The plant's own numbers: the Baumgarte stabilisation φ̈ + 2α φ̇ + β² φ = 0 and the projection.
+struct PlantParams {
+  double baumgarte_alpha, baumgarte_beta, projection_tol;
+  int projection_iterations;
+  template <class A>
+  void Serialize(A* a) {
+    HFCORE_FIELD(a, baumgarte_alpha), HFCORE_FIELD(a, baumgarte_beta);
+    HFCORE_FIELD(a, projection_tol), HFCORE_FIELD(a, projection_iterations);
+  }
+};
+
+// [plant.unstructured]: the relative errors a of M, C, g (TruePlant.unstructured).
+struct UnstructuredParams {
+  double mass, coriolis, gravity;
+  template <class A>
+  void Serialize(A* a) {
+    HFCORE_FIELD(a, mass), HFCORE_FIELD(a, coriolis), HFCORE_FIELD(a, gravity);
+  }
+};
+
+// [plant.friction] per joint (friction.py::JointFriction, resolved to n entries).
+struct JointFrictionParams {
+  Vec viscous, coulomb, stribeck_magnitude, stribeck_velocity;
+  FrictionModel model;
+  double stick_velocity;
+  template <class A>
+  void Serialize(A* a) {
+    HFCORE_FIELD(a, viscous), HFCORE_FIELD(a, coulomb), HFCORE_FIELD(a, stribeck_magnitude);
+    HFCORE_FIELD(a, stribeck_velocity), HFCORE_FIELD(a, model), HFCORE_FIELD(a, stick_velocity);
+  }
+};
+
+// [plant.tangential_friction] (friction.py::TangentialFriction, resolved: the frame, and the
+// constant unit normal of a plane, empty when N = A J_p⁺ per call).
+struct TangentialFrictionParams {
+  double coulomb, viscous, coulomb_band;
+  SurfaceDirection direction;
+  std::string frame;
+  Vec3 local_point;
+  Vec normal;
+  template <class A>
+  void Serialize(A* a) {
+    HFCORE_FIELD(a, coulomb), HFCORE_FIELD(a, viscous), HFCORE_FIELD(a, direction);
+    HFCORE_FIELD(a, frame), HFCORE_FIELD(a, local_point), HFCORE_FIELD(a, coulomb_band);
+    HFCORE_FIELD(a, normal);
+  }
+};
+
+// q̈, λ, φ at one (t, q, q̇, τ) (simulation/plant.py::PlantSolution).
+struct PlantSolution {
+  Vec ddq, lam, phi;
+};
+
+class Plant {
+ public:
+  Plant(std::shared_ptr<Constraint> constraint, std::shared_ptr<Kinematics> kin,
+        const PlantParams& params, const UnstructuredParams& unstructured,
+        const std::optional<JointFrictionParams>& friction,
+        const std::optional<TangentialFrictionParams>& tangential, const Signal& disturbance);
+  // the parameters (const) ...
+  const std::shared_ptr<Constraint> constraint;  // the true constraint
+  const std::shared_ptr<Kinematics> kin;         // TruePlant.kinematics
+  const std::shared_ptr<Kinematics> dyn;         // TruePlant._data (M, C q̇ + g)
+  const PlantParams p;
+  const UnstructuredParams u;
+  const std::optional<JointFrictionParams> friction;
+  const std::optional<TangentialFrictionParams> tangential;
+  const Signal disturbance;
+  // ... and the constants derived from them once (TruePlant, JointFriction, TangentialFriction
+  // __init__)
+  const int n, m;
+  const double two_alpha, beta_sq, stick_alpha;  // 2α, β², TruePlant.stiction_alpha
+  const bool has_stribeck, stick_slip;
+  const Vec neg_inv_vs, breakaway;  // −1/v_s (−1 where v_s ≤ 0), F_c + F_s
+  const int tangential_frame;
+  const bool tangential_offset, tangential_constant_normal;
+  const Vec3 tangential_n;
+
+  Idx sticking(const Vec& dq) const;                             // JointFriction.sticking
+  Vec friction_torque(const Vec& dq) const;                      // JointFriction.torque
+  Mat mass_matrix(const Vec& q);                                 // TruePlant.mass_matrix
+  Vec tangential_torque(const Vec& dq, const Mat* A = nullptr);  // TangentialFriction.torque
+  // TruePlant.external_forces; A: the constraint's A at (q, t), read by surface friction
+  // without a constant normal
+  Vec external_forces(const Vec& q, const Vec& dq, double t, const Mat* A = nullptr);
+  Vec external_forces_at(const Vec& q, const Vec& dq, double t);  // the same, kinematics first
+  Vec bias(const Vec& q, const Vec& dq);                         // TruePlant._bias
+  PlantSolution solve(double t, const Vec& q, const Vec& dq, const Vec& tau);  // .solve
+  void project(Vec& q, Vec& dq, double t);                       // TruePlant.project
+  // the same into preallocated outputs (the hot path: no allocation)
+  void friction_torque(const Vec& dq, Vec& f) const;
+  void tangential_torque(const Vec& dq, const Mat* A, Vec& f);
+  void external_forces(const Vec& q, const Vec& dq, double t, const Mat* A, Vec& f);
+  void bias(const Vec& q, const Vec& dq, Vec& b);
+  void solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol);
+
+ private:
+  // Scratch buffers of the hot path (the Data side; see Constraint::Work)
+  struct Work {
+    Values values, pv;
+    Vec extra, b0, rhs_b, a, b, x_a, ft, d, d1, d2, pa, Adq, phi_dot, gamma, r;
+    Mat M, XA, S, At;
+    Mat3x P3;  // tangential_torque: J_p of an offset point
+    Eigen::LLT<Mat, Eigen::Upper> llt;
+    Mat Jp;
+    std::vector<char> stuck;
+    double d_t = NaN;  // the disturbance at the last t (external_forces' memo)
+  };
+  mutable Work w;
+};
+
+// stiction.py::solve_sticking (stiction.cpp): (q̈, λ) with the held joints' q̈_s = −2α q̇_s
+void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, const Vec& dq,
+                    Idx held, const Vec& breakaway, double alpha, Vec& ddq, Vec& lam);
+
+}  // namespace hfcore
