@@ -1,0 +1,143 @@
+"""The compiled core's field lists against the Python records they are built from.
+
+Each parameter struct of the core lists its fields once (cpp/*.hpp ``Serialize``); the Python
+side reads a record's values by field name. Held here: the two sides' field sets are equal and
+so are the valid names of each enumerated field (a new option can never run silently as an old
+one); a struct is built only from a mapping with every field and no other key; and a record
+field or value the core does not know sends ``backend = "auto"`` to Python with its name, while
+``backend = "compiled"`` refuses it by name.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from holoforce.compiled import core_module
+from holoforce.control.baselines import CT_MODELS
+from holoforce.control.compiled import law_record
+from holoforce.control.factory import CONTROLLER_KINDS
+from holoforce.control.force_extension import FORCE_EXTENSIONS
+from holoforce.control.gains import Gains
+from holoforce.control.options import EVALUATION_POINTS, Y2_NORMS, LawOptions
+from holoforce.control.projection import PROJECTIONS
+from holoforce.exceptions import BackendError
+from holoforce.robot.parameters import FRICTION_MODELS as REGRESSOR_FRICTION
+from holoforce.scenario.plant import FrictionSpec, TangentialFrictionSpec, UnstructuredSpec
+from holoforce.simulation import build_simulation
+from holoforce.simulation.closed_loop import SimulationOptions
+from holoforce.simulation.compiled import choose_backend, plant_record, unsupported
+from holoforce.simulation.friction import FRICTION_MODELS, SURFACE_DIRECTIONS
+from holoforce.simulation.integrator import INTEGRATORS
+
+core, REASON = core_module()
+pytestmark = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")
+
+
+def names(record) -> list[str]:
+    return [f.name for f in dataclasses.fields(record)]
+
+
+#: (the core's struct, the Python record's field names): equal sets, the same order.
+FIELD_SETS = [
+    ("LawGains", lambda: Gains.field_names()),
+    ("LawOptions", lambda: names(LawOptions)),
+    ("RunOptions", lambda: names(SimulationOptions)),
+    ("JointFrictionParams", lambda: names(FrictionSpec)),
+    ("UnstructuredParams", lambda: names(UnstructuredSpec)),
+    # the scenario's table, and the constant normal the Python part resolves from the surface
+    ("TangentialFrictionParams", lambda: [*names(TangentialFrictionSpec), "normal"]),
+]
+
+
+@pytest.mark.parametrize(("struct", "python"), FIELD_SETS, ids=[s for s, _ in FIELD_SETS])
+def test_the_field_sets_are_equal(struct, python):
+    assert sorted(getattr(core, struct).fields()) == sorted(python())
+
+
+#: (the core's struct, its enumerated field, the Python side's valid values).
+CHOICES = [
+    ("LawOptions", "evaluate_at", EVALUATION_POINTS),
+    ("LawOptions", "jacobian_at", EVALUATION_POINTS),
+    ("LawOptions", "projection", PROJECTIONS),
+    ("LawOptions", "y2_norm", Y2_NORMS),
+    ("LawOptions", "force_extension", FORCE_EXTENSIONS),
+    ("ControllerParams", "model", CT_MODELS),
+    ("RunOptions", "integrator", INTEGRATORS),
+    ("JointFrictionParams", "model", FRICTION_MODELS),
+    ("TangentialFrictionParams", "direction", SURFACE_DIRECTIONS),
+    ("StandardRegressorParams", "friction", REGRESSOR_FRICTION),
+]
+
+
+@pytest.mark.parametrize(("struct", "field", "valid"), CHOICES,
+                         ids=[f"{s}.{f}" for s, f, _ in CHOICES])  # fmt: skip
+def test_the_enumerated_values_are_equal(struct, field, valid):
+    assert getattr(core, struct).choices()[field] == list(valid)
+
+
+def test_the_compiled_controller_kinds_are_python_ones():
+    """The core knows four of the factory's kinds; any other is refused by name (below)."""
+    compiled = core.ControllerParams.choices()["kind"]
+    assert set(compiled) <= set(CONTROLLER_KINDS)
+    assert compiled == ["paper", "no_robust", "no_adaptation", "computed_torque"]
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+
+
+def test_a_struct_takes_every_field_and_no_other(paper):
+    values = law_record(paper.controller)["options"]
+    options = core.LawOptions.from_dict(values)
+    assert options.to_dict() == {**values, "y2_bound": None}  # None (NaN in C++) reads back
+    missing = {k: v for k, v in values.items() if k != "jacobian_at"}
+    with pytest.raises(ValueError, match="LawOptions: no value for the field 'jacobian_at'"):
+        core.LawOptions.from_dict(missing)
+    with pytest.raises(ValueError, match="LawOptions: the compiled core has no field 'new'"):
+        core.LawOptions.from_dict({**values, "new": 1.0})
+    with pytest.raises(TypeError, match=r"LawOptions\.bound_scale: cannot convert 'two'"):
+        core.LawOptions.from_dict({**values, "bound_scale": "two"})
+    plant = plant_record(paper.plant)
+    friction = core.JointFrictionParams.from_dict(plant["friction"])
+    assert list(friction.to_dict()) == core.JointFrictionParams.fields()
+    assert friction.model == paper.plant.friction.model
+
+
+@dataclasses.dataclass(frozen=True)
+class NewOptions(LawOptions):
+    """LawOptions with one more option (what a new field of the record would be)."""
+
+    sharper_filter: bool = True
+
+
+@pytest.mark.parametrize("requested", ["auto", "compiled"])
+def test_a_new_law_option_is_refused_by_name(monkeypatch, requested):
+    sim = build_simulation("paper_two_link", overrides={
+        "simulation.duration": 0.01, "simulation.backend": requested})  # fmt: skip
+    assert unsupported(sim) is None
+    options = NewOptions(**dataclasses.asdict(sim.controller.options))
+    monkeypatch.setattr(sim.controller, "options", options)
+    reason = unsupported(sim)
+    assert reason == "controller.options.sharper_filter (the compiled core has no such field)"
+    if requested == "auto":  # Python, with the reason
+        backend = choose_backend(sim)
+        assert (backend.name, backend.reason) == ("python", reason)
+    else:
+        with pytest.raises(BackendError, match=r"controller\.options\.sharper_filter"):
+            choose_backend(sim)
+
+
+def test_a_new_friction_model_is_refused_by_name(monkeypatch):
+    sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+    monkeypatch.setattr(sim.plant.friction, "model", "lugre")
+    reason = unsupported(sim)
+    assert reason == "plant.friction.model = 'lugre' (compiled: 'sign', 'stick_slip')"
+
+
+def test_a_new_controller_kind_is_refused_by_name(monkeypatch):
+    sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+    monkeypatch.setattr(sim.controller, "kind", "faster_paper")
+    assert unsupported(sim).startswith("controller.kind = 'faster_paper' (compiled: 'paper'")
