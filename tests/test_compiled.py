@@ -1,8 +1,13 @@
-"""holoforce.simulation.compiled: the backend choice and whole runs, compiled against Python.
+"""holoforce.simulation.compiled: the backend choice and runs of a few hundred steps, compiled
+against Python.
 
-For every example the compiled path supports, the two logs agree over the whole (short) run to
-1e-9 in every array; the examples it does not support run in Python under ``auto`` with the
-reason; ``compiled`` then raises BackendError; divergence keeps a partial log on both paths.
+The second stage of the agreement (rfc/0008, Decision 6; the kernels are the first,
+tests/test_core_kernels.py, whole runs by their metrics the third, the ``slow`` set in
+tests/validation): for every example the compiled path supports, the two logs of a run of
+100–300 steps agree to 1e-9 in every array — 300 steps of kernels that agree to 1e-12, through
+a closed loop that grows a difference by at most a few times over 0.3 s, with room for λ and
+τ of tens of N. The examples it does not support run in Python under ``auto`` with the reason;
+``compiled`` then raises BackendError; divergence keeps a partial log on both paths.
 """
 
 from __future__ import annotations
@@ -26,7 +31,8 @@ simulate_module = importlib.import_module("holoforce.simulation.simulate")
 core, REASON = core_module()
 needs_core = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")
 
-#: Agreement of the compiled and Python logs over a whole run (every array, absolute).
+#: Agreement of the compiled and Python logs over a run of a few hundred steps (every array,
+#: absolute; the figures reached are ≈ 1e-12).
 AGREEMENT = 1e-9
 
 #: The examples the compiled path does not run, and the reason ``auto`` gives: paper_ellipse's

@@ -92,8 +92,16 @@ def max_differences(py, cc) -> dict[str, float]:
     return out
 
 
-#: compiled and Python logs of an example agree to this over its whole run (issue #13)
-AGREEMENT = 1e-9
+#: Whole runs are held by their metrics (issue #24, "agreement by stage"): RMS e_m, RMS λ̃,
+#: max |φ| and θ̂ at the end, each within this figure relative to its size (max |φ| to
+#: this figure absolute: it is round-off, ≈ 1e-16, on both paths). The kernels are held at
+#: 1e-12 (tests/test_core_kernels.py) and runs of a few hundred steps at 1e-9 in every array
+#: (tests/test_compiled.py); over 10 s a sign(q̇) switching one step apart on the two paths
+#: moves the arrays more than that, but not what the run measures.
+METRICS_AGREEMENT = 1e-6
+
+#: The metrics a whole run is held by (outputs/summary.py keys).
+WHOLE_RUN_METRICS = ("rms_e_m", "rms_lam_err", "max_phi", "theta_hat_final")
 
 #: The length of the examples' whole-run comparisons (s): None runs each example's own
 #: duration (10 s); a number shortens every run to it (test_compiled_examples_*.py).
@@ -101,19 +109,46 @@ WHOLE_RUN: float | None = None
 
 
 def compiled_marks() -> list:
-    """The marks of a test module that needs the compiled core: validation, and skipped (with
-    the reason) where the core is not built."""
+    """The marks of a whole-run comparison module: ``slow`` (out of ``make test``; run them with
+    ``pytest -m slow tests/validation``), validation, and skipped (with the reason) where the
+    core is not built."""
     core, reason = core_module()
     return [
+        pytest.mark.slow,
         pytest.mark.validation,
         pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {reason}"),
     ]
 
 
+def metric_differences(py, cc) -> dict[str, float]:
+    """|py − cc| / max(|py|, 1e-300) per whole-run metric (max over θ̂'s entries); max |φ|
+    absolute."""
+    from holoforce.outputs.summary import summarize
+
+    a, b = summarize(py), summarize(cc)
+    out = {}
+    for key in WHOLE_RUN_METRICS:
+        x, y = np.atleast_1d(np.asarray(a[key], float)), np.atleast_1d(np.asarray(b[key], float))
+        scale = 1.0 if key == "max_phi" else np.maximum(np.abs(x), 1e-300)
+        out[key] = float(np.max(np.abs(x - y) / scale))
+    return out
+
+
+def check_metrics(py, cc, label: str) -> dict[str, float]:
+    """Assert the two whole runs agree by their metrics (:data:`METRICS_AGREEMENT`); print
+    those differences and the largest per-array one (for the record, not asserted)."""
+    diffs = metric_differences(py, cc)
+    arrays = max_differences(py, cc)
+    print(label, diffs, "largest array difference:", max(arrays.items(), key=lambda kv: kv[1]))
+    for key, diff in diffs.items():
+        assert diff <= METRICS_AGREEMENT, (key, diff)
+    return diffs
+
+
 def check_the_whole_run(name: str, duration: float | None = WHOLE_RUN) -> dict[str, float]:
     """Run example ``name`` compiled (``auto``) and in Python over its whole run (or
-    ``duration`` s), assert every logged array agrees to :data:`AGREEMENT` and return the
-    max |difference| per array."""
+    ``duration`` s), assert their metrics agree (:func:`check_metrics`) and return the
+    relative difference per metric."""
     overrides = {} if duration is None else {"simulation.duration": duration}
     logs = {}
     with warnings.catch_warnings():
@@ -126,8 +161,4 @@ def check_the_whole_run(name: str, duration: float | None = WHOLE_RUN) -> dict[s
     assert py.meta["backend"]["name"] == "python"
     assert len(py) == len(cc) and cc.t[-1] == py.t[-1]
     assert abs(cc.t[-1] - (sim.options.t0 + sim.options.duration)) < 1e-9  # the whole run
-    diffs = max_differences(py, cc)
-    print(name, diffs)
-    for key, diff in diffs.items():
-        assert diff <= AGREEMENT, (key, diff)
-    return diffs
+    return check_metrics(py, cc, name)

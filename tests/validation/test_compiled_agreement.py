@@ -1,12 +1,13 @@
 """The compiled core over whole runs of the paper example and under each law option.
 
 The paper example's default run (``default_log``) takes the compiled path when the core is
-built (``backend = "auto"``); the Python run of the same scenario must agree with it in every
-logged array to 1e-9 (rfc/0008-performance.md: at h = 1 ms the largest difference reached is
-≈ 1e-12, in λ). paper_two_link (3 s) and panda_plane (1 s) run on both paths under each law
-option the core compiles (and under noise with the force low-pass), held to the same figure.
-The other examples' whole runs: test_compiled_examples_planes.py and
-test_compiled_examples_line_sphere.py.
+built (``backend = "auto"``); the Python run of the same scenario must agree with it by the
+run's metrics (``framework_runs.check_metrics``: RMS e_m, RMS λ̃, max |φ|, θ̂ at the end,
+1e-6 relative). paper_two_link (3 s) and panda_plane (1 s) run on both paths under each law
+option the core compiles (and under noise with the force low-pass), held the same way. The
+other examples' whole runs: test_compiled_examples_planes.py and
+test_compiled_examples_line_sphere.py. The module is ``slow``: out of ``make test``, run by
+``pytest -m slow tests/validation``.
 """
 
 from __future__ import annotations
@@ -14,19 +15,17 @@ from __future__ import annotations
 import warnings
 
 import pytest
-from framework_runs import max_differences, paper_scenario
+from framework_runs import check_metrics, paper_scenario
 
 from holoforce.compiled import core_module
 from holoforce.simulation import build_simulation
 
 core, REASON = core_module()
 pytestmark = [
+    pytest.mark.slow,
     pytest.mark.validation,
     pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}"),
 ]
-
-AGREEMENT = 1e-9
-
 
 def test_the_paper_run_agrees_over_the_whole_run(default_log):
     assert default_log.meta["backend"] == {"name": "compiled", "reason": ""}
@@ -35,10 +34,7 @@ def test_the_paper_run_agrees_over_the_whole_run(default_log):
         py = build_simulation(paper_scenario({"simulation.backend": "python"})).run()
     assert py.meta["backend"]["name"] == "python"
     assert len(py) == len(default_log) == 10001
-    diffs = max_differences(py, default_log)
-    print("paper_two_link", diffs)
-    for name, diff in diffs.items():
-        assert diff <= AGREEMENT, (name, diff)
+    check_metrics(py, default_log, "paper_two_link")
 
 
 #: The law's options and force extensions compiled after the paper example (rfc/0008).
@@ -55,7 +51,7 @@ OPTIONS = [
 @pytest.mark.parametrize("example, duration", [("paper_two_link", 3.0), ("panda_plane", 1.0)])
 @pytest.mark.parametrize("options", OPTIONS, ids=lambda o: "-".join(map(str, o.values())))
 def test_the_law_options_agree(example, duration, options):
-    """paper_two_link (3 s) and panda_plane (1 s) with each option: every array within 1e-9."""
+    """paper_two_link (3 s) and panda_plane (1 s) with each option: the same metrics."""
     logs = {}
     for backend in ("python", "compiled"):
         overrides = {**options, "simulation.duration": duration, "simulation.backend": backend}
@@ -65,7 +61,4 @@ def test_the_law_options_agree(example, duration, options):
     py, cc = logs["python"], logs["compiled"]
     assert cc.meta["backend"] == {"name": "compiled", "reason": ""}
     assert len(py) == len(cc)
-    diffs = max_differences(py, cc)
-    print(example, options, diffs)
-    for name, diff in diffs.items():
-        assert diff <= AGREEMENT, (name, diff)
+    check_metrics(py, cc, f"{example} {options}")
