@@ -141,3 +141,10 @@ def test_a_new_controller_kind_is_refused_by_name(monkeypatch):
     sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
     monkeypatch.setattr(sim.controller, "kind", "faster_paper")
     assert unsupported(sim).startswith("controller.kind = 'faster_paper' (compiled: 'paper'")
+
+
+def test_the_constants_the_core_derives_with_are_python_ones():
+    """The one law constant the core's Law derives with (the integral's anti-windup ε / L)."""
+    from holoforce.control.force_extension import INTEGRAL_EPSILON
+
+    assert core.INTEGRAL_EPSILON == INTEGRAL_EPSILON
