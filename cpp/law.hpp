@@ -16,6 +16,10 @@ enum class EvaluationPoint { measured, nominal_manifold };  // options.py::EVALU
 HFCORE_ENUM_NAMES(EvaluationPoint, "evaluation point", "measured", "nominal_manifold");
 enum class ProjectionKind { pomet_praly, simplified, none };  // projection.py::PROJECTIONS
 HFCORE_ENUM_NAMES(ProjectionKind, "projection", "pomet_praly", "simplified", "none");
+enum class FiveReading { rho4, delta };  // gains.py::FIVE_READINGS (resolved into δ)
+HFCORE_ENUM_NAMES(FiveReading, "reading of the printed five", "rho4", "delta");
+enum class Theta0Choice { nominal, zero };  // options.py::THETA0_CHOICES (resolved into θ̂(0))
+HFCORE_ENUM_NAMES(Theta0Choice, "theta0 choice", "nominal", "zero");
 enum class Y2Norm { online, bound };  // options.py::Y2_NORMS
 HFCORE_ENUM_NAMES(Y2Norm, "y2_norm", "online", "bound");
 enum class ForceExtension { none, integral, composite, normal_adaptive };  // FORCE_EXTENSIONS
@@ -59,9 +63,11 @@ struct LawGains {
 };
 
 // [controller.options] (options.py::LawOptions); five_reading, theta0, bound_scale and
-// bound_floor are resolved into the gains before the law is built.
+// bound_floor are resolved into the gains before the law is built (their values are still
+// known by name: another one is refused like any other).
 struct LawOptions {
-  std::string five_reading, theta0;
+  FiveReading five_reading;
+  Theta0Choice theta0;
   EvaluationPoint evaluate_at, jacobian_at;
   ProjectionKind projection;
   double bound_scale, bound_floor, y2_bound;

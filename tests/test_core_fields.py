@@ -19,8 +19,8 @@ from holoforce.control.baselines import CT_MODELS
 from holoforce.control.compiled import law_record
 from holoforce.control.factory import CONTROLLER_KINDS
 from holoforce.control.force_extension import FORCE_EXTENSIONS
-from holoforce.control.gains import Gains
-from holoforce.control.options import EVALUATION_POINTS, Y2_NORMS, LawOptions
+from holoforce.control.gains import FIVE_READINGS, Gains
+from holoforce.control.options import EVALUATION_POINTS, THETA0_CHOICES, Y2_NORMS, LawOptions
 from holoforce.control.projection import PROJECTIONS
 from holoforce.exceptions import BackendError
 from holoforce.robot.parameters import FRICTION_MODELS as REGRESSOR_FRICTION
@@ -58,6 +58,8 @@ def test_the_field_sets_are_equal(struct, python):
 
 #: (the core's struct, its enumerated field, the Python side's valid values).
 CHOICES = [
+    ("LawOptions", "five_reading", FIVE_READINGS),
+    ("LawOptions", "theta0", THETA0_CHOICES),
     ("LawOptions", "evaluate_at", EVALUATION_POINTS),
     ("LawOptions", "jacobian_at", EVALUATION_POINTS),
     ("LawOptions", "projection", PROJECTIONS),

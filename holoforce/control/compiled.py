@@ -137,20 +137,21 @@ def law_fields_unsupported(core: ModuleType, ctrl) -> str | None:
     return None
 
 
-def regressor_record(param) -> tuple[str, dict, str | None]:
+def regressor_record(core: ModuleType, param) -> tuple[str, dict, str | None]:
     """(the core's regressor struct, its mapping, the standard regressor's model text) of a
-    parameterisation: Pinocchio's (standard, base) or the paper's, with its Coulomb band ε."""
+    parameterisation: Pinocchio's (standard, base: its base ``columns``) or the paper's, its
+    values read by the struct's field names."""
     standard = standard_parameterization(param)
     if standard is None:
-        return "PaperRegressorParams", {
-            "kappa": param.kappa, "g": param.g, "coulomb_band": param.coulomb_band,
-        }, None  # fmt: skip
+        cls = "PaperRegressorParams"
+        return cls, {name: getattr(param, name) for name in getattr(core, cls).fields()}, None
     std, columns = standard
+    cls = "StandardRegressorParams"
     values = {
-        "friction": std.friction, "armature": std.armature, "coulomb_band": std.coulomb_band,
-        "columns": columns,
-    }  # fmt: skip
-    return "StandardRegressorParams", values, std.model.saveToString()
+        name: columns if name == "columns" else getattr(std, name)
+        for name in getattr(core, cls).fields()
+    }
+    return cls, values, std.model.saveToString()
 
 
 def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
@@ -162,7 +163,7 @@ def core_law(core: ModuleType, ctrl: RobustAdaptiveController):
     ct = type(ctrl) is ComputedTorqueController
     regressor = None
     if not ct or ctrl.model == "parameterization":
-        cls, values, model_text = regressor_record(ctrl.parameterization)
+        cls, values, model_text = regressor_record(core, ctrl.parameterization)
         regressor = core.Regressor(core_struct(getattr(core, cls), values), model_text)
     return core.Law(
         core_constraint(core, ctrl.constraint),
