@@ -7,6 +7,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   hooks.py
+  griffe_roles.py
 
 hooks:
   - docs/hooks.py
@@ -40,6 +41,9 @@ plugins:
         python:
           paths: [.]
           options:
+            # the docstrings' reST roles (:class:`Robot`) become cross-references
+            extensions:
+              - docs/griffe_roles.py:RolesToReferences
             docstring_style: google
             docstring_options:
               # the docstrings document grouped arguments ("q, dq: ...") and leave many
@@ -73,6 +77,7 @@ nav:
   - Design records (RFCs): rfc/index.md
   - API reference:
       - Overview: api/index.md
+      - The public API (hf.*): api/public.md
       - holoforce: api/holoforce.md
       - robot: api/robot.md
       - constraints: api/constraints.md

@@ -6,7 +6,9 @@
   files, RFCs, the README, the report generator) names a page of docs/ and an anchor of it;
 * every section of the old reconstruction notes (tests/doc_citations.py) has its anchor;
 * no file cites a document the repository does not contain (the notes, the team's folder);
-* every module of the package is in the API reference.
+* every module of the package is in the API reference;
+* no reST role (``:class:``, ``:meth:`` ...) prints literally in a built page, and the public
+  API page documents the names users import (``hf.Robot``, ``hf.run`` ...).
 
 The docs extra (mkdocs, mkdocstrings) is part of the test extra, so these tests fail, rather
 than skip, when it is missing.
@@ -172,3 +174,39 @@ def test_every_module_is_in_the_api_reference():
     }  # fmt: skip
     missing = sorted(modules - documented)
     assert not missing, f"modules missing from docs/api/*.md: {missing}"
+
+
+#: A reST role as it would print when the renderer does not understand it (``:class:``).
+LITERAL_ROLE = re.compile(r":(?:py:)?(?:class|meth|func|mod|data|attr|exc|obj|const):")
+
+#: Code and preformatted text, where a page may quote a role on purpose.
+CODE = re.compile(r"<(code|pre)\b.*?</\1>", re.S)
+
+
+def test_no_rest_role_is_left_in_the_built_pages(site):
+    """The docstrings' roles become cross-references (docs/griffe_roles.py), none prints as text."""
+    found = {}
+    for page in site.rglob("*.html"):
+        text = CODE.sub("", page.read_text(encoding="utf-8"))
+        hits = LITERAL_ROLE.findall(text)
+        if hits:
+            found[page.relative_to(site).as_posix()] = len(hits)
+    assert not found, f"literal reST roles in the built pages: {found}"
+    reference = (site / "api" / "outputs" / "index.html").read_text(encoding="utf-8")
+    assert 'href="../holoforce/#holoforce.exceptions.DivergenceError"' in reference, (
+        "a role naming a documented class (:class:`~holoforce.exceptions.DivergenceError` in "
+        "holoforce.outputs.run) should become a link to its entry"
+    )
+
+
+def test_the_public_api_page_documents_the_names_users_import(site):
+    ids = page_ids(site, "api/public.md")
+    assert ids is not None, "docs/api/public.md was not built"
+    names = ("Robot", "load_constraint", "UncertainConstraint", "load_scenario", "Scenario",
+             "run", "RunResult", "simulate", "Log")  # fmt: skip
+    wanted = {f"holoforce.{n}" for n in names} | {
+        "holoforce.control.make_controller", "holoforce.control.Controller",
+        "holoforce.control.Measurement", "holoforce.Robot.load",
+    }  # fmt: skip
+    missing = sorted(wanted - ids)
+    assert not missing, f"the public API page lacks {missing}"
