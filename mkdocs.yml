@@ -23,6 +23,7 @@ validation:
 
 theme:
   name: mkdocs
+  highlightjs: false            # the theme would fetch highlight.js from a CDN: the site stays offline
 
 markdown_extensions:
   - toc:
@@ -32,6 +33,16 @@ markdown_extensions:
   - admonition
   - md_in_html
   - pymdownx.superfences
+  # TeX between $…$ and $$…$$ (or \begin{gather}…), typeset by MathJax served from the site
+  - pymdownx.arithmatex:
+      generic: true
+
+extra_css:
+  - css/math.css
+
+extra_javascript:
+  - js/mathjax-config.js
+  - js/mathjax/tex-svg.js
 
 plugins:
   - search
