@@ -370,3 +370,66 @@ def test_paper_runs_are_recognised_by_scenario_name_or_file():
     assert is_paper_run(synthetic_log(meta={"scenario_path": "examples/paper_two_link.toml"}))
     assert is_paper_run(synthetic_log(meta={"scenario": {"scenario": {"name": "paper_two_link"}}}))
     assert not is_paper_run(synthetic_log(meta={"name": "panda_plane"}))
+
+
+def _dashed_levels(ax) -> list[float]:
+    return sorted(float(ln.get_ydata()[0]) for ln in ax.lines if ln.get_linestyle() == "--")
+
+
+@pytest.mark.parametrize(
+    ("projection", "extra"), [("pomet_praly", 0.1), ("simplified", 0.0), ("none", None)]
+)
+def test_estimates_draw_the_bound_the_projection_enforces(projection, extra):
+    """(11) keeps |θ̂_i| < M_i + ε: the dashed lines are there, not at ±M_i."""
+    describe = {"gains": {"epsilon": 0.1}, "options": {"projection": projection}}
+    log = synthetic_log(meta={"controller": {"kind": "paper", "describe": describe}})
+    fig = plots.figure_estimates(RunSeries.from_log(log))
+    for i, ax in enumerate(_axes(fig)):
+        if extra is None:
+            assert _dashed_levels(ax) == []
+        else:
+            bound = BOUNDS[i] + extra
+            assert _dashed_levels(ax) == pytest.approx([-bound, bound])
+    labels = fig_labels(fig)
+    if projection == "pomet_praly":
+        assert any("M_i + ε" in label for label in labels), labels
+
+
+def test_grouped_estimates_have_distinct_colours_and_bounds_in_their_colour():
+    """Eleven estimates in one panel: eleven colours, each bound dashed in its estimate's."""
+    from matplotlib.colors import to_rgba
+
+    rng = np.random.default_rng(2)
+    names = [f"j1.p{k}" for k in range(11)]
+    log = _panda_like_log()
+    r = len(names)
+    log = Log(
+        **{k: getattr(log, k) for k in ("t", "q", "dq", "lam", "lam_d", "q1d", "dq1d", "tau",
+                                          "e_m", "s", "e_f", "phi")},
+        theta_hat=rng.normal(size=(len(log.t), r)),
+        meta={**log.meta, "robot": {"parameter_names": names}, "theta_bounds": list(range(1, 12))},
+    )  # fmt: skip
+    (ax,) = _axes(plots.figure_estimates(RunSeries.from_log(log)))
+    solid = [ln for ln in ax.lines if ln.get_linestyle() == "-"]
+    dashed = [ln for ln in ax.lines if ln.get_linestyle() == "--" and len(ln.get_ydata())]
+    colours = [to_rgba(ln.get_color()) for ln in solid]
+    assert len(solid) == 11 and len(set(colours)) == 11
+    for k in range(len(solid)):
+        mine = [d for d in dashed if abs(abs(float(d.get_ydata()[0])) - (k + 1)) < 1e-12]
+        assert len(mine) == 2 and all(to_rgba(d.get_color()) == colours[k] for d in mine)
+
+
+def test_the_force_legend_has_no_contact_lost_without_a_lift_off():
+    """A MuJoCo run that starts just off the surface and then stays in contact: no lift-off,
+    no "contact lost" entry; one that lifts off later gets it."""
+    steady = synthetic_log()
+    contact = np.ones(len(steady.t))
+    contact[:3] = 0.0  # the first steps before the first touch
+    steady.extra["contact"] = contact[:, None]
+    fig = plots.figure_force(RunSeries.from_log(steady))
+    assert "contact lost" not in fig_labels(fig)
+    lifted = synthetic_log()
+    contact = contact.copy()
+    contact[100:110] = 0.0
+    lifted.extra["contact"] = contact[:, None]
+    assert "contact lost" in fig_labels(plots.figure_force(RunSeries.from_log(lifted)))

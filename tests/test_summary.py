@@ -125,7 +125,7 @@ def test_a_run_no_longer_than_its_transient_has_no_after_metrics(transient):
     leaves one sample: no metric is computed from a single sample."""
     s = summarize(synthetic(), transient=transient)
     after = [k for k in s if k.endswith("_after")]
-    assert len(after) == 6 and all(s[k] is None for k in after)
+    assert len(after) == 7 and all(s[k] is None for k in after)
     assert "whole run" in format_summary(s)
     assert s["rms_e_m_after"] is None
     two = summarize(synthetic(), transient=4 * np.pi - 0.005)  # the last two samples
@@ -137,3 +137,55 @@ def test_the_summary_has_exactly_its_declared_keys():
 
     keys = set(summarize(synthetic(), transient=1.0))
     assert keys == set(SUMMARY_KEYS) - {"contact"}  # "contact": MuJoCo runs only
+
+
+def _force_log(error: float, extension: str | None = "none"):
+    """A 4 s log whose λ̃ is ``error`` N on a 10 N target, with its scenario's force extension."""
+    N = 401
+    t = np.linspace(0.0, 4.0, N)
+    lam_d = np.full((N, 1), 10.0)
+    z = np.zeros((N, 1))
+    meta = {"scenario_name": "f", "transient": 1.0}
+    if extension is not None:
+        meta["scenario"] = {"controller": {"kind": "paper", "force_extension": extension}}
+    return Log(
+        t=t, q=np.zeros((N, 2)), dq=np.zeros((N, 2)), lam=lam_d - error, lam_d=lam_d,
+        q1d=z, dq1d=z, tau=np.zeros((N, 2)), theta_hat=np.zeros((N, 1)), e_m=z, s=z, e_f=z,
+        phi=z, meta=meta,
+    )  # fmt: skip
+
+
+def test_a_missed_force_is_said_with_the_extensions_that_fix_it():
+    from holoforce.outputs.summary import FORCE_ERROR_SHARE, force_error_note
+
+    s = summarize(_force_log(7.0))
+    assert s["rms_lam_d_after"] == pytest.approx(10.0)
+    assert s["force_error_share"] == pytest.approx(0.7)
+    assert s["force_extension"] == "none"
+    note = force_error_note(s)
+    assert note is not None and "70 %" in note
+    assert 'controller.force_extension = "integral"' in note and "normal_adaptive" in note
+    assert "docs/force-extensions.md" in note
+    assert note in format_summary(s)
+    small = summarize(_force_log(0.5 * FORCE_ERROR_SHARE * 10.0))
+    assert force_error_note(small) is None
+    assert "force misses" not in format_summary(small)
+    # a run that already uses an extension is not told to use one
+    ext = force_error_note(summarize(_force_log(7.0, "integral")))
+    assert ext is not None and '"integral"' in ext and "removes most of it" not in ext
+
+
+def test_the_quoted_effect_is_the_documented_measurement():
+    """force_error_note's figures are the table of docs/force-extensions.md (one measurement)."""
+    from pathlib import Path
+
+    from holoforce.outputs.summary import EXTENSION_EFFECT
+
+    page = (Path(__file__).resolve().parent.parent / "docs" / "force-extensions.md").read_text(
+        encoding="utf-8"
+    )
+    table = page[page.index("## Measured on one plant") :]
+    start = f"| `{EXTENSION_EFFECT['example']}` |"
+    row = next(line for line in table.splitlines() if line.startswith(start))
+    for option in ("none", "normal_adaptive", "integral"):
+        assert f"{EXTENSION_EFFECT[option]:.3g}" in row, (option, row)

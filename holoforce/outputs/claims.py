@@ -32,6 +32,9 @@ LOW_PASS_WINDOW = 0.25
 #: parameterisation represents the true plant's structure): the L2 criterion then applies.
 THETA_KNOWN_RESIDUAL = 1e-6
 
+#: The ideal (rigid) constraint's criterion: |φ_true| below this after the transient (m).
+RIGID_RESIDUAL = 1e-6
+
 
 # --- numbers of a run --------------------------------------------------------------------------
 
@@ -56,6 +59,39 @@ def _options(meta: Mapping) -> dict:
     ctrl = meta.get("controller")
     describe = ctrl.get("describe") if isinstance(ctrl, Mapping) else None
     return dict(describe.get("options", {})) if isinstance(describe, Mapping) else {}
+
+
+def constraint_criterion(meta: Mapping) -> dict[str, Any]:
+    """How a run's constraint residual is judged: ``{"limit": m, "words": ..., "compliant": bool}``.
+
+    The ideal engine enforces φ_true = 0: its residual is the integrator's drift, judged
+    against :data:`RIGID_RESIDUAL` (1 µm). MuJoCo's contact is compliant: the tool penetrates
+    the surface by what its force needs, so the residual is a penetration, judged against the
+    contact's own length scale, the impedance width w = ``plant.mujoco.solimp[2]`` (the
+    penetration over which MuJoCo's soft contact builds up its stiffness).
+    """
+    table = meta.get("scenario") if isinstance(meta.get("scenario"), Mapping) else {}
+    plant = table.get("plant") if isinstance(table.get("plant"), Mapping) else {}
+    if plant.get("engine") == "mujoco":
+        solimp = (plant.get("mujoco") or {}).get("solimp")
+        try:
+            width = float(solimp[2])
+        except (TypeError, IndexError, ValueError):
+            width = None
+        if width is not None and width > 0:
+            return {
+                "limit": width,
+                "compliant": True,
+                "words": (
+                    "the contact holds (compliant: penetration |φ_true| after the transient "
+                    f"below the contact's impedance width w = {width:g} m, plant.mujoco.solimp[2])"
+                ),
+            }
+    return {
+        "limit": RIGID_RESIDUAL,
+        "compliant": False,
+        "words": "the constraint holds (|φ_true| < 1 µm after the transient)",
+    }
 
 
 def _scalar(x) -> float | None:
@@ -207,6 +243,7 @@ def paper_claims(log, criterion=None, transient: float | None = None) -> dict[st
         "constraint": {
             "max_phi": mx(np.asarray(log.phi, dtype=float), np.ones(len(t), dtype=bool)),
             "max_phi_after": mx(np.asarray(log.phi, dtype=float), after),
+            "criterion": constraint_criterion(meta),
         },
         "figures": {
             "q1_range": [float(q1.min()), float(q1.max())],

@@ -6,7 +6,8 @@ pyplot state), saved as PNG atomically (a temporary file in the same folder, the
 
 * motion: q1 against q1d and q̇1 against q̇1d for each independent joint (e_m = q1d − q1),
 * force: λ against λd and λ̃ = λd − λ for each constraint,
-* estimates θ̂ of the update law (10)–(11), with the projection bounds ±M_i dashed,
+* estimates θ̂ of the update law (10)–(11), with the bound the projection enforces dashed
+  (±(M_i + ε) for (11), ±M_i for Remark 2's simplified projection),
 * torques τ of the control law (9), and the residual |φ(q, t)| of the true constraint.
 
 :func:`paper_figures` draws Figs. 2–6 of Chiu, Lian & Wu (2004), Section 4.
@@ -75,6 +76,16 @@ class RunSeries:
     contact: np.ndarray | None = None  #: (T,) True in contact (MuJoCo engine), else None
     parameter_names: tuple[str, ...] = ()  #: the parameterisation's names of θ, if logged
     max_residual: float | None = None  #: the run's tolerance on |φ| (simulation.max_residual)
+    projection: str = "pomet_praly"  #: controller.options.projection ("simplified", "none")
+    epsilon: float = 0.0  #: the projection's ε of (11)
+
+    @property
+    def enforced_bounds(self) -> np.ndarray | None:
+        """The bound on |θ̂_i| the projection enforces: M_i + ε for (11), M_i for Remark 2's
+        simplified projection, ``None`` without a projection or without logged M_i."""
+        if self.theta_bounds is None or self.projection == "none":
+            return None
+        return self.theta_bounds + (self.epsilon if self.projection == "pomet_praly" else 0.0)
 
     @property
     def n(self) -> int:
@@ -164,6 +175,7 @@ class RunSeries:
             title=run_title(meta),
             parameter_names=_parameter_names(meta, arrays["theta_hat"].shape[1]),
             max_residual=_max_residual(meta),
+            **_projection(meta),
             **arrays,
         )
 
@@ -257,6 +269,17 @@ def _theta_bounds(meta: dict, r: int) -> np.ndarray | None:
                 if arr.size == r and np.isfinite(arr).all():
                     return arr
     return None
+
+
+def _projection(meta: dict) -> dict:
+    """The projection variant and its ε, from the controller's description in the meta."""
+    describe = (meta.get("controller") or {}).get("describe") or {}
+    kind = (describe.get("options") or {}).get("projection", "pomet_praly")
+    try:
+        eps = float((describe.get("gains") or {}).get("epsilon", 0.0) or 0.0)
+    except (TypeError, ValueError):
+        eps = 0.0
+    return {"projection": str(kind), "epsilon": eps if math.isfinite(eps) else 0.0}
 
 
 def _parameter_names(meta: dict, r: int) -> tuple[str, ...]:
@@ -448,10 +471,15 @@ def figure_tracking(run: RunSeries) -> Figure:
 
 
 def shade_lost_contact(ax, run: RunSeries) -> None:
-    """Shade the spans where the tool lost contact (a MuJoCo run; nothing otherwise)."""
+    """Shade the spans where the tool lost contact after touching first (a MuJoCo run; nothing
+    otherwise, and no "contact lost" legend entry for a run that never lifted off)."""
     if run.contact is None or run.contact.all():
         return
     lost = ~run.contact
+    if run.contact.any():  # lost only after the first contact (as the summary counts lift-offs)
+        lost[: int(np.argmax(run.contact))] = False
+    if not lost.any():
+        return
     edges = np.flatnonzero(np.diff(np.concatenate([[0], lost.astype(int), [0]])))
     label = "contact lost"
     for a, b in zip(edges[::2], edges[1::2], strict=True):
@@ -523,10 +551,11 @@ def _parameter_label(name: str) -> str:
 
 def figure_estimates(run: RunSeries) -> Figure:
     """The estimates θ̂ of (10)–(11), grouped by body with the parameterisation's names;
-    the projection bounds ±M_i dashed (in the estimate's colour) when logged.
+    dashed, the bound the projection enforces (:attr:`RunSeries.enforced_bounds`: ±(M_i + ε)
+    for (11), ±M_i for the simplified one), each in its estimate's colour.
 
     One panel per parameter when each is alone (the paper's six), with a figure legend; a
-    panel per body otherwise, with its legend beside it.
+    panel per body otherwise, its estimates in distinct colours, with its legend beside it.
     """
     r = run.theta_hat.shape[1]
     names = run.parameter_names or tuple(f"theta{i + 1}" for i in range(r))
@@ -538,29 +567,42 @@ def figure_estimates(run: RunSeries) -> Figure:
         rows, cols, _titled(run, "parameter estimates"),
         width=4.2 if single else 4.6, right=0.0 if single else 1.9, legend=single,
     )  # fmt: skip
-    bound_label = "±M_i projection bound"
+    bounds = run.enforced_bounds
+    words = "±(M_i + ε), enforced by (11)" if run.projection == "pomet_praly" else "±M_i"
     for ax, (title, idx) in zip(axes.flat, groups, strict=False):
         _panel_title(ax, title)
-        for i in idx:
+        colors = _distinct_colors(len(idx))
+        for i, color in zip(idx, colors, strict=True):
             label = "θ̂_i estimate" if single else _parameter_label(names[i])
-            (line,) = ax.plot(run.t, run.theta_hat[:, i], label=label,
-                              color="tab:green" if single else None)  # fmt: skip
-            if run.theta_bounds is not None:
-                color = "gray" if single else line.get_color()
+            color = "tab:green" if single else color
+            ax.plot(run.t, run.theta_hat[:, i], label=label, color=color)
+            if bounds is not None:
+                bound_label = f"{words} projection bound" if single else None
                 for sign in (1, -1):
-                    ax.axhline(sign * run.theta_bounds[i], color=color, linestyle="--",
-                               linewidth=1.0, alpha=1.0 if single else 0.6,
-                               label=bound_label if sign > 0 and single else None)  # fmt: skip
+                    ax.axhline(sign * bounds[i], color="gray" if single else color,
+                               linestyle="--", linewidth=1.0,
+                               label=bound_label if sign > 0 else None)  # fmt: skip
         ax.set_ylabel("θ̂" if single else "estimate (SI units)")
         if not single and idx:
-            if run.theta_bounds is not None:  # bounds off the data's scale would flatten it
+            if bounds is not None:  # bounds off the data's scale would flatten it
                 _fit_to_lines(ax, run.theta_hat[:, idx])
-                ax.plot([], [], color="gray", linestyle="--", label="±M_i (same colour)")
+                ax.plot([], [], color="gray", linestyle="--", label=f"{words}, same colour")
             _side_legend(ax)
     _hide_unused(axes, len(groups))
     if single:
         _header_legend(fig, axes[0, 0])
     return fig
+
+
+def _distinct_colors(count: int) -> list:
+    """``count`` colours no two alike (tab10 up to 10, tab20 up to 20, then a colormap)."""
+    from matplotlib import colormaps
+
+    if count <= 10:
+        return [colormaps["tab10"](k) for k in range(count)]
+    if count <= 20:
+        return [colormaps["tab20"](k) for k in range(count)]
+    return [colormaps["turbo"](k / max(count - 1, 1)) for k in range(count)]
 
 
 def _fit_to_lines(ax, data: np.ndarray) -> None:

@@ -27,13 +27,14 @@ from pathlib import Path
 
 from .. import atomic
 from .claims import (
+    constraint_criterion,
     paper_claims,
     reconstruction_choices,
     run_claims,
 )
 from .force_analysis import plain_reading
 from .plots import PAPER_FIGURES, RUN_PLOTS, log_meta
-from .summary import summarize
+from .summary import FORCE_ERROR_SHARE, force_error_note, summarize
 
 #: File name of the report in a run's folder.
 REPORT_FILE = "report.md"
@@ -127,7 +128,11 @@ def _row(*cells) -> str:
     return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
 
 
-def _claims_section(claims: dict, heading: str = "The paper's claims on this run") -> list[str]:
+def _claims_section(
+    claims: dict, heading: str = "The paper's claims on this run", share: float | None = None
+) -> list[str]:
+    """The claims table; ``share``: the force error's share of λd (summary.json's
+    ``force_error_share``), said beside "bounded" when it exceeds :data:`FORCE_ERROR_SHARE`."""
     mo, fo, pr, co, cr = (
         claims["motion"], claims["force"], claims["projection"], claims["constraint"],
         claims["criterion"],
@@ -155,11 +160,12 @@ def _claims_section(claims: dict, heading: str = "The paper's claims on this run
                 f"slow-part gain λ̃/z = {_num(l3['fitted_gain'], '', 3)} against the exact static "
                 f"gain (1+γ²)Λf/((1+γ²)Λf+kf) = {_num(l3['static_gain'], '', 3)} and Lemma 3's "
                 f"ρ⁻¹ = {_num(l3['rho_inverse'], '', 3)}",
-                _force_verdict(claims.get("force_extension", "none")),
+                _force_verdict(claims.get("force_extension", "none")) + _large(share),
             )
         )
     else:
-        rows.append(("force error bounded", force, "(no force filter: Lemma 3 does not apply)"))
+        verdict = "(no force filter: Lemma 3 does not apply)" + _large(share)
+        rows.append(("force error bounded", force, verdict))
     if pr:
         rows.append(
             (
@@ -182,12 +188,17 @@ def _claims_section(claims: dict, heading: str = "The paper's claims on this run
             )
         )
     phi_after = co["max_phi_after"]
+    judge = co.get("criterion") or constraint_criterion({})
     rows.append(
         (
-            "the constraint holds (|φ_true| < 1 µm after the transient)",
+            judge["words"],
             f"max |φ_true| = {_num(co['max_phi'], 'm', 3)} over the run, "
-            f"{_num(phi_after, 'm', 3)} after {T:g} s",
-            _verdict(None if phi_after is None else phi_after < 1e-6),
+            f"{_num(phi_after, 'm', 3)} after {T:g} s"
+            + (
+                f" ({100 * phi_after / judge['limit']:.2g} % of w)"
+                if judge["compliant"] and phi_after is not None else ""
+            ),
+            _verdict(None if phi_after is None else phi_after < judge["limit"]),
         )
     )
     if cr:
@@ -254,6 +265,13 @@ def _many(values: Sequence, digits: int) -> str:
         return _num(values, "", digits)
     lo, hi = _num(min(values), "", digits), _num(max(values), "", digits)
     return f"{len(values)} values in [{lo}, {hi}]"
+
+
+def _large(share: float | None) -> str:
+    """What the claims table adds to "bounded" when the force misses its target."""
+    if share is None or share <= FORCE_ERROR_SHARE:
+        return ""
+    return f"; **but large: {100 * share:.0f} % of λd** (see where it comes from, below)"
 
 
 def _force_verdict(extension: str) -> str:
@@ -346,7 +364,7 @@ def build_report(
     ):  # fmt: skip
         lines.append(_row(key, _num(summary.get(key), "", 5)))
     lines.append("")
-    lines += _claims_section(claims)
+    lines += _claims_section(claims, share=summary.get("force_error_share"))
     lines += contact_section(summary.get("contact"))
     note = (
         "no_robust: v_a = 0 in (9); no_adaptation: θ̂ = θ̂(0); computed_torque: reduced-order "
@@ -404,8 +422,10 @@ RUN_METRICS = (
 )
 
 
-def _force_sources_section(numbers: Mapping | None) -> list[str]:
+def _force_sources_section(numbers: Mapping | None, note: str | None = None) -> list[str]:
     lines = ["## Where the force error comes from", ""]
+    if note is not None:
+        lines += [f"**{note}**", ""]
     if not numbers:
         return [*lines, "Not computed (the run is shorter than its transient).", ""]
     lines += ["| source of z = f − λ | RMS after the transient (N) | share of z |", "|---|---|---|"]
@@ -455,8 +475,9 @@ def build_run_report(
     lines += ["", "## Figures", "", "| figure | what it shows |", "|---|---|"]
     lines += [_row(f"![{f}]({f}.png)", RUN_FIGURE_TEXT.get(f, f)) for f in figures]
     lines.append("")
-    lines += _claims_section(claims, heading="The law's guarantees on this run")
-    lines += _force_sources_section(claims.get("force_sources"))
+    share = summary.get("force_error_share")
+    lines += _claims_section(claims, heading="The law's guarantees on this run", share=share)
+    lines += _force_sources_section(claims.get("force_sources"), force_error_note(summary))
     lines += contact_section(summary.get("contact"))
     note = (
         "no_robust: v_a = 0 in (9); no_adaptation: θ̂ = θ̂(0); computed_torque: reduced-order "

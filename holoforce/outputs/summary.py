@@ -7,6 +7,10 @@ transient" (t ≥ t0 + transient):
   Euclidean norm ‖e_m(t)‖, and the largest |e_m,i(t)| (rad or m); ``max_norm_e_m`` (and
   ``_after``): the largest ‖e_m(t)‖, the statistic to read beside the RMS of the norm;
 * ``rms_lam_err``, ``max_lam_err``, ``max_norm_lam_err`` (and ``_after``): the same for λ̃ (N);
+  ``rms_lam_d_after``, the RMS of ‖λd‖ after the transient, and ``force_error_share``,
+  ``rms_lam_err_after / rms_lam_d_after``: the force error as a share of the force asked for
+  (:func:`force_error_note` speaks up above :data:`FORCE_ERROR_SHARE`);
+* ``force_extension``: the run's ``controller.force_extension``;
 * ``e_m_unit``: "rad", "m" or "rad, m" (the units of the independent joints);
 * ``peak_tau`` (max |τ_i|) and ``peak_tau_per_joint``; ``theta_hat_final``; ``max_phi``
   (max |φ_true|); ``wall_time`` (s) and ``realtime_factor`` (simulated / wall time).
@@ -29,6 +33,20 @@ from ..exceptions import LogError
 #: Transient (s) used when neither the caller nor the log's meta gives one.
 DEFAULT_TRANSIENT = 1.0
 
+#: Above this share of the desired force (RMS ‖λ̃‖ / RMS ‖λd‖ after the transient) the summary
+#: and the report say that the force is missed and name the force extensions.
+FORCE_ERROR_SHARE = 0.10
+
+#: The force extensions' measured effect, quoted by :func:`force_error_note`: RMS λ̃ (N) after
+#: 1 s of a 4 s run of ``examples/panda_plane.toml`` for each ``controller.force_extension``
+#: (the table of docs/force-extensions.md#measured, which tests/test_summary.py holds to these).
+EXTENSION_EFFECT = {
+    "example": "panda_plane",
+    "none": 7.10,
+    "normal_adaptive": 0.055,
+    "integral": 0.031,
+}
+
 #: The keys of :func:`summarize` (``contact`` only for runs with contact events, MuJoCo's):
 #: what a sweep can rank by before any run (vectors and tables as ``key.0``, ``key.sub``).
 SUMMARY_KEYS = (
@@ -50,6 +68,9 @@ SUMMARY_KEYS = (
     "max_lam_err_after",
     "max_norm_lam_err",
     "max_norm_lam_err_after",
+    "rms_lam_d_after",
+    "force_error_share",
+    "force_extension",
     "peak_tau",
     "peak_tau_per_joint",
     "theta_hat_final",
@@ -123,10 +144,13 @@ def summarize(log, transient: float | None = None) -> dict:
     after = t >= t[0] + transient
     has_after = int(np.count_nonzero(after)) >= 2  # never from a single sample
     e_m = np.asarray(log.e_m, dtype=float)
-    lam_err = np.asarray(log.lam_d, dtype=float) - np.asarray(log.lam, dtype=float)
+    lam_d = np.asarray(log.lam_d, dtype=float)
+    lam_err = lam_d - np.asarray(log.lam, dtype=float)
     tau = np.asarray(log.tau, dtype=float)
     theta = np.asarray(log.theta_hat, dtype=float)
     wall = meta.get("wall_time")
+    rms_lam_err_after = _rms(t[after], lam_err[after]) if has_after else None
+    rms_lam_d_after = _rms(t[after], lam_d[after]) if has_after else None
     summary = {
         "scenario": meta.get("scenario_name"),
         "duration": duration,
@@ -141,10 +165,15 @@ def summarize(log, transient: float | None = None) -> dict:
         "e_m_unit": motion_unit(meta),
         "rms_lam_err": _rms(t, lam_err),
         "max_lam_err": _max(lam_err),
-        "rms_lam_err_after": _rms(t[after], lam_err[after]) if has_after else None,
+        "rms_lam_err_after": rms_lam_err_after,
         "max_lam_err_after": _max(lam_err[after]) if has_after else None,
         "max_norm_lam_err": _max_norm(lam_err),
         "max_norm_lam_err_after": _max_norm(lam_err[after]) if has_after else None,
+        "rms_lam_d_after": rms_lam_d_after,
+        "force_error_share": (
+            rms_lam_err_after / rms_lam_d_after if rms_lam_d_after else None
+        ),
+        "force_extension": _force_extension(meta),
         "peak_tau": _max(tau),
         "peak_tau_per_joint": np.max(np.abs(tau), axis=0).tolist() if tau.size else [],
         "theta_hat_final": theta[-1].tolist() if theta.shape[1] else [],
@@ -160,6 +189,51 @@ def summarize(log, transient: float | None = None) -> dict:
     if contact is not None:
         summary["contact"] = contact_events(t, np.asarray(contact, dtype=float))
     return summary
+
+
+def _force_extension(meta: dict) -> str | None:
+    """The run's ``controller.force_extension`` from its scenario table (None when absent)."""
+    table = meta.get("scenario")
+    controller = table.get("controller") if isinstance(table, dict) else None
+    if not isinstance(controller, dict):
+        return None
+    return str(controller.get("force_extension", "none"))
+
+
+def force_error_note(summary: dict) -> str | None:
+    """One paragraph when the force error after the transient exceeds
+    :data:`FORCE_ERROR_SHARE` of the desired force, else ``None``.
+
+    It gives the share, and, for a run of the paper's law without a force extension, why (the
+    law corrects the force proportionally: Lemma 3 bounds λ̃, it does not remove it) and the
+    extensions with their measured effect (:data:`EXTENSION_EFFECT`).
+    """
+    share = summary.get("force_error_share")
+    if share is None or share <= FORCE_ERROR_SHARE:
+        return None
+    when = f"after {summary['transient']:g} s"
+    note = (
+        f"The force misses its target: RMS ‖λ̃‖ {when} is {summary['rms_lam_err_after']:.3g} N, "
+        f"{100 * share:.0f} % of the desired force's RMS {summary['rms_lam_d_after']:.3g} N "
+        f"(more than the {100 * FORCE_ERROR_SHARE:.0f} % flagged here)."
+    )
+    ext = summary.get("force_extension")
+    if ext in (None, "none"):
+        e = EXTENSION_EFFECT
+        note += (
+            " The paper's law corrects the force proportionally, so a model error along the "
+            "constraint normal stays in λ̃ (bounded, as Lemma 3 says, not removed). "
+            "A force extension removes most of it: controller.force_extension = \"integral\" "
+            f"or \"normal_adaptive\" (on {e['example']}: RMS λ̃ {e['none']:.3g} N → "
+            f"{e['integral']:.2g} N and {e['normal_adaptive']:.2g} N; "
+            "docs/force-extensions.md)."
+        )
+    else:
+        note += (
+            f" The run uses controller.force_extension = \"{ext}\"; "
+            "docs/force-extensions.md says which extension suits which error."
+        )
+    return note
 
 
 #: How many lift-off and impact times a summary lists.
@@ -236,6 +310,9 @@ def format_summary(summary: dict) -> str:
             f"{summary['duration']:g} s simulated in {summary['wall_time']:.2f} s"
             + (f" (real-time factor {rtf:.2f})" if rtf else "")
         )
+    note = force_error_note(summary)
+    if note is not None:
+        lines.append(note)
     backend = summary.get("backend")
     if isinstance(backend, dict) and backend.get("name"):
         reason = backend.get("reason")
