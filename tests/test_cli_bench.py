@@ -114,3 +114,30 @@ def test_json_replaces_non_finite_numbers_by_null(tmp_path):
 def test_the_parser_registers_bench():
     args = build_parser().parse_args(["bench", "--quick", "--only", "regressor"])
     assert args.quick and args.only == "regressor" and args.func is cli_bench.main
+
+
+NOISY = '''
+import logging
+
+def run():
+    for _ in range(5):
+        logging.getLogger("holoforce.simulation.plant").info("initial state projected onto X")
+    logging.getLogger("holoforce.simulation.plant").info("another note")
+    return [{"name": "gamma/sim/m=1", "median_us": 5.0, "floor_us": 2.0, "ratio": 2.5,
+             "target_us": 1.0, "met": False}]
+'''
+
+
+def test_each_note_is_printed_once_and_the_columns_are_explained(bench_dir, capsys):
+    (bench_dir / "bench_alpha.py").unlink()
+    (bench_dir / "bench_beta.py").unlink()
+    (bench_dir / "bench_gamma.py").write_text(NOISY)
+    assert main(["bench", "--dir", str(bench_dir)]) == 0
+    out, err = capsys.readouterr()
+    assert err.count("initial state projected onto X") == 1
+    assert err.count("another note") == 1
+    assert "4 repeats of the notes above not shown" in err
+    assert "NOT met" in out
+    for column in ("median µs", "floor µs", "ratio", "RTF", "target"):
+        assert f"{column} —" in out, column
+    assert "idle machine" in out

@@ -276,8 +276,12 @@ def test_initial_state_not_projected_on_request(paper):
 
 def test_initial_state_far_from_the_constraint_is_refused(paper):
     plant = _paper_plant(paper)
-    with pytest.raises(SimulationError, match=r"away from the true constraint.*bound 0\.1"):
+    with pytest.raises(SimulationError, match=r"away from the true constraint.*bound 0\.1") as err:
         plant.initial_state([0.524, 1.3], [0.0, 0.0])
+    # the message names the scenario key to change, and a value that would pass
+    assert "plant.initial.max_offset" in str(err.value)
+    suggested = float(str(err.value).rsplit("plant.initial.max_offset=", 1)[1])
+    plant.initial_state([0.524, 1.3], [0.0, 0.0], max_offset=suggested)
     with pytest.raises(SimulationError, match="cannot be put on the true constraint"):
         plant.initial_state([-2.5, 0.5], [0.0, 0.0])  # no ψ: the wall is out of reach
 

@@ -57,7 +57,9 @@ def configure_logging(quiet: bool = False, verbose: bool = False) -> logging.Han
     Returns the handler (:func:`main` removes it when the command ends).
     """
     level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
-    handler = logging.StreamHandler(sys.stderr)
+    from .messages import BarSafeHandler  # notes above a progress bar, never inside it
+
+    handler = BarSafeHandler(sys.stderr)
     handler.setFormatter(_Prefixed())
     logger = logging.getLogger("holoforce")
     logger.addHandler(handler)

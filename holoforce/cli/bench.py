@@ -4,7 +4,9 @@ Runs ``run()`` of every ``benchmarks/bench_*.py`` (installed with the package; n
 each script is imported from its file) and prints one table on this machine: name,
 median µs, floor µs (the raw Pinocchio calls the timed code makes, measured in the same run,
 repeats interleaved), their ratio, the real-time factor of the simulations, the target and
-whether it is met. ``--json FILE`` also writes the rows, a list of
+whether it is met, then what the columns mean and that the targets assume an idle machine
+(:data:`COLUMNS`). A library note repeated by the benchmarks (the same scenario built many
+times) is printed once, with the count of the repeats (:class:`OnceFilter`). ``--json FILE`` also writes the rows, a list of
 ``{"name", "median_us", "floor_us", ...}`` (plus ``"realtime_factor"`` for simulations),
 atomically (:mod:`holoforce.atomic`).
 
@@ -28,6 +30,7 @@ import fnmatch
 import importlib.util
 import inspect
 import json
+import logging
 import math
 import sys
 import time
@@ -127,6 +130,36 @@ def write_json(rows: list[dict], path: str | Path) -> Path:
     return write_text(path, json.dumps(_jsonable(rows), indent=2) + "\n")
 
 
+#: What the table's columns mean, printed under it.
+COLUMNS = """\
+columns: median µs — the median time of one call of the timed code; floor µs — the raw
+Pinocchio calls that code makes, timed in the same run (repeats interleaved); ratio —
+median / floor, the cost of holoforce's own work on top of Pinocchio; RTF — real-time factor
+of the simulations (simulated seconds per wall second); target — the project's goal for the
+row and whether this run met it.
+The targets assume an idle machine: on a loaded or shared one (other jobs, CI, a laptop on
+battery) the medians rise and a row may read NOT met; the ratios, measured in the same run,
+move less. Rerun on an idle machine before reading a NOT met row as a regression."""
+
+
+class OnceFilter(logging.Filter):
+    """Lets each distinct library message through once (the benchmarks build the same
+    scenario many times: its notes would repeat), counting the repeats it drops."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seen: set[tuple[int, str]] = set()
+        self.dropped = 0
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        key = (record.levelno, record.getMessage())
+        if key in self.seen:
+            self.dropped += 1
+            return False
+        self.seen.add(key)
+        return True
+
+
 def register(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
         "bench",
@@ -153,6 +186,32 @@ def main(args: argparse.Namespace) -> int:
     from common import format_table  # benchmarks/common.py
 
     rows: list[dict] = []
+    once = OnceFilter()
+    # on the handlers: a logger's own filters never see its children's records
+    handlers = logging.getLogger("holoforce").handlers or logging.getLogger().handlers
+    for handler in handlers:
+        handler.addFilter(once)
+    try:
+        _run_all(folder, args, rows)
+    finally:
+        for handler in handlers:
+            handler.removeFilter(once)
+    if once.dropped:
+        print(
+            f"holoforce bench: {once.dropped} repeats of the notes above not shown",
+            file=sys.stderr,
+        )
+    if not rows:
+        raise HoloforceError(f"no benchmark row matches --only {args.only!r}")
+    print(format_table(rows))
+    print(COLUMNS)
+    if args.json:
+        print(f"wrote {write_json(rows, args.json)}", file=sys.stderr)
+    return 0
+
+
+def _run_all(folder: Path, args: argparse.Namespace, rows: list[dict]) -> None:
+    """Run every script into ``rows``, saying on stderr which one runs and how long it took."""
     for path in scripts(folder):
         start = time.perf_counter()
         print(f"holoforce bench: {path.name} ...", file=sys.stderr, flush=True)
@@ -165,9 +224,3 @@ def main(args: argparse.Namespace) -> int:
             file=sys.stderr,
             flush=True,
         )
-    if not rows:
-        raise HoloforceError(f"no benchmark row matches --only {args.only!r}")
-    print(format_table(rows))
-    if args.json:
-        print(f"wrote {write_json(rows, args.json)}", file=sys.stderr)
-    return 0

@@ -462,8 +462,10 @@ class TruePlant:
             raise SimulationError(
                 f"the initial state q = {np.round(q0, 6).tolist()} is {offset:.4g} away from the "
                 f"true constraint {c.name!r} (in joints {[int(i) for i in part.q2]}; bound "
-                f"{max_offset:g}): |φ| = {np.abs(c.value(q0, t0)).max():.3g}. Start closer "
-                "to the surface or raise the bound"
+                f"{max_offset:g}, plant.initial.max_offset): |φ| = "
+                f"{np.abs(c.value(q0, t0)).max():.3g}. Start closer to the surface "
+                "(plant.initial.q) or raise the bound: --set "
+                f"plant.initial.max_offset={max(2 * offset, max_offset):.3g}"
             )
         if not project:
             return q0.copy(), dq0.copy()

@@ -31,10 +31,15 @@ class ProgressBar:
         self.enabled = enabled
         self.bar = None
         self.done = 0.0
+        self.finished = False  #: a bar was drawn to its end and closed
 
     def __call__(self, t: float, t_end: float) -> None:
         if not self.enabled:
             return
+        if self.finished:
+            if t >= self.done:  # the end reported again (the integrator's last call): no new bar
+                return
+            self.finished, self.done = False, 0.0  # a new run through the same callable
         if self.bar is None:
             from tqdm import tqdm
 
@@ -50,10 +55,11 @@ class ProgressBar:
             self.close()
 
     def close(self) -> None:
-        """Close the bar (idempotent)."""
+        """Close the bar (idempotent); later calls at or past its end draw nothing."""
         if self.bar is not None:
             self.bar.close()
             self.bar = None
+            self.finished = True
 
     def __enter__(self) -> ProgressBar:
         return self
