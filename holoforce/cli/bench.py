@@ -6,7 +6,8 @@ median µs, floor µs (the raw Pinocchio calls the timed code makes, measured in
 repeats interleaved), their ratio, the real-time factor of the simulations, the target and
 whether it is met, then what the columns mean and that the targets assume an idle machine
 (:data:`COLUMNS`). A library note repeated by the benchmarks (the same scenario built many
-times) is printed once, with the count of the repeats (:class:`OnceFilter`). ``--json FILE`` also writes the rows, a list of
+times) is printed once, with the count of the repeats (:class:`OnceFilter`). ``--json FILE``
+also writes the rows, a list of
 ``{"name", "median_us", "floor_us", ...}`` (plus ``"realtime_factor"`` for simulations),
 atomically (:mod:`holoforce.atomic`).
 
