@@ -32,7 +32,8 @@ setup-test: $(VENV)/.installed-test
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	# setuptools and wheel: `pip wheel --no-build-isolation .` in this venv (bdist_wheel)
+	$(BIN)/python -m pip install --quiet --upgrade pip setuptools wheel
 
 $(VENV)/.installed-run: $(PACKAGING) | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .

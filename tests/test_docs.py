@@ -210,3 +210,20 @@ def test_the_public_api_page_documents_the_names_users_import(site):
     }  # fmt: skip
     missing = sorted(wanted - ids)
     assert not missing, f"the public API page lacks {missing}"
+
+
+def test_the_readme_says_how_to_build_a_wheel_and_the_build_needs_are_declared():
+    """`pip wheel .` in a fresh venv needs the build requirements in pyproject.toml; with
+    --no-build-isolation in the make venv it needs wheel there (bdist_wheel)."""
+    import tomllib
+
+    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert "pip wheel --no-deps -w dist ." in readme
+    requires = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))[
+        "build-system"
+    ]["requires"]
+    names = {re.split(r"[<>=!~ ;\[]", r, maxsplit=1)[0] for r in requires}
+    assert {"setuptools", "wheel", "pybind11", "cmeel-eigen", "pin"} <= names
+    makefile = (ROOT / "Makefile").read_text(encoding="utf-8")
+    venv = makefile[makefile.index("-m venv") :].split("\n\n", 1)[0]
+    assert "setuptools" in venv and "wheel" in venv, venv

@@ -21,7 +21,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser, *, optional: bool = 
         metavar="SCENARIO",
         nargs="?" if optional else None,
         default=DEFAULT_SCENARIO_NAME if optional else None,
-        help="the scenario TOML, or the name of one in examples/"
+        help="the scenario TOML, or the name of an example (`holoforce examples` lists them)"
         + (f" (default: {DEFAULT_SCENARIO_NAME})" if optional else ""),
     )
     parser.add_argument(

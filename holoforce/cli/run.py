@@ -46,7 +46,8 @@ def register(subparsers) -> argparse.ArgumentParser:
         "run",
         help="run a scenario and write its log, summary and plots",
         description="Simulate a scenario (TOML): the controller on the nominal model against "
-        "the true plant. Writes DIR/log.npz and DIR/summary.json, then the plots and view.",
+        "the true plant. Writes DIR/log.npz and DIR/summary.json, then the plots and view. "
+        "`holoforce examples` lists the example scenarios by name.",
     )
     add_scenario_arguments(parser)
     parser.add_argument(
