@@ -568,7 +568,9 @@ def figure_estimates(run: RunSeries) -> Figure:
         width=4.2 if single else 4.6, right=0.0 if single else 1.9, legend=single,
     )  # fmt: skip
     bounds = run.enforced_bounds
-    words = "±(M_i + ε), enforced by (11)" if run.projection == "pomet_praly" else "±M_i"
+    pomet = run.projection == "pomet_praly"
+    words = "±(M_i + ε): the bound (11) enforces" if pomet else "±M_i: the bound"
+    short = "±(M_i + ε)" if pomet else "±M_i"  # beside a panel
     for ax, (title, idx) in zip(axes.flat, groups, strict=False):
         _panel_title(ax, title)
         colors = _distinct_colors(len(idx))
@@ -577,7 +579,7 @@ def figure_estimates(run: RunSeries) -> Figure:
             color = "tab:green" if single else color
             ax.plot(run.t, run.theta_hat[:, i], label=label, color=color)
             if bounds is not None:
-                bound_label = f"{words} projection bound" if single else None
+                bound_label = words if single else None
                 for sign in (1, -1):
                     ax.axhline(sign * bounds[i], color="gray" if single else color,
                                linestyle="--", linewidth=1.0,
@@ -586,7 +588,7 @@ def figure_estimates(run: RunSeries) -> Figure:
         if not single and idx:
             if bounds is not None:  # bounds off the data's scale would flatten it
                 _fit_to_lines(ax, run.theta_hat[:, idx])
-                ax.plot([], [], color="gray", linestyle="--", label=f"{words}, same colour")
+                ax.plot([], [], color="gray", linestyle="--", label=f"{short} (same colour)")
             _side_legend(ax)
     _hide_unused(axes, len(groups))
     if single:
