@@ -48,3 +48,18 @@ def test_the_command_line_uses_it():
         assert isinstance(handler, BarSafeHandler)
     finally:
         logging.getLogger("holoforce").removeHandler(handler)
+
+
+def test_a_worker_process_writes_its_own_line_and_no_bar(monkeypatch):
+    """In a sweep's worker (another pid) the inherited copy of the parent's bar is never drawn:
+    the note replaces the bar's line (a carriage return first) and ends it."""
+    stream = io.StringIO()
+    handler = BarSafeHandler(stream)
+    handler.setFormatter(logging.Formatter("note: %(message)s"))
+    with tqdm(total=3, file=stream, ascii=True) as bar:
+        bar.update(1)
+        drawn = stream.getvalue()
+        monkeypatch.setattr("holoforce.cli.messages.os.getpid", lambda: handler.pid + 1)
+        handler.emit(logging.makeLogRecord({"msg": "from a worker", "levelno": logging.INFO}))
+        monkeypatch.undo()
+        assert stream.getvalue() == drawn + "\rnote: from a worker\n"
