@@ -7,6 +7,7 @@ site_dir: site
 strict: true
 exclude_docs: |
   hooks.py
+  griffe_roles.py
 
 hooks:
   - docs/hooks.py
@@ -22,6 +23,7 @@ validation:
 
 theme:
   name: mkdocs
+  highlightjs: false            # the theme would fetch highlight.js from a CDN: the site stays offline
 
 markdown_extensions:
   - toc:
@@ -31,6 +33,16 @@ markdown_extensions:
   - admonition
   - md_in_html
   - pymdownx.superfences
+  # TeX between $…$ and $$…$$ (or \begin{gather}…), typeset by MathJax served from the site
+  - pymdownx.arithmatex:
+      generic: true
+
+extra_css:
+  - css/math.css
+
+extra_javascript:
+  - js/mathjax-config.js
+  - js/mathjax/tex-svg.js
 
 plugins:
   - search
@@ -40,6 +52,9 @@ plugins:
         python:
           paths: [.]
           options:
+            # the docstrings' reST roles (:class:`Robot`) become cross-references
+            extensions:
+              - docs/griffe_roles.py:RolesToReferences
             docstring_style: google
             docstring_options:
               # the docstrings document grouped arguments ("q, dq: ...") and leave many
@@ -73,6 +88,7 @@ nav:
   - Design records (RFCs): rfc/index.md
   - API reference:
       - Overview: api/index.md
+      - The public API (hf.*): api/public.md
       - holoforce: api/holoforce.md
       - robot: api/robot.md
       - constraints: api/constraints.md
