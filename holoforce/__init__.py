@@ -4,9 +4,11 @@ Implements Chiu, Lian & Wu, *Robust adaptive motion/force tracking control desig
 uncertain constrained robot manipulators*, Automatica 40 (2004) 2111-2119, for any URDF robot
 and any holonomic constraint.
 
-The top level re-exports the everyday names; heavy layers (simulation, outputs) are imported
-on first use so that ``import holoforce`` stays quick. The subpackages (``holoforce.control``,
-``holoforce.constraints``, ...) are reachable as attributes after ``import holoforce``.
+The top level re-exports the everyday names, each imported on first use (``holoforce.Robot``
+imports Pinocchio then, ``holoforce.run`` the simulation and outputs), so that
+``import holoforce`` loads neither NumPy nor Pinocchio and stays quick. The subpackages
+(``holoforce.control``, ``holoforce.constraints``, ...) are reachable as attributes after
+``import holoforce``.
 
 ``holoforce.run(scenario, out=...)`` does what the ``holoforce run`` command does;
 ``holoforce.simulate(scenario)`` returns the log only.
@@ -18,17 +20,19 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from . import exceptions
-from .robot import Configuration, Robot
 
 if TYPE_CHECKING:  # pragma: no cover
     from .constraints import UncertainConstraint, load_constraint
     from .outputs.run import RunResult, run
+    from .robot import Configuration, Robot
     from .scenario import Scenario, load_scenario
     from .simulation import Log, simulate
 
 __version__ = "0.1.0"
 
 _LAZY = {
+    "Robot": ("holoforce.robot", "Robot"),
+    "Configuration": ("holoforce.robot", "Configuration"),
     "load_constraint": ("holoforce.constraints", "load_constraint"),
     "UncertainConstraint": ("holoforce.constraints", "UncertainConstraint"),
     "simulate": ("holoforce.simulation", "simulate"),

@@ -81,9 +81,8 @@ def test_the_default_folder_of_long_overrides_is_a_hash():
 def test_version_and_verbosity(capsys, tmp_path):
     with pytest.raises(SystemExit) as exit_:
         main(["--version"])
-    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == (
-        f"holoforce {holoforce.__version__}"
-    )
+    assert exit_.value.code == 0  # the core's and Pinocchio's lines: tests/test_startup.py
+    assert capsys.readouterr().out.splitlines()[0] == f"holoforce {holoforce.__version__}"
     # the projected q(0) is a note (info) by default, hidden by -q
     assert main(["run", "--out", str(tmp_path / "a"), "--log-only", *SHORT]) == 0
     assert "note: initial state projected onto the true constraint" in capsys.readouterr().err

@@ -5,33 +5,116 @@ Every subcommand calls the same Python API that users call (``holoforce.run``,
 errors to exit code 2. Messages of the library (``logging``, e.g. the initial state projected
 onto the true constraint) are shown on stderr: info and above by default, warnings only with
 ``-q``, debug too with ``-v``.
+
+Start-up is kept short: a subcommand's module is imported only when that command runs (and
+every one for ``holoforce --help``), each module imports its heavy layers (the simulation,
+matplotlib, meshcat, cvxpy) inside the function that runs the command, and ``--version``
+imports none of them (:func:`version_text`).
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import importlib
+import importlib.util
 import logging
 import sys
+from collections.abc import Iterable
+from pathlib import Path
 
 from ..exceptions import HoloforceError
-from . import bench, design, plot, run, sweep, view
 
-#: Subcommand modules, in the order ``holoforce --help`` lists them.
-SUBCOMMANDS = (run, design, view, plot, bench, sweep)
+#: Subcommands, in the order ``holoforce --help`` lists them: name → its module in
+#: ``holoforce.cli`` (each has ``register(subparsers)``). Add a command by adding a line.
+SUBCOMMANDS = {
+    "run": "run",
+    "design": "design",
+    "view": "view",
+    "plot": "plot",
+    "bench": "bench",
+    "sweep": "sweep",
+}
 
 #: Prefix of a library message on stderr, by level.
 _PREFIX = {logging.DEBUG: "debug", logging.INFO: "note", logging.WARNING: "warning"}
 
+#: Options of ``holoforce`` itself that take no value (they may stand before the command).
+_TOP_FLAGS = ("-q", "--quiet", "-v", "--verbose")
 
-def build_parser() -> argparse.ArgumentParser:
+
+def _pinocchio_version() -> str:
+    """The installed Pinocchio's version, from its package metadata (no import)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pin")
+    except PackageNotFoundError:
+        return "not installed"
+
+
+def _load_libpinocchio() -> None:
+    """Make the core's libpinocchio loadable: the ``pin`` wheel's library, loaded globally
+    (what ``import pinocchio`` would do, without its Python binding); else import it."""
+    spec = importlib.util.find_spec("pinocchio")
+    if spec is not None and spec.origin:  # <prefix>/lib/pythonX.Y/site-packages/pinocchio
+        lib = Path(spec.origin).parents[3] / "libpinocchio_default.so"
+        if lib.is_file():
+            ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+            return
+    import pinocchio  # noqa: F401
+
+
+def core_text() -> str:
+    """Whether the compiled core is built, and the Pinocchio it was compiled against."""
+    if importlib.util.find_spec("holoforce._core") is None:
+        return "compiled core: not built (pip install -e . builds it)"
+    try:
+        _load_libpinocchio()
+        from .. import _core  # type: ignore[attr-defined]
+    except (ImportError, OSError) as exc:
+        return f"compiled core: present but not loadable ({exc})"
+    return f"compiled core: built against Pinocchio {_core.PINOCCHIO_VERSION}"
+
+
+def version_text() -> str:
+    """``holoforce --version``: holoforce's version, the compiled core's, Pinocchio's."""
     from .. import __version__
 
+    return "\n".join(
+        [f"holoforce {__version__}", core_text(), f"Pinocchio {_pinocchio_version()}"]
+    )
+
+
+class _Version(argparse.Action):
+    """``--version``: print :func:`version_text` (computed only when asked) and exit."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, **kwargs):
+        kwargs.setdefault("help", "show the versions of holoforce, its compiled core, Pinocchio")
+        super().__init__(option_strings, dest=dest, default=argparse.SUPPRESS, nargs=0, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit()
+
+
+def command_of(argv: Iterable[str]) -> str | None:
+    """The subcommand named in ``argv`` (its first token past the top-level flags), if any."""
+    for token in argv:
+        if token not in _TOP_FLAGS:
+            return None if token.startswith("-") else token
+    return None
+
+
+def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+    """The ``holoforce`` parser with the subcommands ``commands`` (default: every one of
+    :data:`SUBCOMMANDS`; only their modules are imported)."""
     parser = argparse.ArgumentParser(
         prog="holoforce",
         description="Robust adaptive motion/force control on uncertain holonomic constraints "
         "(Chiu, Lian & Wu, Automatica 2004).",
     )
-    parser.add_argument("--version", action="version", version=f"holoforce {__version__}")
+    parser.add_argument("--version", action=_Version)
     loud = parser.add_mutually_exclusive_group()
     loud.add_argument(
         "-q", "--quiet", action="store_true", help="show only warnings and errors on stderr"
@@ -40,9 +123,20 @@ def build_parser() -> argparse.ArgumentParser:
         "-v", "--verbose", action="store_true", help="also show debug messages on stderr"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for module in SUBCOMMANDS:
-        module.register(sub)
+    for name in SUBCOMMANDS if commands is None else commands:
+        importlib.import_module(f"{__name__}.{SUBCOMMANDS[name]}").register(sub)
     return parser
+
+
+def parser_for(argv: list[str]) -> argparse.ArgumentParser:
+    """The parser ``argv`` needs: its command's alone, none for a bare ``--version``, else all
+    (``holoforce --help`` lists every command; an unknown one gets argparse's message)."""
+    name = command_of(argv)
+    if name in SUBCOMMANDS:
+        return build_parser([name])
+    if name is None and "--version" in argv and not {"-h", "--help"} & set(argv):
+        return build_parser(())
+    return build_parser()
 
 
 class _Prefixed(logging.Formatter):
@@ -66,7 +160,8 @@ def configure_logging(quiet: bool = False, verbose: bool = False) -> logging.Han
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = parser_for(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()

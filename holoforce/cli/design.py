@@ -28,24 +28,18 @@ from __future__ import annotations
 import argparse
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import tomlkit
 
 from ..atomic import write_text
-from ..control import (
-    Gains,
-    certify,
-    check_conditions,
-    design_gains,
-    estimate_bounds,
-)
-from ..control.bounds import RegressorDynamics
-from ..control.design import DesignResult, compact
 from ..exceptions import GainError, HoloforceError, ScenarioError
-from ..scenario import load_scenario, scenario_path
 from .options import add_scenario_arguments, overrides_of
+
+if TYPE_CHECKING:  # pragma: no cover  (imported where used: `design --help` loads no cvxpy)
+    from ..control import Gains
+    from ..control.design import DesignResult
 
 #: The keys ``--write`` sets in ``[controller.gains]``.
 WRITTEN_KEYS = ("K", "Pm", "Lambda_f", "k_bar", "d3_bar")
@@ -103,6 +97,8 @@ def read_gains_table(path: Path) -> tuple[str, dict]:
 
 def _estimate(scenario, gains: Gains, margin: float, samples: int):
     """k̄, d̄3 (and the sizes) sampled from the scenario's true plant and nominal model."""
+    from ..control import estimate_bounds
+    from ..control.bounds import RegressorDynamics
     from ..simulation.simulate import build_simulation
 
     sim = build_simulation(scenario)
@@ -139,6 +135,8 @@ def _scenario_sizes(path: Path, overrides, gains: Gains, *, bounds_given: bool):
     """(n − m, m) of the scenario with the gains checked against them (:func:`_check_sizes`);
     for a file that is not a whole scenario (a gains table), with both bounds given: the
     gains' own sizes, unchecked against a robot (a note says so)."""
+    from ..scenario import load_scenario
+
     try:
         scenario = load_scenario(path, overrides=overrides)
     except ScenarioError as exc:
@@ -178,10 +176,14 @@ def _check_sizes(path: Path, scenario, gains: Gains) -> tuple[int, int]:
 
 
 def run(args) -> int:
+    from ..control import Gains, design_gains
+    from ..scenario import load_scenario, scenario_path
+
     path = scenario_path(args.scenario)
-    if args.write and not Path(args.scenario).is_file():
+    if args.write and not (args.scenario and Path(args.scenario).is_file()):
         raise ScenarioError(
-            f"--write edits the scenario file, and {args.scenario!r} names the example {path}; "
+            f"--write edits the scenario file, and {args.scenario or path.stem!r} names the "
+            f"example {path}; "
             f"copy it and give the copy's path (cp {path} my_scenario.toml)"
         )
     overrides = overrides_of(args)
@@ -246,6 +248,8 @@ def run(args) -> int:
 
 
 def _report(path: Path, gains: Gains, result: DesignResult, k_bar: float, d3_bar: float) -> None:
+    from ..control import certify, check_conditions
+
     n1, m = result.inputs["n1"], result.inputs["m"]
     print(
         f"LMI (22) for {path}: Λm = {_fmt(gains.Lambda_m)}, γ = {gains.gamma:g}, "
@@ -262,6 +266,8 @@ def _report(path: Path, gains: Gains, result: DesignResult, k_bar: float, d3_bar
 
 
 def _fmt(x: Any) -> str:
+    from ..control.design import compact
+
     c = compact(np.atleast_2d(np.asarray(x, dtype=float)))
     return f"{c:g}" if isinstance(c, float) else np.array2string(np.asarray(c), precision=4)
 
@@ -271,6 +277,8 @@ def _fmt(x: Any) -> str:
 
 def _toml_value(x: Any) -> float | list[list[float]]:
     """A gain as TOML writes it: a float for s·I, else the matrix as nested lists."""
+    from ..control.design import compact
+
     c = compact(np.atleast_2d(np.asarray(x, dtype=float)))
     if isinstance(c, float):
         return round(c, 12)
@@ -318,5 +326,7 @@ def _check_rewrite(old: str, new: str, values: dict) -> None:
 
 
 def _compact_array(v: Any) -> np.ndarray:
+    from ..control.design import compact
+
     c = compact(np.atleast_2d(np.asarray(v, dtype=float)))
     return np.asarray(c, dtype=float)

@@ -10,19 +10,22 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..outputs.plots import DEFAULT_DPI, FORMATS
-from ..scenario import DEFAULT_SCENARIO_NAME, parse_override
+from ..outputs.settings import DEFAULT_DPI, FORMATS
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser, *, optional: bool = True) -> None:
-    """``SCENARIO`` (a file or a name of ``examples/``; the paper's by default) and ``--set``."""
+    """``SCENARIO`` (a file or a name of ``examples/``; the paper's by default) and ``--set``.
+
+    An omitted optional ``SCENARIO`` is ``None``: the scenario layer's default
+    (:func:`holoforce.scenario.load_scenario`), which ``--help`` does not import.
+    """
     parser.add_argument(
         "scenario",
         metavar="SCENARIO",
         nargs="?" if optional else None,
-        default=DEFAULT_SCENARIO_NAME if optional else None,
+        default=None,
         help="the scenario TOML, or the name of one in examples/"
-        + (f" (default: {DEFAULT_SCENARIO_NAME})" if optional else ""),
+        + (" (default: the paper's example)" if optional else ""),
     )
     parser.add_argument(
         "--set",
@@ -37,6 +40,8 @@ def add_scenario_arguments(parser: argparse.ArgumentParser, *, optional: bool = 
 
 def overrides_of(args: argparse.Namespace) -> dict[str, Any]:
     """The ``--set`` overrides as a dict (dotted key → value)."""
+    from ..scenario import parse_override
+
     return dict(parse_override(text) for text in getattr(args, "overrides", []))
 
 

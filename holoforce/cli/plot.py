@@ -13,9 +13,6 @@ import logging
 from pathlib import Path
 
 from ..atomic import check_writable
-from ..outputs.hooks import is_paper_run
-from ..outputs.plots import paper_figures, plot_run
-from ..simulation.log import Log
 from .options import add_figure_arguments
 
 LOGGER = logging.getLogger("holoforce.cli")
@@ -45,6 +42,10 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..outputs.hooks import is_paper_run  # here: `plot --help` imports no matplotlib
+    from ..outputs.plots import paper_figures, plot_run
+    from ..simulation.log import Log
+
     if args.paper:
         LOGGER.warning("plot --paper is deprecated: use --paper-figures (as holoforce run does)")
     log = Log.load(args.log)

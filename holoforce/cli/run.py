@@ -21,9 +21,6 @@ import argparse
 import sys
 
 from ..atomic import check_writable
-from ..outputs.run import run as run_scenario
-from ..outputs.summary import format_summary
-from ..simulation.progress import ProgressBar
 from .options import add_figure_arguments, add_scenario_arguments, overrides_of
 from .view import add_view_arguments, handle_view_arguments
 
@@ -73,6 +70,10 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..outputs.run import run as run_scenario  # here: `run --help` imports no simulation
+    from ..outputs.summary import format_summary
+    from ..simulation.progress import ProgressBar
+
     if getattr(args, "html", None) and not args.no_html:
         check_writable(args.html, what="--html file")  # before any work
     with ProgressBar(enabled=not (args.no_progress or getattr(args, "quiet", False))) as bar:

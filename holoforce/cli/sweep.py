@@ -15,7 +15,6 @@ from pathlib import Path
 
 from ..sweep.engines import ENGINES, make_engine
 from ..sweep.spec import DEFAULT_SEED_KEY, SweepSpecError, parse_assignment
-from ..sweep.sweep import build_spec, sweep_scenario
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -100,6 +99,8 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..sweep.sweep import build_spec, sweep_scenario  # here: `sweep --help` runs nothing
+
     scenario = Path(args.scenario)
     fixed = dict(parse_assignment(text) for text in args.fixed)
     if args.transient is not None:

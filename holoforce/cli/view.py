@@ -20,14 +20,13 @@ import argparse
 import time
 import webbrowser
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..atomic import check_writable
-from ..outputs.live import LiveViewer
-from ..outputs.rebuild import scene_from_log
-from ..outputs.recording import write_html
-from ..outputs.scene import DEFAULT_FPS
-from ..robot import Robot
-from ..simulation.log import Log
+from ..outputs.settings import DEFAULT_FPS
+
+if TYPE_CHECKING:  # pragma: no cover  (imported where used: `--help` loads no meshcat)
+    from ..robot import Robot
 
 
 def _positive(text: str) -> float:
@@ -98,6 +97,10 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..outputs.recording import write_html
+    from ..robot import Robot
+    from ..simulation.log import Log
+
     if args.html:
         check_writable(args.html, what="--html file")
     log = Log.load(args.log)
@@ -111,6 +114,9 @@ def run(args: argparse.Namespace) -> int:
 
 def live_replay(log, args: argparse.Namespace, robot: Robot | None = None) -> int:
     """Replay ``log`` on a live meshcat viewer as the parsed arguments say."""
+    from ..outputs.live import LiveViewer
+    from ..outputs.rebuild import scene_from_log
+
     scene = scene_from_log(log, robot)
     with LiveViewer(zmq_url=getattr(args, "zmq_url", None)) as viewer:
         print(f"meshcat viewer: {viewer.web_url}", flush=True)
@@ -160,6 +166,8 @@ def handle_view_arguments(log, args: argparse.Namespace) -> list[Path]:
 
     Returns the files written.
     """
+    from ..outputs.recording import write_html
+
     written = []
     html = getattr(args, "html", None)
     if html and not getattr(args, "no_html", False):

@@ -71,7 +71,7 @@ def write_run_outputs(
         plots: write the PNG plots.
         paper_figures: also draw the paper's Figs. 2–6 (always for the paper's example).
         html: write ``view.html``, the offline 3-D animation.
-        fps, speed: its frame rate (default :data:`~holoforce.outputs.scene.DEFAULT_FPS`) and
+        fps, speed: its frame rate (default :data:`~holoforce.outputs.settings.DEFAULT_FPS`) and
             playback speed (default 1).
         format, dpi: the figures' file format (png, svg, pdf) and resolution.
 
@@ -86,7 +86,7 @@ def write_run_outputs(
             written += paper_figures_of(log, out, format=format, dpi=dpi)
     if html:
         from .recording import write_html
-        from .scene import DEFAULT_FPS
+        from .settings import DEFAULT_FPS
 
         written.append(
             write_html(log, out / VIEW_HTML, fps=fps or DEFAULT_FPS, speed=speed or 1.0)

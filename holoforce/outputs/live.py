@@ -41,7 +41,8 @@ from .items import (
     text_object,
     trail_line,
 )
-from .scene import DEFAULT_FPS, RunScene, frame_rate
+from .scene import RunScene, frame_rate
+from .settings import DEFAULT_FPS
 
 # --- live: a meshcat server on 127.0.0.1 -------------------------------------------------------
 

@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 
 from ..atomic import atomic_open
 from ..exceptions import LogError
+from .settings import DEFAULT_DPI, FORMATS
 
 #: Arrays every log has (RFC 0001, "Simulation → outputs").
 REQUIRED_SIGNALS = ("t", "q", "dq", "lam", "lam_d", "q1d", "dq1d", "tau", "theta_hat", "phi")
@@ -394,12 +395,6 @@ def _torque_unit(unit: str) -> str:
 def _columns(count: int) -> int:
     """Panels per row: one column up to three panels, then two."""
     return 1 if count <= 3 else 2
-
-
-#: File formats :func:`save_figure` writes.
-FORMATS = ("png", "svg", "pdf")
-#: Resolution of the raster (PNG) figures, dots per inch.
-DEFAULT_DPI = 100
 
 
 def check_format(fmt: str) -> str:

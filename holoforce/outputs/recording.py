@@ -34,7 +34,8 @@ from .items import (
     trail_line,
 )
 from .rebuild import scene_from_log
-from .scene import DEFAULT_FPS, RunScene, frame_rate
+from .scene import RunScene, frame_rate
+from .settings import DEFAULT_FPS
 
 #: At most this many trail pieces in the HTML animation (each appears when reached).
 MAX_TRAIL_CHUNKS = 150

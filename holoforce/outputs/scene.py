@@ -455,8 +455,6 @@ def _surface(constraint, t: float) -> SurfaceGeometry | None:
 
 # --- frames of the animation ----------------------------------------------------------------
 
-#: Frames per second of simulated time in the HTML animation.
-DEFAULT_FPS = 30
 #: At most this many animation frames (a longer run gets a lower frame rate).
 MAX_FRAMES = 6000
 

@@ -7,11 +7,47 @@ table (:mod:`.results`) and reports the metrics over the swept parameters with t
 its command line.
 """
 
-from .engines import DaskEngine, Engine, EngineError, LocalEngine, SerialEngine, make_engine
-from .results import ResultStore, SweepMismatchError, read_csv
-from .runner import CaseResult, CaseRunner, FunctionRunner, SimulationRunner
-from .spec import Axis, Case, Choice, Range, SweepSpec, SweepSpecError, parse_axis
-from .sweep import SweepOutcome, build_spec, run_sweep, scenario_aliases, sweep_scenario
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .engines import DaskEngine, Engine, EngineError, LocalEngine, SerialEngine, make_engine
+    from .results import ResultStore, SweepMismatchError, read_csv
+    from .runner import CaseResult, CaseRunner, FunctionRunner, SimulationRunner
+    from .spec import Axis, Case, Choice, Range, SweepSpec, SweepSpecError, parse_axis
+    from .sweep import SweepOutcome, build_spec, run_sweep, scenario_aliases, sweep_scenario
+
+#: Each public name → its submodule, imported on first use (``holoforce sweep --help`` reads
+#: the engines and the spec without importing the simulation that the runner needs).
+_LAZY = {
+    **dict.fromkeys(
+        ("DaskEngine", "Engine", "EngineError", "LocalEngine", "SerialEngine", "make_engine"),
+        "engines",
+    ),
+    **dict.fromkeys(("ResultStore", "SweepMismatchError", "read_csv"), "results"),
+    **dict.fromkeys(("CaseResult", "CaseRunner", "FunctionRunner", "SimulationRunner"), "runner"),
+    **dict.fromkeys(
+        ("Axis", "Case", "Choice", "Range", "SweepSpec", "SweepSpecError", "parse_axis"), "spec"
+    ),
+    **dict.fromkeys(
+        ("SweepOutcome", "build_spec", "run_sweep", "scenario_aliases", "sweep_scenario"), "sweep"
+    ),
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})
+
 
 __all__ = [
     "Axis",
