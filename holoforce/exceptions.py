@@ -193,6 +193,10 @@ class LogError(HoloforceError):
     """A log file is missing, truncated or does not match what it is used with."""
 
 
+class OutputOptionError(HoloforceError, ValueError):
+    """An unknown output of a run was asked for (``--outputs``); the message lists the valid."""
+
+
 class OutputExistsError(HoloforceError, FileExistsError):
     """An output directory exists and overwriting was not requested."""
 

@@ -318,3 +318,18 @@ def test_the_mujoco_engine_writes_the_usual_outputs_and_the_contact_statistics(
     report = (out / "report.md").read_text()
     assert "## Contact (MuJoCo engine)" in report and "lift-offs" in report
     assert "lift-offs" in capsys.readouterr().out  # the terminal summary's contact line
+
+
+def test_outputs_and_jobs_flags(tmp_path, capsys):
+    out = tmp_path / "some"
+    assert main(["run", "--out", str(out), "--outputs", "log,plots", "--jobs", "2", *SHORT]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert "log.npz" in names and "tracking.png" in names
+    assert not names & {"summary.json", "view.html", "report.md"}
+    assert main(["run", "--out", str(tmp_path / "x"), "--outputs", "log,movie", *SHORT]) == 2
+    assert "unknown output 'movie'" in capsys.readouterr().err
+    for bad, message in ((["--outputs", "log", "--log-only"], "not allowed with argument"),
+                         (["--jobs", "0"], "expected a number ≥ 1")):  # fmt: skip
+        with pytest.raises(SystemExit):
+            main(["run", "--out", str(tmp_path / "y"), *bad, *SHORT])
+        assert message in capsys.readouterr().err

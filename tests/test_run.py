@@ -5,7 +5,9 @@ import pytest
 
 import holoforce as hf
 from holoforce.cli import main
-from holoforce.exceptions import OutputExistsError
+from holoforce.exceptions import OutputExistsError, OutputOptionError
+from holoforce.outputs.run import resolve_outputs
+from holoforce.outputs.settings import OUTPUTS
 from holoforce.simulation.log import Log
 
 SHORT = {"simulation.duration": 0.02}
@@ -75,3 +77,45 @@ def test_a_forced_run_in_a_folder_of_an_older_version_removes_its_known_files(tm
     names = {p.name for p in out.iterdir()}
     assert "tracking.pdf" not in names and "fig2_position.pdf" not in names
     assert {"notes.pdf", "tracking.png", "log.npz"} <= names
+
+
+def test_the_outputs_asked_for():
+    assert resolve_outputs() == frozenset(OUTPUTS)
+    assert resolve_outputs(False) == {"log", "summary"}
+    assert resolve_outputs("log, plots") == {"log", "plots"}
+    assert resolve_outputs(["summary", "view"], html=False) == {"summary"}
+    assert resolve_outputs(True, plots=False, report=False) == {"log", "summary", "view"}
+    with pytest.raises(OutputOptionError, match="unknown output 'plot'; expected some of"):
+        resolve_outputs("log,plot")
+    with pytest.raises(OutputOptionError, match="no output asked for"):
+        resolve_outputs(" , ")
+
+
+def test_only_the_asked_outputs_are_written(tmp_path):
+    result = hf.run("paper_two_link", out=tmp_path / "a", overrides=SHORT, outputs="summary,plots")
+    names = {p.name for p in result.files}
+    assert "summary.json" in names and "tracking.png" in names and "fig2_position.png" in names
+    assert not names & {"log.npz", "view.html", "report.md"}
+    assert names | {".holoforce-files.json"} == {p.name for p in (tmp_path / "a").iterdir()}
+    assert result.summary["samples"] == len(result.log)  # computed though not asked for
+
+
+def test_an_unknown_output_is_refused_before_any_work(tmp_path, monkeypatch):
+    monkeypatch.setattr("holoforce.outputs.run.build_simulation", lambda *a, **k: pytest.fail())
+    with pytest.raises(OutputOptionError, match="'html'"):
+        hf.run("paper_two_link", out=tmp_path / "b", overrides=SHORT, outputs=["log", "html"])
+    assert not (tmp_path / "b").exists()
+
+
+def test_the_report_alone_and_serial_drawing(tmp_path):
+    report = hf.run("paper_two_link", out=tmp_path / "r", overrides=SHORT, outputs="report")
+    assert [p.name for p in report.files] == ["report.md", ".holoforce-files.json"]
+    serial = hf.run("paper_two_link", out=tmp_path / "s", overrides=SHORT, workers=1,
+                    outputs="plots,report")  # fmt: skip
+    pooled = hf.run("paper_two_link", out=tmp_path / "p", overrides=SHORT, workers=2,
+                    outputs="plots,report")  # fmt: skip
+    assert [p.name for p in serial.files] == [p.name for p in pooled.files]
+    assert serial.files[-2].name == "report.md"  # the report is listed after the figures
+    for a, b in zip(serial.files, pooled.files, strict=True):
+        if a.suffix == ".png":
+            assert a.read_bytes() == b.read_bytes(), a.name

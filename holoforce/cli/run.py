@@ -2,7 +2,8 @@
 
 The command is :func:`holoforce.run` (:mod:`holoforce.outputs.run`) with its flags: it writes
 ``DIR/log.npz`` and ``DIR/summary.json`` (each atomically), the plots and ``view.html``, and
-``report.md``, then prints a short summary. ``DIR`` defaults to
+``report.md`` (``--outputs`` picks some of them; the plots and view are drawn on one process
+per core, ``--jobs``), then prints a short summary. ``DIR`` defaults to
 ``runs/<scenario name>`` and the overrides (``runs/paper_two_link+controller.kind=no_robust``);
 an existing non-empty ``DIR`` is refused before any work unless ``--force``, which replaces
 the files of the run that wrote ``DIR`` before (its manifest ``.holoforce-files.json``: no older
@@ -13,6 +14,7 @@ Examples::
     holoforce run                                    # examples/paper_two_link.toml
     holoforce run examples/panda_plane.toml --out runs/panda --force
     holoforce run --set simulation.duration=2 --set plant.friction.viscous=0.3
+    holoforce run --outputs log,summary,plots        # no view.html, no report.md
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import argparse
 import sys
 
 from ..atomic import check_writable
+from ..outputs.settings import DEFAULT_OUTPUTS
 from .options import add_figure_arguments, add_scenario_arguments, overrides_of
 from .view import add_view_arguments, handle_view_arguments
 
@@ -57,16 +60,37 @@ def register(subparsers) -> argparse.ArgumentParser:
         "replaced, other files kept)",
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument(
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument(
+        "--outputs",
+        metavar="LIST",
+        help="what to write, comma-separated, of " + ",".join(DEFAULT_OUTPUTS)
+        + " (default: all)",
+    )  # fmt: skip
+    which.add_argument(
         "--log-only",
         action="store_true",
-        help="write only log.npz and summary.json (no plots, no 3-D view)",
+        help="write only log.npz and summary.json (--outputs log,summary)",
     )
+    parser.add_argument(
+        "--jobs", type=_count, metavar="N",
+        help="processes drawing the plots and the view (default: one per core)",
+    )  # fmt: skip
     add_report_arguments(parser)
     add_view_arguments(parser)
     add_figure_arguments(parser.add_argument_group("figure files"))
     parser.set_defaults(func=run)
     return parser
+
+
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number ≥ 1, got {text!r}")
+    return value
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
             overrides=overrides_of(args),
             force=args.force,
             progress=bar,
-            outputs=not args.log_only,
+            outputs=args.outputs if args.outputs is not None else not args.log_only,
             plots=not args.no_plots,
             paper_figures=args.paper_figures,
             html=not (args.no_html or args.html),
@@ -93,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
             speed=args.speed,
             format=args.format,
             dpi=args.dpi,
+            workers=args.jobs,
             on_baseline=lambda kind: print(f"baseline {kind} ...", file=sys.stderr),
         )
     written = list(result.files)

@@ -25,11 +25,10 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from .plots import log_meta, plot_run
-from .plots import paper_figures as paper_figures_of
+from .plots import log_meta
+from .render import VIEW_HTML, output_tasks, render_outputs
 
-#: Name of the animation written beside a log.
-VIEW_HTML = "view.html"
+__all__ = ["VIEW_HTML", "check_report_options", "is_paper_run", "write_report", "write_run_outputs"]
 
 #: Scenario names whose runs also get the paper's figures.
 PAPER_SCENARIOS = ("paper_two_link",)
@@ -62,8 +61,11 @@ def write_run_outputs(
     speed: float | None = None,
     format: str = "png",
     dpi: float | None = None,
+    workers: int | None = None,
+    alongside: Callable[[], list[Path]] | None = None,
 ) -> list[Path]:
-    """Write the plots (and the paper's figures, and ``view.html``) of a run into ``out_dir``.
+    """Write the plots (and the paper's figures, and ``view.html``) of a run into ``out_dir``,
+    each file a task of :func:`holoforce.outputs.render.render_outputs`.
 
     Args:
         log: the run's :class:`~holoforce.simulation.log.Log`.
@@ -74,24 +76,21 @@ def write_run_outputs(
         fps, speed: its frame rate (default :data:`~holoforce.outputs.settings.DEFAULT_FPS`) and
             playback speed (default 1).
         format, dpi: the figures' file format (png, svg, pdf) and resolution.
+        workers: processes drawing at once (default: one per core; 1 draws here, in turn).
+        alongside: work done in this process while the pool draws (the run's report); the
+            files it returns are listed last.
 
     Returns:
-        The written files.
+        The written files: the plots, the paper's figures, ``view.html``, then
+        ``alongside``'s.
     """
-    out = Path(out_dir)
-    written: list[Path] = []
-    if plots:
-        written += plot_run(log, out, format=format, dpi=dpi)
-        if paper_figures or is_paper_run(log):
-            written += paper_figures_of(log, out, format=format, dpi=dpi)
-    if html:
-        from .recording import write_html
-        from .settings import DEFAULT_FPS
-
-        written.append(
-            write_html(log, out / VIEW_HTML, fps=fps or DEFAULT_FPS, speed=speed or 1.0)
-        )
-    return written
+    tasks = output_tasks(
+        plots=plots, paper_figures=plots and (paper_figures or is_paper_run(log)), view=html
+    )
+    return render_outputs(
+        log, Path(out_dir), tasks, format=format, dpi=dpi, fps=fps, speed=speed,
+        workers=workers, alongside=alongside,
+    )  # fmt: skip
 
 
 def check_report_options(scenario, *, baselines: bool = False) -> None:

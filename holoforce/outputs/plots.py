@@ -630,8 +630,7 @@ def run_figures(log, which: Sequence[str] | None = None) -> dict[str, Figure]:
     if unknown:
         raise LogError(f"unknown figure {unknown[0]!r}; expected one of {', '.join(known)}")
     run = log if isinstance(log, RunSeries) else RunSeries.from_log(log)
-    paper = _paper_figures(run) if set(names) & set(PAPER_FIGURES) else {}
-    return {name: paper[name] if name in paper else _RUN_FIGURES[name](run) for name in names}
+    return {name: {**_RUN_FIGURES, **_PAPER_FIGURE_OF}[name](run) for name in names}
 
 
 def plot_run(
@@ -680,45 +679,65 @@ def _paper_legend(fig: Figure, ax) -> None:
               fontsize="x-small", ncol=ncol, frameon=False)  # fmt: skip
 
 
-def _paper_figures(run: RunSeries) -> dict[str, Figure]:
-    """Figs. 2–6 of Section 4 as figures, by name (:data:`PAPER_FIGURES`)."""
-    j = int(run.q1_index[0])
-    unit = run.joint_units[j]
-    figures = {}
-
+def _fig2_position(run: RunSeries) -> Figure:
+    unit = run.joint_units[int(run.q1_index[0])]
     fig, ax = _single("Fig. 2 — joint 1 position", f"q1 ({unit})")
     ax.plot(run.t, run.q1[:, 0], label="q1")
     ax.plot(run.t, run.q1d[:, 0], label="q1d", **_DESIRED_STYLE)
     _header_legend(fig, ax)
-    figures[PAPER_FIGURES[0]] = fig
+    return fig
 
+
+def _fig3_velocity(run: RunSeries) -> Figure:
+    unit = run.joint_units[int(run.q1_index[0])]
     fig, ax = _single("Fig. 3 — joint 1 velocity", f"q̇1 ({_rate_unit(unit)})")
     ax.plot(run.t, run.dq1[:, 0], label="q̇1")
     ax.plot(run.t, run.dq1d[:, 0], label="q̇1d", **_DESIRED_STYLE)
     _header_legend(fig, ax)
-    figures[PAPER_FIGURES[1]] = fig
+    return fig
 
+
+def _fig4_force_error(run: RunSeries) -> Figure:
     fig, ax = _single("Fig. 4 — force error", "λ̃ = λd − λ (N)")
     for k in range(run.m):
         ax.plot(run.t, run.lam_tilde[:, k], label=f"λ̃{k + 1}" if run.m > 1 else "λ̃")
     ax.axhline(0.0, color="black", linewidth=0.6)
     _header_legend(fig, ax)
-    figures[PAPER_FIGURES[2]] = fig
+    return fig
 
+
+def _fig5_estimates(run: RunSeries) -> Figure:
     fig, ax = _single("Fig. 5 — estimated parameters", "θ̂ (model units)")
     names = run.parameter_names or ()
     for i in range(run.theta_hat.shape[1]):
         named = i < len(names) and names[i] != f"theta{i + 1}"
         ax.plot(run.t, run.theta_hat[:, i], label=names[i] if named else f"θ̂{i + 1}")
     _paper_legend(fig, ax)
-    figures[PAPER_FIGURES[3]] = fig
+    return fig
 
+
+def _fig6_torques(run: RunSeries) -> Figure:
+    unit = run.joint_units[int(run.q1_index[0])]
     fig, ax = _single("Fig. 6 — control torques", f"τ ({_torque_unit(unit)})")
     for k in range(run.n):
         ax.plot(run.t, run.tau[:, k], label=f"τ{k + 1}")
     _paper_legend(fig, ax)
-    figures[PAPER_FIGURES[4]] = fig
-    return figures
+    return fig
+
+
+#: The paper's Figs. 2–6 by name (:data:`PAPER_FIGURES`), each drawn on its own.
+_PAPER_FIGURE_OF = dict(
+    zip(
+        PAPER_FIGURES,
+        (_fig2_position, _fig3_velocity, _fig4_force_error, _fig5_estimates, _fig6_torques),
+        strict=True,
+    )
+)
+
+
+def _paper_figures(run: RunSeries) -> dict[str, Figure]:
+    """Figs. 2–6 of Section 4 as figures, by name (:data:`PAPER_FIGURES`)."""
+    return {name: draw(run) for name, draw in _PAPER_FIGURE_OF.items()}
 
 
 def paper_figures(

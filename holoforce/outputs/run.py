@@ -1,13 +1,18 @@
 """``holoforce.run(scenario, out=...)``: a scenario run and every file ``holoforce run`` writes.
 
-One call builds the simulation, integrates it, and writes into ``out``:
+One call builds the simulation, integrates it, and writes into ``out`` the outputs asked for
+(``outputs``, :data:`~holoforce.outputs.settings.OUTPUTS`; all of them by default):
 
-* ``log.npz`` and ``summary.json`` (each atomically; also for a diverged run, up to the
-  divergence, before the :class:`~holoforce.exceptions.DivergenceError` propagates),
-* the plots (:func:`holoforce.outputs.plots.plot_run`; the paper's Figs. 2–6 for the paper's
-  example or with ``paper_figures=True``) and ``view.html``
-  (:func:`holoforce.outputs.hooks.write_run_outputs`),
-* ``report.md`` for the paper's example (:func:`holoforce.outputs.hooks.write_report`).
+* ``log``, ``summary``: ``log.npz`` and ``summary.json`` (each atomically; also for a diverged
+  run, up to the divergence, before the :class:`~holoforce.exceptions.DivergenceError`
+  propagates),
+* ``plots``: the run's plots (:data:`~holoforce.outputs.plots.RUN_PLOTS`; the paper's
+  Figs. 2–6 for the paper's example or with ``paper_figures=True``),
+* ``view``: ``view.html``, the 3-D animation,
+* ``report``: ``report.md`` (:func:`holoforce.outputs.hooks.write_report`).
+
+The plots and the view are drawn on a pool of processes while this process writes the report
+(:mod:`holoforce.outputs.render`; ``workers=1`` draws them here, in turn).
 
 The command line (``holoforce run``) is this function with its flags: there is no second
 implementation. The folder is checked before any work: ``out`` defaults to
@@ -23,19 +28,26 @@ import hashlib
 import json
 import logging
 import re
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..atomic import check_writable
-from ..exceptions import DivergenceError, OutputExistsError, RunInterrupted
+from ..exceptions import (
+    DivergenceError,
+    OutputExistsError,
+    OutputOptionError,
+    RunInterrupted,
+    format_choices,
+)
 from ..scenario import Scenario, load_scenario
 from ..simulation.log import Log
 from ..simulation.progress import Progress
 from ..simulation.simulate import Simulation, build_simulation
 from .hooks import check_report_options, write_report, write_run_outputs
 from .manifest import remove_previous, write_manifest
+from .settings import DEFAULT_OUTPUTS, OUTPUTS
 from .summary import summarize, write_summary
 
 LOGGER = logging.getLogger(__name__)
@@ -104,12 +116,46 @@ def check_out(out: str | Path, force: bool = False) -> Path:
     return check_writable(out, folder=True)
 
 
-def write_log_and_summary(log: Log, out: Path) -> tuple[Path, Path, dict[str, Any]]:
-    """Write ``log.npz`` and ``summary.json`` (atomically); return their paths and the summary."""
+def resolve_outputs(
+    outputs: bool | str | Iterable[str] = True,
+    *,
+    plots: bool = True,
+    html: bool = True,
+    report: bool = True,
+) -> frozenset[str]:
+    """The outputs a run writes: ``outputs`` (names of :data:`OUTPUTS`, as a list or one
+    comma-separated string; ``True`` all of :data:`DEFAULT_OUTPUTS`, ``False`` the log and
+    summary only) without the plots, view or report that ``plots``, ``html``, ``report`` turn
+    off.
+
+    Raises:
+        OutputOptionError: an unknown name, or none at all (the message lists the valid ones).
+    """
+    if outputs is True or outputs is False:
+        names = list(DEFAULT_OUTPUTS if outputs else ("log", "summary"))
+    else:
+        items = outputs.split(",") if isinstance(outputs, str) else list(outputs)
+        names = [str(name).strip() for name in items if str(name).strip()]
+    unknown = [name for name in names if name not in OUTPUTS]
+    if unknown or not names:
+        what = f"unknown output {unknown[0]!r}" if unknown else "no output asked for"
+        raise OutputOptionError(f"{what}; expected some of {format_choices(OUTPUTS)}")
+    off = {"plots": not plots, "view": not html, "report": not report}
+    return frozenset(name for name in names if not off.get(name, False))
+
+
+def write_log_and_summary(
+    log: Log, out: Path, outputs: Iterable[str] = ("log", "summary")
+) -> tuple[list[Path], dict[str, Any]]:
+    """Write ``log.npz`` and ``summary.json`` (atomically) where ``outputs`` names them;
+    return the written paths and the summary (computed either way)."""
     out.mkdir(parents=True, exist_ok=True)
-    log_path = log.save(out / LOG_FILE)
+    outputs = set(outputs)
+    paths = [log.save(out / LOG_FILE)] if "log" in outputs else []
     summary = summarize(log)
-    return log_path, write_summary(summary, out / SUMMARY_FILE), summary
+    if "summary" in outputs:
+        paths.append(write_summary(summary, out / SUMMARY_FILE))
+    return paths, summary
 
 
 def run(
@@ -119,7 +165,7 @@ def run(
     overrides: Mapping[str, Any] | None = None,
     force: bool = False,
     progress: Progress | bool = False,
-    outputs: bool = True,
+    outputs: bool | str | Iterable[str] = True,
     plots: bool = True,
     paper_figures: bool = False,
     html: bool = True,
@@ -130,6 +176,7 @@ def run(
     format: str = "png",
     dpi: float | None = None,
     on_baseline: Callable[[str], None] | None = None,
+    workers: int | None = None,
 ) -> RunResult:
     """Run a scenario and write what ``holoforce run`` writes; return a :class:`RunResult`.
 
@@ -141,15 +188,20 @@ def run(
         force: write into a non-empty folder: the files of the run that wrote it before are
             removed (its manifest, :mod:`holoforce.outputs.manifest`), nothing else.
         progress: ``True`` shows a progress bar; or a callable ``progress(t, t_end)``.
-        outputs: ``False`` writes only ``log.npz`` and ``summary.json``.
-        plots, paper_figures, html, fps, speed: as
-            :func:`~holoforce.outputs.hooks.write_run_outputs`; ``format`` (png, svg, pdf)
-            and ``dpi`` of the figures.
-        report, baselines: ``report.md`` of the paper's example, with the baseline
-            controllers compared (three more runs; ``on_baseline(kind)`` is called before each).
+        outputs: what to write, names of :data:`~holoforce.outputs.settings.OUTPUTS` (a list
+            or ``"log,summary,plots"``); ``True`` (default) everything, ``False`` only
+            ``log.npz`` and ``summary.json`` (:func:`resolve_outputs`).
+        plots, html, report: ``False`` leaves out the plots, the view, the report.
+        paper_figures, fps, speed: as :func:`~holoforce.outputs.hooks.write_run_outputs`;
+            ``format`` (png, svg, pdf) and ``dpi`` of the figures.
+        baselines: compare the baseline controllers in the report (three more runs;
+            ``on_baseline(kind)`` is called before each).
+        workers: processes that draw the plots and the view while the report is written
+            (default: one per core; 1 draws them in this process, in turn).
 
     Raises:
         ScenarioError: the scenario or an override is invalid.
+        OutputOptionError: ``outputs`` names an unknown output (checked first).
         OutputExistsError: ``out`` is not empty and ``force`` is false (checked first).
         OutputPathError: ``out`` cannot be written (checked first).
         DivergenceError: the run diverged, or user code raised (its log up to then is
@@ -162,7 +214,8 @@ def run(
     from .plots import check_format
 
     check_format(format)
-    if outputs and report:
+    chosen = resolve_outputs(outputs, plots=plots, html=html, report=report)
+    if "report" in chosen:
         check_report_options(scn, baselines=baselines)
     folder = check_out(out if out is not None else default_out(scn), force)
     sim = build_simulation(scn)
@@ -171,19 +224,24 @@ def run(
     except (DivergenceError, RunInterrupted) as exc:  # keep what was simulated
         if exc.log is not None:
             remove_previous(folder)
-            paths = write_log_and_summary(exc.log, folder)[:2]
+            paths = write_log_and_summary(exc.log, folder, chosen)[0]
             write_manifest(folder, paths)
-            LOGGER.warning("partial log written: %s", ", ".join(map(str, paths)))
+            LOGGER.warning("partial log written: %s", ", ".join(map(str, paths)) or "nothing")
         raise
     remove_previous(folder)  # a forced run: the older run's files (outputs.manifest)
-    log_path, summary_path, summary = write_log_and_summary(log, folder)
-    files = [log_path, summary_path]
-    if outputs:
+    files, summary = write_log_and_summary(log, folder, chosen)
+
+    def write_the_report() -> list[Path]:
+        return write_report(log, folder, baselines=baselines, on_baseline=on_baseline)
+
+    alongside = write_the_report if "report" in chosen else None
+    if {"plots", "view"} & chosen:
         files += write_run_outputs(
-            log, folder, plots=plots, paper_figures=paper_figures, html=html, fps=fps,
-            speed=speed, format=format, dpi=dpi,
+            log, folder, plots="plots" in chosen, paper_figures=paper_figures,
+            html="view" in chosen, fps=fps, speed=speed, format=format, dpi=dpi,
+            workers=workers, alongside=alongside,
         )  # fmt: skip
-        if report:
-            files += write_report(log, folder, baselines=baselines, on_baseline=on_baseline)
+    elif alongside is not None:
+        files += alongside()
     files.append(write_manifest(folder, files))
     return RunResult(folder, log, summary, files, sim)

@@ -13,3 +13,10 @@ FORMATS = ("png", "svg", "pdf")
 DEFAULT_DPI = 100
 #: Frames per second of simulated time in the HTML animation.
 DEFAULT_FPS = 30
+
+#: What a run can write (``holoforce run --outputs``, ``holoforce.run(outputs=...)``): the log
+#: ``log.npz``, ``summary.json``, ``report.md``, the plots (and the paper's figures for its
+#: example) and the 3-D animation ``view.html``.
+OUTPUTS = ("log", "summary", "report", "plots", "view")
+#: What a run writes by default: everything.
+DEFAULT_OUTPUTS = OUTPUTS

@@ -1,0 +1,123 @@
+"""Benchmark: ``holoforce run paper_two_link`` end to end, and where its wall time goes.
+
+Rows (``median_us``: median wall time in µs over ``repeat`` fresh interpreters, repeats
+interleaved with ``python -c pass``, the ``floor_us`` of every row):
+
+* ``run/paper_two_link/end to end`` — the command with today's default outputs (log, summary,
+  plots and the paper's figures, view.html, report.md) into a fresh folder; target ≤ 4 s on an
+  idle 2-core machine;
+* ``run/paper_two_link/end to end, --outputs log,summary`` — the same without the drawing;
+* ``run/paper_two_link/<part>`` — the split, timed inside one fresh interpreter that does what
+  the command does: ``imports`` (the run's modules), ``build`` (the simulation), ``simulate``,
+  ``log+summary``, each output drawn alone in turn (``plot <name>``, ``view``, ``report``),
+  then ``outputs, pool`` — all of them again, drawn the way the command draws them (one
+  process per core, the report here meanwhile) — beside ``outputs, serial`` (the sum of the
+  single ones).
+
+Each row carries the 1-minute load average: under load the ratios are the figures to compare.
+Run ``python benchmarks/bench_run.py``; :func:`run` returns the rows.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from common import format_table, make_row
+
+TARGET_S = 4.0
+_CLI = "import sys; from holoforce.cli import main; sys.exit(main())"
+
+#: The split, in a fresh interpreter: prints one JSON object {part: seconds}.
+_SPLIT = r"""
+import json, sys, time, tempfile
+from pathlib import Path
+t = {}
+start = time.perf_counter()
+from holoforce.outputs.run import write_log_and_summary
+from holoforce.outputs import plots, recording, report, render
+from holoforce.outputs.hooks import write_report, is_paper_run
+from holoforce.scenario import load_scenario
+from holoforce.simulation.simulate import build_simulation
+mark = time.perf_counter(); t["imports"] = mark - start
+sim = build_simulation(load_scenario("paper_two_link"))
+now = time.perf_counter(); t["build"] = now - mark; mark = now
+log = sim.run()
+now = time.perf_counter(); t["simulate"] = now - mark; mark = now
+out = Path(tempfile.mkdtemp())
+write_log_and_summary(log, out)
+now = time.perf_counter(); t["log+summary"] = now - mark; mark = now
+tasks = render.output_tasks(plots=True, paper_figures=is_paper_run(log), view=True)
+(out / "serial").mkdir()
+for task in tasks:
+    render.render_one(log, out / "serial", task)
+    now = time.perf_counter(); t["view" if task == render.VIEW else f"plot {task}"] = now - mark
+    mark = now
+write_report(log, out / "serial")
+now = time.perf_counter(); t["report"] = now - mark; mark = now
+(out / "pool").mkdir()
+render.render_outputs(log, out / "pool", tasks, alongside=lambda: write_report(log, out / "pool"))
+now = time.perf_counter(); t["outputs, pool"] = now - mark
+print(json.dumps(t))
+"""
+
+
+def _wall(argv: list[str], cwd: str) -> float:
+    start = time.perf_counter()
+    subprocess.run([sys.executable, *argv], check=True, cwd=cwd, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)  # fmt: skip
+    return time.perf_counter() - start
+
+
+def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
+    """The rows above (``quick``: one repeat)."""
+    repeat = 1 if quick else repeat
+    ends = {"end to end": [], "end to end, --outputs log,summary": []}
+    split: dict[str, list[float]] = {}
+    floor = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(repeat):
+            floor.append(_wall(["-c", "pass"], tmp))
+            ends["end to end"].append(
+                _wall(["-c", _CLI, "-q", "run", "--no-progress", "--out", f"all{k}"], tmp)
+            )
+            ends["end to end, --outputs log,summary"].append(_wall(
+                ["-c", _CLI, "-q", "run", "--no-progress", "--out", f"log{k}",
+                 "--outputs", "log,summary"], tmp,
+            ))  # fmt: skip
+            done = subprocess.run([sys.executable, "-c", _SPLIT], check=True, cwd=tmp,
+                                  capture_output=True, text=True)  # fmt: skip
+            for part, seconds in json.loads(done.stdout.splitlines()[-1]).items():
+                split.setdefault(part, []).append(seconds)
+    load = os.getloadavg()[0]
+    floor_us = statistics.median(floor) * 1e6
+    medians = {part: statistics.median(s) for part, s in split.items()}
+    drawn = [p for p in medians if p.startswith("plot ") or p in ("view", "report")]
+    medians["outputs, serial"] = sum(medians[p] for p in drawn)
+    rows = [
+        make_row(f"run/paper_two_link/{name}", statistics.median(s) * 1e6, floor_us,
+                 TARGET_S * 1e6 if name == "end to end" else None, load_avg_1min=load)
+        for name, s in ends.items()
+    ]  # fmt: skip
+    rows += [
+        make_row(f"run/paper_two_link/{part}", seconds * 1e6, floor_us, load_avg_1min=load)
+        for part, seconds in medians.items()
+    ]
+    return [r for r in rows if only is None or only(r["name"])]
+
+
+def main() -> None:
+    rows = run()
+    print(format_table(rows))
+    print(f"(1-minute load average: {rows[0]['load_avg_1min']:.2f})")
+
+
+if __name__ == "__main__":
+    main()

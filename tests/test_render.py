@@ -1,0 +1,60 @@
+"""A run's figures and view drawn on a process pool (holoforce.outputs.render)."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+from test_plots import synthetic_log
+
+from holoforce.exceptions import LogError
+from holoforce.outputs.plots import PAPER_FIGURES, RUN_PLOTS
+from holoforce.outputs.render import VIEW, output_tasks, render_one, render_outputs
+
+
+def test_the_tasks_are_the_asked_files_in_their_order():
+    assert output_tasks(plots=True, paper_figures=False, view=True) == [*RUN_PLOTS, VIEW]
+    assert output_tasks(plots=True, paper_figures=True, view=False) == [
+        *RUN_PLOTS, *PAPER_FIGURES
+    ]  # fmt: skip
+    assert output_tasks(plots=False, paper_figures=True, view=True) == [VIEW]
+    assert output_tasks(plots=False, paper_figures=False, view=False) == []
+
+
+def test_the_pool_writes_the_same_files_as_one_process(tmp_path):
+    log = synthetic_log()
+    tasks = output_tasks(plots=True, paper_figures=True, view=False)
+    calls = []
+
+    def alongside():
+        calls.append(os.getpid())
+        path = tmp_path / "pool" / "report.md"
+        path.write_text("report")
+        return [path]
+
+    (tmp_path / "pool").mkdir()
+    pooled = render_outputs(log, tmp_path / "pool", tasks, workers=2, alongside=alongside)
+    serial = render_outputs(log, tmp_path / "one", tasks, workers=1)
+    assert calls == [os.getpid()]  # the report is written here, once
+    assert [p.name for p in pooled] == [f"{t}.png" for t in tasks] + ["report.md"]
+    assert [p.name for p in serial] == [f"{t}.png" for t in tasks]
+    for a, b in zip(pooled, serial, strict=False):
+        assert a.read_bytes() == b.read_bytes(), a.name  # Agg draws the same pixels
+
+
+def test_one_task_writes_its_file(tmp_path):
+    path = render_one(synthetic_log(), tmp_path, "force", format="svg")
+    assert path == tmp_path / "force.svg" and path.read_text().lstrip().startswith("<?xml")
+
+
+def test_a_task_error_is_raised_here(tmp_path):
+    with pytest.raises(LogError, match="unknown figure 'nope'"):
+        render_outputs(synthetic_log(), tmp_path, ["tracking", "nope"], workers=2)
+    with pytest.raises(LogError, match="unknown figure format"):
+        render_outputs(synthetic_log(), tmp_path, ["tracking"], format="gif")
+
+
+def test_no_task_still_does_the_work_alongside(tmp_path):
+    assert render_outputs(synthetic_log(), tmp_path, [], alongside=lambda: [tmp_path]) == [
+        tmp_path
+    ]
