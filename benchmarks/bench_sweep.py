@@ -5,6 +5,9 @@ process and repeats interleaved,
 
 * in this process, one after another (``serial``: the floor — the simulations alone),
 * on the local process pool with 1 and with 2 workers,
+* on the ``threads`` engine with 1 and with 2 threads of this process (compiled cases: the
+  compiled loops run at once, the GIL released; the case's Python — its build, its metrics —
+  takes turns),
 * on a Dask ``LocalCluster`` with 2 single-threaded workers,
 
 with the engines started once beforehand (``startup_s``: the time to start the pool or the
@@ -14,6 +17,11 @@ cluster's threads in this process do not slow the serial floor. Each row
 gives the median over the repeats of the wall time per run (``median_us``) beside the serial
 time per run (``floor_us``), and ``runs_per_s``. ``dask_overhead`` is the Dask time per run over
 the local pool's at the same number of workers; ``speedup`` is the serial time over the engine's.
+The ``threads=2`` row's ``ratio`` is its throughput over ``threads=1``'s (target ≥ 1.9).
+
+``sweep/paper_two_link/overhead per case`` is what a case costs beyond its compiled loop, in
+this process: the serial time per run less the loop's (``sim.run()`` of the same short case,
+timed alone), target ≤ 50 ms; ``build_ms`` is the case's ``build_simulation`` alone.
 
 Run ``python benchmarks/bench_sweep.py``; :func:`run` returns the rows for ``holoforce bench``.
 """
@@ -26,7 +34,7 @@ import time
 from pathlib import Path
 
 from holoforce.resources import data_dir
-from holoforce.sweep.engines import DaskEngine, Engine, LocalEngine, SerialEngine
+from holoforce.sweep.engines import DaskEngine, Engine, LocalEngine, SerialEngine, ThreadEngine
 from holoforce.sweep.runner import OK, SimulationRunner
 from holoforce.sweep.sweep import build_spec
 
@@ -34,6 +42,8 @@ SCENARIO = data_dir("examples") / "paper_two_link.toml"
 
 #: Overrides that make each run short (seconds of simulated time).
 SHORT = {"simulation.duration": 0.5}
+#: threads=2 over threads=1 (issue #27), and what a case may cost beyond its compiled loop.
+TARGET_THREAD_SPEEDUP, TARGET_OVERHEAD_S = 1.9, 0.05
 
 
 def _cases(count: int, scenario: Path):
@@ -71,6 +81,21 @@ def _measure(engines: dict[str, Engine], runner, cases, repeat: int):
     return startup, {name: statistics.median(values) for name, values in times.items()}
 
 
+def loop_and_build(runner: SimulationRunner, case, repeat: int) -> tuple[float, float]:
+    """Median seconds of one case's compiled loop (``sim.run()``) and of its build."""
+    from holoforce.simulation import build_simulation
+
+    loops, builds = [], []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        sim = build_simulation(runner._source(), overrides=dict(case.overrides))
+        built = time.perf_counter()
+        sim.run()
+        loops.append(time.perf_counter() - built)
+        builds.append(built - start)
+    return statistics.median(loops), statistics.median(builds)
+
+
 def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict]:
     """Rows ``{name, median_us, floor_us, runs_per_s, speedup, ...}``, one per engine.
 
@@ -81,8 +106,10 @@ def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict
     runner = SimulationRunner(scenario)
     cases = _cases(count, scenario)
     runner.validate(cases)
-    local = {"serial": SerialEngine(), "workers=1": LocalEngine(1), "workers=2": LocalEngine(2)}
+    local = {"serial": SerialEngine(), "workers=1": LocalEngine(1), "workers=2": LocalEngine(2),
+             "threads=1": ThreadEngine(1), "threads=2": ThreadEngine(2)}  # fmt: skip
     startup, per_run = _measure(local, runner, cases, repeat)
+    loop, build = loop_and_build(runner, cases[0], max(repeat, 5))
     try:
         import dask.distributed
     except ImportError:
@@ -106,6 +133,18 @@ def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict
         }
 
     rows = [row(name, value, startup[name]) for name, value in per_run.items()]
+    threads = next(r for r in rows if r["name"].endswith("threads=2"))
+    threads["ratio"] = per_run["threads=1"] / per_run["threads=2"]
+    threads["target_speedup"] = TARGET_THREAD_SPEEDUP
+    threads["met"] = bool(threads["ratio"] >= TARGET_THREAD_SPEEDUP)
+    overhead = per_run["serial"] - loop
+    rows.append({
+        "name": "sweep/paper_two_link/overhead per case", "median_us": overhead * 1e6,
+        "floor_us": loop * 1e6, "ratio": overhead / loop, "loop_ms": loop * 1e3,
+        "build_ms": build * 1e3, "target_us": TARGET_OVERHEAD_S * 1e6,
+        "met": bool(overhead <= TARGET_OVERHEAD_S), "runs": count, "load_avg_1min": load,
+        "runs_per_s": 1.0 / per_run["serial"], "speedup": 1.0, "startup_s": 0.0,
+    })  # fmt: skip
     if dask_phase is not None:
         start2, times2 = dask_phase
         dask = row("dask/workers=2", times2["dask/workers=2"], start2["dask/workers=2"])
@@ -133,7 +172,13 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    print(format_table(run()))
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cases", type=int, default=4, help="cases per sweep (default 4)")
+    parser.add_argument("--repeat", type=int, default=3, help="repeats (default 3)")
+    args = parser.parse_args()
+    print(format_table(run(args.cases, args.repeat)))
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ from holoforce.sweep.engines import (
     EngineError,
     LocalEngine,
     SerialEngine,
+    ThreadEngine,
     default_workers,
     import_distributed,
     make_engine,
@@ -58,6 +59,55 @@ def test_pools_of_one_and_two_workers_give_the_serial_results():
     assert [row[1] for row in serial].count("diverged") == 1  # x = 1.0 only
 
 
+class GilFree(FunctionRunner):
+    """A toy runner that says its cases release the GIL (as a compiled SimulationRunner)."""
+
+    releases_gil = True
+
+
+def noisy(overrides):
+    """Warns with its own x, twice, around a pause in which other threads' cases run."""
+    import time
+    import warnings
+
+    x = overrides["x"]
+    warnings.warn(f"case x={x}", UserWarning, stacklevel=1)
+    time.sleep(0.01)
+    warnings.warn(f"case x={x}", UserWarning, stacklevel=1)
+    return {"y": x, "thread": __import__("threading").get_ident()}
+
+
+def test_threads_give_the_serial_results_in_this_process():
+    cases = _cases()
+    serial, _ = _table(SerialEngine(), cases)
+    with ThreadEngine(2) as engine:
+        pairs = list(engine.imap_unordered(GilFree(toy), cases))
+    rows = sorted((r.index, r.status, r.error, r.diverged_at, r.metrics.get("y")) for _, r in pairs)
+    assert rows == serial
+    assert {r.metrics.get("pid") for _, r in pairs} - {None} == {os.getpid()}
+
+
+def test_threads_keep_each_cases_warnings_apart():
+    import warnings
+
+    cases = SweepSpec([parse_axis("x=0:1:8")], seed=3).cases()
+    filters = warnings.filters[:]
+    with ThreadEngine(4) as engine:
+        pairs = list(engine.imap_unordered(GilFree(noisy), cases))
+    for case, result in pairs:
+        assert result.warnings == f"case x={case.overrides['x']}"  # its own, none of another's
+    assert len({r.metrics["thread"] for _, r in pairs}) > 1
+    assert warnings.filters == filters and warnings.showwarning is warnings._showwarning_orig
+
+
+def test_threads_fall_back_to_processes_for_the_python_path():
+    cases = _cases()
+    serial, _ = _table(SerialEngine(), cases)
+    rows, pids = _table(ThreadEngine(2), cases)  # FunctionRunner: releases_gil is False
+    assert rows == serial
+    assert pids and os.getpid() not in pids
+
+
 def test_dask_local_cluster_gives_the_serial_results():
     pytest.importorskip("dask.distributed")
     cases = _cases(4)
@@ -80,6 +130,13 @@ def test_the_pool_keeps_only_a_few_cases_queued():
         next(stream)
         assert len(consumed) <= 3  # one worker, two queued, then one refill
         stream.close()
+
+
+def test_make_engine_threads():
+    assert isinstance(make_engine("threads", workers=3), ThreadEngine)
+    assert make_engine("threads", workers=3).describe() == "threads (3 workers)"
+    with pytest.raises(EngineError, match="positive integer"):
+        ThreadEngine(0)
 
 
 def test_make_engine_by_name_and_bad_arguments():

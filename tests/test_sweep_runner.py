@@ -1,5 +1,6 @@
 """One case of a sweep: metrics, divergence and failures recorded, never raised."""
 
+import pickle
 import warnings
 from pathlib import Path
 
@@ -16,7 +17,7 @@ from holoforce.sweep.runner import (
     error_text,
     flatten_metrics,
 )
-from holoforce.sweep.spec import Case
+from holoforce.sweep.spec import Case, SweepSpec, parse_axis
 
 
 def toy(overrides):
@@ -186,10 +187,41 @@ def test_a_worker_without_the_file_runs_the_scenario_from_its_text(tmp_path):
     runner = SimulationRunner(path)
     tiny = {"simulation.duration": 0.05, "simulation.step": 1e-3, "simulation.transient": 0.0}
     here = runner(_cases(tiny)[0])
-    path.unlink()  # as on a remote Dask worker
-    there = runner(_cases(tiny)[0])
+    path.unlink()  # as on a remote Dask worker, which gets the runner pickled
+    there = pickle.loads(pickle.dumps(runner))(_cases(tiny)[0])
     assert here.status == there.status == OK, there.error
     assert here.metrics == there.metrics
+
+
+def test_a_runner_reads_its_scenario_once_per_process(monkeypatch):
+    import holoforce.scenario as scenario_layer
+    from holoforce.outputs.summary import summarize
+    from holoforce.simulation import simulate
+
+    runner = SimulationRunner(_paper_scenario())
+    tiny = {"simulation.duration": 0.05, "simulation.transient": 0.0}
+    cases = SweepSpec([parse_axis("plant.link_lengths.joint2=0.95:1.05:3")], seed=0,
+                      fixed=tiny).cases()  # fmt: skip
+    runner.validate(cases)
+    assert runner.releases_gil == _compiled()  # the compiled core runs the paper's example
+    loads = []
+    real = scenario_layer.load_scenario
+    monkeypatch.setattr(
+        scenario_layer, "load_scenario", lambda *a, **k: loads.append(a) or real(*a, **k)
+    )
+    results = [runner(case) for case in cases]
+    assert len(loads) == 1  # the file once, then each case's overrides on it
+    for case, result in zip(cases, results, strict=True):  # as a run of the file would give
+        fresh = summarize(simulate(_paper_scenario(), overrides=dict(case.overrides)))
+        assert result.metrics["max_phi"] == fresh["max_phi"]
+        assert result.metrics["rms_e_m_after"] == fresh["rms_e_m_after"]
+    assert pickle.loads(pickle.dumps(runner))._scenario is None  # a worker reads its own
+
+
+def _compiled() -> bool:
+    from holoforce.compiled import core_module
+
+    return core_module()[0] is not None
 
 
 def test_a_simulation_runner_names_its_metrics_before_any_run():

@@ -13,7 +13,15 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:  # pragma: no cover
-    from .engines import DaskEngine, Engine, EngineError, LocalEngine, SerialEngine, make_engine
+    from .engines import (
+        DaskEngine,
+        Engine,
+        EngineError,
+        LocalEngine,
+        SerialEngine,
+        ThreadEngine,
+        make_engine,
+    )
     from .results import ResultStore, SweepMismatchError, read_csv
     from .runner import CaseResult, CaseRunner, FunctionRunner, SimulationRunner
     from .spec import Axis, Case, Choice, Range, SweepSpec, SweepSpecError, parse_axis
@@ -23,9 +31,10 @@ if TYPE_CHECKING:  # pragma: no cover
 #: the engines and the spec without importing the simulation that the runner needs).
 _LAZY = {
     **dict.fromkeys(
-        ("DaskEngine", "Engine", "EngineError", "LocalEngine", "SerialEngine", "make_engine"),
+        ("DaskEngine", "Engine", "EngineError", "LocalEngine", "SerialEngine", "ThreadEngine"),
         "engines",
     ),
+    "make_engine": "engines",
     **dict.fromkeys(("ResultStore", "SweepMismatchError", "read_csv"), "results"),
     **dict.fromkeys(("CaseResult", "CaseRunner", "FunctionRunner", "SimulationRunner"), "runner"),
     **dict.fromkeys(
@@ -68,6 +77,7 @@ __all__ = [
     "SweepOutcome",
     "SweepSpec",
     "SweepSpecError",
+    "ThreadEngine",
     "build_spec",
     "make_engine",
     "parse_axis",

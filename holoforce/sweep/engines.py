@@ -13,6 +13,14 @@ change only the time a sweep takes, never its results.
   again one at a time, each in a process of its own, so that the one that kills its process is
   found; that one is a result of its own (``function.crashed(case, cause)``: the sweep records
   it as failed, with the exit signal), and the sweep goes on in a new pool.
+* :class:`ThreadEngine` runs the cases from a thread pool of this process when the function
+  says its cases spend their time in compiled code that releases the GIL
+  (``function.releases_gil``: a :class:`~holoforce.sweep.runner.SimulationRunner` of a scenario
+  that runs on the compiled core); no worker process starts or imports anything, and each
+  thread's Python (building the case, its metrics) takes turns with the others' while the
+  compiled loops run at once. For the Python path it falls back to a :class:`LocalEngine` of as
+  many processes. A crash in compiled code ends the whole sweep process here (the process
+  pool isolates it).
 * :class:`DaskEngine` submits them to ``dask.distributed``: a ``LocalCluster`` on this machine,
   or the scheduler of a real cluster given by its address (the workers need holoforce installed
   and the scenario file at the same path). Dask is the optional extra ``holoforce[dask]`` and is
@@ -34,7 +42,7 @@ from ..exceptions import SimulationError
 #: Cases kept queued per worker: enough to keep workers busy, few enough to stop quickly.
 QUEUE_PER_WORKER = 2
 
-ENGINES = ("local", "dask", "serial")
+ENGINES = ("local", "threads", "dask", "serial")
 
 
 class EngineError(SimulationError):
@@ -101,6 +109,65 @@ class SerialEngine(Engine):
     @property
     def workers(self) -> int:
         return 1
+
+
+def bounded_unordered(pool: cf.Executor, function, todo, limit: int):
+    """Yield ``(case, function(case))`` from ``pool`` as each finishes, with at most ``limit``
+    cases submitted and not yet yielded."""
+    pending: dict[cf.Future, Any] = {}
+    try:
+        while True:
+            for case in todo:
+                pending[pool.submit(function, case)] = case
+                if len(pending) >= limit:
+                    break
+            if not pending:
+                return
+            done, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            for future in done:
+                case = pending.pop(future)
+                yield case, future.result()
+    finally:
+        for future in pending:
+            future.cancel()
+
+
+class ThreadEngine(Engine):
+    """Threads of this process for compiled cases (``function.releases_gil``), else processes.
+
+    Args:
+        workers: threads (or processes, for the Python path); default: all cores.
+    """
+
+    name = "threads"
+
+    def __init__(self, workers: int | None = None) -> None:
+        self._workers = _check_workers(workers)
+        self._pool: cf.ThreadPoolExecutor | None = None
+        self._processes: LocalEngine | None = None
+
+    @property
+    def workers(self) -> int:
+        return self._workers
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+        if self._processes is not None:
+            self._processes.close()
+            self._processes = None
+
+    def imap_unordered(self, function, cases):
+        if not getattr(function, "releases_gil", False):  # the Python path holds the GIL
+            if self._processes is None:
+                self._processes = LocalEngine(self._workers)
+            yield from self._processes.imap_unordered(function, cases)
+            return
+        if self._pool is None:
+            self._pool = cf.ThreadPoolExecutor(self._workers, thread_name_prefix="holoforce")
+        limit = self._workers * QUEUE_PER_WORKER
+        yield from bounded_unordered(self._pool, function, iter(cases), limit)
 
 
 class LocalEngine(Engine):
@@ -337,11 +404,13 @@ def import_distributed():
 def make_engine(
     name: str = "local", *, workers: int | None = None, scheduler: str | None = None
 ) -> Engine:
-    """An engine by name: ``"local"`` (default), ``"dask"`` or ``"serial"``."""
+    """An engine by name: ``"local"`` (default), ``"threads"``, ``"dask"`` or ``"serial"``."""
     if scheduler is not None and name != "dask":
         raise EngineError(f"--scheduler needs --engine dask (got --engine {name})")
     if name == "local":
         return LocalEngine(workers)
+    if name == "threads":
+        return ThreadEngine(workers)
     if name == "dask":
         return DaskEngine(scheduler, workers)
     if name == "serial":

@@ -9,11 +9,13 @@ the row ``diverged=True`` (the run did not stay within bounds), and the sweep go
 
 from __future__ import annotations
 
+import contextlib
 import math
+import threading
 import tomllib
 import warnings
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,8 +45,60 @@ class CaseResult:
         return self.status != OK
 
 
+class _ThreadWarnings:
+    """``warnings.showwarning`` for the cases running at once in threads of one process.
+
+    :class:`warnings.catch_warnings` swaps the process's warning state and is not safe when
+    two threads use it (the thread engine runs cases at once): each case's warnings are
+    recorded here per thread instead. While any case runs the filter is "always" (every warning
+    of a case is recorded, as ``catch_warnings`` with ``simplefilter("always")`` did); the last
+    case to finish restores the filters and the original ``showwarning``.
+    """
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.local = threading.local()
+        self.active = 0
+        self.saved: tuple | None = None
+
+    def show(self, message, category, filename, lineno, file=None, line=None) -> None:
+        records = getattr(self.local, "records", None)
+        if records is None:  # a warning of a thread that runs no case
+            self.saved[0](message, category, filename, lineno, file, line)
+            return
+        records.append(warnings.WarningMessage(message, category, filename, lineno, file, line))
+
+    @contextlib.contextmanager
+    def recording(self) -> Iterator[list]:
+        """The warnings this thread raises inside the block, as a list of WarningMessage."""
+        with self.lock:
+            if self.active == 0:
+                self.saved = (warnings.showwarning, warnings.filters[:])
+                warnings.showwarning = self.show
+                warnings.simplefilter("always")
+            self.active += 1
+        self.local.records = records = []
+        try:
+            yield records
+        finally:
+            self.local.records = None
+            with self.lock:
+                self.active -= 1
+                if self.active == 0:
+                    warnings.showwarning, warnings.filters[:] = self.saved
+                    self.saved = None
+
+
+#: The one recorder of this process (the warnings machinery it hooks is per process).
+_WARNINGS = _ThreadWarnings()
+
+
 class CaseRunner(ABC):
     """Runs one case; subclasses implement :meth:`run` (and :meth:`validate`)."""
+
+    #: Whether :meth:`run` spends its time in compiled code that releases the GIL, so that
+    #: cases run at once from threads of one process (the ``threads`` engine; else processes).
+    releases_gil: bool = False
 
     @abstractmethod
     def run(self, overrides: Mapping[str, object]) -> Mapping[str, object]:
@@ -71,8 +125,7 @@ class CaseRunner(ABC):
         return CaseResult(case.index, FAILED, error=f"WorkerCrash: {cause} running this case")
 
     def __call__(self, case: Case) -> CaseResult:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
+        with _WARNINGS.recording() as caught:
             try:
                 metrics = flatten_metrics(self.run(case.overrides))
             except UserCodeError as exc:  # user code raised: a failed run, not a divergence
@@ -193,6 +246,10 @@ class SimulationRunner(CaseRunner):
             raise TypeError(f"metrics must be callables log -> dict, got {metrics!r}")
         self.transient = transient
         self.metrics = tuple(metrics)
+        self._scenario = None  # the file's scenario, read once per process (not per case)
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_scenario": None}  # each worker reads the file once
 
     def metric_names(self) -> frozenset[str]:
         """The summary's keys but :data:`VOLATILE`, and each extra metric's (its function name,
@@ -229,28 +286,39 @@ class SimulationRunner(CaseRunner):
         return steps_of(sim.duration, sim.step) * SECONDS_PER_STEP
 
     def _build_error(self, case: Case) -> HoloforceError | None:
+        """The error building the case raises (None: it builds); records whether it runs
+        compiled (:attr:`releases_gil`)."""
         from ..simulation import build_simulation
+        from ..simulation.compiled import choose_backend
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             try:
-                build_simulation(self.scenario, overrides=dict(case.overrides))
+                sim = build_simulation(self.scenario, overrides=dict(case.overrides))
             except HoloforceError as exc:
                 return exc
+        self.releases_gil = choose_backend(sim).name == "compiled"
         return None
 
     def _source(self):
-        """The scenario file if it still holds the sweep's text, else a scenario from the text."""
-        try:
-            if Path(self.scenario).read_text() == self.text:
-                return self.scenario
-        except OSError:
-            pass
-        from ..scenario import Scenario
+        """The sweep's scenario, read once per process: the file if it still holds the sweep's
+        text, else a scenario from the text (a case applies its overrides to it)."""
+        if self._scenario is not None:
+            return self._scenario
+        from ..scenario import Scenario, load_scenario
 
-        return Scenario.from_table(
-            tomllib.loads(self.text), source=self.scenario, base_dir=Path(self.scenario).parent
-        )
+        try:
+            same = Path(self.scenario).read_text() == self.text
+        except OSError:
+            same = False
+        if same:
+            self._scenario = load_scenario(self.scenario)
+        else:
+            self._scenario = Scenario.from_table(
+                tomllib.loads(self.text), source=self.scenario,
+                base_dir=Path(self.scenario).parent,
+            )  # fmt: skip
+        return self._scenario
 
     def run(self, overrides):
         from ..outputs.summary import summarize
