@@ -48,7 +48,7 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
 
 
 #: The compiled core's sources (also the Makefile's PACKAGING: a change reinstalls).
-CORE_SOURCES = ["cpp/core.cpp", "cpp/model.cpp", "cpp/bindings.cpp"]
+CORE_SOURCES = ["cpp/core.cpp", "cpp/model.cpp", "cpp/bindings.cpp", "cpp/floor.cpp"]
 CORE_HEADERS = ["cpp/core.hpp", "cpp/kinematics.hpp"]
 
 

@@ -7,13 +7,19 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   calls the step makes, called from Python (``computeFrameJacobian`` per ψ* evaluation,
   counted, the kinematics with rates, the frame Jacobian and its rate, and two
   ``computeJointTorqueRegressor`` for a Pinocchio regressor). The compiled row is one call into
-  ``holoforce._core``; for the Panda its target is ≤ 1.5× the floor;
+  ``holoforce._core``; its ``floor_us`` is the same Pinocchio calls timed in C++
+  (``_core.floor_us``, cpp/floor.cpp: no binding between them; ``floor_python_us`` keeps the
+  Python-called floor) and ``rneas`` its median in C++ RNEAs of the same robot, measured in the
+  same run; for the Panda its targets are ≤ 1.2× the C++ floor and ≤ 6 RNEAs;
 * ``controller_step/<robot>/m=1 (compiled controller)``: the public API a real robot calls,
   ``compile_controller(ctrl).step(measurement, t, dt)`` (input checks, then τ and the
-  forward-Euler update of x_c in one call into the core), against the same floor; for the
-  Panda its target is ≤ 1.5× the floor;
+  forward-Euler update of x_c in one call into the core), against the same floors, with the
+  same targets;
 * ``plant_rhs/<robot>/m=1`` (both): ``TruePlant.solve`` / the core's ``Plant.solve``;
-  floor: kinematics with rates, ``crba``, ``nonLinearEffects``;
+  floor: kinematics with rates, ``crba``, ``nonLinearEffects`` (the compiled row's in C++);
+* ``floor/<robot>/m=1 (C++)`` — the step's C++ floor itself, and ``rnea/<robot> (C++)`` — one
+  C++ RNEA of the nominal robot, the unit of the ``RNEAs`` column (a step's cost that compares
+  across machines); each with the C++ regressor, crba and nonLinearEffects calls beside it;
 * ``simulation/paper_two_link/m=1`` (both) — the paper example, ``duration`` s at 1 ms (RK4):
   µs per step and real-time factor; the compiled row's target is RTF ≥ 50;
 * ``closed_form/paper_two_link/m=1`` (numpy): the independent closed-form model of
@@ -41,6 +47,7 @@ Run ``python benchmarks/bench_backends.py [--duration S]``; :func:`run` returns 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import sys
@@ -74,8 +81,8 @@ CLOSED_FORM = Path(__file__).resolve().parents[1] / "tests" / "validation"
 TARGET_RTF_PAPER = 50.0
 TARGET_CLOSED_FORM_RATIO = 3.0
 TARGET_RTF_WIPE = 5.0
-#: controller_step/panda/m=1, compiled: within 1.5× its Pinocchio floor (issue #13)
-TARGET_STEP_RATIO = 1.5
+#: controller_step/panda/m=1, compiled: within 1.2× its C++ floor and 6 C++ RNEAs (issue #27)
+TARGET_STEP_RATIO, TARGET_STEP_RNEAS = 1.2, 6.0
 PANDA = EXAMPLES / "panda_plane.toml"
 #: sweep throughput from 1 to 2 workers, compiled runs (issue #13)
 TARGET_SWEEP_SPEEDUP = 1.8
@@ -172,6 +179,13 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         fns += [lambda t, q, dq, tau, x: law.derivative(t, q, dq, x, lam),
                 lambda t, q, dq, tau, x: cplant.solve(t, q, dq, tau), fast_step]  # fmt: skip
     medians = measure([_Cycle(states, f) for f in fns], number, repeat)
+    cpp = None
+    if compiled and hasattr(core, "floor_us"):  # the same calls timed in C++, this run
+        cpp = core.floor_us(
+            nominal.saveToString(), fid_n, true.saveToString(), fid_t,
+            np.array([st[1] for st in states]), np.array([st[2] for st in states]),
+            calls, pinocchio_regressor, number * 5, repeat,
+        )  # fmt: skip
     s, sf, p, pf = medians[:4]
     extra = {"psi_evaluations": calls}
     rows = [
@@ -184,15 +198,37 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
                            backend="compiled", skipped=why)  # fmt: skip
         return [*rows, skipped]
     cs, cp, cc = medians[4:]
-    row = make_row(f"controller_step/{name}/m=1 (compiled)", cs, sf, backend="compiled", **extra)
-    api = make_row(f"controller_step/{name}/m=1 (compiled controller)", cc, sf,
-                   backend="compiled", **extra)  # fmt: skip
-    if name == "panda":  # the issue's target rows
-        for r in (row, api):
-            r["target_ratio"] = TARGET_STEP_RATIO
-            r["met"] = bool(r["ratio"] <= TARGET_STEP_RATIO)
-    cplant_row = make_row(f"plant_rhs/{name}/m=1 (compiled)", cp, pf, backend="compiled")
-    return [*rows, row, api, cplant_row]
+    if cpp is None:  # a core without cpp/floor.cpp: the Python-called floor
+        cpp = {"step": sf, "plant": pf}
+        extra["floor_note"] = "the core has no C++ floor: floor_us is the Python-called one"
+    units = {}
+    if "rnea" in cpp:
+        units = {"rnea_us": cpp["rnea"], "floor_rneas": cpp["step"] / cpp["rnea"]}
+    row = make_row(f"controller_step/{name}/m=1 (compiled)", cs, cpp["step"], backend="compiled",
+                   floor_python_us=sf, **units, **extra)  # fmt: skip
+    api = make_row(f"controller_step/{name}/m=1 (compiled controller)", cc, cpp["step"],
+                   backend="compiled", floor_python_us=sf, **units, **extra)  # fmt: skip
+    for r in (row, api):
+        if units:
+            r["rneas"] = r["median_us"] / cpp["rnea"]
+        if name == "panda":  # the issue's target rows
+            r["target_ratio"], r["target_rneas"] = TARGET_STEP_RATIO, TARGET_STEP_RNEAS
+            r["met"] = bool(r["ratio"] <= TARGET_STEP_RATIO
+                            and r.get("rneas", math.inf) <= TARGET_STEP_RNEAS)  # fmt: skip
+    cplant_row = make_row(f"plant_rhs/{name}/m=1 (compiled)", cp, cpp["plant"],
+                          backend="compiled", floor_python_us=pf, **units)  # fmt: skip
+    if units:
+        cplant_row["rneas"] = cp / cpp["rnea"]
+    rows += [row, api, cplant_row]
+    if units:
+        calls_us = {k: cpp[k] for k in ("regressor", "crba", "nle")}
+        floor_row = make_row(f"floor/{name}/m=1 (C++)", cpp["step"], sf, backend="compiled",
+                             rneas=cpp["step"] / cpp["rnea"], plant_us=cpp["plant"],
+                             **calls_us, **extra)  # fmt: skip
+        rnea_row = make_row(f"rnea/{name} (C++)", cpp["rnea"], None, backend="compiled",
+                            rneas=1.0, **calls_us)  # fmt: skip
+        rows += [floor_row, rnea_row]
+    return rows
 
 
 def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float | None):
@@ -309,7 +345,8 @@ def run(duration: float = 10.0, number: int = 200, repeat: int = 7, quick: bool 
         duration, wipe, number = min(duration, 1.0), 0.5, max(number // 4, 50)
     rows: list[dict] = []
     for path, name in ((PAPER, "paper_two_link"), (PANDA, "panda")):
-        names = (f"controller_step/{name}/m=1", f"plant_rhs/{name}/m=1")
+        names = (f"controller_step/{name}/m=1", f"plant_rhs/{name}/m=1",
+                 f"floor/{name}/m=1 (C++)", f"rnea/{name} (C++)")  # fmt: skip
         if only is None or any(only(n) for n in names):
             rows += step_rows(path, name, number, repeat)
     if only is None or only("simulation/paper_two_link/m=1") or only("closed_form"):

@@ -105,6 +105,8 @@ def target_text(row: dict) -> str:
         parts.append(f"≤ {row['target_us']:g} µs")
     if row.get("target_ratio") is not None:
         parts.append(f"≤ {row['target_ratio']:g}× floor")
+    if row.get("target_rneas") is not None:
+        parts.append(f"≤ {row['target_rneas']:g} RNEAs")
     if row.get("target_rtf") is not None:
         parts.append(f"RTF ≥ {row['target_rtf']:g}")
     if row.get("target_speedup") is not None:
@@ -119,11 +121,12 @@ def target_text(row: dict) -> str:
 
 
 def format_table(rows: Sequence[dict]) -> str:
-    """One plain-text table: name, median µs, floor µs, ratio, RTF, target and met?."""
+    """One plain-text table: name, median µs, floor µs, ratio, RTF, RNEAs (the median in C++
+    RNEAs of the same robot, measured in the same run), target and met?."""
     width = max([40] + [len(r["name"]) + 1 for r in rows])
     lines = [
         f"{'name':{width}s} {'median µs':>11s} {'floor µs':>10s} {'ratio':>7s} {'RTF':>7s}"
-        "  target"
+        f" {'RNEAs':>6s}  target"
     ]
     for r in rows:
         floor = "" if r.get("floor_us") is None else f"{r['floor_us']:10.2f}"
@@ -131,8 +134,10 @@ def format_table(rows: Sequence[dict]) -> str:
         ratio_text = "" if ratio is None or not math.isfinite(ratio) else f"{ratio:7.2f}"
         rtf = r.get("realtime_factor")
         rtf_text = "" if rtf is None else f"{rtf:7.2f}"
+        rneas = r.get("rneas")
+        rnea_text = "" if rneas is None else f"{rneas:6.1f}"
         lines.append(
             f"{r['name']:{width}s} {r['median_us']:11.2f} {floor:>10s} {ratio_text:>7s} "
-            f"{rtf_text:>7s}  {target_text(r)}"
+            f"{rtf_text:>7s} {rnea_text:>6s}  {target_text(r)}"
         )
     return "\n".join(lines)

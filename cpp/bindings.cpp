@@ -56,9 +56,12 @@ bool as_vector(const Array& a, long size, Vec& out) {
 
 }  // namespace
 
+void bind_floor(py::module_& mod);  // cpp/floor.cpp: the step's Pinocchio calls timed in C++
+
 PYBIND11_MODULE(_core, mod) {
   mod.doc() = "holoforce's compiled core (rfc/0008-performance.md); Python is the reference";
   mod.attr("PINOCCHIO_VERSION") = pinocchio_version();  // the headers it was compiled against
+  bind_floor(mod);
 
   static py::exception<CoreError> core_error(mod, "CoreError");
   py::register_exception_translator([](std::exception_ptr p) {

@@ -1,0 +1,155 @@
+// The floor of a compiled step, timed in C++: the Pinocchio calls one controller step and one
+// plant right-hand side make (the same list as benchmarks/bench_backends.py's Python-called
+// floor), and one RNEA of the same robot as the unit, so that a step reads as "k RNEAs".
+// Timed here, without the Python binding between the calls; `holoforce bench` reports them in
+// the same run as the compiled step. Nothing here is used by a simulation.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/jacobian.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <functional>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "kinematics.hpp"
+
+// pinocchio/algorithm/regressor.hpp, declared only, as core.cpp does (its inline definition does
+// not compile here; libpinocchio_default exports the VectorXd instantiation this links to).
+namespace pinocchio {
+template<typename Scalar, int Options, template<typename, int> class JointCollectionTpl,
+         typename ConfigVectorType, typename TangentVectorType1, typename TangentVectorType2>
+typename DataTpl<Scalar, Options, JointCollectionTpl>::MatrixXs& computeJointTorqueRegressor(
+    const ModelTpl<Scalar, Options, JointCollectionTpl>& model,
+    DataTpl<Scalar, Options, JointCollectionTpl>& data,
+    const Eigen::MatrixBase<ConfigVectorType>& q, const Eigen::MatrixBase<TangentVectorType1>& v,
+    const Eigen::MatrixBase<TangentVectorType2>& a);
+}  // namespace pinocchio
+
+namespace py = pybind11;
+
+namespace {
+
+using hfcore::Mat;
+using hfcore::Mat6x;
+using hfcore::Vec;
+constexpr auto LWA = pinocchio::LOCAL_WORLD_ALIGNED;
+
+std::vector<Vec> rows_of(const Mat& states) {
+  std::vector<Vec> out;
+  for (Eigen::Index k = 0; k < states.rows(); ++k) out.emplace_back(states.row(k).transpose());
+  return out;
+}
+
+// Median µs per call of each function over ``repeat`` repeats of ``number`` calls, the repeats
+// interleaved (repeat k of every function before repeat k + 1 of any), after one warm-up each;
+// call i gets state i mod S (benchmarks/common.py measure, in C++).
+std::vector<double> medians_us(const std::vector<std::function<void(size_t)>>& fns,
+                               size_t states, long number, int repeat) {
+  std::vector<std::vector<double>> samples(fns.size());
+  for (const auto& fn : fns) fn(0);
+  for (int r = 0; r < repeat; ++r) {
+    for (size_t f = 0; f < fns.size(); ++f) {
+      const auto start = std::chrono::steady_clock::now();
+      for (long i = 0; i < number; ++i) fns[f](size_t(i) % states);
+      const std::chrono::duration<double, std::micro> took =
+          std::chrono::steady_clock::now() - start;
+      samples[f].push_back(took.count() / double(number));
+    }
+  }
+  std::vector<double> out;
+  for (auto& s : samples) {
+    std::sort(s.begin(), s.end());
+    const size_t n = s.size();
+    out.push_back(n % 2 ? s[n / 2] : 0.5 * (s[n / 2 - 1] + s[n / 2]));
+  }
+  return out;
+}
+
+// The floor of a step (nominal model, its contact frame) and of the plant (true model, frame),
+// at the states (rows of Q, DQ): ``psi_calls`` frame Jacobians (ψ*'s φ evaluations), the
+// kinematics with rates, the frame Jacobian and its rate, and (``regressor``) the two joint
+// torque regressors of the law; the plant's kinematics with rates, J, J̇, crba, nonLinearEffects.
+std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_n,
+                                       const std::string& true_text, int fid_t, const Mat& Q,
+                                       const Mat& DQ, int psi_calls, bool regressor,
+                                       long number, int repeat) {
+  const auto qs = rows_of(Q), dqs = rows_of(DQ);
+  if (qs.empty() || qs.size() != dqs.size())
+    throw std::invalid_argument("floor: Q and DQ need the same, non-zero number of rows");
+  auto nominal = hfcore::make_kinematics(nominal_text);
+  auto plant = hfcore::make_kinematics(true_text);
+  for (const auto* kin : {nominal.get(), plant.get()}) {
+    if (Q.cols() != kin->model.nq || DQ.cols() != kin->model.nv)
+      throw std::invalid_argument("floor: the states' q and dq do not fit the models");
+  }
+  if (fid_n < 0 || fid_n >= int(nominal->model.nframes) || fid_t < 0 ||
+      fid_t >= int(plant->model.nframes) || psi_calls < 0 || number < 1 || repeat < 1)
+    throw std::invalid_argument("floor: a frame, psi_calls, number or repeat out of range");
+  const pinocchio::Model& mn = nominal->model;
+  pinocchio::Data& dn = nominal->data;
+  const pinocchio::Model& mt = plant->model;
+  pinocchio::Data& dt = plant->data;
+  const Vec zero = Vec::Zero(mn.nv);
+  Mat6x J = Mat6x::Zero(6, mn.nv), Jd = Mat6x::Zero(6, mn.nv);
+  Mat6x Jt = Mat6x::Zero(6, mt.nv), Jtd = Mat6x::Zero(6, mt.nv);
+  pinocchio::FrameIndex fn = pinocchio::FrameIndex(fid_n), ft = pinocchio::FrameIndex(fid_t);
+
+  auto step = [&](size_t k) {
+    const Vec &q = qs[k], &dq = dqs[k];
+    for (int i = 0; i < psi_calls; ++i) pinocchio::computeFrameJacobian(mn, dn, q, fn, LWA, J);
+    pinocchio::computeJointJacobiansTimeVariation(mn, dn, q, dq);
+    pinocchio::updateFramePlacements(mn, dn);
+    pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
+    pinocchio::getFrameJacobianTimeVariation(mn, dn, fn, LWA, Jd);
+    if (regressor) {
+      pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
+      pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
+    }
+  };
+  auto plant_rhs = [&](size_t k) {
+    const Vec &q = qs[k], &dq = dqs[k];
+    pinocchio::computeJointJacobiansTimeVariation(mt, dt, q, dq);
+    pinocchio::updateFramePlacements(mt, dt);
+    pinocchio::getFrameJacobian(mt, dt, ft, LWA, Jt);
+    pinocchio::getFrameJacobianTimeVariation(mt, dt, ft, LWA, Jtd);
+    pinocchio::crba(mt, dt, q);
+    pinocchio::nonLinearEffects(mt, dt, q, dq);
+  };
+  auto rnea = [&](size_t k) { pinocchio::rnea(mn, dn, qs[k], dqs[k], zero); };
+  auto one_regressor = [&](size_t k) {
+    pinocchio::computeJointTorqueRegressor(mn, dn, qs[k], dqs[k], zero);
+  };
+  auto crba = [&](size_t k) { pinocchio::crba(mt, dt, qs[k]); };
+  auto nle = [&](size_t k) { pinocchio::nonLinearEffects(mt, dt, qs[k], dqs[k]); };
+
+  const std::vector<std::string> names = {"step", "plant", "rnea", "regressor", "crba", "nle"};
+  std::vector<double> times;
+  {
+    py::gil_scoped_release release;  // nothing below touches a Python object
+    times = medians_us({step, plant_rhs, rnea, one_regressor, crba, nle}, qs.size(), number,
+                       repeat);
+  }
+  std::map<std::string, double> out;
+  for (size_t i = 0; i < names.size(); ++i) out[names[i]] = times[i];
+  return out;
+}
+
+}  // namespace
+
+void bind_floor(py::module_& mod) {
+  mod.def("floor_us", &floor_us, py::arg("nominal_model"), py::arg("nominal_frame"),
+          py::arg("true_model"), py::arg("true_frame"), py::arg("Q"), py::arg("DQ"),
+          py::arg("psi_calls"), py::arg("regressor"), py::arg("number"), py::arg("repeat"),
+          "Median µs per call, timed in C++: the step's and the plant's Pinocchio calls, one "
+          "RNEA, one joint torque regressor, crba, nonLinearEffects (cpp/floor.cpp).");
+}

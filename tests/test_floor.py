@@ -1,0 +1,62 @@
+"""The C++ floor of a compiled step (cpp/floor.cpp): the Pinocchio calls timed in C++.
+
+Only what can fail without timing anything: the entries it returns, and its refusals of states
+or frames that do not fit the models (its times are the benchmark's, bench_backends.py).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from holoforce.compiled import core_module
+from holoforce.simulation import build_simulation
+
+core, reason = core_module()
+pytestmark = pytest.mark.skipif(
+    core is None or not hasattr(core, "floor_us"), reason=reason or "core without floor_us"
+)
+
+ENTRIES = {"step", "plant", "rnea", "regressor", "crba", "nle"}
+
+
+def _paper():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+    ctrl, plant = sim.controller, sim.plant
+    return (ctrl.constraint.robot.model, ctrl.constraint.frame_id, plant.robot.model,
+            plant.constraint.frame_id)  # fmt: skip
+
+
+def _floor(Q, DQ, *, frames=None, psi_calls=2, number=20, repeat=3):
+    nominal, fid_n, true, fid_t = _paper()
+    fid_n, fid_t = frames or (fid_n, fid_t)
+    return core.floor_us(nominal.saveToString(), fid_n, true.saveToString(), fid_t, Q, DQ,
+                         psi_calls, False, number, repeat)  # fmt: skip
+
+
+def test_every_entry_is_a_positive_time():
+    rng = np.random.default_rng(0)
+    times = _floor(rng.uniform(-1, 1, (4, 2)), rng.uniform(-1, 1, (4, 2)))
+    assert set(times) == ENTRIES
+    assert all(math.isfinite(v) and v > 0 for v in times.values())
+
+
+@pytest.mark.parametrize(
+    ("Q", "DQ", "kwargs"),
+    [
+        (np.zeros((3, 3)), np.zeros((3, 3)), {}),  # the paper's arm has 2 joints
+        (np.zeros((3, 2)), np.zeros((2, 2)), {}),  # as many q as dq
+        (np.zeros((0, 2)), np.zeros((0, 2)), {}),  # at least one state
+        (np.zeros((3, 2)), np.zeros((3, 2)), {"frames": (10_000, 0)}),
+        (np.zeros((3, 2)), np.zeros((3, 2)), {"psi_calls": -1}),
+        (np.zeros((3, 2)), np.zeros((3, 2)), {"number": 0}),
+    ],
+)
+def test_states_and_frames_that_do_not_fit_are_refused(Q, DQ, kwargs):
+    with pytest.raises(ValueError, match="floor: "):
+        _floor(Q, DQ, **kwargs)
