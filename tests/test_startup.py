@@ -130,3 +130,12 @@ def test_unknown_lazy_names_are_attribute_errors():
         holoforce.nope  # noqa: B018
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         holoforce.sweep.nope  # noqa: B018
+
+
+def test_version_says_when_the_core_was_built_against_another_pinocchio(monkeypatch):
+    import holoforce.cli as cli_module
+
+    if cli_module.core_text().startswith("compiled core: built"):
+        monkeypatch.setattr(cli_module, "_pinocchio_version", lambda: "0.0.0")
+        assert cli_module.core_text().endswith("(not the installed one: reinstall holoforce "
+                                               "to rebuild it)")  # fmt: skip

@@ -74,7 +74,10 @@ def core_text() -> str:
         from .. import _core  # type: ignore[attr-defined]
     except (ImportError, OSError) as exc:
         return f"compiled core: present but not loadable ({exc})"
-    return f"compiled core: built against Pinocchio {_core.PINOCCHIO_VERSION}"
+    text = f"compiled core: built against Pinocchio {_core.PINOCCHIO_VERSION}"
+    if _pinocchio_version() != _core.PINOCCHIO_VERSION:  # holoforce.compiled then refuses it
+        text += " (not the installed one: reinstall holoforce to rebuild it)"
+    return text
 
 
 def version_text() -> str:
