@@ -14,7 +14,11 @@ interleaved with ``python -c pass``, the ``floor_us`` of every row):
   process per core, the report here meanwhile) — beside ``outputs, serial`` (the sum of the
   single ones).
 
-Each row carries the 1-minute load average: under load the ratios are the figures to compare.
+``run/machine/2 processes (control)``: two CPU-bound loops in two forked processes against the
+same two in one, timed in the same run: its ``ratio`` is what the machine gives the pool at that
+moment (≈ 2 on an idle 2-core machine; ≈ 1 when other jobs hold the other core, and then the
+pool cannot beat the serial outputs). Each row carries the 1-minute load average: under load the
+ratios are the figures to compare.
 Run ``python benchmarks/bench_run.py``; :func:`run` returns the rows.
 """
 
@@ -69,6 +73,32 @@ print(json.dumps(t))
 """
 
 
+#: Iterations of the control's CPU-bound loop (about 0.2 s on this machine).
+CPU_LOOP = 2_000_000
+
+
+def _spin(count: int) -> int:
+    total = 0
+    for i in range(count):
+        total += i
+    return total
+
+
+def machine_ratio() -> tuple[float, float]:
+    """Seconds of two CPU loops here, and in two forked processes at once."""
+    import multiprocessing
+
+    start = time.perf_counter()
+    _spin(CPU_LOOP), _spin(CPU_LOOP)
+    serial = time.perf_counter() - start
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        pool.map(_spin, [1, 1])  # started before the clock
+        start = time.perf_counter()
+        pool.map(_spin, [CPU_LOOP, CPU_LOOP])
+        both = time.perf_counter() - start
+    return serial, both
+
+
 def _wall(argv: list[str], cwd: str) -> float:
     start = time.perf_counter()
     subprocess.run([sys.executable, *argv], check=True, cwd=cwd, stdout=subprocess.DEVNULL,
@@ -81,7 +111,7 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
     repeat = 1 if quick else repeat
     ends = {"end to end": [], "end to end, --outputs log,summary": []}
     split: dict[str, list[float]] = {}
-    floor = []
+    floor, control = [], []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(repeat):
             floor.append(_wall(["-c", "pass"], tmp))
@@ -96,6 +126,7 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
                                   capture_output=True, text=True)  # fmt: skip
             for part, seconds in json.loads(done.stdout.splitlines()[-1]).items():
                 split.setdefault(part, []).append(seconds)
+            control.append(machine_ratio())
     load = os.getloadavg()[0]
     floor_us = statistics.median(floor) * 1e6
     medians = {part: statistics.median(s) for part, s in split.items()}
@@ -110,6 +141,12 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
         make_row(f"run/paper_two_link/{part}", seconds * 1e6, floor_us, load_avg_1min=load)
         for part, seconds in medians.items()
     ]
+    serial = statistics.median(c[0] for c in control)
+    both = statistics.median(c[1] for c in control)
+    machine = make_row("run/machine/2 processes (control)", both * 1e6, serial * 1e6,
+                       load_avg_1min=load)  # fmt: skip
+    machine["ratio"] = serial / both  # the throughput ratio of two processes over one
+    rows.append(machine)
     return [r for r in rows if only is None or only(r["name"])]
 
 
