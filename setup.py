@@ -62,7 +62,7 @@ def cmeel_prefix() -> Path | None:
 
 
 def core_extension() -> Extension:
-    """``holoforce._core``: one module, three translation units (only two include Pinocchio),
+    """``holoforce._core``: one module, four translation units (three include Pinocchio),
     -O2, no FMA contraction (the compiled path must round as the Python one does)."""
     prefix = cmeel_prefix()
     include = [] if prefix is None else [str(prefix / "include"), str(prefix / "include/eigen3")]
