@@ -49,7 +49,7 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
 
 #: The compiled core's sources (also the Makefile's PACKAGING: a change reinstalls).
 #: One source file per part (signal, constraint with its kinds/, law, plant, loop), each with
-#: its binding file in bind/; only kinematics.cpp and model.cpp include Pinocchio.
+#: its binding file in bind/; kinematics.cpp, model.cpp and floor.cpp include Pinocchio.
 CORE_SOURCES = [
     "cpp/kinematics.cpp", "cpp/model.cpp", "cpp/signal.cpp", "cpp/constraint.cpp",
     "cpp/law.cpp", "cpp/law_extensions.cpp", "cpp/plant.cpp", "cpp/stiction.cpp", "cpp/loop.cpp",
@@ -70,7 +70,8 @@ def cmeel_prefix() -> Path | None:
 
 def core_extension() -> Extension:
     """``holoforce._core``: one module, one translation unit per part and per binding file
-    (only two include Pinocchio), -O2, no FMA contraction (the rounding of each expression is
+    (kinematics.cpp, model.cpp and floor.cpp include Pinocchio), -O2, no FMA contraction (the
+    rounding of each expression is
     that of its C++ text on every machine, rfc/0008-performance.md)."""
     prefix = cmeel_prefix()
     include = [] if prefix is None else [str(prefix / "include"), str(prefix / "include/eigen3")]

@@ -36,6 +36,7 @@ class Kinematics {
   const Vec& nonlinear_effects(const Vec& q, const Vec& dq);  // C q̇ + g
   const Vec& gravity(const Vec& q);                           // g(q)
   const Mat& torque_regressor(const Vec& q, const Vec& v, const Vec& a);  // RNEA regressor
+  KinematicsImpl& impl() { return *impl_; }  // its Pinocchio model and data (floor.cpp)
 
  private:
   std::unique_ptr<KinematicsImpl> impl_;

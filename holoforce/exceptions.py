@@ -208,6 +208,8 @@ class UntrustedCodeError(LogError):
     scenario names (a ``kind = "python"`` constraint's factory): a log is data, so this is
     refused unless asked (``--trust-code``, ``Log.load(path, trust_code=True)``); the message
     names the file it would run."""
+class OutputOptionError(HoloforceError, ValueError):
+    """An unknown output of a run was asked for (``--outputs``); the message lists the valid."""
 
 
 class OutputExistsError(HoloforceError, FileExistsError):

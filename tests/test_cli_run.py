@@ -82,9 +82,8 @@ def test_the_default_folder_of_long_overrides_is_a_hash():
 def test_version_and_verbosity(capsys, tmp_path):
     with pytest.raises(SystemExit) as exit_:
         main(["--version"])
-    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == (
-        f"holoforce {holoforce.__version__}"
-    )
+    assert exit_.value.code == 0  # the core's and Pinocchio's lines: tests/test_startup.py
+    assert capsys.readouterr().out.splitlines()[0] == f"holoforce {holoforce.__version__}"
     # the projected q(0) is a note (info) by default, hidden by -q
     assert main(["run", "--out", str(tmp_path / "a"), "--log-only", *SHORT]) == 0
     assert "note: initial state projected onto the true constraint" in capsys.readouterr().err
@@ -374,3 +373,18 @@ def test_the_mujoco_engine_writes_the_usual_outputs_and_the_contact_statistics(
     report = (out / "report.md").read_text()
     assert "## Contact (MuJoCo engine)" in report and "lift-offs" in report
     assert "lift-offs" in capsys.readouterr().out  # the terminal summary's contact line
+
+
+def test_outputs_and_jobs_flags(tmp_path, capsys):
+    out = tmp_path / "some"
+    assert main(["run", "--out", str(out), "--outputs", "log,plots", "--jobs", "2", *SHORT]) == 0
+    names = {p.name for p in out.iterdir()}
+    assert "log.npz" in names and "tracking.png" in names
+    assert not names & {"summary.json", "view.html", "report.md"}
+    assert main(["run", "--out", str(tmp_path / "x"), "--outputs", "log,movie", *SHORT]) == 2
+    assert "unknown output 'movie'" in capsys.readouterr().err
+    for bad, message in ((["--outputs", "log", "--log-only"], "not allowed with argument"),
+                         (["--jobs", "0"], "expected a number ≥ 1")):  # fmt: skip
+        with pytest.raises(SystemExit):
+            main(["run", "--out", str(tmp_path / "y"), *bad, *SHORT])
+        assert message in capsys.readouterr().err

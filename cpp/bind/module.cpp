@@ -7,6 +7,8 @@
 using namespace hfcore;
 using namespace hfcore::bind;
 
+void bind_floor(pybind11::module_& mod);  // cpp/floor.cpp: the C++ floor `holoforce bench` times
+
 PYBIND11_MODULE(_core, mod) {
   mod.doc() = "holoforce's compiled core (rfc/0008-performance.md); Python is the reference";
   mod.attr("PINOCCHIO_VERSION") = pinocchio_version();  // the headers it was compiled against
@@ -35,4 +37,5 @@ PYBIND11_MODULE(_core, mod) {
   bind_law(mod);
   bind_plant(mod);
   bind_loop(mod);
+  bind_floor(mod);
 }

@@ -10,20 +10,22 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..outputs.plots import DEFAULT_DPI, FORMATS
-from ..scenario import DEFAULT_SCENARIO_NAME, parse_override
-from ..simulation.log import MAX_LOG_MB, Log
+from ..outputs.settings import DEFAULT_DPI, FORMATS
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser, *, optional: bool = True) -> None:
-    """``SCENARIO`` (a file or a name of ``examples/``; the paper's by default) and ``--set``."""
+    """``SCENARIO`` (a file or a name of ``examples/``; the paper's by default) and ``--set``.
+
+    An omitted optional ``SCENARIO`` is ``None``: the scenario layer's default
+    (:func:`holoforce.scenario.load_scenario`), which ``--help`` does not import.
+    """
     parser.add_argument(
         "scenario",
         metavar="SCENARIO",
         nargs="?" if optional else None,
-        default=DEFAULT_SCENARIO_NAME if optional else None,
+        default=None,
         help="the scenario TOML, or the name of an example (`holoforce examples` lists them)"
-        + (f" (default: {DEFAULT_SCENARIO_NAME})" if optional else ""),
+        + (" (default: the paper's example)" if optional else ""),
     )
     parser.add_argument(
         "--set",
@@ -38,6 +40,8 @@ def add_scenario_arguments(parser: argparse.ArgumentParser, *, optional: bool = 
 
 def overrides_of(args: argparse.Namespace) -> dict[str, Any]:
     """The ``--set`` overrides as a dict (dotted key → value)."""
+    from ..scenario import parse_override
+
     return dict(parse_override(text) for text in getattr(args, "overrides", []))
 
 
@@ -74,15 +78,19 @@ def add_log_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--max-log-mb",
         type=float,
-        default=MAX_LOG_MB,
+        default=None,
         metavar="MB",
-        help=f"largest log read, by its arrays' declared sizes (default {MAX_LOG_MB:g})",
+        help="largest log read, by its arrays' declared sizes (default: the log layer's "
+        "simulation.log.MAX_LOG_MB)",
     )
 
 
 def load_log(args: argparse.Namespace):
     """The log of ``args.log``, read as :func:`add_log_arguments` says."""
+    from ..simulation.log import MAX_LOG_MB, Log
+
+    max_mb = getattr(args, "max_log_mb", None)
     return Log.load(
         args.log, trust_code=getattr(args, "trust_code", False),
-        max_mb=getattr(args, "max_log_mb", MAX_LOG_MB),
+        max_mb=MAX_LOG_MB if max_mb is None else max_mb,
     )  # fmt: skip

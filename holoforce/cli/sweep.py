@@ -14,10 +14,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from ..scenario import load_scenario
 from ..sweep.engines import ENGINES, make_engine
 from ..sweep.spec import DEFAULT_SEED_KEY, SweepSpecError, parse_assignment
-from ..sweep.sweep import all_failed, build_spec, check_workers, sweep_scenario
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -102,6 +100,9 @@ def register(subparsers) -> argparse.ArgumentParser:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..scenario import load_scenario  # here: `sweep --help` runs nothing
+    from ..sweep.sweep import all_failed, build_spec, check_workers, sweep_scenario
+
     scenario = Path(args.scenario)
     fixed = dict(parse_assignment(text) for text in args.fixed)
     if args.transient is not None:
