@@ -170,9 +170,9 @@ def keep_log(
     log: Log, folder: Path, outputs: Iterable[str] = ("log", "summary")
 ) -> tuple[list[Path], dict[str, Any]]:
     """:func:`write_log_and_summary` (of ``outputs``) into ``folder`` after the older run's
-    files are removed (``force``); when that fails (a full disk, a folder removed during the run), the log is
-    written to a new private folder that works (:func:`rescue_folder`) and the error says
-    where: a simulated run is never lost to an output failure.
+    files are removed (``force``); when that fails (a full disk, a folder removed during the
+    run), the log is written to a new private folder that works (:func:`rescue_folder`) and
+    the error says where: a simulated run is never lost to an output failure.
 
     Raises:
         OutputPathError: the folder cannot take the log (the message names where it is).
