@@ -165,3 +165,23 @@ def test_an_unknown_rank_by_metric_is_refused_before_any_run(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--rank-by" in err and "'max_error'" in err and "max_e_m_after" in err
     assert "l2_margin" in err and not out.exists()
+
+
+def test_a_sweep_of_the_scenarios_uncertainty_set(scenario, tmp_path, capsys):
+    out = tmp_path / "set"
+    args = ["sweep", str(scenario), "--set-from", "uncertainty_set", "--samples", "6"]
+    args += ["--seed", "4", "--engine", "serial", "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    assert "6 runs (6 now, 0 resumed): 6 finished" in capsys.readouterr().out
+    rows = read_csv(out / "results.csv")
+    sc = load_scenario(scenario)
+    points = sc.uncertainty_set.resolve(sc).points(6, 4)
+    assert [r["plant.link_lengths.joint2"] for r in rows] == pytest.approx(list(points[:, 0]))
+    assert main([*args, "--resume"]) == 0
+    assert "6 runs (0 now, 6 resumed)" in capsys.readouterr().out
+
+
+def test_set_from_and_vary_are_exclusive(scenario, tmp_path, capsys):
+    args = ["sweep", str(scenario), "--set-from", "uncertainty_set", "--vary", "plant.l1=1,2"]
+    assert main([*args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "not both" in capsys.readouterr().err

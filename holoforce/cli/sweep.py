@@ -6,6 +6,7 @@ Example (the paper's uncertainty set: link length and wall motion amplitude)::
         --vary plant.l1=0.95:1.05:11 --vary constraint.amplitude=0:0.02:5 --out runs/sweep
     holoforce sweep examples/paper_two_link.toml --vary plant.l1=0.95:1.05 --samples 200 \\
         --seed 1 --engine dask --scheduler tcp://scheduler:8786 --out runs/mc
+    holoforce sweep examples/paper_two_link.toml --set-from uncertainty_set --out runs/set
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from ..sweep.engines import ENGINES, make_engine
 from ..sweep.spec import DEFAULT_SEED_KEY, SweepSpecError, parse_assignment
-from ..sweep.sweep import build_spec, sweep_scenario
+from ..sweep.sweep import build_spec, spec_from_set, sweep_scenario
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -34,11 +35,17 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--vary",
         action="append",
-        required=True,
+        default=[],
         metavar="KEY=SPEC",
         help="a varied parameter: KEY=lo:hi:n (grid; with --samples the range [lo, hi]), "
         "KEY=lo:hi (with --samples), or KEY=a,b,c (values). KEY is a dotted scenario key or an "
         "alias of the scenario's [sweep.aliases]. Repeat for more parameters.",
+    )
+    parser.add_argument(
+        "--set-from",
+        metavar="TABLE",
+        help="the cases of the scenario's [uncertainty_set] (its keys, ranges and sampling "
+        "rule; --samples and --seed override its size and seed) instead of --vary",
     )
     parser.add_argument(
         "--set",
@@ -56,7 +63,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="a short name for a dotted key, besides the scenario's [sweep.aliases]",
     )
     parser.add_argument("--samples", type=int, metavar="N", help="N random cases, not the grid")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="sweep seed (default 0)")
+    parser.add_argument(
+        "--seed", type=int, metavar="S", help="sweep seed (default 0; --set-from: the set's)"
+    )
     parser.add_argument(
         "--common-seed",
         action="store_true",
@@ -106,16 +115,24 @@ def run(args: argparse.Namespace) -> int:
         fixed["simulation.transient"] = args.transient  # so that the rerun commands carry it
     aliases = dict(_alias(text) for text in args.alias)
     seed_key = None if args.seed_key.lower() == "none" else args.seed_key
-    spec = build_spec(
-        scenario,
-        args.vary,
-        samples=args.samples,
-        seed=args.seed,
-        fixed=fixed,
-        aliases=aliases,
-        seed_key=seed_key,
-        common_seed=args.common_seed,
-    )
+    if args.set_from and args.vary:
+        raise SweepSpecError("give --vary or --set-from, not both")
+    if args.set_from:
+        spec = spec_from_set(
+            scenario, args.set_from, size=args.samples, seed=args.seed, fixed=fixed,
+            seed_key=seed_key, common_seed=args.common_seed,
+        )  # fmt: skip
+    else:
+        spec = build_spec(
+            scenario,
+            args.vary,
+            samples=args.samples,
+            seed=0 if args.seed is None else args.seed,
+            fixed=fixed,
+            aliases=aliases,
+            seed_key=seed_key,
+            common_seed=args.common_seed,
+        )
     engine = make_engine(args.engine, workers=args.workers, scheduler=args.scheduler)
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.stem}_sweep"
     outcome = sweep_scenario(

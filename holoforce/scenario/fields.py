@@ -285,6 +285,8 @@ def field_docs(cls: type[Part], prefix: str = "") -> dict[str, str]:
         if sub is not None:
             out.update(field_docs(sub, name + "."))
             continue
+        if "check" not in f.metadata:  # a plain field (ConstraintSpec's): no documented key
+            continue
         doc = f.metadata.get("doc", "")
         expected = f.metadata["check"].expected
         out[name] = f"{expected}; {doc}" if doc else expected

@@ -39,6 +39,7 @@ from .fields import Check, Part, apply_overrides, integer, key, number, string
 from .plant import PlantSpec
 from .robot import RobotSpec
 from .simulation import SimulationSpec
+from .uncertainty_set import UncertaintySetSpec
 
 #: The name of the scenario ``holoforce run`` uses without an argument.
 DEFAULT_SCENARIO_NAME = "paper_two_link"
@@ -81,6 +82,7 @@ SECTIONS: dict[str, type[Part]] = {
     "controller": ControllerSpec,
     "simulation": SimulationSpec,
     "sweep": SweepDefaults,
+    "uncertainty_set": UncertaintySetSpec,
 }
 
 
@@ -105,6 +107,7 @@ class Scenario:
     controller: ControllerSpec
     simulation: SimulationSpec = field(default_factory=SimulationSpec)
     sweep: SweepDefaults = field(default_factory=SweepDefaults)
+    uncertainty_set: UncertaintySetSpec = field(default_factory=UncertaintySetSpec)
     source: str = "<scenario>"
     path: Path | None = None
     text: str = ""
@@ -238,6 +241,7 @@ class Scenario:
             "scenario": self.info, "robot": self.robot, "constraint": self.constraint,
             "plant": self.plant, "desired": self.desired, "controller": self.controller,
             "simulation": self.simulation, "sweep": self.sweep,
+            "uncertainty_set": self.uncertainty_set,
         }  # fmt: skip
         return {name: p.to_table() for name, p in parts.items()}
 

@@ -450,3 +450,47 @@ class SweepSpec:
             "seed_key": self.seed_key,
             "common_seed": self.common_seed,
         }
+
+
+class PointSpec(SweepSpec):
+    """Cases at given points, one row of values per case (an uncertainty set's sample).
+
+    The axes are :class:`Range` axes spanning each column (for the report's plots); case ``i``
+    takes row ``i`` of ``points``. ``rule`` describes where the points came from (the set's
+    ranges, sampling rule, size and seed) and enters :meth:`to_dict`, so that a resumed sweep
+    is checked against the same points.
+    """
+
+    def __init__(
+        self,
+        keys: Sequence[str],
+        points,
+        *,
+        rule: Mapping | None = None,
+        seed: int = 0,
+        fixed: Mapping[str, object] | None = None,
+        aliases: Mapping[str, str] | None = None,
+        seed_key: str | None = DEFAULT_SEED_KEY,
+        common_seed: bool = False,
+    ) -> None:
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        if pts.size == 0 or pts.shape[1] != len(keys):
+            raise SweepSpecError(
+                f"the points must be a table of {len(keys)} columns (one per key), got shape "
+                f"{pts.shape}"
+            )
+        axes = [
+            Range(k, float(pts[:, j].min()), float(pts[:, j].max())) for j, k in enumerate(keys)
+        ]
+        super().__init__(
+            axes, samples=len(pts), seed=seed, fixed=fixed, aliases=aliases, seed_key=seed_key,
+            common_seed=common_seed,
+        )  # fmt: skip
+        self.points = pts
+        self.rule = dict(rule or {})
+
+    def _random_case(self, index: int) -> Case:
+        return self._case(index, [float(v) for v in self.points[index]])
+
+    def to_dict(self) -> dict:
+        return {**super().to_dict(), "points": self.rule}

@@ -23,7 +23,7 @@ from .metrics import l2_margin
 from .report import write_report
 from .results import ResultStore, SweepMismatchError
 from .runner import DIVERGED, FAILED, OK, CaseRunner, SimulationRunner
-from .spec import DEFAULT_SEED_KEY, Case, SweepSpec, check_aliases, parse_axis
+from .spec import DEFAULT_SEED_KEY, Case, PointSpec, SweepSpec, check_aliases, parse_axis
 
 
 @dataclass(frozen=True)
@@ -218,6 +218,38 @@ def build_spec(
         seed_key=seed_key,
         common_seed=common_seed,
     )
+
+
+#: The scenario tables ``--set-from`` reads a sweep from.
+SET_TABLES = ("uncertainty_set",)
+
+
+def spec_from_set(
+    scenario: str | Path,
+    table: str = "uncertainty_set",
+    *,
+    size: int | None = None,
+    seed: int | None = None,
+    fixed: Mapping[str, object] | None = None,
+    seed_key: str | None = DEFAULT_SEED_KEY,
+    common_seed: bool = False,
+) -> PointSpec:
+    """The cases of the scenario's ``[uncertainty_set]`` (its rule; ``size``, ``seed`` override
+    the set's): ``holoforce sweep --set-from uncertainty_set``. The set's seed is also the
+    sweep seed (each case's simulation seed derives from it)."""
+    if table not in SET_TABLES:
+        raise ScenarioError(
+            f"--set-from {table!r}: unknown table; valid: {format_choices(SET_TABLES)}"
+        )
+    loaded = load_scenario(scenario, overrides=dict(fixed or {}))
+    uset = loaded.uncertainty_set.resolve(loaded)
+    seed = uset.seed if seed is None else int(seed)
+    points = uset.points(size, seed)
+    rule = {**uset.describe(), "size": len(points), "seed": seed}
+    return PointSpec(
+        uset.keys, points, rule=rule, seed=seed, fixed=fixed, seed_key=seed_key,
+        common_seed=common_seed,
+    )  # fmt: skip
 
 
 def sweep_scenario(
