@@ -9,7 +9,8 @@ on first use so that ``import holoforce`` stays quick. The subpackages (``holofo
 ``holoforce.constraints``, ...) are reachable as attributes after ``import holoforce``.
 
 ``holoforce.run(scenario, out=...)`` does what the ``holoforce run`` command does;
-``holoforce.simulate(scenario)`` returns the log only.
+``holoforce.simulate(scenario)`` returns the log only; ``holoforce.tune(scenario, out)`` does
+what ``holoforce tune`` does (the subpackage ``holoforce.tune`` is callable as its function).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ _LAZY = {
 #: Subpackages imported on first access as ``holoforce.<name>``.
 _SUBPACKAGES = (
     "constraints", "control", "models", "outputs", "reference", "robot", "scenario", "signals",
-    "simulation", "sweep",
+    "simulation", "sweep", "tune",
 )  # fmt: skip
 
 
@@ -75,4 +76,5 @@ __all__ = [
     "load_scenario",
     "run",
     "simulate",
+    "tune",
 ]

@@ -14,10 +14,10 @@ import logging
 import sys
 
 from ..exceptions import HoloforceError
-from . import bench, design, plot, run, sweep, view
+from . import bench, design, plot, run, sweep, tune, view
 
 #: Subcommand modules, in the order ``holoforce --help`` lists them.
-SUBCOMMANDS = (run, design, view, plot, bench, sweep)
+SUBCOMMANDS = (run, design, tune, view, plot, bench, sweep)
 
 #: Prefix of a library message on stderr, by level.
 _PREFIX = {logging.DEBUG: "debug", logging.INFO: "note", logging.WARNING: "warning"}

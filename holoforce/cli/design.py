@@ -39,13 +39,16 @@ from ..control import (
     certify,
     check_conditions,
     design_gains,
-    estimate_bounds,
 )
-from ..control.bounds import RegressorDynamics
 from ..control.design import DesignResult, compact
+from ..control.design.plausibility import gain_warnings
 from ..exceptions import GainError, HoloforceError, ScenarioError
 from ..scenario import load_scenario, scenario_path
+from ..tune.certificate import GUARANTEE
 from .options import add_scenario_arguments, overrides_of
+
+#: The bounds an estimate gives (k̄, d̄3 of (14), (15); sup d4 for km; δ of (13)).
+BOUNDS = ("k_bar", "d3_bar", "d4_bar", "delta")
 
 #: The keys ``--write`` sets in ``[controller.gains]``.
 WRITTEN_KEYS = ("K", "Pm", "Lambda_f", "k_bar", "d3_bar")
@@ -81,6 +84,12 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--samples", type=int, default=200, help="(q1, t) samples for the bounds (default 200)"
     )
+    parser.add_argument(
+        "--over-set",
+        action="store_true",
+        help="estimate k̄, d̄3 as the worst over the scenario's [uncertainty_set] (not at its "
+        "one plant)",
+    )
     parser.set_defaults(func=run)
     return parser
 
@@ -103,32 +112,20 @@ def read_gains_table(path: Path) -> tuple[str, dict]:
 
 def _estimate(scenario, gains: Gains, margin: float, samples: int):
     """k̄, d̄3 (and the sizes) sampled from the scenario's true plant and nominal model."""
-    from ..simulation.simulate import build_simulation
+    from ..tune.bounds import scenario_bounds
 
-    sim = build_simulation(scenario)
-    plant, uc = sim.plant, sim.constraint
-    n, m = sim.robot.nv, uc.nominal.m
-    duration = float(sim.scenario.get("simulation.duration", 10.0))
-    ts = np.linspace(0.0, duration, 400)
-    q1d = np.array([sim.q1d.value(float(t)) for t in ts])
-    theta = sim.controller.gains.theta0 if sim.parameterization is not None else None
-    nominal = RegressorDynamics(sim.parameterization, theta)
+    return scenario_bounds(scenario, gains, margin=margin, samples=samples)
 
-    est = estimate_bounds(
-        nominal,
-        plant,  # the true M, C, F (friction, disturbance, unstructured terms)
-        uc.nominal,
-        uc.true,
-        q1_low=q1d.min(axis=0) - margin,
-        q1_high=q1d.max(axis=0) + margin,
-        t_range=(0.0, duration),
-        Lambda_m=np.asarray(gains.Lambda_m),
-        kf=gains.kf,
-        q1d=sim.q1d,
-        lambda_d=sim.lambda_d,
-        n_samples=samples,
-    )
-    return est, n - m, m
+
+def _estimate_over_set(scenario, gains: Gains, margin: float, samples: int):
+    """k̄, d̄3 as the worst over the scenario's [uncertainty_set] (sampled, then searched)."""
+    from ..tune.bounds import bounds_over_set
+
+    uset = scenario.uncertainty_set.resolve(scenario)
+    b = bounds_over_set(scenario, uset, gains, samples=samples, margin=margin, seed=uset.seed)
+    for name, x in b.bounds.items():
+        print(f"  {name} = {x.value:.6g} over the set ({x.how})")
+    return b, b.n1, b.m
 
 
 #: The design's gains and the size each must have: n − m ("n1"), m, or Q's 2(n − m) + 2m.
@@ -187,7 +184,7 @@ def run(args) -> int:
     overrides = overrides_of(args)
     text, table = read_gains_table(path)
     prefix = "controller.gains."
-    table = {**table, **{k[len(prefix):]: v for k, v in overrides.items() if k.startswith(prefix)}}
+    table = {**table, **{k[len(prefix) :]: v for k, v in overrides.items() if k.startswith(prefix)}}
     plant_keys = sorted(k for k in overrides if not k.startswith(prefix))
     try:
         gains = Gains.from_dict(table)
@@ -206,21 +203,26 @@ def run(args) -> int:
         print(f"{path}: k_bar/d3_bar not given: estimating them from the scenario's plant ...")
         try:
             scenario = load_scenario(path, overrides=overrides)
-            est, n1, m = _estimate(scenario, gains, args.margin, args.samples)
+            _warn_partition(scenario)
+            if args.over_set:
+                est, n1, m = _estimate_over_set(scenario, gains, args.margin, args.samples)
+            else:
+                est, n1, m = _estimate(scenario, gains, args.margin, args.samples)
         except HoloforceError as exc:
             raise ScenarioError(
                 f"{path}: cannot estimate k_bar, d3_bar from the scenario ({exc}); give them "
                 "in [controller.gains] or with --k-bar/--d3-bar"
             ) from exc
-        print(f"  {est}")
-        k_bar = est.k_bar if k_bar is None else k_bar
-        d3_bar = est.d3_bar if d3_bar is None else d3_bar
-        if est.d4_bar > gains.km:
-            print(
-                f"  note: km = {gains.km:g} < sup d4 = {est.d4_bar:.4g} (Lemma 1 asks km ≥ sup d4)"
-            )
-        if gains.delta is not None and est.delta > gains.delta:
-            print(f"  note: delta = {gains.delta:g} < sampled sup‖ΔJ2‖ = {est.delta:.4g}")
+        if not args.over_set:
+            print(f"  {est}")
+        found = {k: est[k] if args.over_set else getattr(est, k) for k in BOUNDS}
+        k_bar = found["k_bar"] if k_bar is None else k_bar
+        d3_bar = found["d3_bar"] if d3_bar is None else d3_bar
+        d4, delta = found["d4_bar"], found["delta"]
+        if d4 > gains.km:
+            print(f"  note: km = {gains.km:g} < sup d4 = {d4:.4g} (Lemma 1 asks km ≥ sup d4)")
+        if gains.delta is not None and delta > gains.delta:
+            print(f"  note: delta = {gains.delta:g} < sampled sup‖ΔJ2‖ = {delta:.4g}")
     if (n1 is None or m is None) and gains.Q is not None and np.ndim(gains.Q) == 2:
         e = np.shape(gains.Q)[0]
         n1 = n1 if n1 is not None else (e - 2 * m) // 2 if m else None
@@ -259,6 +261,18 @@ def _report(path: Path, gains: Gains, result: DesignResult, k_bar: float, d3_bar
     )
     for c in check_conditions(gains, k_bar, d3_bar, n1, m):
         print(f"  scenario {c}")
+    for warning in gain_warnings(result, gains):
+        print(f"warning: {warning}")
+    print(GUARANTEE)
+
+
+def _warn_partition(scenario) -> None:
+    """Print a warning when the scenario's partition is poorly conditioned along the motion."""
+    from ..tune.plausibility import partition_note
+
+    note = partition_note(scenario)
+    if note:
+        print(f"warning: {note}")
 
 
 def _fmt(x: Any) -> str:
@@ -291,12 +305,18 @@ def set_gains(text: str, result: DesignResult, k_bar: float, d3_bar: float) -> s
         "k_bar": k_bar,
         "d3_bar": d3_bar,
     }
+    return set_gain_values(text, values)
+
+
+def set_gain_values(text: str, values: dict[str, Any]) -> str:
+    """``text`` with each of ``values`` (a gain name → its value) set in ``[controller.gains]``,
+    edited as :func:`set_gains` does (``holoforce tune --write`` also sets ``gamma``)."""
     doc = tomlkit.parse(text)
     table = doc.get("controller", {}).get("gains")
     if table is None:
         raise ScenarioError("the file has no [controller.gains] table to write into")
-    for key in WRITTEN_KEYS:
-        table[key] = _toml_value(values[key])
+    for key, value in values.items():
+        table[key] = _toml_value(value)
     new_text = tomlkit.dumps(doc)
     _check_rewrite(text, new_text, values)
     return new_text

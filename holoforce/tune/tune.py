@@ -1,0 +1,292 @@
+"""``holoforce.tune``: from a scenario's uncertainty set to certified, verified gains.
+
+1. the bounds k̄, d̄3, sup d4, δ over the set (:func:`~holoforce.tune.bounds.bounds_over_set`:
+   a Latin hypercube of the set, then a bounded local search for the worst case);
+2. the trade-off of LMI (22) over a grid of γ (:func:`~holoforce.tune.frontier.trade_off`:
+   the smallest gains tr K + tr Pm + tr Λf certifying each γ with margin μ, and one run of the
+   scenario with each), and a point picked by a stated rule (:func:`~holoforce.tune.frontier.pick`);
+3. a verification sweep of the pick over the set (:func:`~holoforce.tune.verify.verify`); when
+   a case fails, the bounds are widened from what it saw
+   (:func:`~holoforce.tune.bounds.widen_at`) and steps 2–3 run again, at most ``iterations``
+   more times;
+4. the scenario's own gains verified on the same cases, and the certificate written
+   (:class:`~holoforce.tune.certificate.Certificate`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..control import Gains, check_conditions, design_gains
+from ..exceptions import GainError, ScenarioError
+from ..scenario import load_scenario, scenario_path
+from .bounds import bounds_over_set, widen_at
+from .certificate import Certificate
+from .frontier import default_gammas, pick, trade_off
+from .plausibility import plausibility_notes
+from .verify import failed_points, gain_overrides, metric_of, verify
+
+#: The metrics of the one run per point of the trade-off curve.
+RUN_METRICS = ("peak_tau", "rms_e_m", "rms_lam_err")
+
+
+def scenario_gains(scenario) -> Gains:
+    """The scenario's ``[controller.gains]`` as :class:`~holoforce.control.Gains`."""
+    table = scenario.to_table()["controller"].get("gains", {})
+    try:
+        return Gains.from_dict(table)
+    except GainError as exc:
+        raise ScenarioError(f"{scenario.source}: key 'controller.gains': {exc}") from None
+
+
+def run_metrics(path: Path, overrides: Mapping[str, Any]) -> dict[str, float]:
+    """Peak τ and the RMS errors of one run of the scenario with these overrides."""
+    import warnings
+
+    from ..outputs.summary import summarize
+    from ..simulation import simulate
+    from ..sweep.runner import flatten_metrics
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        summary = flatten_metrics(summarize(simulate(path, overrides=dict(overrides))))
+    return {name: metric_of(summary, name) for name in RUN_METRICS}
+
+
+def tune(
+    scenario: str | Path | None = None,
+    out: str | Path | None = None,
+    *,
+    overrides: Mapping[str, Any] | None = None,
+    size: int | None = None,
+    seed: int | None = None,
+    rule: str = "torque",
+    gammas: Sequence[float] | None = None,
+    margin: float = 1.0,
+    cost: float = 0.25,
+    bound_points: int = 24,
+    bound_samples: int = 50,
+    search: int = 30,
+    iterations: int = 2,
+    widen: float = 1.25,
+    engine: Any = None,
+    curve_runs: bool = True,
+    progress: bool = False,
+    plots: bool = True,
+    log=print,
+) -> Certificate:
+    """Tune a scenario's K, Pm, Λf, γ over its ``[uncertainty_set]`` and write a certificate.
+
+    Args:
+        scenario: a TOML file or the name of an example (default the paper's).
+        out: the certificate's folder (default ``runs/<name>_tune``); it also holds the
+            verification sweeps (resumable).
+        overrides: ``--set`` overrides applied to every run.
+        size, seed: of the verification sample (default the set's).
+        rule: how a point of the trade-off is picked (:data:`~holoforce.tune.frontier.RULES`).
+        gammas: the γ grid of the trade-off (default 9 points from γ/4 to 4γ).
+        margin: μ in P − γ²Q ⪰ μI.
+        cost: the ``knee`` rule's allowance.
+        bound_points, bound_samples, search: the bounds' Latin hypercube of the set, the
+            (q1, t) samples at each point, the local search's evaluations per bound.
+        iterations: re-designs allowed after a failed verification.
+        widen: the factor a failure raises the bounds by (at least).
+        engine: a sweep engine (default a local pool on all cores).
+        curve_runs: run the scenario once per γ of the curve (peak τ; needed by ``torque``).
+        log: where progress lines go (``print``; ``None``: nowhere).
+    """
+    say = log or (lambda *a, **k: None)
+    clock = {}
+    path = scenario_path(scenario)
+    overrides = dict(overrides or {})
+    sc = load_scenario(path, overrides=overrides)
+    uset = sc.uncertainty_set.resolve(sc)
+    gains = scenario_gains(sc)
+    out = Path(out) if out is not None else Path("runs") / f"{sc.folder_name}_tune"
+    seed = uset.seed if seed is None else int(seed)
+    size = uset.size if size is None else int(size)
+    notes = plausibility_notes(sc)
+    for n in notes:
+        say(f"warning: {n}")
+
+    t0 = time.perf_counter()
+    say(f"bounds over the set ({uset.dim} keys, {bound_points} points + search) ...")
+    bounds = bounds_over_set(
+        sc, uset, gains, points=bound_points, samples=bound_samples, search=search, seed=seed
+    )
+    clock["bounds"] = time.perf_counter() - t0
+    for name, b in bounds.bounds.items():
+        say(
+            f"  {name} = {b.value:.6g} (sampling {b.sampled:.6g}, "
+            f"search +{100 * b.raised_by:.3g} %)"
+        )
+    n1, m = bounds.n1, bounds.m
+    ref_gains = {"K": gains.K, "Pm": gains.Pm, "Lambda_f": gains.Lambda_f, "gamma": gains.gamma}
+    grid = list(gammas) if gammas is not None else default_gammas(gains.gamma)
+
+    t0 = time.perf_counter()
+    ref_run = run_metrics(path, {**overrides, **gain_overrides(ref_gains)}) if curve_runs else {}
+    clock["reference_run"] = time.perf_counter() - t0
+
+    def curve_run(res):
+        g = {"K": res.K, "Pm": res.Pm, "Lambda_f": res.Lambda_f, "gamma": res.inputs["gamma"]}
+        return run_metrics(path, {**overrides, **gain_overrides(g)})
+
+    history = []
+    for it in range(int(iterations) + 1):
+        t0 = time.perf_counter()
+        curve = trade_off(
+            gains,
+            bounds["k_bar"],
+            bounds["d3_bar"],
+            grid,
+            n1=n1,
+            m=m,
+            margin=margin,
+            run=curve_run if curve_runs else None,
+        )
+        chosen = pick(
+            curve, rule, cost=cost, peak_tau_limit=ref_run.get("peak_tau"), gamma=gains.gamma
+        )
+        clock[f"trade_off_{it}"] = time.perf_counter() - t0
+        point = curve[chosen.index]
+        say(
+            f"pick γ = {point.gamma:.4g}: K = {point.K}, Pm = {point.Pm}, "
+            f"Λf = {point.Lambda_f} ({chosen.reason})"
+        )
+        design = design_gains(
+            gains.Lambda_m,
+            point.gamma,
+            gains.rho4,
+            gains.kf,
+            gains.Q,
+            k_bar=bounds["k_bar"],
+            d3_bar=bounds["d3_bar"],
+            n1=n1,
+            m=m,
+            margin=margin,
+        )
+        tuned_gains = {
+            "K": point.K,
+            "Pm": point.Pm,
+            "Lambda_f": point.Lambda_f,
+            "gamma": point.gamma,
+        }
+        t0 = time.perf_counter()
+        say(f"verifying the pick over {size} cases of the set ...")
+        tuned = verify(
+            path,
+            tuned_gains,
+            out / "sweeps" / f"tuned_{it}",
+            label="tuned",
+            size=size,
+            seed=seed,
+            overrides=overrides,
+            engine=engine,
+            progress=progress,
+        )
+        clock[f"verify_{it}"] = time.perf_counter() - t0
+        summary = (
+            f"iteration {it}: k̄ = {bounds['k_bar']:.6g}, d̄3 = {bounds['d3_bar']:.6g}, "
+            f"γ = {point.gamma:.4g}: {len(tuned.failures)} of {tuned.cases} cases failed"
+        )
+        history.append(
+            {
+                "iteration": it,
+                "summary": summary,
+                "failures": [f.to_dict() for f in tuned.failures[:10]],
+            }
+        )
+        say(summary)
+        for f in tuned.failures[:5]:
+            say(f"  case {f.case}: {f.reason}\n    {f.command}")
+        if tuned.passed or it == int(iterations):
+            break
+        bounds = widen_at(bounds, sc, failed_points(tuned)[:5], gains, factor=widen)
+
+    t0 = time.perf_counter()
+    say(f"verifying the scenario's gains on the same {size} cases ...")
+    reference = verify(
+        path,
+        ref_gains,
+        out / "sweeps" / "reference",
+        label="scenario",
+        size=size,
+        seed=seed,
+        overrides=overrides,
+        engine=engine,
+        progress=progress,
+    )
+    clock["verify_reference"] = time.perf_counter() - t0
+
+    lmi = _lmi_record(design, gains, bounds, n1, m, ref_run)
+    cert = Certificate(
+        scenario=str(path),
+        uncertainty_set={**uset.describe(), "size": size, "seed": seed},
+        bounds=bounds,
+        givens={
+            "Lambda_m": _plain(gains.Lambda_m),
+            "kf": gains.kf,
+            "rho4": gains.rho4,
+            "margin": margin,
+            "Q": None if gains.Q is None else _plain(gains.Q),
+        },
+        gains=tuned_gains | {k: _plain(v) for k, v in tuned_gains.items()},
+        lmi=lmi,
+        curve=curve,
+        pick=chosen,
+        tuned=tuned,
+        reference=reference,
+        iterations=history,
+        timings=clock,
+        notes=notes,
+    )
+    cert.write(out, plots=plots)
+    say(f"certificate: {out / 'certificate.md'} ({'PASSED' if cert.passed else 'NOT PASSED'})")
+    return cert
+
+
+def _plain(x: Any) -> Any:
+    arr = np.asarray(x, dtype=float)
+    return float(arr) if arr.ndim == 0 else arr.tolist()
+
+
+def _lmi_record(design, gains: Gains, bounds, n1: int, m: int, ref_run) -> dict[str, Any]:
+    conds = [_cond(c) for c in design.conditions]
+    ref = [_cond(c) for c in check_conditions(gains, bounds["k_bar"], bounds["d3_bar"], n1, m)]
+    also = [
+        f"km ≥ sup d4: km = {gains.km:g}, sup d4 = {bounds['d4_bar']:.4g} "
+        f"({'ok' if gains.km >= bounds['d4_bar'] else 'NOT met'})",
+    ]
+    if gains.delta is not None:
+        also.append(
+            f"δ ≥ sup‖ΔJ2‖: δ = {gains.delta:g}, estimated {bounds['delta']:.4g} "
+            f"({'ok' if gains.delta >= bounds['delta'] else 'NOT met'})"
+        )
+    return {
+        "min_eig": design.min_eig,
+        "block_min_eigs": list(design.block_min_eigs),
+        "certified_gamma": design.certified_gamma,
+        "conditions": conds,
+        "reference_conditions": ref,
+        "conditions_hold": all(c["holds"] for c in conds) and design.min_eig > 0,
+        "solver": design.solver,
+        "status": design.status,
+        "also_needed": also,
+        "reference_run": dict(ref_run),
+    }
+
+
+def _cond(c) -> dict[str, Any]:
+    return {
+        "name": c.name,
+        "expression": c.expression,
+        "lhs": c.lhs,
+        "rhs": c.rhs,
+        "holds": c.holds,
+    }
