@@ -166,7 +166,7 @@ def pick(
             f"of the smallest γ = {points[0].gamma:.4g} ({base:.4g})",
         )
     taus = [p.run.get("peak_tau", np.nan) for p in points]
-    if peak_tau_limit is None or not np.all(np.isfinite(taus)):
+    if peak_tau_limit is None or np.any(np.isnan(taus)):
         raise ControlError("the rule 'torque' needs each point's run (peak_tau) and a limit")
     ok = [i for i, t in enumerate(taus) if t <= peak_tau_limit]
     if ok:

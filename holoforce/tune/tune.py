@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -23,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from ..control import Gains, check_conditions, design_gains
-from ..exceptions import GainError, ScenarioError
+from ..exceptions import DivergenceError, GainError, ScenarioError
 from ..scenario import load_scenario, scenario_path
 from .bounds import bounds_over_set, widen_at
 from .certificate import Certificate
@@ -45,7 +46,8 @@ def scenario_gains(scenario) -> Gains:
 
 
 def run_metrics(path: Path, overrides: Mapping[str, Any]) -> dict[str, float]:
-    """Peak τ and the RMS errors of one run of the scenario with these overrides."""
+    """Peak τ and the RMS errors of one run of the scenario with these overrides (∞ when the
+    run diverges, with ``diverged_at`` its time)."""
     import warnings
 
     from ..outputs.summary import summarize
@@ -54,7 +56,12 @@ def run_metrics(path: Path, overrides: Mapping[str, Any]) -> dict[str, float]:
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        summary = flatten_metrics(summarize(simulate(path, overrides=dict(overrides))))
+        try:
+            log = simulate(path, overrides=dict(overrides))
+        except DivergenceError as exc:  # a point of the curve that does not run: its τ is ∞
+            at = getattr(exc, "time", None)
+            return {**dict.fromkeys(RUN_METRICS, math.inf), "diverged_at": at}
+        summary = flatten_metrics(summarize(log))
     return {name: metric_of(summary, name) for name in RUN_METRICS}
 
 

@@ -159,7 +159,6 @@ def verify(
         resume=resume,
         force=not resume,
         progress=progress,
-        rank_by="rms_e_m",
         allow_large=True,
     )
     rows = sorted(outcome.rows, key=lambda r: r["case"])
