@@ -136,3 +136,29 @@ def test_a_wrongly_sized_lambda_m_is_refused_with_the_scenarios_sizes(capsys, bo
     err = capsys.readouterr().err
     assert "controller.gains" in err and "Lambda_m" in err and "1×1" in err
     assert "n − m = 1" in err and "paper_two_link" in err
+
+
+def test_gains_orders_above_the_scenarios_are_a_warning(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0"))
+    assert main(["design", str(path), "--k-bar", "1e5", "--d3-bar", "95"]) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"warning: designed K .* is 3\.7 orders above the scenario's \(20\)", out)
+    assert "Pm" not in out.split("warning:")[1]  # Pm is designed as the scenario's order
+    assert "not guaranteed" in out  # the one line on what a certified gain does not promise
+
+
+def test_plausible_gains_give_no_warning(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0"))
+    assert main(["design", str(path)]) == 0
+    assert "warning:" not in capsys.readouterr().out
+
+
+def test_design_over_the_uncertainty_set(capsys):
+    args = ["design", "paper_two_link", "--over-set", "--samples", "10"]
+    args += ["--set", "uncertainty_set.ranges={'plant.link_lengths.joint2' = [0.94, 0.96]}"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "k_bar = " in out and "over the set" in out and "Powell search" in out
+    assert "(14): λmin(K) > k̄" in out

@@ -38,7 +38,7 @@ def test_a_bound_is_at_least_its_sampled_maximum_and_says_how(over_set):
         assert b.raised_by >= 0
         assert "points of the set" in b.how or "points evaluated" in b.how
     assert over_set.points == 4 and over_set.n1 == 1 and over_set.m == 1
-    assert 0 <= over_set.evaluations <= 8
+    assert 0 <= over_set.evaluations <= 8  # the search budget: 4 per searched bound
 
 
 def test_the_set_bound_covers_the_plant_of_the_scenario_itself(paper, over_set):

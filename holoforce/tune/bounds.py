@@ -160,9 +160,9 @@ class _Evaluator:
         self.sizes = (0, 0)
 
     def __call__(self, u: np.ndarray) -> BoundEstimate:
-        key = tuple(np.round(np.asarray(u, dtype=float), 12))
+        point = self.uset.scale(u)[0]
+        key = tuple(np.round(point, 12))  # a point of the set (a zero-width range: one point)
         if key not in self.cache:
-            point = self.uset.scale(u)[0]
             over = self.uset.overrides(point)
             try:
                 sc = self.scenario.with_overrides(over)
@@ -179,6 +179,9 @@ class _Evaluator:
 
     def params(self, u: np.ndarray) -> dict[str, float]:
         return self.uset.overrides(self.uset.scale(u)[0])
+
+    def params_of(self, key: tuple) -> dict[str, float]:
+        return self.uset.overrides(np.array(key))
 
 
 def bounds_over_set(
@@ -208,6 +211,7 @@ def bounds_over_set(
     sample = np.vstack([np.full(uset.dim, 0.5), unit.unit_points()])
     ests = [ev(u) for u in sample]
     out: dict[str, SetBound] = {}
+    calls = 0
     for name in SEARCHED:
         values = np.array([getattr(e, name) for e in ests])
         worst = search_worst(
@@ -218,6 +222,7 @@ def bounds_over_set(
             f"(q1, t) samples each), then a bounded Powell search of {worst.evaluations} "
             f"evaluations from the worst point (raised it by {100 * worst.raised_by:.3g} %)"
         )
+        calls += worst.evaluations
         out[name] = SetBound(name, worst.value, worst.sampled, ev.params(worst.at), how)
     every = list(ev.cache.items())
     for name in BOUND_NAMES:
@@ -226,9 +231,9 @@ def bounds_over_set(
         key, est = max(every, key=lambda kv, n=name: getattr(kv[1], n))
         sampled = max(getattr(e, name) for e in ests)
         how = f"max over the {len(every)} points evaluated (sampled and searched)"
-        out[name] = SetBound(name, getattr(est, name), sampled, ev.params(np.array(key)), how)
+        out[name] = SetBound(name, getattr(est, name), sampled, ev.params_of(key), how)
     n1, m = ev.sizes
-    return SetBounds(out, len(sample), samples, len(ev.cache) - len(sample), n1, m)
+    return SetBounds(out, len(sample), samples, calls, n1, m)
 
 
 def widen_at(

@@ -21,8 +21,12 @@ from ..exceptions import HoloforceError
 POOR_FRACTION = 1.0 / 3.0
 
 
-def partition_note(scenario: Any, times: int = 40) -> str | None:
-    """A warning naming a better partition, or ``None`` (also when it cannot be rated)."""
+def partition_note(
+    scenario: Any, times: int = 40, fraction: float = POOR_FRACTION
+) -> str | None:
+    """A warning naming a better partition when the scenario's rates below ``fraction`` of the
+    best along ``times`` points of the desired motion, else ``None`` (also when it cannot be
+    rated)."""
     from ..reference.task_space import partition_conditioning
     from ..simulation.simulate import build_simulation
 
@@ -48,7 +52,7 @@ def partition_note(scenario: Any, times: int = 40) -> str | None:
     rating = dict(ranking)
     best, best_value = ranking[0]
     mine = rating.get(current)
-    if mine is None or best == current or mine >= POOR_FRACTION * best_value:
+    if mine is None or best == current or mine >= fraction * best_value:
         return None
     return (
         f"the partition q2 = {list(current)} is poorly conditioned along the motion "
