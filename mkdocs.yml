@@ -61,6 +61,7 @@ nav:
       - Your own URDF with a built-in constraint: guides/urdf.md
       - Your own φ (a Python constraint): guides/own-constraint.md
       - Sweeps, locally and on Dask: guides/sweeps.md
+      - Tune gains for your robot: guides/tune.md
       - Real contact, the MuJoCo engine: guides/mujoco.md
       - The law on a real robot: guides/real-robot.md
       - Reading a report: guides/report.md
@@ -83,5 +84,6 @@ nav:
       - simulation: api/simulation.md
       - outputs: api/outputs.md
       - sweep: api/sweep.md
+      - tune: api/tune.md
       - cli: api/cli.md
   - Changelog: changelog.md
