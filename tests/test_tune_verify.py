@@ -91,3 +91,13 @@ def test_a_real_verification_of_the_paper_gains(tmp_path):
     assert all(np.isfinite(v.values["l2_margin"])) and min(v.values["l2_margin"]) >= 0
     assert v.worst["peak_tau"]["value"] > 0
     assert "--set simulation.duration=0.3" in v.worst["peak_tau"]["command"]
+
+
+def test_a_folder_of_another_tunings_sweep_is_started_over(tmp_path, monkeypatch):
+    monkeypatch.setattr(sweep_module, "SimulationRunner", ToyRunner)
+    run = lambda k: verify(  # noqa: E731
+        PAPER, {"K": k}, tmp_path / "v", label="t", size=3, seed=0, engine=SerialEngine()
+    )
+    assert run(20.0).worst["peak_tau"]["value"] == 200.0
+    assert run(40.0).worst["peak_tau"]["value"] == 400.0  # not the 20.0 sweep resumed
+    assert run(40.0).cases == 3  # the same sweep again: resumed

@@ -21,9 +21,7 @@ from ..exceptions import HoloforceError
 POOR_FRACTION = 1.0 / 3.0
 
 
-def partition_note(
-    scenario: Any, times: int = 40, fraction: float = POOR_FRACTION
-) -> str | None:
+def partition_note(scenario: Any, times: int = 40, fraction: float = POOR_FRACTION) -> str | None:
     """A warning naming a better partition when the scenario's rates below ``fraction`` of the
     best along ``times`` points of the desired motion, else ``None`` (also when it cannot be
     rated)."""

@@ -144,23 +144,32 @@ def verify(
     """Run the set's cases with ``gains`` (K, Pm, Λf, γ) and reduce them (module docstring).
 
     ``overrides`` apply to every case (the user's ``--set``); the sweep's folder ``out`` is
-    resumable, so an interrupted verification goes on where it stopped.
+    resumable, so an interrupted verification goes on where it stopped (a folder that holds
+    another sweep, other gains or another sample, is started over).
     """
     from ..sweep.report import rerun_command
     from ..sweep.sweep import spec_from_set, sweep_scenario
 
     fixed = {**dict(overrides or {}), **gain_overrides(gains)}
     spec = spec_from_set(scenario, size=size, seed=seed, fixed=fixed)
-    outcome = sweep_scenario(
-        scenario,
-        spec,
-        out,
-        engine=engine,
-        resume=resume,
-        force=not resume,
-        progress=progress,
-        allow_large=True,
-    )
+    from ..sweep.results import SweepMismatchError
+
+    def run(again: bool):
+        return sweep_scenario(
+            scenario,
+            spec,
+            out,
+            engine=engine,
+            resume=again,
+            force=not again,
+            progress=progress,
+            allow_large=True,
+        )
+
+    try:
+        outcome = run(resume)
+    except SweepMismatchError:  # the folder holds another tuning's sweep: start it over
+        outcome = run(False)
     rows = sorted(outcome.rows, key=lambda r: r["case"])
     values = {name: [metric_of(r, name) for r in rows] for name in METRICS}
     worst = {}
