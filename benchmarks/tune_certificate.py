@@ -1,0 +1,63 @@
+"""The wall time of a certificate: ``holoforce tune`` on a scenario, each stage timed.
+
+``python benchmarks/tune_certificate.py panda_plane --samples 200 --workers 2`` runs the whole
+tuning and prints the time of each stage (bounds, trade-off, the two verification sweeps) and,
+for a smaller ``--samples`` than ``--target``, the verification's time per case and the
+projected wall time of ``--target`` cases (the bounds and the trade-off do not grow with the
+sample). It has no ``run()``: ``holoforce bench`` skips it (it takes minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import tempfile
+import time
+import warnings
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenario", nargs="?", default="panda_plane")
+    parser.add_argument("--samples", type=int, default=200, help="verification cases")
+    parser.add_argument("--target", type=int, default=200, help="cases to project to")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--bound-points", type=int, default=24)
+    parser.add_argument("--search", type=int, default=30)
+    parser.add_argument("--out", help="certificate folder (default: a temporary one)")
+    args = parser.parse_args(argv)
+
+    from holoforce.sweep import LocalEngine
+    from holoforce.tune import tune
+
+    warnings.simplefilter("ignore")
+    logging.disable(logging.INFO)
+    out = args.out or tempfile.mkdtemp(prefix="tune_bench_")
+    t0 = time.perf_counter()
+    cert = tune(
+        args.scenario,
+        out,
+        size=args.samples,
+        bound_points=args.bound_points,
+        search=args.search,
+        engine=LocalEngine(args.workers),
+        plots=False,
+        log=None,
+    )
+    total = time.perf_counter() - t0
+    print(f"{args.scenario}: {args.samples} cases, {args.workers} workers, total {total:.1f} s")
+    for stage, seconds in cert.timings.items():
+        print(f"  {stage:20s} {seconds:8.1f} s")
+    sweeps = sum(v for k, v in cert.timings.items() if k.startswith("verify"))
+    fixed = total - sweeps
+    per_case = sweeps / (args.samples * (len(cert.iterations) + 1))
+    projected = fixed + per_case * args.target * (len(cert.iterations) + 1)
+    print(f"  verification: {per_case:.2f} s per case (all workers), fixed part {fixed:.1f} s")
+    print(f"  projected for {args.target} cases: {projected / 60:.1f} min")
+    print(f"  passed: {cert.passed}; certificate in {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
