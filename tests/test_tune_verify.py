@@ -101,3 +101,17 @@ def test_a_folder_of_another_tunings_sweep_is_started_over(tmp_path, monkeypatch
     assert run(20.0).worst["peak_tau"]["value"] == 200.0
     assert run(40.0).worst["peak_tau"]["value"] == 400.0  # not the 20.0 sweep resumed
     assert run(40.0).cases == 3  # the same sweep again: resumed
+
+
+def test_early_divergences_are_the_steps_not_the_bounds():
+    from holoforce.tune.verify import Failure, Verification, stiff
+
+    def v(*ats):
+        fails = [Failure(i, "diverged", "d", {}, "c", at) for i, at in enumerate(ats)]
+        return Verification("t", {}, 4, 0, "", {}, fails)
+
+    assert stiff(v(0.001, 0.002), duration=10.0)
+    assert not stiff(v(0.001, 3.0), duration=10.0)  # one late: the bounds may be low
+    assert not stiff(v(), duration=10.0)
+    late = Verification("t", {}, 4, 0, "", {}, [Failure(0, "ok", "L2", {}, "c")])
+    assert not stiff(late, duration=10.0)

@@ -30,7 +30,7 @@ from .bounds import bounds_over_set, widen_at
 from .certificate import Certificate
 from .frontier import default_gammas, pick, trade_off
 from .plausibility import plausibility_notes
-from .verify import failed_points, gain_overrides, metric_of, verify
+from .verify import EARLY, failed_points, gain_overrides, metric_of, stiff, verify
 
 #: The metrics of the one run per point of the trade-off curve.
 RUN_METRICS = ("peak_tau", "rms_e_m", "rms_lam_err")
@@ -136,17 +136,16 @@ def tune(
     ref_gains = {"K": gains.K, "Pm": gains.Pm, "Lambda_f": gains.Lambda_f, "gamma": gains.gamma}
     grid = list(gammas) if gammas is not None else default_gammas(gains.gamma)
 
-    t0 = time.perf_counter()
-    ref_run = run_metrics(path, {**overrides, **gain_overrides(ref_gains)}) if curve_runs else {}
-    clock["reference_run"] = time.perf_counter() - t0
+    run_over = dict(overrides)  # every run's overrides (a halved step joins them if needed)
 
     def curve_run(res):
         g = {"K": res.K, "Pm": res.Pm, "Lambda_f": res.Lambda_f, "gamma": res.inputs["gamma"]}
-        return run_metrics(path, {**overrides, **gain_overrides(g)})
+        return run_metrics(path, {**run_over, **gain_overrides(g)})
 
     history = []
     for it in range(int(iterations) + 1):
         t0 = time.perf_counter()
+        ref_run = run_metrics(path, {**run_over, **gain_overrides(ref_gains)}) if curve_runs else {}
         curve = trade_off(
             gains,
             bounds["k_bar"],
@@ -193,7 +192,7 @@ def tune(
             label="tuned",
             size=size,
             seed=seed,
-            overrides=overrides,
+            overrides=run_over,
             engine=engine,
             progress=progress,
         )
@@ -214,6 +213,17 @@ def tune(
             say(f"  case {f.case}: {f.reason}\n    {f.command}")
         if tuned.passed or it == int(iterations):
             break
+        duration = float(sc.with_overrides(run_over).simulation.duration)
+        if stiff(tuned, duration):  # the step, not the bounds: halve it and verify again
+            step = float(sc.with_overrides(run_over).simulation.step) / 2.0
+            run_over["simulation.step"] = step
+            notes.append(
+                f"iteration {it}: every failed case diverged within {100 * EARLY:g} % of the "
+                f"run (the integration, not the law: K/λmin(M_r) against the step); the "
+                f"verification runs at simulation.step = {step:g} s from here on"
+            )
+            say(notes[-1])
+            continue
         bounds = widen_at(bounds, sc, failed_points(tuned)[:5], gains, factor=widen)
 
     t0 = time.perf_counter()
@@ -225,7 +235,7 @@ def tune(
         label="scenario",
         size=size,
         seed=seed,
-        overrides=overrides,
+        overrides=run_over,
         engine=engine,
         progress=progress,
     )

@@ -30,6 +30,9 @@ METRICS: dict[str, bool] = {
     "l2_margin": False,
 }
 
+#: A divergence within this fraction of the run is the integration's, not the law's.
+EARLY = 0.05
+
 #: The gains a design sets (and the γ that the filter (5) and criterion (6) use).
 GAIN_KEYS = ("K", "Pm", "Lambda_f", "gamma")
 
@@ -73,6 +76,7 @@ class Failure:
     reason: str
     params: dict[str, float]
     command: str
+    at: float | None = None  #: the time a diverged run stopped (s)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -81,6 +85,7 @@ class Failure:
             "reason": self.reason,
             "params": dict(self.params),
             "command": self.command,
+            "at": self.at,
         }
 
 
@@ -190,17 +195,24 @@ def verify(
     for r in rows:
         case = spec.case(r["case"])
         margin = metric_of(r, "l2_margin")
+        at = None
         if r["status"] != "ok":
             reason = f"{r['status']}: {r.get('error') or ''}".strip()
             if r.get("diverged_at") not in (None, ""):
-                reason += f" (at t = {float(r['diverged_at']):.4g} s)"
+                at = float(r["diverged_at"])
+                reason += f" (at t = {at:.4g} s)"
         elif math.isfinite(margin) and margin < 0:
             reason = f"the L2 criterion (6) is violated along the run by {-margin:.4g}"
         else:
             continue
         failures.append(
             Failure(
-                case.index, r["status"], reason, dict(case.params), rerun_command(scenario, case)
+                case.index,
+                r["status"],
+                reason,
+                dict(case.params),
+                rerun_command(scenario, case),
+                at,
             )
         )
     return Verification(
@@ -230,6 +242,15 @@ def compare(tuned: Verification, reference: Verification) -> list[dict[str, Any]
             }
         )
     return out
+
+
+def stiff(v: Verification, duration: float, fraction: float = EARLY) -> bool:
+    """Whether every failure is a divergence in the first ``fraction`` of the run: the time
+    step is too large for the gains (K/λmin(M_r) against h), not the bounds too low."""
+    return bool(v.failures) and all(
+        f.status == "diverged" and f.at is not None and f.at <= fraction * duration
+        for f in v.failures
+    )
 
 
 def failed_points(v: Verification) -> Sequence[dict[str, float]]:
