@@ -8,7 +8,9 @@
 3. a verification sweep of the pick over the set (:func:`~holoforce.tune.verify.verify`); when
    a case fails, the bounds are widened from what it saw
    (:func:`~holoforce.tune.bounds.widen_at`) and steps 2–3 run again, at most ``iterations``
-   more times;
+   more times; when every failure is a divergence in the first
+   :data:`~holoforce.tune.verify.EARLY` of the run, the step is halved instead (the
+   integration of a larger K, not the bounds, failed);
 4. the scenario's own gains verified on the same cases, and the certificate written
    (:class:`~holoforce.tune.certificate.Certificate`).
 """
