@@ -13,8 +13,9 @@ reads γ against peak τ as well as against ‖K‖.
 * ``"knee"``: the largest γ whose gain size tr K + tr Pm + tr Λf stays within
   (1 + ``cost``) × that of the smallest γ on the grid (attenuation bought while it is cheap);
 * ``"torque"``: the largest γ whose run's peak τ is at most ``peak_tau_limit`` (the scenario's
-  gains' peak τ on the same run); when none is, the point of least peak τ (the certificate
-  says so);
+  gains' peak τ on the same run); when none is, the bounds forbid it (K ≥ k̄ sets the torque
+  whatever γ), the certificate says so and the knee rule decides (the least-τ point would be
+  the smallest γ, hence the smallest Λf and the worst force tracking);
 * ``"gamma"``: the grid's point nearest the scenario's γ.
 """
 
@@ -177,10 +178,11 @@ def pick(
             f"the largest γ whose run's peak τ ≤ {peak_tau_limit:.4g} N·m (the "
             "scenario's gains on the same run)",
         )
-    i = int(np.argmin(taus))
+    knee = pick(points, "knee", cost=cost)
     return Pick(
-        i,
+        knee.index,
         rule,
-        f"no γ on the grid keeps the run's peak τ ≤ {peak_tau_limit:.4g} N·m (the "
-        f"scenario's gains): the least peak τ, {taus[i]:.4g} N·m — the bounds forbid it",
+        f"no γ on the grid keeps the run's peak τ ≤ {peak_tau_limit:.4g} N·m (the scenario's "
+        f"gains; the least is {min(taus):.4g} N·m): the bounds forbid it, so the knee rule "
+        f"decides — {knee.reason}",
     )
