@@ -51,8 +51,8 @@ def test_the_torque_rule_keeps_the_peak_torque_at_most_the_limit():
     chosen = pick(curve, "torque", peak_tau_limit=30.0)
     assert curve[chosen.index].run["peak_tau"] <= 30.0
     assert curve[chosen.index + 1].run["peak_tau"] > 30.0
-    none = pick(curve, "torque", peak_tau_limit=1.0)  # forbidden: the knee rule decides
-    assert none.index == pick(curve, "knee").index and "forbid" in none.reason
+    none = pick(curve, "torque", peak_tau_limit=1.0)  # forbidden: the least peak τ
+    assert none.index == 0 and "forbid" in none.reason
 
 
 def test_the_gamma_rule_and_bad_rules():

@@ -201,14 +201,15 @@ class Certificate:
             "",
             f"Pick: rule `{self.pick.rule}` — {self.pick.reason}.",
             "",
-            "| γ | ‖K‖ | tr K + tr Pm + tr Λf | Λf | peak τ (run) | RMS e_m (run) |",
-            "|---|---|---|---|---|---|",
+            "| γ | ‖K‖ | tr K + tr Pm + tr Λf | Λf | peak τ (run) | RMS e_m (run) | RMS λ̃ (run) |",
+            "|---|---|---|---|---|---|---|",
         ]
         for i, p in enumerate(self.curve):
             mark = " **(pick)**" if i == self.pick.index else ""
             lines.append(
                 f"| {p.gamma:.4g}{mark} | {p.K_norm:.5g} | {p.size:.5g} | {_fmt(p.Lambda_f)} | "
-                f"{_fmt(p.run.get('peak_tau'))} | {_fmt(p.run.get('rms_e_m'))} |"
+                f"{_fmt(p.run.get('peak_tau'))} | {_fmt(p.run.get('rms_e_m'))} | "
+                f"{_fmt(p.run.get('rms_lam_err'))} |"
             )
         if plots:
             lines += ["", "![trade-off](tradeoff.png)"]

@@ -14,8 +14,8 @@ reads γ against peak τ as well as against ‖K‖.
   (1 + ``cost``) × that of the smallest γ on the grid (attenuation bought while it is cheap);
 * ``"torque"``: the largest γ whose run's peak τ is at most ``peak_tau_limit`` (the scenario's
   gains' peak τ on the same run); when none is, the bounds forbid it (K ≥ k̄ sets the torque
-  whatever γ), the certificate says so and the knee rule decides (the least-τ point would be
-  the smallest γ, hence the smallest Λf and the worst force tracking);
+  whatever γ), the certificate says so, and the point of least peak τ is taken (on the paper
+  example also the point of least RMS λ̃ and RMS e_m within 1 %);
 * ``"gamma"``: the grid's point nearest the scenario's γ.
 """
 
@@ -178,11 +178,10 @@ def pick(
             f"the largest γ whose run's peak τ ≤ {peak_tau_limit:.4g} N·m (the "
             "scenario's gains on the same run)",
         )
-    knee = pick(points, "knee", cost=cost)
+    i = int(np.argmin(taus))
     return Pick(
-        knee.index,
+        i,
         rule,
         f"no γ on the grid keeps the run's peak τ ≤ {peak_tau_limit:.4g} N·m (the scenario's "
-        f"gains; the least is {min(taus):.4g} N·m): the bounds forbid it, so the knee rule "
-        f"decides — {knee.reason}",
+        f"gains): the bounds forbid it (K ≥ k̄ whatever γ); the least peak τ, {taus[i]:.4g} N·m",
     )
