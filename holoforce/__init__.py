@@ -11,7 +11,8 @@ imports Pinocchio then, ``holoforce.run`` the simulation and outputs), so that
 ``import holoforce``.
 
 ``holoforce.run(scenario, out=...)`` does what the ``holoforce run`` command does;
-``holoforce.simulate(scenario)`` returns the log only.
+``holoforce.simulate(scenario)`` returns the log only; ``holoforce.tune(scenario, out)`` does
+what ``holoforce tune`` does (the subpackage ``holoforce.tune`` is callable as its function).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ _LAZY = {
 #: Subpackages imported on first access as ``holoforce.<name>``.
 _SUBPACKAGES = (
     "constraints", "control", "models", "outputs", "reference", "robot", "scenario", "signals",
-    "simulation", "sweep",
+    "simulation", "sweep", "tune",
 )  # fmt: skip
 
 
@@ -79,4 +80,5 @@ __all__ = [
     "load_scenario",
     "run",
     "simulate",
+    "tune",
 ]

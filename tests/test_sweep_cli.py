@@ -241,3 +241,21 @@ def test_resume_after_an_edit_of_the_factory_file_is_refused_naming_it(
     err = capsys.readouterr().err
     assert f"{(tmp_path / 'paper_ellipse.py').resolve()} was edited" in err
     assert "--force" in err
+def test_a_sweep_of_the_scenarios_uncertainty_set(scenario, tmp_path, capsys):
+    out = tmp_path / "set"
+    args = ["sweep", str(scenario), "--set-from", "uncertainty_set", "--samples", "6"]
+    args += ["--seed", "4", "--engine", "serial", "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    assert "6 runs (6 now, 0 resumed): 6 finished" in capsys.readouterr().out
+    rows = read_csv(out / "results.csv")
+    sc = load_scenario(scenario)
+    points = sc.uncertainty_set.resolve(sc).points(6, 4)
+    assert [r["plant.link_lengths.joint2"] for r in rows] == pytest.approx(list(points[:, 0]))
+    assert main([*args, "--resume"]) == 0
+    assert "6 runs (0 now, 6 resumed)" in capsys.readouterr().out
+
+
+def test_set_from_and_vary_are_exclusive(scenario, tmp_path, capsys):
+    args = ["sweep", str(scenario), "--set-from", "uncertainty_set", "--vary", "plant.l1=1,2"]
+    assert main([*args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    assert "not both" in capsys.readouterr().err

@@ -30,6 +30,7 @@ from ..exceptions import HoloforceError
 SUBCOMMANDS = {
     "run": "run",
     "design": "design",
+    "tune": "tune",
     "view": "view",
     "plot": "plot",
     "bench": "bench",

@@ -353,6 +353,8 @@ def field_docs(cls: type[Part], prefix: str = "") -> dict[str, str]:
         if sub is not None:
             out.update(field_docs(sub, name + "."))
             continue
+        if "check" not in f.metadata:  # a plain field (ConstraintSpec's): no documented key
+            continue
         doc = f.metadata.get("doc", "")
         if "record" in f.metadata:
             expected = "a table"
