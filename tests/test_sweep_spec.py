@@ -218,15 +218,30 @@ def test_the_description_identifies_the_cases():
 # --- lazy cases ---------------------------------------------------------------------------
 
 
-def test_a_range_point_is_numpy_linspace_bit_for_bit():
-    from holoforce.sweep.spec import linspace_at
+def test_a_range_point_is_numpy_linspace_within_a_few_ulps():
+    from holoforce.sweep.spec import DECIMAL_ULPS, linspace_at
 
     rng = np.random.default_rng(0)
     for n in (2, 3, 7, 11, 1000):
         lo, hi = sorted(rng.normal(size=2) * 10)
         ref = np.linspace(lo, hi, n)
-        assert [linspace_at(lo, hi, n, i) for i in range(n)] == ref.tolist()
-    assert Range("a", 0.9, 1.0, 11).grid() == np.linspace(0.9, 1.0, 11).tolist()
+        got = np.array([linspace_at(lo, hi, n, i) for i in range(n)])
+        assert np.all(np.abs(got - ref) <= DECIMAL_ULPS * np.spacing(np.abs(ref)))
+    grid = Range("a", 0.9, 1.0, 11).grid()
+    assert np.all(np.abs(np.array(grid) - np.linspace(0.9, 1.0, 11)) <= 4 * np.spacing(1.0))
+
+
+def test_a_grid_point_is_the_decimal_the_grid_names_and_prints_short():
+    """0.2:0.21:6 has the point 0.204, not 0.20400000000000001 (#28: rerun commands)."""
+    from holoforce.sweep.spec import format_value, shortest_decimal
+
+    assert repr(float(np.linspace(0.2, 0.21, 6)[2])) == "0.20400000000000001"  # numpy's rounding
+    assert Range("a", 0.2, 0.21, 6).grid()[2] == 0.204
+    printed = [format_value(x) for x in Range("b", 0.1, 0.3, 11).grid()]
+    assert printed == [f"{0.1 + 0.02 * k:.2f}".rstrip("0") for k in range(11)]
+    assert shortest_decimal(0.1 + 0.2) == 0.3  # 1 ulp away: the decimal
+    assert shortest_decimal(1 / 3) == 1 / 3  # no short decimal near: unchanged
+    assert shortest_decimal(0.0) == 0.0 and math.isnan(shortest_decimal(float("nan")))
 
 
 def test_a_billion_point_axis_makes_its_cases_without_building_them():

@@ -148,14 +148,32 @@ class Axis(ABC):
         return False
 
 
+#: How far (in units in the last place) a grid point may move to the shortest decimal near it.
+DECIMAL_ULPS = 4
+
+
+def shortest_decimal(x: float) -> float:
+    """The float of the shortest decimal within :data:`DECIMAL_ULPS` ulps of ``x`` (``x``
+    itself when there is none): a grid point 0.20400000000000001 that ``lo + i·step`` rounds
+    to is the 0.204 the grid names, so its rerun command prints ``0.204`` and runs that value."""
+    if not math.isfinite(x) or x == 0.0:
+        return x
+    for digits in range(1, 17):
+        y = float(f"{x:.{digits}g}")
+        if abs(y - x) <= DECIMAL_ULPS * math.ulp(x):
+            return y
+    return x
+
+
 def linspace_at(lo: float, hi: float, n: int, i: int) -> float:
-    """``numpy.linspace(lo, hi, n)[i]``, bit for bit, without building the other n − 1 points."""
+    """``numpy.linspace(lo, hi, n)[i]`` (within :data:`DECIMAL_ULPS` ulps: snapped to
+    :func:`shortest_decimal`), without building the other n − 1 points."""
     if i == n - 1:
         return hi
     step = (hi - lo) / (n - 1)
     if step == 0:  # numpy's path for a denormal step
-        return float(i / (n - 1) * (hi - lo) + lo)
-    return float(i * step + lo)
+        return shortest_decimal(float(i / (n - 1) * (hi - lo) + lo))
+    return shortest_decimal(float(i * step + lo))
 
 
 class Range(Axis):
