@@ -55,6 +55,7 @@ CORE_SOURCES = [
     "cpp/law.cpp", "cpp/law_extensions.cpp", "cpp/plant.cpp", "cpp/stiction.cpp", "cpp/loop.cpp",
     "cpp/bind/module.cpp", "cpp/bind/signal.cpp", "cpp/bind/constraint.cpp", "cpp/bind/law.cpp",
     "cpp/bind/plant.cpp", "cpp/bind/loop.cpp",
+    "cpp/floor.cpp",  # the C++ floor that `holoforce bench` times (includes Pinocchio too)
 ]  # fmt: skip
 CORE_HEADERS = sorted(str(p.relative_to(HERE)) for p in (HERE / "cpp").rglob("*.hpp"))
 

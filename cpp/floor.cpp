@@ -23,18 +23,6 @@
 
 #include "kinematics_impl.hpp"
 
-// pinocchio/algorithm/regressor.hpp, declared only, as core.cpp does (its inline definition does
-// not compile here; libpinocchio_default exports the VectorXd instantiation this links to).
-namespace pinocchio {
-template<typename Scalar, int Options, template<typename, int> class JointCollectionTpl,
-         typename ConfigVectorType, typename TangentVectorType1, typename TangentVectorType2>
-typename DataTpl<Scalar, Options, JointCollectionTpl>::MatrixXs& computeJointTorqueRegressor(
-    const ModelTpl<Scalar, Options, JointCollectionTpl>& model,
-    DataTpl<Scalar, Options, JointCollectionTpl>& data,
-    const Eigen::MatrixBase<ConfigVectorType>& q, const Eigen::MatrixBase<TangentVectorType1>& v,
-    const Eigen::MatrixBase<TangentVectorType2>& a);
-}  // namespace pinocchio
-
 namespace py = pybind11;
 
 namespace {

@@ -1,9 +1,23 @@
-// The Pinocchio side of Kinematics (kinematics.hpp): included by kinematics.cpp and model.cpp.
+// The Pinocchio side of Kinematics (kinematics.hpp): included by kinematics.cpp, model.cpp and
+// floor.cpp.
 #pragma once
 
 #include <pinocchio/multibody.hpp>
 
 #include "kinematics.hpp"
+
+// pinocchio/algorithm/regressor.hpp, declared only: its inline definition does not compile when
+// instantiated here (Pinocchio 4.1, the universal joint); libpinocchio_default exports the
+// explicit instantiation for VectorXd arguments, which this declaration links to.
+namespace pinocchio {
+template<typename Scalar, int Options, template<typename, int> class JointCollectionTpl,
+         typename ConfigVectorType, typename TangentVectorType1, typename TangentVectorType2>
+typename DataTpl<Scalar, Options, JointCollectionTpl>::MatrixXs& computeJointTorqueRegressor(
+    const ModelTpl<Scalar, Options, JointCollectionTpl>& model,
+    DataTpl<Scalar, Options, JointCollectionTpl>& data,
+    const Eigen::MatrixBase<ConfigVectorType>& q, const Eigen::MatrixBase<TangentVectorType1>& v,
+    const Eigen::MatrixBase<TangentVectorType2>& a);
+}  // namespace pinocchio
 
 namespace hfcore {
 
