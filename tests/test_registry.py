@@ -27,7 +27,7 @@ def paper():
 
 def test_the_built_in_kinds_are_listed():
     assert available_constraint_kinds() == [
-        "plane", "line", "sphere", "point", "joint_linear", "python"
+        "plane", "line", "sphere", "point", "joint_linear", "python", "expression"
     ]  # fmt: skip
     assert KINDS.get("plane") is PlaneConstraint and "joint_linear" in KINDS
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 
 from ..exceptions import ConstraintDefinitionError, format_choices
+from .expression import ExpressionConstraint
 from .joint_space import JointLinearConstraint
 from .line import LineConstraint
 from .plane import PlaneConstraint
@@ -105,6 +106,7 @@ KINDS = ConstraintKinds(
         PointConstraint,
         JointLinearConstraint,
         PythonKind,
+        ExpressionConstraint,
     ]
 )
 
