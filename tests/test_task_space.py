@@ -318,3 +318,59 @@ def test_scenario_kind(tmp_path):
     assert isinstance(sim.q1d, TaskSpaceTrajectory) and sim.q1d.t_end >= 0.2
     with pytest.raises(ScenarioError, match=r"desired\.q1.*does not apply"):
         scn.with_overrides({"desired.q1.radius": 0.1})  # checked when loaded, before any build
+
+
+# --- any constraint on a contact frame: the manifold chart ------------------------------------
+
+CYLINDER = {
+    "kind": "expression",
+    "frame": "panda_hand_tcp",
+    "partition": ["panda_joint4"],
+    "reference_q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785],
+    "phi": ["sqrt((p[0] - cx)**2 + (p[2] - cz)**2) - r"],
+    "nominal": {"cx": 0.30702, "cz": 0.28687, "r": 0.2},
+}
+
+
+@pytest.fixture(scope="module")
+def cylinder(panda):
+    from holoforce.constraints import build_constraint
+
+    return build_constraint(CYLINDER, panda).nominal
+
+
+def test_manifold_chart_puts_an_expression_path_on_its_surface(cylinder):
+    """Every chart point is on φ = 0 and the path's q1d keeps the contact point on it."""
+    path = _path(cylinder, FigureEight(0.1, 0.06))
+    for t in np.linspace(0.0, 2.0, 9):
+        x = path.position(t)
+        assert math.hypot(x[0] - 0.30702, x[2] - 0.28687) == pytest.approx(0.2, abs=1e-12)
+    traj = task_space_q1d(cylinder, path, 1.0)
+    assert traj.report.max_path_error < 1e-4 and traj.report.max_phi < 1e-10
+
+
+def test_manifold_chart_of_a_custom_constraint_with_a_frame(panda):
+    """A user's opaque φ(q) on a frame takes a task-space path (the chart needs no geometry)."""
+    from holoforce.constraints import CustomConstraint
+
+    q_ref = np.array(CYLINDER["reference_q"])
+    z0 = panda.frame_position(q_ref, "panda_hand_tcp")[2]
+    c = CustomConstraint(
+        panda, 1, lambda q, t: np.array([panda.frame_position(q, "panda_hand_tcp")[2] - z0]),
+        time_invariant=True, frame="panda_hand_tcp", partition=["panda_joint4"],
+        reference_q=q_ref, name="opaque plane",
+    )  # fmt: skip
+    spec = {"kind": "task_space", "path": "circle", "radius": 0.03, "period": 2.0}
+    traj = task_space_from_spec(spec, c, 0.3)
+    for t in (0.0, 0.5, 1.0):
+        assert traj.path.position(t)[2] == pytest.approx(z0, abs=1e-11)
+    assert traj.report.max_path_error < 1e-4
+
+
+def test_a_constraint_without_a_frame_is_refused_by_name(panda):
+    from holoforce.constraints import JointLinearConstraint
+
+    c = JointLinearConstraint(panda, np.eye(7)[3], value=[-2.356], name="joint4 held")
+    spec = {"kind": "task_space", "path": "circle", "radius": 0.03, "period": 2.0}
+    with pytest.raises(TrajectoryError, match="needs a constraint on a contact frame"):
+        task_space_from_spec({**spec, "center": [0.3, 0.0, 0.5]}, c, 0.3)

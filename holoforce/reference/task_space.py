@@ -47,7 +47,6 @@ import numpy as np
 import pinocchio as pin
 
 from ..constraints import Constraint, LineConstraint, PlaneConstraint, SphereConstraint
-from ..constraints.frame_point import FrameConstraint
 from ..exceptions import ConstraintError, TrajectoryError
 from ..signals import CubicPieces, Signal, Spline
 
@@ -225,8 +224,90 @@ class LineChart(SurfaceChart):
         return self.line.line_point(t) + (self.s0 + xy[0]) * self.line.direction
 
 
-def surface_chart(constraint: Constraint, center, axis=None) -> SurfaceChart:
-    """The chart of a nominal plane, sphere or line constraint (TrajectoryError otherwise)."""
+class ManifoldChart(SurfaceChart):
+    """Any constraint on a contact frame: the tangent plane moved onto the constraint along N.
+
+    The tangent space at the centre c comes from the contact normals in the point's space,
+    N = (A J_p⁺)ᵀ at the rest posture on φ = 0 (N = ∇ₚh when φ = h(p, t)). The chart point of
+    (x, y) is the contact point where the line (m = 1; for m = 2, the normal plane) through
+    x₀ = c + x u + y v along N meets the constraint: Newton with minimum-norm steps on
+
+        p(q) − x₀ − N s = 0,   φ(q, t) = 0      (unknowns q and s ∈ Rᵐ; zero residual),
+
+    warm-started from the previous point (quadratic convergence). For φ = h(p, t) this is the
+    surface point above x₀ along the centre's normal; it moves with the surface through t.
+    """
+
+    #: Newton steps before the chart gives up (TrajectoryError).
+    MAX_ITER = 50
+
+    def __init__(self, constraint: Constraint, center: np.ndarray, rest: np.ndarray, axis=None):
+        if constraint.m > 2:
+            raise TrajectoryError(
+                f"a task-space path needs a surface (m = 1) or a curve (m = 2); "
+                f"{constraint.name!r} has m = {constraint.m}: its contact point cannot move"
+            )
+        self.constraint = constraint
+        self.kin = PointKinematics(constraint)
+        q0 = constraint.project(np.asarray(rest, dtype=float), 0.0)
+        p0, Jp = self.kin(q0)
+        G = constraint.jacobian(q0, 0.0) @ np.linalg.pinv(Jp)  # contact normals (m × 3)
+        norms = np.linalg.norm(G, axis=1)
+        if np.any(norms < 1e-12):
+            raise TrajectoryError(
+                f"{constraint.name!r}: the contact point does not change φ at the rest posture "
+                "(∂φ/∂p = 0): no tangent space"
+            )
+        self.normals = (G / norms[:, None]).T  # N (3 × m)
+        self.curve = constraint.m == 2
+        if self.curve:
+            d = np.cross(G[0], G[1])
+            d = d / np.linalg.norm(d)
+            if axis is not None and float(np.asarray(axis, dtype=float) @ d) < 0:
+                d = -d
+            self.u, self.v = d, np.zeros(3)
+        else:
+            self.u, self.v = _tangent_axes(self.normals[:, 0], axis)
+        self._q, self._s = q0, np.zeros(constraint.m)
+        c0 = np.asarray(center, dtype=float)
+        self.center = c0 - self.normals @ (self.normals.T @ (c0 - p0))  # into the tangent plane
+        self.center = self._solve(self.center, 0.0)
+
+    def to_world(self, xy, t):
+        return self._solve(self.center + xy[0] * self.u + xy[1] * self.v, float(t))
+
+    def _solve(self, x0: np.ndarray, t: float) -> np.ndarray:
+        c, N = self.constraint, self.normals
+        m, n = c.m, c.n
+        q, s = self._q.copy(), self._s.copy()
+        K = np.zeros((3 + m, n + m))
+        K[:3, n:] = -N
+        residual = np.inf
+        for _ in range(self.MAX_ITER):
+            p, Jp = self.kin(q)
+            phi, A, _ = c.residual(q, t)
+            F = np.concatenate([p - x0 - N @ s, phi])
+            residual = float(np.abs(F).max())
+            if residual < 1e-13:
+                self._q, self._s = q, s
+                return p
+            K[:3, :n], K[3:, :n] = Jp, A
+            step = np.linalg.lstsq(K, -F, rcond=None)[0]  # the minimum-norm Newton step
+            q, s = q + step[:n], s + step[n:]
+        raise TrajectoryError(
+            f"{c.name!r}: no configuration on the constraint along the normal through the path "
+            f"point {np.round(x0, 5).tolist()} at t = {t:.4g} (residual {residual:.3g} after "
+            f"{self.MAX_ITER} Newton steps: out of reach?)"
+        )
+
+
+def surface_chart(constraint: Constraint, center, axis=None, rest=None) -> SurfaceChart:
+    """The chart of a nominal constraint on a contact frame.
+
+    Planes, spheres and lines have closed-form charts; any other constraint that names a
+    contact frame (an expression, a user's kind with ``frame``) the :class:`ManifoldChart`
+    (starting from ``rest``, default its ``reference_q``).
+    """
     center = np.asarray(center, dtype=float)
     if isinstance(constraint, PlaneConstraint):
         return PlaneChart(constraint, center, axis)
@@ -234,9 +315,21 @@ def surface_chart(constraint: Constraint, center, axis=None) -> SurfaceChart:
         return SphereChart(constraint, center, axis)
     if isinstance(constraint, LineConstraint):
         return LineChart(constraint, center)
+    if has_contact_frame(constraint):
+        start = constraint.reference_q if rest is None else np.asarray(rest, dtype=float)
+        return ManifoldChart(constraint, center, start, axis)
     raise TrajectoryError(
-        f"a task-space path needs a plane, sphere or line constraint; {constraint.name!r} is a "
-        f"{type(constraint).__name__}"
+        f"a task-space path needs a constraint on a contact frame; {constraint.name!r} "
+        f"({type(constraint).__name__}) names none (give it a frame)"
+    )
+
+
+def has_contact_frame(constraint: Constraint) -> bool:
+    """Whether the constraint names a contact frame (``frame``, ``frame_id``, ``local_point``)."""
+    return (
+        getattr(constraint, "frame", None) is not None
+        and getattr(constraint, "frame_id", None) is not None
+        and getattr(constraint, "local_point", None) is not None
     )
 
 
@@ -249,7 +342,8 @@ class TaskSpacePath:
     phase: PhaseLaw
 
     def __post_init__(self) -> None:
-        if isinstance(self.chart, LineChart) and self.shape.planar:
+        curve = isinstance(self.chart, LineChart) or getattr(self.chart, "curve", False)
+        if curve and self.shape.planar:
             raise TrajectoryError(
                 f"a line constraint leaves one direction of motion: use the 'segment' path, "
                 f"not a {type(self.shape).__name__}"
@@ -264,9 +358,9 @@ class TaskSpacePath:
 
 
 class PointKinematics:
-    """p(q) and J_p(q) of a frame constraint's contact point, on a private ``pin.Data``."""
+    """p(q) and J_p(q) of a constraint's contact point, on a private ``pin.Data``."""
 
-    def __init__(self, constraint: FrameConstraint) -> None:
+    def __init__(self, constraint: Constraint) -> None:
         self.model = constraint.robot.model
         self.data = self.model.createData()
         self.frame_id = constraint.frame_id
@@ -413,7 +507,7 @@ def task_space_q1d(
         TrajectoryError: IK fails, the path leaves the joint limits or ``path_tolerance``, or
             the partition becomes singular along it (the message names time and joint).
     """
-    if not isinstance(constraint, FrameConstraint):
+    if not has_contact_frame(constraint):
         raise TrajectoryError(
             f"a task-space path needs a constraint on a robot frame; {constraint!r} has none"
         )
@@ -649,12 +743,15 @@ def task_space_from_spec(
     rest = _vector(spec["rest"], n, "rest") if "rest" in spec else constraint.reference_q.copy()
     if "center" in spec:
         center = _vector(spec["center"], 3, "center")
-    elif isinstance(constraint, FrameConstraint):
+    elif has_contact_frame(constraint):
         center = PointKinematics(constraint)(rest)[0]
     else:
-        raise TrajectoryError(f"a task-space path needs a frame constraint, not {constraint!r}")
+        raise TrajectoryError(
+            f"a task-space path needs a constraint on a contact frame, not {constraint!r} "
+            "(give it a frame)"
+        )
     axis = _vector(spec["axis"], 3, "axis") if "axis" in spec else None
-    chart = surface_chart(constraint, center, axis)
+    chart = surface_chart(constraint, center, axis, rest)
     path = TaskSpacePath(chart, shape, phase)
     span = spec.get("duration", duration)
     if span is None:
