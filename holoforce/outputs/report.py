@@ -320,6 +320,7 @@ def build_report(
         )
         + ". The reconstruction of the paper is docs/theory.md; rfc/0007-validation.md says what "
         "is validated and how.",
+        *_backend_lines(summary),
         "",
         "## Reconstruction choices of this run",
         "",
@@ -444,6 +445,7 @@ def build_run_report(
         + f"; controller `{ctrl.get('kind', '?')}`, force extension `{ext}`; "
         f"{_num(summary.get('duration'), 's')} simulated with {sim.get('integrator', '?')} at "
         f"h = {_num(sim.get('step'), 's')}; transient {_num(claims['transient'], 's')}.",
+        *_backend_lines(summary),
         "",
         "## Metrics (summary.json)",
         "",
@@ -465,6 +467,15 @@ def build_run_report(
     )
     lines += _baselines_section(summary, claims, ctrl, baselines, note)
     return "\n".join(lines)
+
+
+def _backend_lines(summary: Mapping) -> list[str]:
+    """``Backend: python (why)`` (the finite-difference note of an opaque φ included)."""
+    backend = summary.get("backend")
+    if not isinstance(backend, Mapping) or not backend.get("name"):
+        return []
+    reason = backend.get("reason")
+    return ["", f"Backend: {backend['name']}" + (f" ({reason})." if reason else ".")]
 
 
 def contact_section(contact: Mapping | None) -> list[str]:

@@ -27,6 +27,7 @@ import numpy as np
 
 from ..compiled import core_module, core_signal, flat_terms
 from ..constraints.compiled import constraint_unsupported, core_constraint
+from ..constraints.derivatives import finite_difference_note
 from ..control.compiled import core_law, extension_signals, law_unsupported
 from ..exceptions import BackendError, DivergenceError, RunInterrupted
 from .closed_loop import ClosedLoop, SimulationOptions, run_meta
@@ -62,8 +63,10 @@ def choose_backend(sim: Simulation) -> Backend:
         BackendError: ``backend = "compiled"`` and the compiled path cannot run it.
     """
     requested = sim.scenario.simulation.backend
+    note = finite_difference_note(sim.constraint)  # an opaque φ says so (issue #25, item 6)
     if requested == "python":
-        return Backend("python", "simulation.backend = 'python'")
+        reason = "simulation.backend = 'python'"
+        return Backend("python", reason if note is None else f"{reason}; {note}")
     core, reason = core_module()
     if core is not None:
         reason = unsupported(sim) or ""
@@ -74,7 +77,7 @@ def choose_backend(sim: Simulation) -> Backend:
             f"{sim.scenario.source}: simulation.backend = 'compiled' cannot run this scenario: "
             f"{reason}; use backend = 'auto' (falls back to Python) or 'python'"
         )
-    return Backend("python", reason)
+    return Backend("python", reason if note is None else f"{reason}; {note}")
 
 
 def unsupported(sim: Simulation) -> str | None:
