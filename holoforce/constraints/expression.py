@@ -52,7 +52,8 @@ from .constraint import ConstraintValues
 from .definition import DESCRIPTION_KEYS, ROBOT_TABLE, check_robot_errors, true_robot_of
 from .expression_parser import RESERVED, ExpressionParser, scalar_symbol, vector_symbol
 from .frame_point import FrameConstraint
-from .geometry import finite_vector, point_transform
+from .geometry import SurfaceGeometry, finite_vector, point_transform
+from .level_mesh import level_set_mesh
 from .table import TableReader, is_number
 from .uncertainty import UncertainConstraint
 
@@ -129,6 +130,7 @@ class ExpressionConstraint(FrameConstraint):
         self._buf = self.functions.buffers()
         self._buf["th"][: len(theta)] = [self.params[s] for s in self._theta_names]
         self._buf["dz"][-1] = 1.0
+        self._vectorised = None  # h(P) for the view's mesh (surface_mesh), made on first use
         self.value(self.reference_q, 0.0)  # a NaN or a wrong row fails at construction
 
     # --- symbols ---------------------------------------------------------------------------
@@ -233,6 +235,25 @@ class ExpressionConstraint(FrameConstraint):
         out = self.functions.values(self._buf)
         G = out[m:].reshape(m, N)
         return out[:m].copy(), G[:, 0:3].copy(), G[:, -1].copy()
+
+    def surface_mesh(self, points: np.ndarray, t: float) -> SurfaceGeometry | None:
+        """A mesh of h(p, t) = 0 near ``points`` (the view's surface), for m = 1 and φ = h(p, t).
+
+        ``None`` for other constraints (the view then samples points of φ = 0).
+        """
+        if self.m != 1 or not self.depends_on_p_only:
+            return None
+        if self._vectorised is None:
+            p = [vector_symbol("p", i) for i in range(3)]
+            theta = [scalar_symbol(s) for s in self._theta_names]
+            self._vectorised = sympy.lambdify([*p, scalar_symbol("t"), *theta], self.rows[0])
+        theta = [self.params[s] for s in self._theta_names]
+        fn = self._vectorised
+
+        def h(P):
+            return np.broadcast_to(fn(P[:, 0], P[:, 1], P[:, 2], float(t), *theta), len(P))
+
+        return level_set_mesh(h, points)
 
     def value(self, q, t: float) -> np.ndarray:
         phi = self.residual(self.robot.check_q(q), float(t))[0]

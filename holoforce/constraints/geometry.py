@@ -35,15 +35,18 @@ class SurfaceGeometry:
         normal: unit normal of a plane (``None`` otherwise).
         direction: unit direction of a line (``None`` otherwise).
         radius: radius of a sphere (``None`` otherwise).
-        points: the points of a curve (in order) or a cloud (k×3; ``None`` otherwise).
+        points: the points of a curve (in order) or a cloud, or a mesh's vertices (k×3;
+            ``None`` otherwise).
+        faces: a ``"mesh"``'s triangles (f×3 vertex indices; ``None`` otherwise).
     """
 
-    kind: Literal["plane", "line", "sphere", "point", "curve", "cloud"]
+    kind: Literal["plane", "line", "sphere", "point", "curve", "cloud", "mesh"]
     point: np.ndarray
     normal: np.ndarray | None = None
     direction: np.ndarray | None = None
     radius: float | None = None
     points: np.ndarray | None = None
+    faces: np.ndarray | None = None
 
 
 def finite_vector(x, size: int, name: str) -> np.ndarray:

@@ -192,14 +192,19 @@ class RobotItem:
             painter.set_pose(path, T, scale)
 
 
+#: The surfaces drawn from points in world coordinates (sampled or meshed, not placed).
+_SAMPLED = ("curve", "cloud", "mesh")
+
+
 class SurfaceItem:
     """A translucent drawing of a :class:`~holoforce.constraints.geometry.SurfaceGeometry`.
 
     A plane is a thin square patch, a line a thin cylinder, a sphere a unit sphere scaled by
     its radius, a point a small ball. Patches and lines are centred on the projection of the
     ``anchor`` (the middle of the end-effector path) and sized ``2 * half_size``. A sampled
-    ``"curve"`` is a polyline and a ``"cloud"`` a set of dots through its ``points`` (world
-    coordinates, drawn as given: they do not move).
+    ``"curve"`` is a polyline and a ``"cloud"`` a set of dots through its ``points``, a
+    ``"mesh"`` the triangles ``faces`` of its vertices ``points`` (world coordinates, drawn as
+    given: they do not move).
     """
 
     THICKNESS = 0.004
@@ -213,18 +218,26 @@ class SurfaceItem:
         half_size: float,
         opacity: float = 0.35,
         points: np.ndarray | None = None,
+        faces: np.ndarray | None = None,
     ) -> None:
-        if kind not in ("plane", "line", "sphere", "point", "curve", "cloud"):
+        if kind not in ("plane", "line", "sphere", "point", *_SAMPLED):
             raise LogError(f"cannot draw a surface of kind {kind!r}")
-        if kind in ("curve", "cloud") and (points is None or len(points) < 2):
+        if kind in _SAMPLED and (points is None or len(points) < 2):
             raise LogError(f"a surface of kind {kind!r} needs at least 2 points")
+        if kind == "mesh" and (faces is None or len(faces) < 1):
+            raise LogError("a surface of kind 'mesh' needs at least one triangle")
         self.path, self.kind, self.color, self.opacity = path, kind, color, opacity
         self.points = None if points is None else np.asarray(points, dtype=float)
+        self.faces = None if faces is None else np.asarray(faces, dtype=np.int64)
         self.anchor = np.asarray(anchor, dtype=float)
         self.half_size = float(half_size)
 
     def draw(self, vis) -> None:
         size, th = 2.0 * self.half_size, self.THICKNESS
+        if self.kind == "mesh":
+            mesh = mg.TriangularMeshGeometry(self.points, self.faces)
+            vis[self.path].set_object(mesh, _material(self.color, self.opacity))
+            return
         if self.kind in ("curve", "cloud"):
             vis[self.path].set_object(_sampled_object(self.kind, self.points, self.color))
             return
@@ -240,7 +253,7 @@ class SurfaceItem:
 
     def placement(self, surface: SurfaceGeometry) -> tuple[np.ndarray, np.ndarray | None]:
         """(rigid 4×4, scale or None) drawing ``surface``."""
-        if self.kind in ("curve", "cloud"):
+        if self.kind in _SAMPLED:
             return np.eye(4), None  # drawn in world coordinates
         p = np.asarray(surface.point, dtype=float)
         if self.kind == "plane":
@@ -263,7 +276,7 @@ class SurfaceItem:
     def extent(self, surface: SurfaceGeometry) -> np.ndarray:
         """Points (k×3, world) bounding what is drawn of ``surface``: the patch's corners, the
         segment's ends, the sphere's box, the samples (for the camera to frame)."""
-        if self.kind in ("curve", "cloud"):
+        if self.kind in _SAMPLED:
             return self.points
         T, scale = self.placement(surface)
         h = self.half_size

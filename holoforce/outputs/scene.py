@@ -15,8 +15,9 @@ and the in-range part of G otherwise, e.g. in the plane of a planar arm). λ > 0
 +∇φ: for a plane of unit normal n, f = λ n.
 
 Surfaces come from the constraint: ``constraint.surface(t)`` describes a kind's own geometry
-(a plane, line, sphere or point that follows t). A kind without one (``None``, e.g. a user's
-φ(q, t)) is drawn as points of φ = 0 sampled near the logged path
+(a plane, line, sphere or point that follows t). A kind without one (``None``) that can mesh
+its level set near the path (``surface_mesh``: an expression φ = h(p, t), marching cubes) is
+drawn as that mesh; another (a user's φ(q, t)) as points of φ = 0 sampled near the logged path
 (:func:`~holoforce.constraints.level_set.sampled_surface`: a curve, or a cloud of points),
 once, at the run's first time. The path and the force arrows need only a contact point: a
 ``contact_point(q)`` method or a ``frame`` attribute of the constraint.
@@ -296,9 +297,16 @@ class RunScene:
         return robot.frame_position(q, frame) if frame else None
 
     def _sampled_surface(self, constraint) -> SurfaceGeometry | None:
-        """Points of φ = 0 near the logged path, for a constraint that draws no surface."""
+        """φ = 0 near the logged path, for a constraint that draws no surface: a mesh of the
+        level set when the constraint can make one (an expression φ = h(p, t), m = 1), else
+        points of it."""
         if constraint is None or _surface(constraint, self.t0) is not None:
             return None
+        mesh = getattr(constraint, "surface_mesh", None)
+        if mesh is not None and len(self._trail):
+            surface = mesh(self._trail, self.t0)
+            if surface is not None:
+                return surface
         if not hasattr(constraint, "partition") or self._contact(self.q[0], constraint) is None:
             return None
         rows = np.arange(0, len(self.t), max(1, len(self.t) // 400))
@@ -392,6 +400,7 @@ class RunScene:
                 half,
                 0.4,
                 first.true_surface.points,
+                first.true_surface.faces,
             )
             drawing.true_surface.draw(vis)
             # frame the part of the surface that is drawn, not only the robot and the path
@@ -409,6 +418,7 @@ class RunScene:
                 half,
                 0.25,
                 first.nominal_surface.points,
+                first.nominal_surface.faces,
             )
             drawing.nominal_surface.draw(vis)
         if first.force is not None:
