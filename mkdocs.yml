@@ -59,7 +59,7 @@ nav:
   - Home: index.md
   - Guides:
       - Your own URDF with a built-in constraint: guides/urdf.md
-      - Your own φ (a Python constraint): guides/own-constraint.md
+      - Your own φ (an expression, or Python): guides/own-constraint.md
       - Sweeps, locally and on Dask: guides/sweeps.md
       - Real contact, the MuJoCo engine: guides/mujoco.md
       - The law on a real robot: guides/real-robot.md

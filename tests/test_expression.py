@@ -15,11 +15,11 @@ import sympy
 
 from holoforce.constraints import build_constraint, check_definition, codegen, load_constraint
 from holoforce.constraints.expression import ExpressionConstraint
-from holoforce.exceptions import ConstraintDefinitionError, ConstraintError
+from holoforce.exceptions import ConstraintDefinitionError, ConstraintError, ScenarioError
 from holoforce.robot import Configuration, Robot
 
 ROOT = Path(__file__).resolve().parents[1]
-HAND_ELLIPSE = Path(__file__).resolve().parent / "hand_ellipse.py"
+HAND_ELLIPSE = ROOT / "examples" / "paper_ellipse.py"  # the ellipse derived by hand
 
 SPHERE = {
     "kind": "expression",
@@ -141,7 +141,7 @@ ELLIPSE_PHI = "sqrt(a*b) * (sqrt((p[0] - cx)**2/a**2 + (p[2] - cz)**2/b**2) - 1)
 
 
 def test_the_ellipse_matches_the_hand_derived_one(paper):
-    """A to 1e-12 and the drift to 1e-10 against the page of calculus of tests/hand_ellipse.py."""
+    """A to 1e-12, the drift to 1e-10 against the page of calculus of examples/paper_ellipse.py."""
     hand = _hand_ellipse()(paper, center=(0.3, 0.2), semi_axes=(1.5, 1.2)).nominal
     expr = ExpressionConstraint(
         paper, "ee", [ELLIPSE_PHI], params={"cx": 0.3, "cz": 0.2, "a": 1.5, "b": 1.2},
@@ -281,3 +281,39 @@ def test_surface_residual_only_for_phi_of_p(general, ur5):
     np.testing.assert_allclose(G, [[0.0, 0.0, 1.0]], atol=1e-15)
     with pytest.raises(ConstraintError, match="not only on the contact point"):
         general._residual(np.zeros(3), 0.0)
+
+
+# --- every parameter a scenario key --------------------------------------------------------------
+
+
+def test_a_parameter_is_a_scenario_key_that_compiles_nothing():
+    """--set constraint.true.a reaches the true ellipse; the library is the nominal's, cached."""
+    import warnings
+
+    from holoforce.scenario import load_scenario
+    from holoforce.simulation import build_simulation
+
+    scn = load_scenario("paper_ellipse", {"constraint.true.a": 1.55, "simulation.duration": 0.1})
+    assert scn.get("constraint.true.a") == 1.55
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the note that q(0) is projected onto the true ellipse
+        sim = build_simulation(scn)
+    uc = sim.constraint
+    assert uc.true.params["a"] == 1.55 and uc.nominal.params["a"] == 1.5
+    assert uc.true.functions.library == uc.nominal.functions.library
+    assert not uc.true.functions.compiled_now
+    with pytest.raises(ScenarioError, match=r"true\.aa"):
+        load_scenario("paper_ellipse", {"constraint.true.aa": 1.55})
+
+
+def test_design_samples_the_expression_delta_j2(paper):
+    """The bound estimation of `design` (δ = sup ‖ΔJ2‖) works on the kind like any other."""
+    spec = {
+        "kind": "expression", "frame": "ee", "partition": ["joint2"], "reference_q": [0.75, 1.62],
+        "phi": [ELLIPSE_PHI], "nominal": {"cx": 0.3, "cz": 0.2, "a": 1.5, "b": 1.2},
+    }  # fmt: skip
+    exact = build_constraint(spec, paper).delta_J2_bound((0.4, 1.1), n_samples=20)
+    assert exact.value == 0.0
+    off = build_constraint({**spec, "true": {"a": 1.53, "cx": 0.33}}, paper)
+    bound = off.delta_J2_bound((0.4, 1.1), n_samples=20)
+    assert 0.0 < bound.value < 1.0 and bound.n_failed == 0

@@ -8,7 +8,8 @@
 * Ready-made kinds on any robot frame: :class:`PlaneConstraint` (m = 1),
   :class:`LineConstraint` (m = 2), :class:`SphereConstraint` (m = 1),
   :class:`PointConstraint` (m = 3); in joint space :class:`JointLinearConstraint`; and
-  :class:`CustomConstraint` from user callables.
+  :class:`CustomConstraint` from user callables; :class:`ExpressionConstraint` from φ written
+  as text or SymPy, every derivative generated and compiled (``kind = "expression"``).
 * Uncertainty: :class:`UncertainConstraint` (``nominal``, ``true``),
   :class:`AdditiveUncertainty` (φ* + Δφ), δ = sup ‖ΔJ2‖ by sampling.
 * Definitions as data: :func:`load_constraint` reads ``constraints/*.toml``,
@@ -21,6 +22,7 @@
 from .constraint import Constraint, ConstraintValues
 from .custom import CustomConstraint
 from .definition import TableDefined
+from .expression import ExpressionConstraint
 from .frame_point import FrameConstraint
 from .geometry import SurfaceGeometry
 from .joint_space import JointLinearConstraint
@@ -50,6 +52,7 @@ __all__ = [
     "ConstraintValues",
     "CustomConstraint",
     "DeltaBound",
+    "ExpressionConstraint",
     "FrameConstraint",
     "JointLinearConstraint",
     "LineConstraint",
