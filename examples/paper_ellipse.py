@@ -1,6 +1,6 @@
-"""The paper's two-link arm with its tip on an ellipse: a constraint of one's own (kind "python").
+"""The paper's two-link arm with its tip on an ellipse, every derivative by hand (kind "python").
 
-examples/paper_ellipse.toml names this file's :func:`ellipse` as its constraint factory::
+examples/paper_ellipse_python.toml names this file's :func:`ellipse` as its constraint factory::
 
     [constraint]
     kind = "python"
@@ -8,6 +8,11 @@ examples/paper_ellipse.toml names this file's :func:`ellipse` as its constraint 
     [constraint.params]                      # ellipse(robot, **params)
     center = [0.3, 0.2]
     ...
+
+examples/paper_ellipse.toml writes the same ellipse as one line of φ (kind = "expression") and
+lets holoforce derive the rest; this file is the route for a φ that is no expression, and the
+independent check of the expression kind (tests/test_expression.py holds the two to 1e-12 in A
+and 1e-10 in the drift).
 
 The tip p = (x, z) of the arm (frame "ee"; the arm moves in the world x–z plane) stays on the
 ellipse ((x − c_x)/a)² + ((z − c_z)/b)² = 1. With u = p − c, W = diag(1/a², 0, 1/b²) and

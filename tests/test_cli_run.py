@@ -152,11 +152,11 @@ def test_a_users_own_constraint_runs_views_and_sweeps_from_the_command_line(
     from pathlib import Path
 
     examples = Path(__file__).resolve().parents[1] / "examples"
-    for name in ("paper_ellipse.toml", "paper_ellipse.py"):
+    for name in ("paper_ellipse_python.toml", "paper_ellipse.py"):
         shutil.copy(examples / name, tmp_path / name)  # the factory is found beside the TOML
     monkeypatch.chdir(tmp_path / "..")  # another folder than the scenario's
     out = tmp_path / "run"
-    args = ["run", str(tmp_path / "paper_ellipse.toml"), "--out", str(out), "--no-progress"]
+    args = ["run", str(tmp_path / "paper_ellipse_python.toml"), "--out", str(out), "--no-progress"]
     assert main([*args, "--set", "simulation.duration=0.3"]) == 0
     names = {p.name for p in out.iterdir()}
     assert {"log.npz", "summary.json", "view.html", "tracking.png", "force.png"} <= names
@@ -175,7 +175,7 @@ def test_a_users_own_constraint_runs_views_and_sweeps_from_the_command_line(
     # a sweep varies the factory's params like any key
     sweep_out = tmp_path / "sweep"
     code = main([
-        "sweep", str(tmp_path / "paper_ellipse.toml"), "--vary",
+        "sweep", str(tmp_path / "paper_ellipse_python.toml"), "--vary",
         "constraint.params.true_center=[0.33, 0.18],[0.30, 0.20]",
         "--set", "simulation.duration=0.1", "--engine", "serial", "--out", str(sweep_out),
         "--no-progress",
@@ -278,7 +278,7 @@ def test_a_python_phi_that_raises_mid_run_keeps_the_partial_log(tmp_path, capsys
 
     examples = Path(__file__).resolve().parents[1] / "examples"
     (tmp_path / "flaky.py").write_text(FLAKY.format(example=str(examples / "paper_ellipse.py")))
-    text = (examples / "paper_ellipse.toml").read_text()
+    text = (examples / "paper_ellipse_python.toml").read_text()
     scenario = tmp_path / "flaky.toml"
     scenario.write_text(text.replace('"paper_ellipse.py:ellipse"', '"flaky.py:flaky"'))
     out = tmp_path / "run"

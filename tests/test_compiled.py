@@ -29,15 +29,19 @@ needs_core = pytest.mark.skipif(core is None, reason=f"compiled core unavailable
 #: Agreement of the compiled and Python logs over a whole run (every array, absolute).
 AGREEMENT = 1e-9
 
-#: The examples the compiled path does not run, and the reason ``auto`` gives: paper_ellipse's
-#: constraint is a user's Python φ (``kind = "python"``), which by issue #13's own terms stays
-#: on the Python path (the core cannot call back into a user's function per evaluation).
+#: The examples the compiled path does not run, and the reason ``auto`` gives: the
+#: constraint of paper_ellipse_python is a user's Python φ (``kind = "python"``), which by issue
+#: #13's own terms stays on the Python path (the core cannot call back into a user's function
+#: per evaluation); paper_ellipse's same ellipse as an expression is compiled (issue #25).
 NOT_COMPILED = {
-    "paper_ellipse": "constraint kind CustomConstraint",
+    "paper_ellipse_python": "constraint kind CustomConstraint",
 }
 
 #: The examples the compiled path runs (constraint kind; the task-space q1d for the last three).
-COMPILED = {"paper_two_link", "panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere"}
+COMPILED = {
+    "paper_two_link", "panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere",
+    "paper_ellipse", "panda_cylinder",
+}  # fmt: skip
 
 
 def examples() -> list[str]:
@@ -88,8 +92,8 @@ def test_auto_compiles_the_example(name):
 
 
 def test_a_python_constraint_stays_on_python():
-    """paper_ellipse's φ is a user's Python function: auto runs it on Python and says why."""
-    sim = build_simulation("paper_ellipse", overrides={"simulation.duration": 0.01})
+    """paper_ellipse_python's φ is a user's Python function: auto runs it on Python, says why."""
+    sim = build_simulation("paper_ellipse_python", overrides={"simulation.duration": 0.01})
     backend = choose_backend(sim)
     assert backend.name == "python"
     if core is not None:

@@ -229,7 +229,7 @@ def test_the_ellipse_closed_loop_converges(tmp_path):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the note that q(0) is projected onto the true ellipse
-        sim = build_simulation(load_scenario("paper_ellipse", {"simulation.duration": 1.0}))
+        sim = build_simulation(load_scenario("paper_ellipse_python", {"simulation.duration": 1.0}))
     assert sim.scenario.constraint.definition["kind"] == "python"
     log = sim.run()
     assert np.isfinite(log.q).all() and np.abs(log.phi).max() < 1e-8
