@@ -48,8 +48,13 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
 
 
 #: The compiled core's sources (also the Makefile's PACKAGING: a change reinstalls).
-CORE_SOURCES = ["cpp/core.cpp", "cpp/model.cpp", "cpp/bindings.cpp"]
-CORE_HEADERS = ["cpp/core.hpp", "cpp/kinematics.hpp"]
+CORE_SOURCES = [
+    "cpp/core.cpp",
+    "cpp/model.cpp",
+    "cpp/bindings.cpp",
+    "cpp/kind_expression.cpp",  # the expression kind (constraints/expression.py)
+]
+CORE_HEADERS = ["cpp/core.hpp", "cpp/kinematics.hpp", "cpp/kind_expression.hpp"]
 
 
 def cmeel_prefix() -> Path | None:
@@ -62,7 +67,7 @@ def cmeel_prefix() -> Path | None:
 
 
 def core_extension() -> Extension:
-    """``holoforce._core``: one module, three translation units (only two include Pinocchio),
+    """``holoforce._core``: one module, four translation units (three include Pinocchio),
     -O2, no FMA contraction (the compiled path must round as the Python one does)."""
     prefix = cmeel_prefix()
     include = [] if prefix is None else [str(prefix / "include"), str(prefix / "include/eigen3")]

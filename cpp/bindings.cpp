@@ -1,11 +1,14 @@
 // holoforce._core: the Python module of the compiled core (pybind11). The objects are built by
 // holoforce/simulation/compiled.py from the Python ones; nothing here is a user-facing API.
+#include <cstdint>
+
 #include <pybind11/eigen.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include "core.hpp"  // no Pinocchio header here: pybind11 and Eigen only (compile time)
+#include "kind_expression.hpp"
 
 namespace py = pybind11;
 using namespace hfcore;
@@ -153,6 +156,17 @@ PYBIND11_MODULE(_core, mod) {
       .def_readwrite("center", &Constraint::center)
       .def_readwrite("radius", &Constraint::radius)
       .def_readwrite("point", &Constraint::point)
+      .def(
+          "set_expression",  // constraints/compiled.py: the generated functions' C addresses
+          [](Constraint& c, std::uintptr_t values, std::uintptr_t rates, int size,
+             const Idx& frame_ids, bool uses_q, const Vec& theta) {
+            auto e = std::make_shared<ExpressionKind>();
+            e->values = reinterpret_cast<ExpressionValuesFn>(values);
+            e->rates = reinterpret_cast<ExpressionRatesFn>(rates);
+            e->m = c.m, e->size = size, e->n = c.n;
+            e->frame_ids = frame_ids, e->uses_q = uses_q, e->theta = theta;
+            c.expression = e;
+          })
       .def("residual",
            [](const Constraint& c, const Vec& q, double t) {
              Vec phi, phi_t;

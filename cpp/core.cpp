@@ -2,6 +2,7 @@
 // function it mirrors; the arithmetic follows the Python expressions term by term so that the
 // two paths agree to round-off (tests/test_core_kernels.py, tests/test_core_runs.py).
 #include "kinematics.hpp"
+#include "kind_expression.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -559,7 +560,6 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
                           bool need_rates, Values& v) const {
   // FrameConstraint.evaluate (and _point for an offset contact point), constant G; the
   // temporaries of the expressions are the scratch buffers of their own types (w)
-  (void)q;
   const bool rates = need_rates && dq != nullptr;
   const Mat6x& Jf = kin.frame_jacobian_ref(frame_id);
   const Vec3 pf = kin.data.oMf[frame_id].translation();
@@ -582,6 +582,14 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
       w.P3d.noalias() = B * w.Jfd - skew(rdot) * Jf.bottomRows<3>();
       Jdp = w.P3d;
     }
+  }
+  if (kind == SurfaceKind::expression) {  // φ = f(p, ..., q, t): kind_expression.cpp
+    if (direct) {
+      Jp = Jf.topRows<3>();
+      if (rates) Jdp = w.Jfd.topRows<3>();
+    }
+    expression->evaluate(kin, p, Jp, rates ? &Jdp : nullptr, q, dq, t, v);
+    return;
   }
   Mat& G = w.G;
   surface(p, t, v.phi, G, v.phi_t);
@@ -636,6 +644,10 @@ void Constraint::sphere_rates(const Vec3& p, const Mat& Jp, const Mat& Jdp, cons
 void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const {
   // FrameConstraint.residual: one computeFrameJacobian, then (G B) J_f for an offset point
   Kinematics& kin = *residual_kin;
+  if (kind == SurfaceKind::expression) {  // kind_expression.cpp
+    expression->residual(kin, frame_id, has_offset, local_point, q, t, phi, A, phi_t);
+    return;
+  }
   Mat6x& Jf = w.Jfd;  // (evaluate's J̇_f buffer: residual and evaluate never overlap)
   Jf.setZero(6, n);
   pinocchio::computeFrameJacobian(kin.model, kin.data, q, frame_id, LWA, Jf);

@@ -34,12 +34,13 @@ struct CoreError : std::runtime_error {
 // The names the Python side gives a kind or an option, as the enums the hot path tests: the
 // bindings convert each name once (from_name), so no kernel compares strings per call. The
 // enumerators are in the order of their names in the tables below.
-enum class SurfaceKind { plane, line, sphere, point };  // the compiled FrameConstraint kinds
+enum class SurfaceKind { plane, line, sphere, point, expression };  // the compiled kinds
 enum class ProjectionKind { pomet_praly, simplified, none };  // projection.py::PROJECTIONS
 enum class ForceExtension { none, integral, composite, normal_adaptive };  // LawOptions
 enum class RegressorKind { paper, standard };  // paper_two_link's, or set_standard's
 enum class Integrator { rk4, rk2, semi_implicit_euler };  // integrator.py::INTEGRATORS
-inline constexpr const char* SURFACE_KINDS[] = {"plane", "line", "sphere", "point"};
+inline constexpr const char* SURFACE_KINDS[] = {"plane", "line", "sphere", "point",
+                                                "expression"};
 inline constexpr const char* PROJECTION_KINDS[] = {"pomet_praly", "simplified", "none"};
 inline constexpr const char* FORCE_EXTENSIONS[] = {"none", "integral", "composite",
                                                    "normal_adaptive"};
@@ -124,6 +125,8 @@ struct VelocityMap {
   double cond = 1.0;
 };
 
+struct ExpressionKind;  // kind_expression.hpp
+
 // A frame point on a surface h(p, t) = 0 (constraints/frame_point.py::FrameConstraint) with
 // the ψ solver of constraints/psi.py::ManifoldSolver. The surface is a kind (plane, ...).
 struct Constraint {
@@ -150,6 +153,8 @@ struct Constraint {
   double radius = 1.0;
   // point (constraints/point.py::PointConstraint): h = p − c − c_m(t), G = I
   Vec3 point = Vec3::Zero();
+  // expression (constraints/expression.py::ExpressionConstraint): kind_expression.cpp
+  std::shared_ptr<ExpressionKind> expression;
   std::shared_ptr<Kinematics> residual_kin;  // the robot.data that residual() computes into
   Constraint();
   ~Constraint();

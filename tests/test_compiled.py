@@ -40,7 +40,7 @@ NOT_COMPILED = {
 #: The examples the compiled path runs (constraint kind; the task-space q1d for the last three).
 COMPILED = {
     "paper_two_link", "panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere",
-    "paper_ellipse", "panda_cylinder",
+    "paper_ellipse", "panda_cylinder", "paper_joint_space",
 }  # fmt: skip
 
 

@@ -1,7 +1,9 @@
 """The compiled core's constraint (``_core.Constraint``) built from a Python constraint kind.
 
 The C++ mirrors :class:`~holoforce.constraints.frame_point.FrameConstraint` and its kinds term
-by term (cpp/core.hpp ``Constraint``; rfc/0008-performance.md, "The compiled core").
+by term (cpp/core.hpp ``Constraint``; rfc/0008-performance.md, "The compiled core"); the
+expression kind passes the C addresses of its generated derivative functions
+(cpp/kind_expression.cpp, rfc/0016-expression-kind.md).
 """
 
 from __future__ import annotations
@@ -11,7 +13,8 @@ from types import ModuleType
 
 import numpy as np
 
-from ..compiled import core_signal, flat_terms
+from ..compiled import core_module, core_signal, flat_terms
+from .expression import ExpressionConstraint
 from .frame_point import FrameConstraint
 from .line import LineConstraint
 from .plane import PlaneConstraint
@@ -19,7 +22,9 @@ from .point import PointConstraint
 from .sphere import SphereConstraint
 
 #: The constraint kinds the compiled core mirrors (exact classes: a user's subclass is Python).
-COMPILED_KINDS = (PlaneConstraint, LineConstraint, SphereConstraint, PointConstraint)
+COMPILED_KINDS = (
+    PlaneConstraint, LineConstraint, SphereConstraint, PointConstraint, ExpressionConstraint
+)  # fmt: skip
 
 
 def constraint_unsupported(c, label: str) -> str | None:
@@ -28,6 +33,18 @@ def constraint_unsupported(c, label: str) -> str | None:
     if type(c) not in COMPILED_KINDS:
         kinds = ", ".join(repr(k.kind) for k in COMPILED_KINDS)
         return f"the {label} constraint kind {type(c).__name__} (compiled: {kinds})"
+    if type(c) is ExpressionConstraint:
+        core, _ = core_module()
+        if core is not None and not hasattr(core.Constraint, "set_expression"):
+            return (
+                f"the {label} expression constraint: the compiled core predates the expression "
+                "kind (reinstall holoforce to rebuild it)"
+            )
+        if c.functions.addresses() is None:
+            return f"the {label} expression constraint's derivatives are not compiled: " + (
+                c.functions.reason
+            )
+        return None
     if c.motion is not None and flat_terms(c.motion.signal) is None:
         return f"the {label} constraint's motion signal {type(c.motion.signal).__name__}"
     return None
@@ -52,6 +69,11 @@ def core_constraint(core: ModuleType, c: FrameConstraint):
         cc.line_offsets = np.asarray(c.normal_offsets, dtype=float)
     elif type(c) is SphereConstraint:
         cc.center, cc.radius = np.asarray(c.center, dtype=float), float(c.radius)
+    elif type(c) is ExpressionConstraint:  # cpp/kind_expression.cpp
+        values, rates = c.functions.addresses()
+        theta = np.asarray(c._buf["th"], dtype=float)
+        cc.set_expression(values, rates, c.functions.size, list(c._frame_ids), c._uses_q, theta)
+        return cc
     else:
         cc.point = np.asarray(c.point, dtype=float)
     cc.moving = c.motion is not None

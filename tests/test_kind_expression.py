@@ -1,0 +1,160 @@
+"""cpp/kind_expression.cpp: the compiled core's expression kind against the Python path.
+
+The core's φ, A, ∂φ/∂t, Ȧ and drift of an expression constraint (the generated C called through
+function pointers, the chain rule in C++) equal the Python path's at random states; the sphere
+of ur5_sphere written as an expression gives the built-in sphere's closed loop on the compiled
+path (q within 1e-8 rad over 2 s); the expression examples run compiled.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+from holoforce.compiled import core_module
+from holoforce.constraints import build_constraint
+from holoforce.constraints.compiled import constraint_unsupported, core_constraint
+from holoforce.constraints.expression import ExpressionConstraint
+from holoforce.resources import data_dir
+from holoforce.robot import Configuration, Robot
+from holoforce.simulation import build_simulation
+from holoforce.simulation.compiled import choose_backend
+
+core, REASON = core_module()
+pytestmark = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")
+
+EXAMPLES = data_dir("examples")
+
+#: ur5_sphere's sphere (constraints/ur5_sphere.toml) as an expression, with the example's
+#: partition override.
+SPHERE_TABLE = """[constraint]
+kind = "expression"
+frame = "tool0"
+partition = ["elbow_joint"]
+reference_q = [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]
+phi = ["sqrt((p[0] - cx)**2 + (p[1] - cy)**2 + (p[2] - cz)**2) - r"]
+[constraint.nominal]
+cx = 0.48717
+cy = 0.10922
+cz = 0.18178
+r = 0.25
+[constraint.true]
+cx = 0.49217
+cz = 0.17678
+r = 0.255
+
+"""
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return Robot.load("ur5")
+
+
+def _general(robot):
+    return ExpressionConstraint(
+        robot,
+        "tool0",
+        [
+            "p[2] - h - a*sin(w*t + p[0]) + 0.1*cos(q[5])",
+            "(p[0] - b[0])*(1 + 0.1*q[0]*t) + (p[1] - b[1])**2 - d",
+        ],
+        frames={"b": "wrist_1_link"},
+        params={"h": 0.2, "a": 0.02, "w": 3.0, "d": 0.01},
+        local_point=[0.0, 0.01, 0.05],
+    )
+
+
+@pytest.mark.parametrize("which", ["general", "sphere"])
+def test_the_core_evaluates_what_python_does(which, ur5):
+    c = (
+        _general(ur5)
+        if which == "general"
+        else build_constraint({**_sphere_dict(), "partition": ["shoulder_lift_joint"]}, ur5).true
+    )
+    assert constraint_unsupported(c, "nominal") is None
+    cc = core_constraint(core, c)
+    rng = np.random.default_rng(11)
+    for _ in range(5):
+        q, dq, t = rng.uniform(-2, 2, 6), rng.normal(size=6), float(rng.uniform(0, 2))
+        py = c.evaluate(Configuration(ur5, q, dq), t)
+        cpp = cc.evaluate(q, dq, t)
+        for key in ("phi", "A", "phi_t", "A_dot", "drift"):
+            np.testing.assert_allclose(cpp[key], getattr(py, key), rtol=0, atol=1e-13)
+        phi, A, phi_t = cc.residual(q, t)
+        ref = c.residual(q, t)
+        for got, want in zip((phi, A, phi_t), ref, strict=True):
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-13)
+
+
+def _sphere_dict():
+    return {
+        "kind": "expression",
+        "frame": "tool0",
+        "reference_q": [0.0, -1.57, 1.57, -1.57, -1.57, 0.0],
+        "phi": ["sqrt((p[0] - cx)**2 + (p[1] - cy)**2 + (p[2] - cz)**2) - r"],
+        "nominal": {"cx": 0.48717, "cy": 0.10922, "cz": 0.18178, "r": 0.25},
+        "true": {"cx": 0.49217, "cz": 0.17678, "r": 0.255},
+    }
+
+
+def test_without_compiled_derivatives_the_run_stays_on_python(ur5, monkeypatch):
+    from holoforce.constraints import codegen
+
+    monkeypatch.setattr(codegen, "compiler", lambda: (None, "no C compiler found (test)"))
+    c = _general(ur5)
+    reason = constraint_unsupported(c, "nominal")
+    assert reason.startswith("the nominal expression constraint's derivatives are not compiled")
+    assert "no C compiler found (test)" in reason
+
+
+def _ur5_sphere_as_expression(tmp_path):
+    text = (EXAMPLES / "ur5_sphere.toml").read_text()
+    block = re.search(r"^\[constraint\]\n.*?(?=^\[plant\])", text, re.M | re.S).group(0)
+    path = tmp_path / "ur5_sphere_expression.toml"
+    path.write_text(text.replace(block, SPHERE_TABLE))
+    return path
+
+
+#: A joint-space q1d for both runs: the example's task-space path is made by each kind's own
+#: chart (the sphere's exponential map, the expression's projection along the normal), two
+#: different paths on the same sphere.
+Q1D = {
+    "kind": "sinusoid",
+    "offset": [0.0, -1.57, -1.57, -1.57, 0.0],
+    "amplitude": [0.1, 0.05, 0.1, 0.1, 0.1],
+    "omega": 1.5,
+}
+
+
+def test_the_sphere_as_an_expression_gives_the_built_in_closed_loop(tmp_path):
+    """ur5_sphere on the compiled path, built-in sphere vs expression: q within 1e-8 over 2 s."""
+    overrides = {"simulation.duration": 2.0, "simulation.backend": "compiled", "desired.q1": Q1D}
+    logs = []
+    for path in (EXAMPLES / "ur5_sphere.toml", _ur5_sphere_as_expression(tmp_path)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sim = build_simulation(path, overrides=overrides)
+        assert choose_backend(sim).name == "compiled"
+        logs.append(sim.run())
+    built_in, expression = logs
+    assert built_in.t[-1] == pytest.approx(2.0)
+    np.testing.assert_allclose(expression.q, built_in.q, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(expression.lam, built_in.lam, rtol=0, atol=1e-5)
+
+
+@pytest.mark.parametrize("name", ["paper_ellipse", "paper_joint_space"])
+def test_expression_examples_agree_on_both_paths(name):
+    runs = {}
+    for backend in ("python", "compiled"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sim = build_simulation(
+                name, overrides={"simulation.duration": 0.2, "simulation.backend": backend}
+            )
+        runs[backend] = sim.run()
+    np.testing.assert_allclose(runs["compiled"].q, runs["python"].q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(runs["compiled"].lam, runs["python"].lam, rtol=0, atol=1e-7)
