@@ -109,6 +109,8 @@ def target_text(row: dict) -> str:
         parts.append(f"RTF ≥ {row['target_rtf']:g}")
     if row.get("target_speedup") is not None:
         parts.append(f"throughput 1 → 2 workers ≥ {row['target_speedup']:g}×")
+    if row.get("target_rtf_ratio") is not None:
+        parts.append(f"RTF ≥ {row['target_rtf_ratio']:g}× the built-in kind's")
     if row.get("target_speedup_of_default") is not None:
         parts.append(f"default run ≥ {row['target_speedup_of_default']:g}× faster")
     if not parts:
