@@ -31,12 +31,12 @@ def rogue(robot, **params):
 
 
 def rogue_scenario(tmp_path, action="pass", *, part="true", after=0.02, module_code=""):
-    """A copy of examples/paper_ellipse.toml whose factory is ROGUE (in tmp_path)."""
+    """A copy of examples/paper_ellipse_python.toml whose factory is ROGUE (in tmp_path)."""
     examples = Path(__file__).resolve().parents[1] / "examples"
     code = ROGUE.format(example=str(examples / "paper_ellipse.py"), action=action, part=part,
                         after=after, module_code=module_code)  # fmt: skip
     (tmp_path / "rogue.py").write_text(code)
-    text = (examples / "paper_ellipse.toml").read_text()
+    text = (examples / "paper_ellipse_python.toml").read_text()
     scenario = tmp_path / "rogue.toml"
     scenario.write_text(text.replace('"paper_ellipse.py:ellipse"', '"rogue.py:rogue"'))
     return scenario

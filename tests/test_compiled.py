@@ -35,11 +35,15 @@ needs_core = pytest.mark.skipif(core is None, reason=f"compiled core unavailable
 #: absolute; the figures reached are ≈ 1e-12).
 AGREEMENT = 1e-9
 
-#: The examples the compiled path does not run, and the reason ``auto`` gives: paper_ellipse's
-#: constraint is a user's Python φ (``kind = "python"``), which by issue #13's own terms stays
-#: on the Python path (the core cannot call back into a user's function per evaluation).
+#: The examples the compiled path does not run, and the reason ``auto`` gives: the
+#: constraint of paper_ellipse_python is a user's Python φ (``kind = "python"``), which by issue
+#: #13's own terms stays on the Python path (the core cannot call back into a user's function
+#: per evaluation); the expression kind's examples until the core has the kind (issue #25).
 NOT_COMPILED = {
-    "paper_ellipse": "constraint kind CustomConstraint",
+    "paper_ellipse_python": "constraint kind CustomConstraint",
+    "paper_ellipse": "constraint kind ExpressionConstraint",
+    "panda_cylinder": "constraint kind ExpressionConstraint",
+    "paper_joint_space": "constraint kind ExpressionConstraint",
 }
 
 #: The examples the compiled path runs (constraint kind; the task-space q1d for the last three).
@@ -94,8 +98,8 @@ def test_auto_compiles_the_example(name):
 
 
 def test_a_python_constraint_stays_on_python():
-    """paper_ellipse's φ is a user's Python function: auto runs it on Python and says why."""
-    sim = build_simulation("paper_ellipse", overrides={"simulation.duration": 0.01})
+    """paper_ellipse_python's φ is a user's Python function: auto runs it on Python, says why."""
+    sim = build_simulation("paper_ellipse_python", overrides={"simulation.duration": 0.01})
     backend = choose_backend(sim)
     assert backend.name == "python"
     if core is not None:

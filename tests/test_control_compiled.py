@@ -207,7 +207,7 @@ def test_what_the_core_cannot_mirror_is_a_backend_error():
 def test_a_controller_on_a_python_kind_constraint_is_a_backend_error():
     """#29 (14): compile_controller on a user's φ raised AttributeError (no frame_id)."""
     sim = build_simulation(
-        "examples/paper_ellipse.toml",
+        "examples/paper_ellipse_python.toml",
         overrides={"simulation.duration": 0.1, "simulation.backend": "python"},
     )
     assert law_unsupported(sim.controller).startswith("the nominal constraint kind")

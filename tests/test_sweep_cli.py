@@ -227,7 +227,7 @@ def test_resume_after_an_edit_of_the_factory_file_is_refused_naming_it(
     examples = Path(__file__).resolve().parents[1] / "examples"
     (tmp_path / "paper_ellipse.py").write_text((examples / "paper_ellipse.py").read_text())
     scenario = tmp_path / "ellipse.toml"
-    scenario.write_text((examples / "paper_ellipse.toml").read_text())
+    scenario.write_text((examples / "paper_ellipse_python.toml").read_text())
     args = ["sweep", str(scenario), "--vary", "plant.link_lengths.joint2=0.95,1.0",
             "--engine", "serial", "--out", str(tmp_path / "sw"), "--no-progress"]  # fmt: skip
     assert main(args) == 0
