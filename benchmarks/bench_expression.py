@@ -31,8 +31,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import format_table, make_row, time_once
 
+from holoforce import cache as user_cache
 from holoforce.compiled import core_module
-from holoforce.constraints import build_constraint, codegen
+from holoforce.constraints import build_constraint
 from holoforce.resources import data_dir
 from holoforce.robot import Robot
 from holoforce.scenario import load_scenario
@@ -88,9 +89,9 @@ def compile_row() -> dict:
     """First use with an empty cache, then a second build and a --set: nothing recompiled."""
     robot = Robot.load("paper_two_link")
     definition = load_scenario(EXAMPLES / "paper_ellipse.toml").constraint.definition
-    saved = os.environ.get(codegen.CACHE_ENV)
+    saved = os.environ.get(user_cache.CACHE_ENV)
     with tempfile.TemporaryDirectory() as folder:
-        os.environ[codegen.CACHE_ENV] = folder
+        os.environ[user_cache.CACHE_ENV] = folder
         try:
             start = time.perf_counter()
             first = build_constraint(definition, robot)
@@ -104,9 +105,9 @@ def compile_row() -> dict:
             set_s = time.perf_counter() - start
         finally:
             if saved is None:
-                os.environ.pop(codegen.CACHE_ENV, None)
+                os.environ.pop(user_cache.CACHE_ENV, None)
             else:
-                os.environ[codegen.CACHE_ENV] = saved
+                os.environ[user_cache.CACHE_ENV] = saved
     recompiled = second.nominal.functions.compiled_now or third.true.functions.compiled_now
     row = make_row(
         "expression/first_use_compile", first_s * 1e6, None,

@@ -58,7 +58,6 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
                           bool need_rates, Values& v) const {
   // FrameConstraint.evaluate (and _point for an offset contact point), constant G; the
   // temporaries of the expressions are the scratch buffers of their own types (w)
-  (void)q;
   const bool rates = need_rates && dq != nullptr;
   const Mat6x& Jf = kin.frame_jacobian_ref(frame_id);
   const Vec3 pf = kin.frame_translation(frame_id);
@@ -81,6 +80,16 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
       w.P3d.noalias() = B * w.Jfd - skew(rdot) * Jf.bottomRows<3>();
       Jdp = w.P3d;
     }
+  }
+  if (surface->whole_state()) {  // φ of more than p (the expression kind): the kind's own
+    if (direct) {
+      Jp = Jf.topRows<3>();
+      if (rates) Jdp = w.Jfd.topRows<3>();
+    }
+    v.rates = rates;
+    surface->state_values(kin, x, Jp, rates ? &Jdp : nullptr, q, dq, t, v.phi, v.A, v.phi_t,
+                          rates ? &v.A_dot : nullptr, rates ? &v.drift : nullptr);
+    return;
   }
   Mat& G = w.G;
   surface_at(x, t, v.phi, G, v.phi_t);
@@ -121,6 +130,25 @@ void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) 
   // FrameConstraint.residual: one computeFrameJacobian, then (G B) J_f for an offset point
   Kinematics& kin = *residual_kin;
   Mat6x& Jf = w.Jfd;  // (evaluate's J̇_f buffer: residual and evaluate never overlap)
+  if (surface->whole_state()) {  // ExpressionConstraint.residual (other frames: their J too)
+    if (surface->other_frames()) {
+      kin.configure(q, nullptr, false);
+      kin.frame_jacobian(frame_id, Jf);
+    } else {
+      kin.compute_frame_jacobian(q, frame_id, Jf);
+    }
+    Vec3 x = kin.frame_translation(frame_id);
+    if (has_offset) {
+      const Vec3 r = kin.frame_rotation(frame_id) * p.local_point;
+      w.P3.noalias() = point_transform(r) * Jf;
+      w.Jp = w.P3;
+      x += r;
+    } else {
+      w.Jp = Jf.topRows<3>();
+    }
+    surface->state_values(kin, x, w.Jp, nullptr, q, nullptr, t, phi, A, phi_t, nullptr, nullptr);
+    return;
+  }
   kin.compute_frame_jacobian(q, frame_id, Jf);
   const Vec3 pf = kin.frame_translation(frame_id);
   Mat& G = w.Gr;

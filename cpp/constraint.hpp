@@ -33,7 +33,8 @@ struct MotionAt {
 // A surface kind: h(p, t), G = ∂h/∂p, ∂h/∂t, ∂²h/∂t² of its Python class (PlaneConstraint,
 // LineConstraint, ...). A kind lives in one file, kinds/<kind>.hpp: its parameter struct (the
 // fields of its record, in Serialize) and its Surface; bind/constraint.cpp registers it by name
-// in one line (bind_kind<...>("<kind>")).
+// in one line (add_kind<...>("<kind>")). A φ of more than p (other frames, q: the expression
+// kind) says so in whole_state() and computes φ, A, ∂φ/∂t, Ȧ, drift itself (state_values).
 class Surface {
  public:
   virtual ~Surface() = default;
@@ -49,6 +50,17 @@ class Surface {
   virtual void rates(const Vec3& p, const Mat& Jp, const Mat& Jdp, const Vec& dq, const Mat& G,
                      const MotionAt* motion, Values& v) const {
     (void)p, (void)Jp, (void)Jdp, (void)dq, (void)G, (void)motion, (void)v;
+  }
+  // a φ of more than p: (φ, A, ∂φ/∂t) and, when A_dot is given, (Ȧ, drift) from the contact
+  // point's p, J_p, J̇_p and ``kin`` (configured at q; other_frames(): the kind reads other
+  // frames' Jacobians from it, so the joint Jacobians must be computed)
+  virtual bool whole_state() const { return false; }
+  virtual bool other_frames() const { return false; }
+  virtual void state_values(Kinematics& kin, const Vec3& p, const Mat& Jp, const Mat* Jdp,
+                            const Vec& q, const Vec* dq, double t, Vec& phi, Mat& A, Vec& phi_t,
+                            Mat* A_dot, Vec* drift) const {
+    (void)kin, (void)p, (void)Jp, (void)Jdp, (void)q, (void)dq, (void)t, (void)phi, (void)A;
+    (void)phi_t, (void)A_dot, (void)drift;
   }
 };
 

@@ -60,9 +60,14 @@ void Kinematics::configure(const Vec& q, const Vec* dq, bool frames) {
 }
 
 Mat6x Kinematics::frame_jacobian(int fid) {
-  Mat6x J = Mat6x::Zero(6, impl_->model.nv);
-  pinocchio::getFrameJacobian(impl_->model, impl_->data, fid, LWA, J);
+  Mat6x J;
+  frame_jacobian(fid, J);
   return J;
+}
+
+void Kinematics::frame_jacobian(int fid, Mat6x& J) {
+  J.setZero(6, impl_->model.nv);
+  pinocchio::getFrameJacobian(impl_->model, impl_->data, fid, LWA, J);
 }
 
 Mat6x Kinematics::frame_jacobian_dot(int fid) {

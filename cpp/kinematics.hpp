@@ -24,6 +24,7 @@ class Kinematics {
   // frames it reads)
   void configure(const Vec& q, const Vec* dq, bool frames = true);
   Mat6x frame_jacobian(int fid);      // LOCAL_WORLD_ALIGNED
+  void frame_jacobian(int fid, Mat6x& J);  // the same into J (and oMf[fid])
   Mat6x frame_jacobian_dot(int fid);  // LOCAL_WORLD_ALIGNED
   void frame_jacobian_dot(int fid, Mat6x& J);
   const Mat6x& frame_jacobian_ref(int fid);  // J, memoised per configure (the frame cache)

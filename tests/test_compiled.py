@@ -38,16 +38,16 @@ AGREEMENT = 1e-9
 #: The examples the compiled path does not run, and the reason ``auto`` gives: the
 #: constraint of paper_ellipse_python is a user's Python φ (``kind = "python"``), which by issue
 #: #13's own terms stays on the Python path (the core cannot call back into a user's function
-#: per evaluation); the expression kind's examples until the core has the kind (issue #25).
+#: per evaluation); paper_ellipse's same ellipse as an expression is compiled (issue #25).
 NOT_COMPILED = {
     "paper_ellipse_python": "constraint kind CustomConstraint",
-    "paper_ellipse": "constraint kind ExpressionConstraint",
-    "panda_cylinder": "constraint kind ExpressionConstraint",
-    "paper_joint_space": "constraint kind ExpressionConstraint",
 }
 
 #: The examples the compiled path runs (constraint kind; the task-space q1d for the last three).
-COMPILED = {"paper_two_link", "panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere"}
+COMPILED = {
+    "paper_two_link", "panda_plane", "panda_slot_line", "panda_wipe_plane", "ur5_sphere",
+    "paper_ellipse", "panda_cylinder", "paper_joint_space",
+}  # fmt: skip
 
 
 def examples() -> list[str]:
@@ -104,7 +104,7 @@ def test_a_python_constraint_stays_on_python():
     assert backend.name == "python"
     if core is not None:
         assert backend.reason.startswith("the nominal constraint kind CustomConstraint")
-        assert "compiled: 'plane', 'line', 'sphere', 'point'" in backend.reason
+        assert "compiled: 'plane', 'line', 'sphere', 'point', 'expression'" in backend.reason
 
 
 @pytest.mark.parametrize("name", sorted(NOT_COMPILED))

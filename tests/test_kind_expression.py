@@ -1,4 +1,4 @@
-"""cpp/kind_expression.cpp: the compiled core's expression kind against the Python path.
+"""cpp/kinds/expression.hpp: the compiled core's expression kind against the Python path.
 
 The core's φ, A, ∂φ/∂t, Ȧ and drift of an expression constraint (the generated C called through
 function pointers, the chain rule in C++) equal the Python path's at random states; the sphere

@@ -1,6 +1,7 @@
 // The constraint part's binding: ConstraintParams, one parameter class per surface kind, and
 // Constraint(model, params, kind_params). A new kind: its file kinds/<kind>.hpp (a parameter
 // struct with Serialize, a Surface) and one add_kind line below.
+#include "../kinds/expression.hpp"
 #include "../kinds/line.hpp"
 #include "../kinds/plane.hpp"
 #include "../kinds/point.hpp"
@@ -50,6 +51,7 @@ void bind_constraint(py::module_& mod) {
   add_kind<LineParams, LineSurface>(mod, cls, kinds, "line", "LineParams");
   add_kind<SphereParams, SphereSurface>(mod, cls, kinds, "sphere", "SphereParams");
   add_kind<PointParams, PointSurface>(mod, cls, kinds, "point", "PointParams");
+  add_kind<ExpressionParams, ExpressionSurface>(mod, cls, kinds, "expression", "ExpressionParams");
   mod.attr("KINDS") = kinds;  // kind name → its parameter class
   cls.def_property_readonly("kind", [](const Constraint& c) { return c.kind; })
       .def_property_readonly("params", [](const Constraint& c) { return c.p; })

@@ -4,14 +4,16 @@ The C++ mirrors :class:`~holoforce.constraints.frame_point.FrameConstraint` and 
 (cpp/constraint.hpp, one file per kind in cpp/kinds/; rfc/0008-performance.md). Each side lists
 its fields once: :func:`constraint_record` reads the Python constraint's values by the names of
 the core's field lists (``_core.ConstraintParams``, ``_core.KINDS[kind]``), and the core builds
-its structs from those mappings.
+its structs from those mappings. The expression kind passes the C addresses of its generated
+derivative functions (cpp/kinds/expression.hpp, rfc/0019-expression-kind.md).
 """
 
 from __future__ import annotations
 
 from types import ModuleType
 
-from ..compiled import core_signal, core_struct, flat_terms
+from ..compiled import core_module, core_signal, core_struct, flat_terms
+from .expression import ExpressionConstraint
 from .frame_point import FrameConstraint
 from .line import LineConstraint
 from .plane import PlaneConstraint
@@ -19,7 +21,9 @@ from .point import PointConstraint
 from .sphere import SphereConstraint
 
 #: The constraint kinds the compiled core mirrors (exact classes: a user's subclass is Python).
-COMPILED_KINDS = (PlaneConstraint, LineConstraint, SphereConstraint, PointConstraint)
+COMPILED_KINDS = (
+    PlaneConstraint, LineConstraint, SphereConstraint, PointConstraint, ExpressionConstraint
+)  # fmt: skip
 
 
 def constraint_unsupported(c, label: str) -> str | None:
@@ -28,6 +32,18 @@ def constraint_unsupported(c, label: str) -> str | None:
     if type(c) not in COMPILED_KINDS:
         kinds = ", ".join(repr(k.kind) for k in COMPILED_KINDS)
         return f"the {label} constraint kind {type(c).__name__} (compiled: {kinds})"
+    core, _ = core_module()
+    if core is not None and c.kind not in core.KINDS:
+        return (
+            f"the {label} constraint kind {c.kind!r}: this compiled core predates it "
+            "(reinstall holoforce to rebuild it)"
+        )
+    if type(c) is ExpressionConstraint:  # no motion: t is in φ itself
+        if c.functions.addresses() is None:
+            return f"the {label} expression constraint's derivatives are not compiled: " + (
+                c.functions.reason
+            )
+        return None
     if c.motion is not None and flat_terms(c.motion.signal) is None:
         return f"the {label} constraint's motion signal {type(c.motion.signal).__name__}"
     return None
@@ -37,9 +53,25 @@ def constraint_unsupported(c, label: str) -> str | None:
 _SPECIAL = {
     "q1": lambda core, c: c.partition.q1.tolist(),
     "q2": lambda core, c: c.partition.q2.tolist(),
-    "motion": lambda core, c: (
-        None if c.motion is None else core_signal(core, c.motion.signal, c.motion.size)
+    "motion": lambda core, c: (  # (the expression kind has none: t is in φ)
+        None
+        if getattr(c, "motion", None) is None
+        else core_signal(core, c.motion.signal, c.motion.size)
     ),
+}
+
+
+#: The kinds' values that are not attributes of the same name: the expression kind's generated
+#: functions (their C addresses, codegen.DerivativeFunctions.addresses) and input layout.
+_KIND_SPECIAL = {
+    "expression": {
+        "values_address": lambda c: c.functions.addresses()[0],
+        "rates_address": lambda c: c.functions.addresses()[1],
+        "inputs": lambda c: c.functions.size,
+        "frame_ids": lambda c: list(c._frame_ids),
+        "uses_q": lambda c: c._uses_q,
+        "theta": lambda c: c._buf["th"].copy(),
+    },
 }
 
 
@@ -49,7 +81,11 @@ def constraint_record(core: ModuleType, c: FrameConstraint) -> tuple[dict, dict]
         name: _SPECIAL[name](core, c) if name in _SPECIAL else getattr(c, name)
         for name in core.ConstraintParams.fields()
     }
-    kind = {name: getattr(c, name) for name in core.KINDS[c.kind].fields()}
+    special = _KIND_SPECIAL.get(c.kind, {})
+    kind = {
+        name: special[name](c) if name in special else getattr(c, name)
+        for name in core.KINDS[c.kind].fields()
+    }
     return common, kind
 
 
