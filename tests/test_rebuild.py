@@ -20,9 +20,9 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 @pytest.fixture(scope="module")
 def ellipse_log(tmp_path_factory):
-    """A short run of examples/paper_ellipse.toml (a python constraint), saved."""
+    """A short run of examples/paper_ellipse_python.toml (a python constraint), saved."""
     folder = tmp_path_factory.mktemp("ellipse")
-    log = simulate(EXAMPLES / "paper_ellipse.toml", overrides={"simulation.duration": 0.05})
+    log = simulate(EXAMPLES / "paper_ellipse_python.toml", overrides={"simulation.duration": 0.05})
     return log, log.save(folder / "log.npz")
 
 
