@@ -158,7 +158,7 @@ def test_a_log_that_cannot_be_written_after_the_run_is_kept_elsewhere(tmp_path, 
 
     monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
 
-    def full(log, out):
+    def full(log, out, outputs=("log", "summary")):
         raise OutputPathError(f"cannot write {out / 'log.npz'}: No space left on device")
 
     monkeypatch.setattr(run_module, "write_log_and_summary", full)
