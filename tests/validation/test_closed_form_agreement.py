@@ -14,6 +14,7 @@ states add up to ±0.05 rad to q2 and a random q̇2 (the law must work off its n
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 
@@ -198,8 +199,8 @@ def controller_for(sim, kind="paper", options=None, gains=None):
         constraint=sim.constraint.nominal,
         q1d=sim.q1d,
         lambda_d=sim.lambda_d,
-        gains={**dict(section.gains), **(gains or {})},
-        options={**dict(section.options), **(options or {})},
+        gains=dataclasses.replace(section.gains, **(gains or {})),
+        options=dataclasses.replace(section.options, **(options or {})),
     )
 
 
