@@ -77,7 +77,7 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   auto nominal = hfcore::make_kinematics(nominal_text);
   auto plant = hfcore::make_kinematics(true_text);
   for (const auto* kin : {nominal.get(), plant.get()}) {
-    if (Q.cols() != kin->impl().model.nq || DQ.cols() != kin->impl().model.nv)
+    if (Q.cols() != kin->nq() || DQ.cols() != kin->nv())
       throw std::invalid_argument("floor: the states' q and dq do not fit the models");
   }
   if (fid_n < 0 || fid_n >= int(nominal->impl().model.nframes) || fid_t < 0 ||
