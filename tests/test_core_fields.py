@@ -20,7 +20,13 @@ from holoforce.control.compiled import law_record
 from holoforce.control.factory import CONTROLLER_KINDS
 from holoforce.control.force_extension import FORCE_EXTENSIONS
 from holoforce.control.gains import FIVE_READINGS, Gains
-from holoforce.control.options import EVALUATION_POINTS, THETA0_CHOICES, Y2_NORMS, LawOptions
+from holoforce.control.options import (
+    EVALUATION_POINTS,
+    THETA0_CHOICES,
+    Y2_NORMS,
+    LawOptions,
+    _number,
+)
 from holoforce.control.projection import PROJECTIONS
 from holoforce.exceptions import BackendError
 from holoforce.robot.parameters import FRICTION_MODELS as REGRESSOR_FRICTION
@@ -110,9 +116,9 @@ def test_a_struct_takes_every_field_and_no_other(paper):
 
 @dataclasses.dataclass(frozen=True)
 class NewOptions(LawOptions):
-    """LawOptions with one more option (what a new field of the record would be)."""
+    """LawOptions with one more option, declared as the record declares its own numbers."""
 
-    sharper_filter: bool = True
+    sharper_filter: float = _number(1.0, ">= 0")
 
 
 @pytest.mark.parametrize("requested", ["auto", "compiled"])

@@ -14,10 +14,10 @@ import logging
 import sys
 
 from ..exceptions import HoloforceError
-from . import bench, design, plot, run, sweep, view
+from . import bench, design, examples, plot, run, sweep, view
 
 #: Subcommand modules, in the order ``holoforce --help`` lists them.
-SUBCOMMANDS = (run, design, view, plot, bench, sweep)
+SUBCOMMANDS = (run, design, view, plot, bench, sweep, examples)
 
 #: Prefix of a library message on stderr, by level.
 _PREFIX = {logging.DEBUG: "debug", logging.INFO: "note", logging.WARNING: "warning"}
@@ -57,7 +57,9 @@ def configure_logging(quiet: bool = False, verbose: bool = False) -> logging.Han
     Returns the handler (:func:`main` removes it when the command ends).
     """
     level = logging.WARNING if quiet else logging.DEBUG if verbose else logging.INFO
-    handler = logging.StreamHandler(sys.stderr)
+    from .messages import BarSafeHandler  # notes above a progress bar, never inside it
+
+    handler = BarSafeHandler(sys.stderr)
     handler.setFormatter(_Prefixed())
     logger = logging.getLogger("holoforce")
     logger.addHandler(handler)
