@@ -65,8 +65,8 @@ def build_smooth(overrides=None):
         constraint=sim.constraint.nominal,
         q1d=sim.q1d,
         lambda_d=sim.lambda_d,
-        gains=dict(section.gains),
-        options=dict(section.options) or None,
+        gains=section.gains,
+        options=section.options,
     )
     loop = ClosedLoop(sim.plant, controller, sim.q1d, sim.lambda_d)
     return sim, loop
