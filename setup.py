@@ -50,12 +50,16 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
 #: The compiled core's sources (also the Makefile's PACKAGING: a change reinstalls).
 #: One source file per part (signal, constraint with its kinds/, law, plant, loop), each with
 #: its binding file in bind/; kinematics.cpp, model.cpp and floor.cpp include Pinocchio.
+#: The translation units, the slowest to compile first: the build compiles them on a pool of one
+#: worker per core in this order, so a long unit started last would leave the other cores idle
+#: (floor.cpp and kinematics.cpp instantiate Pinocchio's algorithms; the bindings, pybind11's).
 CORE_SOURCES = [
-    "cpp/kinematics.cpp", "cpp/model.cpp", "cpp/signal.cpp", "cpp/constraint.cpp",
-    "cpp/law.cpp", "cpp/law_extensions.cpp", "cpp/plant.cpp", "cpp/stiction.cpp", "cpp/loop.cpp",
-    "cpp/bind/module.cpp", "cpp/bind/signal.cpp", "cpp/bind/constraint.cpp", "cpp/bind/law.cpp",
-    "cpp/bind/plant.cpp", "cpp/bind/loop.cpp",
     "cpp/floor.cpp",  # the C++ floor that `holoforce bench` times (includes Pinocchio too)
+    "cpp/constraint.cpp", "cpp/kinematics.cpp",
+    "cpp/bind/law.cpp", "cpp/law.cpp", "cpp/bind/constraint.cpp", "cpp/bind/plant.cpp",
+    "cpp/bind/loop.cpp", "cpp/bind/signal.cpp", "cpp/bind/module.cpp",
+    "cpp/plant.cpp", "cpp/loop.cpp", "cpp/law_extensions.cpp", "cpp/stiction.cpp",
+    "cpp/model.cpp", "cpp/signal.cpp",
 ]  # fmt: skip
 CORE_HEADERS = sorted(str(p.relative_to(HERE)) for p in (HERE / "cpp").rglob("*.hpp"))
 
