@@ -138,6 +138,16 @@ def test_a_wrongly_sized_lambda_m_is_refused_with_the_scenarios_sizes(capsys, bo
     assert "n − m = 1" in err and "paper_two_link" in err
 
 
+@pytest.mark.parametrize("name", ["K", "Lambda_f", "Kd"])
+def test_every_matrix_gain_is_checked_by_the_size_role_gains_declare(capsys, name):
+    """The sizes are Gains' own roles (n − m for K and the baseline's Kd, m for Λf)."""
+    args = ["design", "paper_two_link", "--k-bar", "15", "--d3-bar", "95",
+            "--set", f"controller.gains.{name}=[10.0, 10.0]"]  # fmt: skip
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert f"key 'controller.gains.{name}'" in err and "1×1" in err and "got size 2" in err
+
+
 def test_gains_orders_above_the_scenarios_are_a_warning(tmp_path, capsys):
     path = tmp_path / "s.toml"
     path.write_text(SCENARIO.replace("K = [[1.0],\n     [2.0]]", "K = 20.0"))

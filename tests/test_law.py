@@ -732,25 +732,38 @@ def test_extension_options_are_checked(paper):
         Gains.paper().replace(kc=0.0)
 
 
-def test_the_resolved_law_is_exported_read_only(paper):
-    """The properties the compiled core reads: the gains' operators, (13)'s and (5)'s constants."""
+def test_the_law_keeps_its_resolved_values_in_its_record(paper):
+    """The resolved law is ``record`` alone (no mirror of it on the law), and the law runs it:
+    the gains at full size with their unset values chosen, and τ moving with record.gains.K
+    by E1 ΔK s (9) only."""
     robot, wall, param = paper
     ctrl = RobustAdaptiveController(robot, param, wall, *paper_refs(), Gains.paper())
-    g = ctrl.gains
-    np.testing.assert_array_equal(ctrl.Lambda_m.matrix, g.Lambda_m)
-    np.testing.assert_array_equal(ctrl.K.matrix, g.K)
-    np.testing.assert_array_equal(ctrl.Gamma.matrix, g.Gamma)
-    np.testing.assert_array_equal(ctrl.robust_term.two_Pm.matrix, 2.0 * g.Pm)
-    assert ctrl.robust_term.coefficient == 0.25 * g.k_theta * g.delta**2
-    np.testing.assert_allclose(ctrl.filter_gain.matrix, (1.0 + g.gamma**2) * g.Lambda_f, rtol=1e-15)
-    assert ctrl.kf == g.kf and ctrl.y2_bound_squared is None
-    assert ctrl.force_integral is ctrl.composite_adaptation is ctrl.normal_adaptation is None
+    record = ctrl.record
+    assert record.gains is ctrl.gains and record.options is ctrl.options
+    assert record.sizes == (1, 1, 6)
+    np.testing.assert_array_equal(record.gains.K, [[20.0]])
+    np.testing.assert_array_equal(record.gains.Lambda_f, [[10.0]])
+    assert record.gains.delta == 0.1 and record.gains.ki_f == record.gains.kf == 20.0
     with pytest.raises(AttributeError):
-        ctrl.K = None
+        record.gains = None  # frozen
+    for mirror in ("K", "Lambda_m", "Gamma", "kf", "filter_gain", "robust_term",
+                   "y2_bound_squared"):  # fmt: skip
+        assert not hasattr(ctrl, mirror)
+    softer = RobustAdaptiveController(
+        robot, param, wall, *paper_refs(), Gains.paper().replace(K=12.0)
+    )
+    np.testing.assert_array_equal(softer.record.gains.K, [[12.0]])
+    q, dq = np.array([0.6, 0.85]), np.array([0.2, -0.1])
+    a = ctrl.compute(0.3, q, dq, ctrl.initial_state())
+    b = softer.compute(0.3, q, dq, softer.initial_state())
+    expected = np.zeros(2)
+    expected[ctrl.partition.q1] = (12.0 - 20.0) * a.signals["s"]
+    np.testing.assert_allclose(b.tau - a.tau, expected, rtol=1e-12, atol=1e-12)
+    assert ctrl.force_integral is ctrl.composite_adaptation is ctrl.normal_adaptation is None
     gains = Gains.paper().replace(ki_f=12.0, integral_limit=30.0)
     ext = RobustAdaptiveController(
         robot, param, wall, *paper_refs(), gains, {"force_extension": "integral"}
     )
-    assert ext.force_integral.ki_f == 12.0
+    assert ext.force_integral.ki_f == ext.record.gains.ki_f == 12.0
     np.testing.assert_array_equal(ext.force_integral.clamp.M_squared, [900.0])
     assert ext.force_integral.clamp.eps == 3.0  # INTEGRAL_EPSILON · L

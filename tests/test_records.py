@@ -96,7 +96,7 @@ def test_the_built_law_runs_with_the_scenarios_record():
     assert record.options == sim.scenario.controller.law_options()
     assert record.options.projection == sim.controller.projection.kind == "simplified"
     np.testing.assert_array_equal(record.gains.K, [[12.0]])
-    np.testing.assert_array_equal(sim.controller.K.matrix, record.gains.K)
+    assert record.gains is sim.controller.gains  # the law's gains are the record's
     assert record.gains.kc == 2.5 and record.gains.ki_f == record.gains.kf  # ki_f: kf unset
     assert not record.gains.K.flags.writeable  # a record's arrays are values
 

@@ -44,9 +44,6 @@ if TYPE_CHECKING:  # pragma: no cover  (imported where used: `design --help` loa
 #: The bounds an estimate gives (k̄, d̄3 of (14), (15); sup d4 for km; δ of (13)).
 BOUNDS = ("k_bar", "d3_bar", "d4_bar", "delta")
 
-#: The keys ``--write`` sets in ``[controller.gains]``.
-WRITTEN_KEYS = ("K", "Pm", "Lambda_f", "k_bar", "d3_bar")
-
 
 def register(subparsers) -> argparse.ArgumentParser:
     parser = subparsers.add_parser(
@@ -122,10 +119,6 @@ def _estimate_over_set(scenario, gains: Gains, margin: float, samples: int):
     return b, b.n1, b.m
 
 
-#: The design's gains and the size each must have: n − m ("n1"), m, or Q's 2(n − m) + 2m.
-_DESIGN_SIZES = {"Lambda_m": "n1", "K": "n1", "Pm": "n1", "Lambda_f": "m", "Q": "e"}
-
-
 def _scenario_sizes(path: Path, overrides, gains: Gains, *, bounds_given: bool):
     """(n − m, m) of the scenario with the gains checked against them (:func:`_check_sizes`);
     for a file that is not a whole scenario (a gains table), with both bounds given: the
@@ -143,24 +136,27 @@ def _scenario_sizes(path: Path, overrides, gains: Gains, *, bounds_given: bool):
 
 
 def _gain_sizes(gains: Gains) -> tuple[int | None, int | None]:
-    n1 = next(
-        (np.shape(a)[0] for a in (gains.Lambda_m, gains.K, gains.Pm) if np.ndim(a) == 2), None
-    )
-    m = np.shape(gains.Lambda_f)[0] if np.ndim(gains.Lambda_f) == 2 else None
-    return n1, m
+    """(n − m, m) of the gains given as matrices (by the size roles ``Gains`` declares)."""
+    found: dict[str, int] = {}
+    for name, role in type(gains).size_roles().items():
+        arr = getattr(gains, name)
+        if arr is not None and np.ndim(arr) == 2:
+            found.setdefault(role, np.shape(arr)[0])
+    return found.get("n1"), found.get("m")
 
 
 def _check_sizes(path: Path, scenario, gains: Gains) -> tuple[int, int]:
-    """(n − m, m) of the scenario's robot and constraint, and the gains checked against them."""
+    """(n − m, m) of the scenario's robot and constraint, and the gains checked against them
+    (each matrix gain by its size role, as ``Gains`` declares it; r is not the design's)."""
     from ..simulation.simulate import nominal_problem
 
     robot, constraint = nominal_problem(scenario)
     n1, m = robot.nv - constraint.m, constraint.m
     sizes = {"n1": n1, "m": m, "e": 2 * n1 + 2 * m}
-    for name, role in _DESIGN_SIZES.items():
+    for name, role in type(gains).size_roles().items():
         arr = getattr(gains, name)
-        size = sizes[role]
-        if arr is not None and np.ndim(arr) > 0 and np.shape(arr)[0] != size:
+        size = sizes.get(role)
+        if size is not None and arr is not None and np.ndim(arr) > 0 and np.shape(arr)[0] != size:
             raise ScenarioError(
                 f"{path}: key 'controller.gains.{name}': expected a scalar s (s·I), {size} "
                 f"numbers (a diagonal) or a {size}×{size} matrix, got size {np.shape(arr)[0]}: "
@@ -306,14 +302,7 @@ def set_gains(text: str, result: DesignResult, k_bar: float, d3_bar: float) -> s
     trailing comment, missing ones are added at the end of the table, every other key, table
     and comment is left as it was.
     """
-    values = {
-        "K": result.K,
-        "Pm": result.Pm,
-        "Lambda_f": result.Lambda_f,
-        "k_bar": k_bar,
-        "d3_bar": d3_bar,
-    }
-    return set_gain_values(text, values)
+    return set_gain_values(text, {**result.designed(), "k_bar": k_bar, "d3_bar": d3_bar})
 
 
 def set_gain_values(text: str, values: dict[str, Any]) -> str:

@@ -287,6 +287,12 @@ class Gains:
         return [f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")]
 
     @classmethod
+    def size_roles(cls) -> dict[str, str]:
+        """Each matrix gain's size role, as its field declares it: ``"n1"`` (n − m), ``"m"``,
+        ``"r"`` or ``"e"`` (2(n − m) + 2m, Q of (6))."""
+        return dict(_MATRIX_ROLES)
+
+    @classmethod
     def from_dict(cls, values: Mapping[str, Any]) -> Gains:
         """Gains from a plain mapping (e.g. a TOML table); an unknown key lists the valid ones."""
         if isinstance(values, Gains):

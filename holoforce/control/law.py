@@ -467,42 +467,7 @@ class RobustAdaptiveController(MotionForceController):
             return False
         return self.adapt or self.options.force_extension == "normal_adaptive"
 
-    # --- the resolved law, read only (what the compiled core mirrors) --------------------------
-
-    @property
-    def Lambda_m(self) -> GainOperator:
-        """Λm of the errors q_a = Λm e_m + q̇1d (theory.md#errors), as a GainOperator."""
-        return self._Lm
-
-    @property
-    def K(self) -> GainOperator:
-        """K of the motion feedback E1 K s in (9)."""
-        return self._K
-
-    @property
-    def Gamma(self) -> GainOperator:
-        """Γ of the update ρ = Γ Yᵀ J* s (10)."""
-        return self._Gamma
-
-    @property
-    def robust_term(self) -> RobustTerm:
-        """v_a of (13): its 2 Pm, ¼ kθ δ² (``coefficient``) and km."""
-        return self._robust
-
-    @property
-    def filter_gain(self) -> GainOperator:
-        """(1 + γ²) Λf of the force filter (5), ė_f = λ̃ − (1 + γ²) Λf e_f."""
-        return self._filter
-
-    @property
-    def kf(self) -> float:
-        """kf of the force feedback −A*ᵀ (λd + kf e_f) in (9)."""
-        return self._kf
-
-    @property
-    def y2_bound_squared(self) -> float | None:
-        """The fixed ‖Y2‖² of Remark 2 (``y2_norm = "bound"``: y2_bound²); None when on line."""
-        return self._y2_fixed
+    # --- the force extensions' parts, read only (their values are in ``record``) ---------------
 
     @property
     def force_integral(self) -> ForceIntegral | None:

@@ -7,6 +7,7 @@
 
 from .analysis import (
     BLOCK_NAMES,
+    DESIGNED,
     PD_FLOOR,
     Certification,
     Condition,
@@ -22,6 +23,7 @@ from .tables import compact, design_table
 
 __all__ = [
     "BLOCK_NAMES",
+    "DESIGNED",
     "OBJECTIVES",
     "PD_FLOOR",
     "SOLVERS",

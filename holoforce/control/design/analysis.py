@@ -20,6 +20,9 @@ import scipy.linalg
 from ...exceptions import GainError
 from ..gains import Gains, check_spd
 
+#: The gains LMI (22) is solved for (:class:`~holoforce.control.gains.Gains` field names).
+DESIGNED = ("K", "Pm", "Lambda_f")
+
 #: Names of the four blocks of P in (22), in order.
 BLOCK_NAMES = (
     "K − k̄ I",

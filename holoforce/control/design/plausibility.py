@@ -14,11 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from .analysis import DESIGNED
+
 #: Decades between a designed gain and the scenario's above which a warning is given.
 ORDERS = 2.0
-
-#: The designed gains compared.
-COMPARED = ("K", "Pm", "Lambda_f")
 
 
 def _size(x: Any) -> float:
@@ -30,7 +29,7 @@ def gain_warnings(designed: Any, given: Any, orders: float = ORDERS) -> list[str
     """A sentence for each of K, Pm, Λf of ``designed`` (a DesignResult or Gains-like object)
     whose norm is more than ``orders`` decades above ``given``'s."""
     out = []
-    for name in COMPARED:
+    for name in DESIGNED:
         a, b = getattr(designed, name, None), getattr(given, name, None)
         if a is None or b is None:
             continue

@@ -45,6 +45,7 @@ from ...exceptions import (
 from ..gains import Gains
 from .analysis import (
     BLOCK_NAMES,
+    DESIGNED,
     PD_FLOOR,
     Condition,
     _block_slices,
@@ -97,6 +98,10 @@ class DesignResult:
     margin: float
     inputs: dict[str, Any]
 
+    def designed(self) -> dict[str, np.ndarray]:
+        """The designed gains by name (:data:`~.analysis.DESIGNED`)."""
+        return {name: getattr(self, name) for name in DESIGNED}
+
     def gains(self, base: Gains | None = None) -> Gains:
         """``base`` (default: the paper's defaults with the design inputs) with K, Pm, Λf set."""
         inp = self.inputs
@@ -104,13 +109,8 @@ class DesignResult:
             base = Gains(
                 Lambda_m=inp["Lambda_m"], gamma=inp["gamma"], rho4=inp["rho4"], kf=inp["kf"]
             )
-        return base.replace(
-            K=compact(self.K),
-            Pm=compact(self.Pm),
-            Lambda_f=compact(self.Lambda_f),
-            k_bar=inp["k_bar"],
-            d3_bar=inp["d3_bar"],
-        )
+        designed = {name: compact(value) for name, value in self.designed().items()}
+        return base.replace(**designed, k_bar=inp["k_bar"], d3_bar=inp["d3_bar"])
 
     def table(self, reference: Gains | None = None, reference_label: str = "given") -> str:
         """A text table of the designed gains beside ``reference`` (e.g. the paper's)."""

@@ -36,7 +36,7 @@ def design_table(
     result: DesignResult, reference: Gains | None = None, reference_label: str = "given"
 ) -> str:
     """A text table of the designed gains beside ``reference`` (e.g. the paper's)."""
-    rows = [("K", result.K, None), ("Pm", result.Pm, None), ("Lambda_f", result.Lambda_f, None)]
+    rows = [(name, value, None) for name, value in result.designed().items()]
     if reference is not None:
         rows = [(n, v, getattr(reference, n)) for n, v, _ in rows]
     head = f"{'gain':<10}{'designed':>22}"
