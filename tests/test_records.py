@@ -161,6 +161,24 @@ def test_the_run_records_round_trip_and_another_format_is_refused():
         RunRecords.from_meta({"records": {**records.to_table(), "format": 99}})
 
 
+
+def test_the_claims_read_the_projection_from_the_typed_records():
+    """M, ε and the projection of the report's claim are the run's law record's (the log's
+    meta no longer repeats M)."""
+    from holoforce.outputs.claims import paper_claims
+
+    overrides = {**SHORT, "controller.gains.epsilon": 0.25,
+                 "controller.options.projection": "simplified"}  # fmt: skip
+    log = build_simulation(PAPER, overrides=overrides).run()
+    assert "theta_bounds" not in log.meta
+    claim = paper_claims(log, transient=0.0)["projection"]
+    law = log.records.law
+    assert claim["M"] == law.gains.M.tolist() == [4.3075, 1.05, 1.05, 3.15, 0.4, 1.0]
+    assert (claim["epsilon"], claim["kind"]) == (0.25, "simplified")
+    without = {**log.meta, "records": None}  # a log without records: no projection claim
+    log.meta = without
+    assert paper_claims(log, transient=0.0)["projection"] is None
+
 # --- compiled: the core's structs list the records' fields -------------------------------------
 
 #: Each record and the core's struct built from it (cpp/*.hpp, their Serialize lists).

@@ -75,7 +75,7 @@ def test_closed_loop_converges_to_the_stated_bounds(name):
     # converging, not just bounded: the force error starts larger than it ends up
     assert lam_err[after].max() < lam_err[0].max()
     # the projection (11) keeps every estimate within M_i + ε (Pomet–Praly property (a))
-    bounds = np.asarray(log.meta["theta_bounds"], dtype=float)
+    bounds = log.records.theta_bounds
     epsilon = load_scenario(f"examples/{name}.toml").get("controller.gains.epsilon")
     assert np.all(np.abs(log.theta_hat) < bounds + epsilon)
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..exceptions import LogError
+from ..simulation.records import RunRecords
 from .plots import log_meta
 from .summary import summarize
 
@@ -191,19 +192,18 @@ def paper_claims(log, criterion=None, transient: float | None = None) -> dict[st
     def rms(x, mask):
         return float(np.sqrt(np.mean(np.sum(x[mask] ** 2, axis=1)))) if mask.any() else None
 
-    g = _gains(meta)
-    options = _options(meta)
     theta = np.asarray(log.theta_hat, dtype=float)
     projection = None
-    bounds = meta.get("theta_bounds")
-    if theta.shape[1] and bounds is not None:
-        M = np.asarray(bounds, dtype=float)
-        eps = float(g.get("epsilon", 0.0))
+    records = RunRecords.from_meta(meta)  # typed: the resolved law's M, ε and projection
+    M = records.theta_bounds
+    if theta.shape[1] and M is not None:
+        law = records.law
+        eps = float(law.gains.epsilon)
         # θ̂ and, with the normal_adaptive extension, θ̂_n: the same projection bounds both
         extra = getattr(log, "extra", {}) or {}
         estimates = [theta] + [np.asarray(extra[k], float) for k in NORMAL_ESTIMATE if k in extra]
         peak = np.max([np.max(np.abs(x), axis=0) for x in estimates], axis=0)
-        kind = options.get("projection", "pomet_praly")
+        kind = law.options.projection
         # (11) guarantees M_i + ε; Remark 2 stops a component after the step that crosses M_i,
         # so its bound is M_i plus the largest one-sample change of θ̂_i
         step = 0.0

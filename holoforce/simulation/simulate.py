@@ -497,7 +497,6 @@ def _meta(scn, robot, true_robot, parameterization, uc, controller, plant, initi
     from .. import __version__
 
     describe = getattr(controller, "describe", None)
-    gains = getattr(controller, "gains", None)
     true = uc.true
     tf = plant.tangential_friction
     spec = scn.robot
@@ -541,7 +540,6 @@ def _meta(scn, robot, true_robot, parameterization, uc, controller, plant, initi
                 "state_labels": controller.state_labels(),
                 **({"describe": describe()} if callable(describe) else {}),
             },
-            "theta_bounds": getattr(gains, "M", None),
             "records": RunRecords(
                 name=scn.name,
                 law=getattr(controller, "record", None),

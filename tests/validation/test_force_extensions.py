@@ -87,9 +87,7 @@ def test_normal_adaptive_keeps_its_estimate_inside_the_projection(panda_runs):
     """θ̂_n stays inside |θ̂_n,i| < M_i + ε, and its feedforward η carries the normal error
     that the paper's law leaves in the force (≈ 10 N of the mass and payload errors)."""
     log = panda_runs["normal_adaptive"]
-    meta = log.meta
-    M = np.asarray(meta["theta_bounds"], dtype=float)
-    eps = meta["controller"]["describe"]["gains"]["epsilon"]
+    M, eps = log.records.theta_bounds, log.records.law.gains.epsilon
     assert np.all(np.max(np.abs(log.extra["theta_hat_normal"]), axis=0) < M + eps)
     eta = log.extra["normal_feedforward"][log.t >= 1.0]
     assert 5.0 < np.mean(np.abs(eta)) < 20.0
