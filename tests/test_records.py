@@ -111,7 +111,9 @@ def test_every_friction_model_reaches_the_plant(model):
 
 
 def test_a_default_is_the_records_on_every_route():
+    from holoforce.scenario.plant import NoiseSpec
     from holoforce.simulation.friction import JointFriction
+    from holoforce.simulation.noise import MeasurementNoise
     from holoforce.simulation.plant import TruePlant
 
     assert JointFriction(2).stick_velocity == FrictionSpec().stick_velocity
@@ -123,6 +125,8 @@ def test_a_default_is_the_records_on_every_route():
     assert (defaults["baumgarte_alpha"], defaults["baumgarte_beta"]) == (
         spec.baumgarte_alpha, spec.baumgarte_beta,
     )  # fmt: skip
+    noise = MeasurementNoise.__init__.__defaults__  # (q, dq, lam, seed, rng)
+    assert noise[:4] == (NoiseSpec().q, NoiseSpec().dq, NoiseSpec().lam, spec.seed)
 
 
 def test_the_law_record_round_trips_through_its_table_and_builds_the_same_law():

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..exceptions import SimulationError
+from ..scenario.plant import NoiseSpec
+from ..scenario.simulation import SimulationSpec
 
 
 def _std(value, size: int, name: str) -> np.ndarray:
@@ -49,6 +51,9 @@ class MeasurementNoise:
         dq: std on q̇ (scalar or n), rad/s.
         lam: std on λ (scalar or m), N.
         seed: seed of the generator (ignored when ``rng`` is given).
+
+    The defaults are ``[plant.noise]``'s and ``simulation.seed``'s (:class:`~holoforce.
+    scenario.plant.NoiseSpec`, :class:`~holoforce.scenario.simulation.SimulationSpec`).
         rng: a NumPy generator.
     """
 
@@ -56,10 +61,10 @@ class MeasurementNoise:
         self,
         n: int,
         m: int,
-        q=0.0,
-        dq=0.0,
-        lam=0.0,
-        seed: int | None = 0,
+        q=NoiseSpec.q,
+        dq=NoiseSpec.dq,
+        lam=NoiseSpec.lam,
+        seed: int | None = SimulationSpec.seed,
         rng: np.random.Generator | None = None,
     ) -> None:
         self.n, self.m = int(n), int(m)
