@@ -40,10 +40,6 @@ from .log import Log
 if TYPE_CHECKING:  # pragma: no cover
     from .simulate import Simulation
 
-#: Values of ``simulation.backend``.
-BACKENDS = ("auto", "compiled", "python")
-
-
 @dataclass(frozen=True)
 class Backend:
     """The path a run takes: ``name`` ("compiled" or "python") and why (empty when asked)."""
