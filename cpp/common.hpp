@@ -76,4 +76,28 @@ const char* to_name(E value) {
 // vectors and matrices empty.
 #define HFCORE_FIELD(a, x) (a)->Visit(#x, x)
 
+// The names of a field list written as one string ("a, b, c" → {"a", "b", "c"}).
+inline std::vector<std::string> field_list_names(const char* list) {
+  std::vector<std::string> names(1);
+  for (const char* c = list; *c; ++c) {
+    if (*c == ',') names.emplace_back();
+    else if (*c != ' ' && *c != '\n') names.back() += *c;
+  }
+  return names;
+}
+template <class A, class... F>
+void visit_fields(A* a, const std::vector<std::string>& names, F&... fields) {
+  std::size_t i = 0;
+  (a->Visit(names[i++].c_str(), fields), ...);  // in order (a fold over the comma operator)
+}
+
+// A struct's Serialize from its field list in one line: HFCORE_SERIALIZE(x, y, z) is
+// a->Visit("x", x), a->Visit("y", y), a->Visit("z", z).
+#define HFCORE_SERIALIZE(...)                                                            \
+  template <class A>                                                                     \
+  void Serialize(A* a) {                                                                 \
+    static const std::vector<std::string> names = ::hfcore::field_list_names(#__VA_ARGS__); \
+    ::hfcore::visit_fields(a, names, __VA_ARGS__);                                         \
+  }
+
 }  // namespace hfcore

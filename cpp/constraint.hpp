@@ -73,13 +73,8 @@ struct ConstraintParams {
   double max_condition, newton_tol, curvature_bound;
   int newton_max_iter;
   Signal motion;
-  template <class A>
-  void Serialize(A* a) {
-    HFCORE_FIELD(a, name), HFCORE_FIELD(a, frame), HFCORE_FIELD(a, local_point);
-    HFCORE_FIELD(a, q1), HFCORE_FIELD(a, q2), HFCORE_FIELD(a, max_condition);
-    HFCORE_FIELD(a, newton_tol), HFCORE_FIELD(a, curvature_bound);
-    HFCORE_FIELD(a, newton_max_iter), HFCORE_FIELD(a, motion);
-  }
+  HFCORE_SERIALIZE(name, frame, local_point, q1, q2, max_condition, newton_tol, curvature_bound,
+                   newton_max_iter, motion)
 };
 
 class Constraint {

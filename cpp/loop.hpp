@@ -18,12 +18,8 @@ struct RunOptions {
   Integrator integrator;
   int log_every;
   bool project_every_step;
-  template <class A>
-  void Serialize(A* a) {
-    HFCORE_FIELD(a, duration), HFCORE_FIELD(a, step), HFCORE_FIELD(a, control_rate);
-    HFCORE_FIELD(a, integrator), HFCORE_FIELD(a, log_every), HFCORE_FIELD(a, max_residual);
-    HFCORE_FIELD(a, max_torque), HFCORE_FIELD(a, project_every_step), HFCORE_FIELD(a, t0);
-  }
+  HFCORE_SERIALIZE(duration, step, control_rate, integrator, log_every, max_residual, max_torque,
+                   project_every_step, t0)
 };
 
 class Run {

@@ -8,9 +8,6 @@ namespace hfcore {
 
 namespace {
 
-//: plant.py::_ONE_STEP
-constexpr double ONE_STEP = 1e-10;
-
 Vec neg_inverse_velocity(const std::optional<JointFrictionParams>& f) {
   // JointFriction.__init__: −1/v_s, v_s = 1 where v_s ≤ 0 (there F_s is 0)
   if (!f) return Vec();
@@ -43,7 +40,6 @@ Plant::Plant(std::shared_ptr<Constraint> c, std::shared_ptr<Kinematics> k,
       m(constraint->m),
       two_alpha(2.0 * params.baumgarte_alpha),
       beta_sq(params.baumgarte_beta * params.baumgarte_beta),
-      stick_alpha(params.baumgarte_alpha > 0 ? params.baumgarte_alpha : 20.0),
       has_stribeck(joint && (joint->stribeck_magnitude.array() != 0.0).any()),
       stick_slip(joint && joint->model == FrictionModel::stick_slip),
       neg_inv_vs(neg_inverse_velocity(joint)),
@@ -240,7 +236,7 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
     const Vec phi_dot = values.A * dq + values.phi_t;
     const Vec gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
     solve_sticking(mass_matrix(q), tau - b0 - extra, values.A, gamma, dq, stuck, breakaway,
-                   stick_alpha, sol.ddq, sol.lam);
+                   p.stiction_alpha, p.stiction_release, sol.ddq, sol.lam);
     return;
   }
   const Mat& M_upper = dyn->crba(q);  // the upper triangle
@@ -299,9 +295,9 @@ void Plant::project(Vec& q, Vec& dq, double t) {
   };
   static_values(q);
   double err = max_abs(values.phi);
-  // err ≤ ONE_STEP (the usual case after a step): one Gauss–Newton step, always (the move
+  // err ≤ projection_one_step (the usual case after a step): one Gauss–Newton step, always (the move
   // −A⁺φ is continuous in φ); above it, steps until err ≤ projection_tol
-  if (m == 1 && err <= ONE_STEP) {  // scalar A Aᵀ
+  if (m == 1 && err <= p.projection_one_step) {  // scalar A Aᵀ
     Vec& a = w.pa;
     a = values.A.row(0).transpose();
     const double aa = a.dot(a);
@@ -314,7 +310,7 @@ void Plant::project(Vec& q, Vec& dq, double t) {
     const Mat& A = values.A;
     q -= A.transpose() * solve_spd(A * A.transpose(), values.phi);
   };
-  if (err <= ONE_STEP) {
+  if (err <= p.projection_one_step) {
     gn_step();
   } else {
     for (int i = 0; i < p.projection_iterations; ++i) {

@@ -15,24 +15,21 @@ HFCORE_ENUM_NAMES(FrictionModel, "friction model", "sign", "stick_slip");
 enum class SurfaceDirection { tangent, normal };  // friction.py::SURFACE_DIRECTIONS
 HFCORE_ENUM_NAMES(SurfaceDirection, "surface friction direction", "tangent", "normal");
 
-// The plant's own numbers: the Baumgarte stabilisation φ̈ + 2α φ̇ + β² φ = 0 and the projection.
+// The plant's own numbers: the Baumgarte stabilisation φ̈ + 2α φ̇ + β² φ = 0, the projection
+// (its one-step threshold: plant.py::ONE_STEP) and stiction's α and release threshold
+// (TruePlant.stiction_alpha, stiction.py::RELEASE). Every value is the Python record's.
 struct PlantParams {
-  double baumgarte_alpha, baumgarte_beta, projection_tol;
+  double baumgarte_alpha, baumgarte_beta, projection_tol, projection_one_step;
   int projection_iterations;
-  template <class A>
-  void Serialize(A* a) {
-    HFCORE_FIELD(a, baumgarte_alpha), HFCORE_FIELD(a, baumgarte_beta);
-    HFCORE_FIELD(a, projection_tol), HFCORE_FIELD(a, projection_iterations);
-  }
+  double stiction_alpha, stiction_release;
+  HFCORE_SERIALIZE(baumgarte_alpha, baumgarte_beta, projection_tol, projection_iterations,
+                   projection_one_step, stiction_alpha, stiction_release)
 };
 
 // [plant.unstructured]: the relative errors a of M, C, g (TruePlant.unstructured).
 struct UnstructuredParams {
   double mass, coriolis, gravity;
-  template <class A>
-  void Serialize(A* a) {
-    HFCORE_FIELD(a, mass), HFCORE_FIELD(a, coriolis), HFCORE_FIELD(a, gravity);
-  }
+  HFCORE_SERIALIZE(mass, coriolis, gravity)
 };
 
 // [plant.friction] per joint (friction.py::JointFriction, resolved to n entries).
@@ -40,11 +37,7 @@ struct JointFrictionParams {
   Vec viscous, coulomb, stribeck_magnitude, stribeck_velocity;
   FrictionModel model;
   double stick_velocity;
-  template <class A>
-  void Serialize(A* a) {
-    HFCORE_FIELD(a, viscous), HFCORE_FIELD(a, coulomb), HFCORE_FIELD(a, stribeck_magnitude);
-    HFCORE_FIELD(a, stribeck_velocity), HFCORE_FIELD(a, model), HFCORE_FIELD(a, stick_velocity);
-  }
+  HFCORE_SERIALIZE(viscous, coulomb, stribeck_magnitude, stribeck_velocity, model, stick_velocity)
 };
 
 // [plant.tangential_friction] (friction.py::TangentialFriction, resolved: the frame, and the
@@ -55,12 +48,7 @@ struct TangentialFrictionParams {
   std::string frame;
   Vec3 local_point;
   Vec normal;
-  template <class A>
-  void Serialize(A* a) {
-    HFCORE_FIELD(a, coulomb), HFCORE_FIELD(a, viscous), HFCORE_FIELD(a, direction);
-    HFCORE_FIELD(a, frame), HFCORE_FIELD(a, local_point), HFCORE_FIELD(a, coulomb_band);
-    HFCORE_FIELD(a, normal);
-  }
+  HFCORE_SERIALIZE(coulomb, viscous, direction, frame, local_point, coulomb_band, normal)
 };
 
 // q̈, λ, φ at one (t, q, q̇, τ) (simulation/plant.py::PlantSolution).
@@ -86,7 +74,7 @@ class Plant {
   // ... and the constants derived from them once (TruePlant, JointFriction, TangentialFriction
   // __init__)
   const int n, m;
-  const double two_alpha, beta_sq, stick_alpha;  // 2α, β², TruePlant.stiction_alpha
+  const double two_alpha, beta_sq;  // 2α, β²
   const bool has_stribeck, stick_slip;
   const Vec neg_inv_vs, breakaway;  // −1/v_s (−1 where v_s ≤ 0), F_c + F_s
   const int tangential_frame;
@@ -128,6 +116,7 @@ class Plant {
 
 // stiction.py::solve_sticking (stiction.cpp): (q̈, λ) with the held joints' q̈_s = −2α q̇_s
 void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, const Vec& dq,
-                    Idx held, const Vec& breakaway, double alpha, Vec& ddq, Vec& lam);
+                    Idx held, const Vec& breakaway, double alpha, double release, Vec& ddq,
+                    Vec& lam);
 
 }  // namespace hfcore

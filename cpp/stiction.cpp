@@ -8,8 +8,6 @@ namespace hfcore {
 
 namespace {
 
-// stiction.py::RELEASE: τ of the release test λ_min(S_r) ≤ τ λ_max(A M⁻¹ Aᵀ)
-constexpr double RELEASE = 1e-10;
 
 // stiction.py::_cholesky_solve: M⁻¹ rhs by Cholesky (of M's upper triangle, as LAPACK dposv)
 Mat cholesky_solve(const Mat& M, const Mat& rhs) {
@@ -39,9 +37,10 @@ std::pair<double, double> extreme_eigenvalues(const Mat& S) {
 // stiction.py::solve_sticking: (q̈, λ) with the held joints' q̈_s = −2α q̇_s given and the free
 // joints f solving M_ff q̈_f = r_f − M_fs q̈_s + A_fᵀλ, A_f q̈_f = γ − A_s q̈_s; a held joint whose
 // stiction torque f_s = (M q̈ − r − Aᵀλ)_s exceeds the break-away level slips, and one is
-// released while λ_min(A_f M_ff⁻¹ A_fᵀ) ≤ RELEASE · λ_max(A M⁻¹ Aᵀ)
+// released while λ_min(A_f M_ff⁻¹ A_fᵀ) ≤ release · λ_max(A M⁻¹ Aᵀ) (stiction.py::RELEASE)
 void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, const Vec& dq,
-                    Idx held, const Vec& breakaway, double alpha, Vec& ddq, Vec& lam) {
+                    Idx held, const Vec& breakaway, double alpha, double release, Vec& ddq,
+                    Vec& lam) {
   const Eigen::Index n = M.rows(), m = A.rows();
   Vec applied = Vec::Zero(n);
   const double scale = m ? extreme_eigenvalues(A * cholesky_solve(M, A.transpose())).second : 0.0;
@@ -74,7 +73,7 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
       X = cholesky_solve(M_ff, rhs);  // M_ff⁻¹ [r_f − M_fs q̈_s, A_fᵀ]
       S_r = A_f * X.rightCols(m);
     }
-    if (m && ns && !(nf && extreme_eigenvalues(S_r).first > RELEASE * scale)) {
+    if (m && ns && !(nf && extreme_eigenvalues(S_r).first > release * scale)) {
       // release the held joint that moves the contact most along the normals
       size_t best = 0;
       double best_norm = -1.0;

@@ -31,11 +31,14 @@ from holoforce.control.projection import PROJECTIONS
 from holoforce.exceptions import BackendError
 from holoforce.robot.parameters import FRICTION_MODELS as REGRESSOR_FRICTION
 from holoforce.scenario.plant import FrictionSpec, TangentialFrictionSpec, UnstructuredSpec
+from holoforce.scenario.simulation import SimulationSpec
 from holoforce.simulation import build_simulation
 from holoforce.simulation.closed_loop import SimulationOptions
 from holoforce.simulation.compiled import choose_backend, plant_record, unsupported
 from holoforce.simulation.friction import FRICTION_MODELS, SURFACE_DIRECTIONS
 from holoforce.simulation.integrator import INTEGRATORS
+from holoforce.simulation.plant import ONE_STEP, TruePlant
+from holoforce.simulation.stiction import RELEASE
 
 core, REASON = core_module()
 pytestmark = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")
@@ -156,3 +159,19 @@ def test_the_constants_the_core_derives_with_are_python_ones():
     from holoforce.control.force_extension import INTEGRAL_EPSILON
 
     assert core.INTEGRAL_EPSILON == INTEGRAL_EPSILON
+
+
+def test_the_plants_fixed_numbers_reach_the_core_from_the_python_record(paper, monkeypatch):
+    """PlantParams has no value of its own: the projection's one-step threshold, stiction's
+    release threshold and α (the Baumgarte α, or its default when α = 0) are the Python
+    plant's, and a changed Python value is the struct's."""
+    params = core.PlantParams.from_dict(plant_record(paper.plant)["params"])
+    assert (params.projection_one_step, params.stiction_release) == (ONE_STEP, RELEASE)
+    assert params.stiction_alpha == paper.plant.stiction_alpha == paper.plant.alpha
+    monkeypatch.setattr(TruePlant, "projection_one_step", 3e-9)
+    monkeypatch.setattr(TruePlant, "stiction_release", 2e-7)
+    monkeypatch.setattr(paper.plant, "alpha", 0.0)
+    params = core.PlantParams.from_dict(plant_record(paper.plant)["params"])
+    assert (params.projection_one_step, params.stiction_release) == (3e-9, 2e-7)
+    assert params.stiction_alpha == SimulationSpec().baumgarte_alpha  # α = 0: the default
+

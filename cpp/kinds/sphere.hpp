@@ -9,10 +9,10 @@ namespace hfcore {
 
 struct SphereParams {
   Vec3 center;
-  double radius;
+  double radius, min_distance;  // min_distance: sphere.py::MIN_DISTANCE, the record's
   template <class A>
   void Serialize(A* a) {
-    HFCORE_FIELD(a, center), HFCORE_FIELD(a, radius);
+    HFCORE_FIELD(a, center), HFCORE_FIELD(a, radius), HFCORE_FIELD(a, min_distance);
   }
 };
 
@@ -20,8 +20,6 @@ class SphereSurface final : public Surface {
  public:
   explicit SphereSurface(const SphereParams& params) : p(params) {}
   const SphereParams p;
-  //: sphere.py::MIN_DISTANCE
-  static constexpr double MIN_DISTANCE = 1e-9;
   int rows() const override { return 1; }
   bool varying_gradient() const override { return true; }
   Vec3 centre(const MotionAt* motion) const {  // SphereConstraint._centre
@@ -33,7 +31,7 @@ class SphereSurface final : public Surface {
     const Vec3 c = centre(motion);
     const Vec3 e = x - c;
     const double dist = std::sqrt(e.dot(e));
-    if (dist < MIN_DISTANCE)
+    if (dist < p.min_distance)
       throw CoreError("ConstraintError", who + ": the contact point is at the sphere's centre " +
                                              py_list(c) + ", where its normal is undefined");
     const Vec3 n = e / dist;

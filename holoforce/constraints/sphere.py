@@ -45,6 +45,8 @@ class SphereConstraint(FrameConstraint):
     """
 
     kind = "sphere"
+    #: :data:`MIN_DISTANCE`, a field of the record (the compiled core receives it).
+    min_distance: ClassVar[float] = MIN_DISTANCE
     NOMINAL_KEYS: ClassVar[dict[str, str]] = {
         "center": "a list of 3 numbers",
         "radius": "a positive number (m)",
@@ -112,7 +114,7 @@ class SphereConstraint(FrameConstraint):
         c, dc, _ = self._centre(t)
         e = p - c
         dist = math.sqrt(float(e @ e))
-        if dist < MIN_DISTANCE:
+        if dist < self.min_distance:
             raise ConstraintError(
                 f"{self.name}: the contact point is at the sphere's centre {c.tolist()}, "
                 "where its normal is undefined"

@@ -138,6 +138,8 @@ def plant_record(plant) -> dict[str, dict | None]:
             "baumgarte_alpha": plant.alpha, "baumgarte_beta": plant.beta,
             "projection_tol": plant.projection_tol,
             "projection_iterations": plant.projection_iterations,
+            "projection_one_step": plant.projection_one_step,
+            "stiction_alpha": plant.stiction_alpha, "stiction_release": plant.stiction_release,
         },
         "unstructured": _values(plant.unstructured, UnstructuredSpec),
         "friction": None if f is None else _values(f, FrictionSpec),

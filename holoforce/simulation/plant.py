@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -37,7 +38,7 @@ from ..scenario.plant import UnstructuredSpec
 from ..scenario.simulation import SimulationSpec, Solver
 from .disturbance import Disturbance
 from .friction import JointFriction, TangentialFriction
-from .stiction import solve_sticking
+from .stiction import RELEASE, solve_sticking
 
 _dposv = scipy.linalg.lapack.dposv
 
@@ -47,7 +48,7 @@ BAUMGARTE_BETA = SimulationSpec.baumgarte_beta
 
 
 #: Residual up to which :meth:`TruePlant.project` takes exactly one Gauss–Newton step.
-_ONE_STEP = 1e-10
+ONE_STEP = 1e-10
 
 
 def _solve_spd(S: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -139,6 +140,11 @@ class TruePlant:
         projection_tol: ‖φ‖∞ reached by :meth:`project`.
         projection_iterations: most Gauss–Newton steps of :meth:`project`.
     """
+
+    #: The residual up to which :meth:`project` takes one step, and stiction's release
+    #: threshold (stiction.py): fixed, declared here once (the compiled core receives them).
+    projection_one_step: ClassVar[float] = ONE_STEP
+    stiction_release: ClassVar[float] = RELEASE
 
     def __init__(
         self,
@@ -397,7 +403,7 @@ class TruePlant:
         q = q.copy()
         values = self._static_values(q, t)
         err = _max_abs(values.phi)
-        if err <= _ONE_STEP:  # the usual case after a step: one Gauss–Newton step, always
+        if err <= self.projection_one_step:  # the usual case after a step: one Gauss–Newton step
             if self.m == 1:  # scalar A Aᵀ
                 a = values.A[0]
                 aa = a.dot(a)
