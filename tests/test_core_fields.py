@@ -15,6 +15,11 @@ import dataclasses
 import pytest
 
 from holoforce.compiled import core_module
+from holoforce.constraints.compiled import _KIND_SPECIAL, kind_record
+from holoforce.constraints.line import LineConstraint
+from holoforce.constraints.plane import PlaneConstraint
+from holoforce.constraints.point import PointConstraint
+from holoforce.constraints.sphere import MIN_DISTANCE, SphereConstraint
 from holoforce.control.baselines import CT_MODELS
 from holoforce.control.compiled import law_record
 from holoforce.control.factory import CONTROLLER_KINDS
@@ -175,3 +180,48 @@ def test_the_plants_fixed_numbers_reach_the_core_from_the_python_record(paper, m
     assert (params.projection_one_step, params.stiction_release) == (3e-9, 2e-7)
     assert params.stiction_alpha == SimulationSpec().baumgarte_alpha  # α = 0: the default
 
+
+#: The Python class of each compiled constraint kind (the expression kind: its own table).
+KIND_CLASSES = {
+    "plane": PlaneConstraint, "line": LineConstraint, "sphere": SphereConstraint,
+    "point": PointConstraint,
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("kind", [*sorted(KIND_CLASSES), "expression"])
+def test_each_kinds_record_has_the_fields_of_its_core_struct(kind):
+    python = KIND_CLASSES[kind].RECORD_FIELDS if kind in KIND_CLASSES else _KIND_SPECIAL[kind]
+    assert sorted(core.KINDS[kind].fields()) == sorted(python)
+    assert sorted(core.KINDS) == sorted([*KIND_CLASSES, "expression"])
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    return build_simulation("ur5_sphere", overrides={"simulation.duration": 0.01})
+
+
+def test_the_spheres_min_distance_is_the_python_records(sphere, monkeypatch):
+    c = sphere.constraint.nominal
+    assert core.KINDS["sphere"].from_dict(kind_record(c)).min_distance == MIN_DISTANCE
+    monkeypatch.setattr(SphereConstraint, "min_distance", 1e-6)
+    assert core.KINDS["sphere"].from_dict(kind_record(c)).min_distance == 1e-6
+
+
+@pytest.mark.parametrize("requested", ["auto", "compiled"])
+def test_a_new_field_of_a_kinds_record_is_refused_by_name(monkeypatch, requested):
+    """A field added to a kind's record alone (not to the core's struct) sends the run to
+    Python with its name, or is refused by name when the compiled path is asked for."""
+    sim = build_simulation("ur5_sphere", overrides={
+        "simulation.duration": 0.01, "simulation.backend": requested})  # fmt: skip
+    assert unsupported(sim) is None
+    fields = (*SphereConstraint.RECORD_FIELDS, "stiffness")
+    monkeypatch.setattr(SphereConstraint, "RECORD_FIELDS", fields)
+    monkeypatch.setattr(SphereConstraint, "stiffness", 1e4, raising=False)
+    reason = unsupported(sim)
+    assert reason == "constraint.nominal.sphere.stiffness (the compiled core has no such field)"
+    if requested == "auto":  # Python, with the reason
+        backend = choose_backend(sim)
+        assert (backend.name, backend.reason) == ("python", reason)
+    else:
+        with pytest.raises(BackendError, match=r"constraint\.nominal\.sphere\.stiffness"):
+            choose_backend(sim)

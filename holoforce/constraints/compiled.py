@@ -2,17 +2,20 @@
 
 The C++ mirrors :class:`~holoforce.constraints.frame_point.FrameConstraint` and its kinds
 (cpp/constraint.hpp, one file per kind in cpp/kinds/; rfc/0008-performance.md). Each side lists
-its fields once: :func:`constraint_record` reads the Python constraint's values by the names of
-the core's field lists (``_core.ConstraintParams``, ``_core.KINDS[kind]``), and the core builds
-its structs from those mappings. The expression kind passes the C addresses of its generated
-derivative functions (cpp/kinds/expression.hpp, rfc/0019-expression-kind.md).
+its fields once: :func:`constraint_record` reads the frame point's values by the names of the
+core's ``_core.ConstraintParams`` and the kind's record (:func:`kind_record`: the kind's
+``RECORD_FIELDS``), and the core builds its structs from those mappings. A record field the
+core's kind struct (``_core.KINDS[kind]``) does not list sends the run to Python, by name
+(:func:`constraint_unsupported`), never to the compiled path without it. The expression kind
+passes the C addresses of its generated derivative functions (cpp/kinds/expression.hpp,
+rfc/0019-expression-kind.md).
 """
 
 from __future__ import annotations
 
 from types import ModuleType
 
-from ..compiled import core_module, core_signal, core_struct, flat_terms
+from ..compiled import core_module, core_signal, core_struct, flat_terms, unknown_to_core
 from .expression import ExpressionConstraint
 from .frame_point import FrameConstraint
 from .line import LineConstraint
@@ -43,10 +46,11 @@ def constraint_unsupported(c, label: str) -> str | None:
             return f"the {label} expression constraint's derivatives are not compiled: " + (
                 c.functions.reason
             )
-        return None
-    if c.motion is not None and flat_terms(c.motion.signal) is None:
+    elif c.motion is not None and flat_terms(c.motion.signal) is None:
         return f"the {label} constraint's motion signal {type(c.motion.signal).__name__}"
-    return None
+    if core is None:
+        return None
+    return unknown_to_core(core.KINDS[c.kind], kind_record(c), f"constraint.{label}.{c.kind}")
 
 
 #: The FrameConstraint values that are not attributes of the same name.
@@ -61,10 +65,11 @@ _SPECIAL = {
 }
 
 
-#: The kinds' values that are not attributes of the same name: the expression kind's generated
+#: The expression kind's record (it declares no RECORD_FIELDS): its rows, its generated
 #: functions (their C addresses, codegen.DerivativeFunctions.addresses) and input layout.
 _KIND_SPECIAL = {
     "expression": {
+        "m": lambda c: c.m,
         "values_address": lambda c: c.functions.addresses()[0],
         "rates_address": lambda c: c.functions.addresses()[1],
         "inputs": lambda c: c.functions.size,
@@ -75,18 +80,23 @@ _KIND_SPECIAL = {
 }
 
 
+def kind_record(c: FrameConstraint) -> dict:
+    """The kind's record of ``c``: its ``RECORD_FIELDS`` by name (the expression kind: its
+    generated functions, :data:`_KIND_SPECIAL`)."""
+    special = _KIND_SPECIAL.get(c.kind, {})
+    return {
+        **{name: getattr(c, name) for name in getattr(type(c), "RECORD_FIELDS", ())},
+        **{name: value(c) for name, value in special.items()},
+    }
+
+
 def constraint_record(core: ModuleType, c: FrameConstraint) -> tuple[dict, dict]:
-    """(the frame point's fields, the kind's fields) of ``c``, by the core's field names."""
+    """(the frame point's fields, by the core's field names; the kind's record)."""
     common = {
         name: _SPECIAL[name](core, c) if name in _SPECIAL else getattr(c, name)
         for name in core.ConstraintParams.fields()
     }
-    special = _KIND_SPECIAL.get(c.kind, {})
-    kind = {
-        name: special[name](c) if name in special else getattr(c, name)
-        for name in core.KINDS[c.kind].fields()
-    }
-    return common, kind
+    return common, kind_record(c)
 
 
 def core_constraint(core: ModuleType, c: FrameConstraint):

@@ -56,6 +56,9 @@ class LineConstraint(FrameConstraint):
     """
 
     kind = "line"
+    #: The kind's record, its resolved parameters by name: the core's LineParams lists the same
+    #: fields (a field it does not list sends the run to Python, by name).
+    RECORD_FIELDS: ClassVar[tuple[str, ...]] = ("normals", "normal_offsets")
     NOMINAL_KEYS: ClassVar[dict[str, str]] = {
         "point": "a list of 3 numbers: a point of the line",
         "direction": "a non-zero list of 3 numbers",

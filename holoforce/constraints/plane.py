@@ -55,6 +55,9 @@ class PlaneConstraint(FrameConstraint):
     """
 
     kind = "plane"
+    #: The kind's record, its resolved parameters by name: the core's PlaneParams lists the same
+    #: fields (a field it does not list sends the run to Python, by name).
+    RECORD_FIELDS: ClassVar[tuple[str, ...]] = ("normal", "offset")
     NOMINAL_KEYS: ClassVar[dict[str, str]] = {
         "normal": "a non-zero list of 3 numbers",
         "offset": "a number (m): the plane is normal·x = offset",

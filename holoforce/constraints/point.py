@@ -38,6 +38,9 @@ class PointConstraint(FrameConstraint):
     """
 
     kind = "point"
+    #: The kind's record, its resolved parameters by name: the core's PointParams lists the same
+    #: fields (a field it does not list sends the run to Python, by name).
+    RECORD_FIELDS: ClassVar[tuple[str, ...]] = ("point",)
     NOMINAL_KEYS: ClassVar[dict[str, str]] = {
         "point": "a list of 3 numbers",
         "motion": f"a 3-vector motion: {SIGNAL}",

@@ -45,6 +45,9 @@ class SphereConstraint(FrameConstraint):
     """
 
     kind = "sphere"
+    #: The kind's record, its resolved parameters by name: the core's SphereParams lists the same
+    #: fields (a field it does not list sends the run to Python, by name).
+    RECORD_FIELDS: ClassVar[tuple[str, ...]] = ("center", "radius", "min_distance")
     #: :data:`MIN_DISTANCE`, a field of the record (the compiled core receives it).
     min_distance: ClassVar[float] = MIN_DISTANCE
     NOMINAL_KEYS: ClassVar[dict[str, str]] = {
