@@ -91,3 +91,12 @@ def test_from_dict_lists_the_valid_keys():
         Gains.from_dict({"Lambda": 10})
     assert Gains.from_dict(g) is g
     assert Gains.from_dict(g.to_dict()).to_dict() == g.to_dict()
+
+
+def test_given_sizes_are_read_by_the_roles_the_fields_declare():
+    """A vector or matrix fixes its role's size (K and Kd: n − m, Λf: m, M: r, Q: e); a
+    scalar s·I fixes none."""
+    g = Gains(K=[1.0, 2.0], Kd=np.eye(2), Lambda_f=3.0, M=[1.0, 1.0, 1.0], Q=np.eye(6))
+    assert g.given_sizes() == {"n1": 2, "r": 3, "e": 6}
+    assert Gains().given_sizes() == {}
+    assert Gains.size_roles()["K"] == "n1" and Gains.size_roles()["Lambda_f"] == "m"

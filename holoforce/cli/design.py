@@ -136,13 +136,9 @@ def _scenario_sizes(path: Path, overrides, gains: Gains, *, bounds_given: bool):
 
 
 def _gain_sizes(gains: Gains) -> tuple[int | None, int | None]:
-    """(n − m, m) of the gains given as matrices (by the size roles ``Gains`` declares)."""
-    found: dict[str, int] = {}
-    for name, role in type(gains).size_roles().items():
-        arr = getattr(gains, name)
-        if arr is not None and np.ndim(arr) == 2:
-            found.setdefault(role, np.shape(arr)[0])
-    return found.get("n1"), found.get("m")
+    """(n − m, m) as the gains given as vectors or matrices fix them."""
+    given = gains.given_sizes()
+    return given.get("n1"), given.get("m")
 
 
 def _check_sizes(path: Path, scenario, gains: Gains) -> tuple[int, int]:

@@ -286,6 +286,16 @@ class Gains:
         """The keys accepted by :meth:`from_dict` (and a scenario's ``[controller.gains]``)."""
         return [f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")]
 
+    def given_sizes(self) -> dict[str, int]:
+        """The sizes the gains given as vectors or matrices fix, by role (``{"n1": 2, "m": 1}``;
+        a scalar s·I fixes none). The gains of one role agree (checked at construction)."""
+        found: dict[str, int] = {}
+        for name, role in {**_MATRIX_ROLES, **_VECTOR_ROLES}.items():
+            arr = getattr(self, name)
+            if arr is not None and _gain_size(arr) is not None:
+                found.setdefault(role, _gain_size(arr))
+        return found
+
     @classmethod
     def size_roles(cls) -> dict[str, str]:
         """Each matrix gain's size role, as its field declares it: ``"n1"`` (n − m), ``"m"``,

@@ -93,11 +93,8 @@ def _gain_matrices(gains: Gains, n1: int, m: int):
 def _sizes_of(gains: Gains, n1: int | None, m: int | None) -> tuple[int, int]:
     if gains.sizes is not None:
         return gains.sizes[0], gains.sizes[1]
-    n1_g = next(
-        (np.ndim(a) and np.shape(a)[0] for a in (gains.K, gains.Pm, gains.Lambda_m) if np.ndim(a)),
-        None,
-    )
-    m_g = np.shape(gains.Lambda_f)[0] if np.ndim(gains.Lambda_f) else None
+    given = gains.given_sizes()
+    n1_g, m_g = given.get("n1"), given.get("m")
     if gains.Q is not None and np.ndim(gains.Q):
         e = np.shape(gains.Q)[0]
         if n1_g is not None and m_g is None:
