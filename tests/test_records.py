@@ -96,7 +96,7 @@ def test_the_built_law_runs_with_the_scenarios_record():
     assert record.options == sim.scenario.controller.law_options()
     assert record.options.projection == sim.controller.projection.kind == "simplified"
     np.testing.assert_array_equal(record.gains.K, [[12.0]])
-    np.testing.assert_array_equal(sim.controller.K.matrix, record.gains.K)
+    assert record.gains is sim.controller.gains  # the law's gains are the record's
     assert record.gains.kc == 2.5 and record.gains.ki_f == record.gains.kf  # ki_f: kf unset
     assert not record.gains.K.flags.writeable  # a record's arrays are values
 
@@ -111,7 +111,9 @@ def test_every_friction_model_reaches_the_plant(model):
 
 
 def test_a_default_is_the_records_on_every_route():
+    from holoforce.scenario.plant import NoiseSpec
     from holoforce.simulation.friction import JointFriction
+    from holoforce.simulation.noise import MeasurementNoise
     from holoforce.simulation.plant import TruePlant
 
     assert JointFriction(2).stick_velocity == FrictionSpec().stick_velocity
@@ -123,6 +125,8 @@ def test_a_default_is_the_records_on_every_route():
     assert (defaults["baumgarte_alpha"], defaults["baumgarte_beta"]) == (
         spec.baumgarte_alpha, spec.baumgarte_beta,
     )  # fmt: skip
+    noise = MeasurementNoise.__init__.__defaults__  # (q, dq, lam, seed, rng)
+    assert noise[:4] == (NoiseSpec().q, NoiseSpec().dq, NoiseSpec().lam, spec.seed)
 
 
 def test_the_law_record_round_trips_through_its_table_and_builds_the_same_law():
@@ -160,6 +164,24 @@ def test_the_run_records_round_trip_and_another_format_is_refused():
     with pytest.raises(LogError, match=rf"format 99.*reads format {RECORDS_FORMAT}"):
         RunRecords.from_meta({"records": {**records.to_table(), "format": 99}})
 
+
+
+def test_the_claims_read_the_projection_from_the_typed_records():
+    """M, ε and the projection of the report's claim are the run's law record's (the log's
+    meta no longer repeats M)."""
+    from holoforce.outputs.claims import paper_claims
+
+    overrides = {**SHORT, "controller.gains.epsilon": 0.25,
+                 "controller.options.projection": "simplified"}  # fmt: skip
+    log = build_simulation(PAPER, overrides=overrides).run()
+    assert "theta_bounds" not in log.meta
+    claim = paper_claims(log, transient=0.0)["projection"]
+    law = log.records.law
+    assert claim["M"] == law.gains.M.tolist() == [4.3075, 1.05, 1.05, 3.15, 0.4, 1.0]
+    assert (claim["epsilon"], claim["kind"]) == (0.25, "simplified")
+    without = {**log.meta, "records": None}  # a log without records: no projection claim
+    log.meta = without
+    assert paper_claims(log, transient=0.0)["projection"] is None
 
 # --- compiled: the core's structs list the records' fields -------------------------------------
 

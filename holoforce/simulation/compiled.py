@@ -40,10 +40,6 @@ from .log import Log
 if TYPE_CHECKING:  # pragma: no cover
     from .simulate import Simulation
 
-#: Values of ``simulation.backend``.
-BACKENDS = ("auto", "compiled", "python")
-
-
 @dataclass(frozen=True)
 class Backend:
     """The path a run takes: ``name`` ("compiled" or "python") and why (empty when asked)."""
@@ -142,6 +138,8 @@ def plant_record(plant) -> dict[str, dict | None]:
             "baumgarte_alpha": plant.alpha, "baumgarte_beta": plant.beta,
             "projection_tol": plant.projection_tol,
             "projection_iterations": plant.projection_iterations,
+            "projection_one_step": plant.projection_one_step,
+            "stiction_alpha": plant.stiction_alpha, "stiction_release": plant.stiction_release,
         },
         "unstructured": _values(plant.unstructured, UnstructuredSpec),
         "friction": None if f is None else _values(f, FrictionSpec),
