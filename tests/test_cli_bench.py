@@ -113,7 +113,7 @@ def test_json_replaces_non_finite_numbers_by_null(tmp_path):
 
 def test_the_parser_registers_bench():
     args = build_parser().parse_args(["bench", "--quick", "--only", "regressor"])
-    assert args.quick and args.only == "regressor" and args.func is cli_bench.main
+    assert args.quick and args.only == "regressor" and args.func is cli_bench.run
 
 
 NOISY = '''

@@ -1,4 +1,6 @@
-"""The ``holoforce`` command line: one module per subcommand, each with ``register(sub)``.
+"""The ``holoforce`` command line: one module per subcommand, each with ``add_arguments(parser)``
+and ``run(args)``; the commands' names, one-line helps and descriptions are one table,
+:data:`SUBCOMMANDS`.
 
 Every subcommand calls the same Python API that users call (``holoforce.run``,
 ``holoforce.simulate`` etc.); the CLI only parses arguments, prints progress and maps holoforce
@@ -6,10 +8,10 @@ errors to exit code 2. Messages of the library (``logging``, e.g. the initial st
 onto the true constraint) are shown on stderr: info and above by default, warnings only with
 ``-q``, debug too with ``-v``.
 
-Start-up is kept short: a subcommand's module is imported only when that command runs (and
-every one for ``holoforce --help``), each module imports its heavy layers (the simulation,
-matplotlib, meshcat, cvxpy) inside the function that runs the command, and ``--version``
-imports none of them (:func:`version_text`).
+Start-up is kept short: a subcommand's module is imported only when that command runs (none
+for ``holoforce --help``, which lists the table), each module imports its heavy layers (the
+simulation, matplotlib, meshcat, cvxpy) inside the function that runs the command, and
+``--version`` imports none of them (:func:`version_text`).
 """
 
 from __future__ import annotations
@@ -22,20 +24,72 @@ import logging
 import sys
 from collections.abc import Iterable
 from pathlib import Path
+from typing import NamedTuple
 
 from ..exceptions import HoloforceError
 
-#: Subcommands, in the order ``holoforce --help`` lists them: name → its module in
-#: ``holoforce.cli`` (each has ``register(subparsers)``). Add a command by adding a line.
+
+class Command(NamedTuple):
+    """A subcommand: its ``--help`` line and its description; its module
+    ``holoforce.cli.<name>`` has ``add_arguments(parser)`` and ``run(args) -> int``."""
+
+    help: str
+    description: str
+
+
+#: Subcommands, in the order ``holoforce --help`` lists them. Add a command by adding an entry
+#: and its module.
 SUBCOMMANDS = {
-    "run": "run",
-    "design": "design",
-    "tune": "tune",
-    "view": "view",
-    "plot": "plot",
-    "bench": "bench",
-    "sweep": "sweep",
-    "examples": "examples",
+    "run": Command(
+        "run a scenario and write its log, summary and plots",
+        "Simulate a scenario (TOML): the controller on the nominal model against the true "
+        "plant. Writes DIR/log.npz and DIR/summary.json, then the plots and view. "
+        "`holoforce examples` lists the example scenarios by name.",
+    ),
+    "design": Command(
+        "solve the LMI (22) for a scenario's gains K, Pm, Lambda_f",
+        "Design K, Pm, Lambda_f by LMI (22) (Lemma 2) from the givens in the scenario's "
+        "[controller.gains]; print them beside the scenario's and the certified γ.",
+    ),
+    "tune": Command(
+        "certify gains over the scenario's [uncertainty_set] and verify them by a sweep",
+        "Estimate k̄, d̄3 over the scenario's uncertainty set, solve LMI (22) along a γ grid, "
+        "pick a point by a stated rule, verify it (and the scenario's gains) by a sweep over "
+        "the set and write certificate.json / certificate.md.",
+    ),
+    "view": Command(
+        "replay a run in 3-D (meshcat), live or as an HTML file",
+        "Replay a logged run in meshcat: the robot with its URDF meshes, the true surface "
+        "(orange) and the nominal one (blue), the measured force λ (red) and the desired λd "
+        "(green) at the contact, the contact's path and the time. Live on a meshcat server "
+        "bound to 127.0.0.1, or with --html FILE as one self-contained HTML animation that "
+        "plays with no network and no server.",
+    ),
+    "plot": Command(
+        "redraw the plots of a run from its log",
+        "Draw tracking (q1 vs q1d, q̇1 vs q̇1d), force (λ vs λd, λ̃), estimates (θ̂ with the "
+        "bounds M_i), torques and the constraint residual |φ| of a log; also the paper's "
+        "Figs. 2–6 with --paper-figures (default for the paper's example).",
+    ),
+    "bench": Command(
+        "run the benchmark suite and print one table (medians beside their floors)",
+        "Time the regressor, constraint step, controller step, plant right-hand side and "
+        "simulations (paper arm, 7-DOF Panda, m = 1, 2), each beside the raw Pinocchio calls "
+        "it makes, measured in the same run.",
+    ),
+    "sweep": Command(
+        "run a scenario over a grid or random samples of its parameters",
+        "Run one full simulation per case of a grid (--vary KEY=lo:hi:n, KEY=a,b,c) or of "
+        "--samples N random draws over the given ranges, on a local process pool or on Dask; "
+        "write DIR/results.csv as results come (resumable with --resume), plots of the "
+        "metrics over the parameters and the worst cases with the command that reruns each "
+        "one.",
+    ),
+    "examples": Command(
+        "list the example scenarios (the NAMEs of holoforce run) and scripts",
+        "List the example scenarios installed with holoforce, by the name `holoforce run "
+        "NAME` takes, and the example scripts and notebooks, one line each.",
+    ),
 }
 
 #: Prefix of a library message on stderr, by level.
@@ -111,9 +165,12 @@ def command_of(argv: Iterable[str]) -> str | None:
     return None
 
 
-def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentParser:
+def build_parser(
+    commands: Iterable[str] | None = None, *, listed: bool = False
+) -> argparse.ArgumentParser:
     """The ``holoforce`` parser with the subcommands ``commands`` (default: every one of
-    :data:`SUBCOMMANDS`; only their modules are imported)."""
+    :data:`SUBCOMMANDS`; only their modules are imported). ``listed``: every command is
+    listed by its help line, those of ``commands`` alone get their arguments."""
     parser = argparse.ArgumentParser(
         prog="holoforce",
         description="Robust adaptive motion/force control on uncertain holonomic constraints "
@@ -128,20 +185,28 @@ def build_parser(commands: Iterable[str] | None = None) -> argparse.ArgumentPars
         "-v", "--verbose", action="store_true", help="also show debug messages on stderr"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in SUBCOMMANDS if commands is None else commands:
-        importlib.import_module(f"{__name__}.{SUBCOMMANDS[name]}").register(sub)
+    wanted = set(SUBCOMMANDS if commands is None else commands)
+    for name, command in SUBCOMMANDS.items():
+        if name not in wanted and not listed:
+            continue
+        child = sub.add_parser(name, help=command.help, description=command.description)
+        if name in wanted:
+            module = importlib.import_module(f"{__name__}.{name}")
+            module.add_arguments(child)
+            child.set_defaults(func=module.run)
     return parser
 
 
 def parser_for(argv: list[str]) -> argparse.ArgumentParser:
-    """The parser ``argv`` needs: its command's alone, none for a bare ``--version``, else all
-    (``holoforce --help`` lists every command; an unknown one gets argparse's message)."""
+    """The parser ``argv`` needs: its command's alone, none for a bare ``--version``, else
+    every command listed, none imported (``holoforce --help``; an unknown command gets
+    argparse's message)."""
     name = command_of(argv)
     if name in SUBCOMMANDS:
         return build_parser([name])
     if name is None and "--version" in argv and not {"-h", "--help"} & set(argv):
         return build_parser(())
-    return build_parser()
+    return build_parser((), listed=True)
 
 
 class _Prefixed(logging.Formatter):

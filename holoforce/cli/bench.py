@@ -41,6 +41,7 @@ from types import ModuleType
 from ..atomic import write_text
 from ..exceptions import HoloforceError
 from ..resources import data_dir
+from .options import add_switches
 
 #: The benchmark scripts (``benchmarks/``: installed with the package, see holoforce.resources).
 BENCHMARKS_DIR = data_dir("benchmarks")
@@ -161,27 +162,16 @@ class OnceFilter(logging.Filter):
         return True
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "bench",
-        help="run the benchmark suite and print one table (medians beside their floors)",
-        description="Time the regressor, constraint step, controller step, plant right-hand "
-        "side and simulations (paper arm, 7-DOF Panda, m = 1, 2), each beside the raw "
-        "Pinocchio calls it makes, measured in the same run.",
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", metavar="FILE", help="also write the rows as JSON")
-    parser.add_argument(
-        "--quick", action="store_true", help="fewer repeats and 1 s simulations (noisier)"
-    )
+    add_switches(parser, {"--quick": "fewer repeats and 1 s simulations (noisier)"})
     parser.add_argument(
         "--only", metavar="PATTERN", help="only rows matching PATTERN (glob or substring)"
     )
     parser.add_argument("--dir", metavar="DIR", help="folder of bench_*.py (default: checkout)")
-    parser.set_defaults(func=main)
-    return parser
 
 
-def main(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     folder = benchmarks_dir(args.dir)
     sys.path.insert(0, str(folder))
     from common import format_table  # benchmarks/common.py

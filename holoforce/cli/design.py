@@ -48,13 +48,7 @@ BOUNDS = ("k_bar", "d3_bar", "d4_bar", "delta")
 WRITTEN_KEYS = ("K", "Pm", "Lambda_f", "k_bar", "d3_bar")
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "design",
-        help="solve the LMI (22) for a scenario's gains K, Pm, Lambda_f",
-        description="Design K, Pm, Lambda_f by LMI (22) (Lemma 2) from the givens in the "
-        "scenario's [controller.gains]; print them beside the scenario's and the certified γ.",
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser)
     parser.add_argument(
         "--write",
@@ -84,8 +78,6 @@ def register(subparsers) -> argparse.ArgumentParser:
         help="estimate k̄, d̄3 as the worst over the scenario's [uncertainty_set] (not at its "
         "one plant)",
     )
-    parser.set_defaults(func=run)
-    return parser
 
 
 def read_gains_table(path: Path) -> tuple[str, dict]:

@@ -83,17 +83,10 @@ def listing(folder: Path | None = None) -> str:
     return "\n".join(lines)
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "examples",
-        help="list the example scenarios (the NAMEs of holoforce run) and scripts",
-        description="List the example scenarios installed with holoforce, by the name "
-        "`holoforce run NAME` takes, and the example scripts and notebooks, one line each.",
-    )
-    parser.set_defaults(func=main)
-    return parser
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """No arguments: the listing is all there is."""
 
 
-def main(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     print(listing())
     return 0

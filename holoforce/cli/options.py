@@ -1,16 +1,24 @@
-"""Options shared by the subcommands: the scenario argument and ``--set``; figure files.
+"""Options shared by the subcommands: on/off switches, the scenario argument and ``--set``;
+figure files; logs.
 
 Every subcommand that takes a scenario takes it the same way (a TOML file or the name of one
-in ``examples/``, with ``--set KEY=VALUE`` overrides), and every one that draws figures takes
-``--format`` and ``--dpi``.
+in ``examples/``, with ``--set KEY=VALUE`` overrides), and every one that draws figures
+takes ``--format`` and ``--dpi``.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from typing import Any
 
 from ..outputs.settings import DEFAULT_DPI, FORMATS
+
+
+def add_switches(parser, switches: Mapping[str, str]) -> None:
+    """On/off flags (``store_true``): ``{"--flag": "what it does", ...}``."""
+    for flag, text in switches.items():
+        parser.add_argument(flag, action="store_true", help=text)
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser, *, optional: bool = True) -> None:
@@ -67,7 +75,8 @@ def add_figure_arguments(parser) -> None:
 
 
 def add_log_arguments(parser: argparse.ArgumentParser) -> None:
-    """How a command reads a log from a file (``view``, ``plot``): a log is data."""
+    """``LOG`` and how a command reads it (``view``, ``plot``): a log is data."""
+    parser.add_argument("log", metavar="LOG", help="the run's log.npz")
     parser.add_argument(
         "--trust-code",
         action="store_true",

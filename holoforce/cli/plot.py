@@ -13,33 +13,25 @@ import logging
 from pathlib import Path
 
 from ..atomic import check_writable
-from .options import add_figure_arguments, add_log_arguments, load_log
+from .options import (
+    add_figure_arguments,
+    add_log_arguments,
+    add_switches,
+    load_log,
+)
 
 LOGGER = logging.getLogger("holoforce.cli")
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "plot",
-        help="redraw the plots of a run from its log",
-        description="Draw tracking (q1 vs q1d, q̇1 vs q̇1d), force (λ vs λd, λ̃), estimates "
-        "(θ̂ with the bounds M_i), torques and the constraint residual |φ| of a log; also the "
-        "paper's Figs. 2–6 with --paper-figures (default for the paper's example).",
-    )
-    parser.add_argument("log", metavar="LOG", help="the run's log.npz")
-    parser.add_argument("--out", metavar="DIR", help="output folder (default: the log's folder)")
-    parser.add_argument(
-        "--paper-figures",
-        action="store_true",
-        help="also draw the paper's Figs. 2–6 (fig2_position ...; default for the paper's "
-        "example)",
-    )
-    # the old name of --paper-figures, kept working for a release
-    parser.add_argument("--paper", action="store_true", help=argparse.SUPPRESS)
-    add_figure_arguments(parser)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_log_arguments(parser)
-    parser.set_defaults(func=run)
-    return parser
+    parser.add_argument("--out", metavar="DIR", help="output folder (default: the log's folder)")
+    add_switches(parser, {
+        "--paper-figures": "also draw the paper's Figs. 2–6 (fig2_position ...; default for "
+        "the paper's example)",
+        "--paper": argparse.SUPPRESS,  # the old name of --paper-figures, kept for a release
+    })  # fmt: skip
+    add_figure_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -24,43 +24,36 @@ import sys
 
 from ..atomic import check_writable
 from ..outputs.settings import DEFAULT_OUTPUTS
-from .options import add_figure_arguments, add_scenario_arguments, overrides_of
+from .options import (
+    add_figure_arguments,
+    add_scenario_arguments,
+    add_switches,
+    overrides_of,
+)
 from .view import add_view_arguments, handle_view_arguments
 
 
 def add_report_arguments(parser: argparse.ArgumentParser) -> None:
     """The report options of ``holoforce run`` (``report.md`` of every run)."""
-    group = parser.add_argument_group("report")
-    group.add_argument(
-        "--baselines",
-        action="store_true",
-        help="also run the scenario with the baseline controllers (no_robust, no_adaptation, "
-        "computed_torque; and the paper's law without a force extension) and compare them in "
-        "report.md (three or four more runs)",
-    )
-    group.add_argument("--no-report", action="store_true", help="write no report.md")
+    add_switches(parser.add_argument_group("report"), {
+        "--baselines": "also run the scenario with the baseline controllers (no_robust, "
+        "no_adaptation, computed_torque; and the paper's law without a force extension) and "
+        "compare them in report.md (three or four more runs)",
+        "--no-report": "write no report.md",
+    })  # fmt: skip
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "run",
-        help="run a scenario and write its log, summary and plots",
-        description="Simulate a scenario (TOML): the controller on the nominal model against "
-        "the true plant. Writes DIR/log.npz and DIR/summary.json, then the plots and view. "
-        "`holoforce examples` lists the example scenarios by name.",
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser)
     parser.add_argument(
         "--out", metavar="DIR",
         help="output folder (default: runs/<name>, with +KEY=VALUE for each --set)",
     )  # fmt: skip
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help="write into DIR even if it is not empty (the previous run's files there are "
+    add_switches(parser, {
+        "--force": "write into DIR even if it is not empty (the previous run's files there are "
         "replaced, other files kept)",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+        "--no-progress": "no progress bar",
+    })  # fmt: skip
     which = parser.add_mutually_exclusive_group()
     which.add_argument(
         "--outputs",
@@ -80,8 +73,6 @@ def register(subparsers) -> argparse.ArgumentParser:
     add_report_arguments(parser)
     add_view_arguments(parser)
     add_figure_arguments(parser.add_argument_group("figure files"))
-    parser.set_defaults(func=run)
-    return parser
 
 
 def _count(text: str) -> int:

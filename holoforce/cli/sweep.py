@@ -17,18 +17,10 @@ from pathlib import Path
 
 from ..sweep.engines import ENGINES, make_engine
 from ..sweep.spec import DEFAULT_SEED_KEY, SweepSpecError, parse_assignment
+from .options import add_switches
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "sweep",
-        help="run a scenario over a grid or random samples of its parameters",
-        description="Run one full simulation per case of a grid (--vary KEY=lo:hi:n, "
-        "KEY=a,b,c) or of --samples N random draws over the given ranges, on a local process "
-        "pool or on Dask; write DIR/results.csv as results come (resumable with --resume), "
-        "plots of the metrics over the parameters and the worst cases with the command that "
-        "reruns each one.",
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "scenario", metavar="SCENARIO", help="the scenario TOML, or the name of one in examples/"
     )
@@ -66,11 +58,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--seed", type=int, metavar="S", help="sweep seed (default 0; --set-from: the set's)"
     )
-    parser.add_argument(
-        "--common-seed",
-        action="store_true",
-        help="give every case the sweep seed (the same noise), not a seed of its own",
-    )
+    add_switches(parser, {
+        "--common-seed": "give every case the sweep seed (the same noise), not a seed of its own"
+    })  # fmt: skip
     parser.add_argument(
         "--seed-key",
         default=DEFAULT_SEED_KEY,
@@ -78,12 +68,9 @@ def register(subparsers) -> argparse.ArgumentParser:
         help=f"scenario key that receives each case's seed (default {DEFAULT_SEED_KEY}; "
         "'none' sets no seed)",
     )
-    parser.add_argument("--engine", choices=ENGINES, default="local", help="default: local")
-    parser.add_argument("--workers", type=int, metavar="W", help="workers (default: all cores)")
-    parser.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address")
+    add_engine_arguments(parser)
     parser.add_argument("--out", metavar="DIR", help="output folder (default runs/STEM_sweep)")
-    parser.add_argument("--resume", action="store_true", help="continue a sweep in DIR")
-    parser.add_argument("--force", action="store_true", help="start DIR over")
+    add_switches(parser, {"--resume": "continue a sweep in DIR", "--force": "start DIR over"})
     parser.add_argument(
         "--transient",
         type=float,
@@ -93,19 +80,19 @@ def register(subparsers) -> argparse.ArgumentParser:
     )
     parser.add_argument("--rank-by", metavar="METRIC", help="metric that orders the worst cases")
     parser.add_argument("--worst", type=int, default=5, metavar="K", help="worst cases listed")
-    parser.add_argument(
-        "--allow-large",
-        action="store_true",
-        help="start a sweep larger than the scenario's sweep.max_cases or sweep.max_hours",
-    )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument(
-        "--fail-on-diverged",
-        action="store_true",
-        help="exit with status 1 if any run diverged or failed",
-    )
-    parser.set_defaults(func=run)
-    return parser
+    add_switches(parser, {
+        "--allow-large": "start a sweep larger than the scenario's sweep.max_cases or "
+        "sweep.max_hours",
+        "--no-progress": "no progress bar",
+        "--fail-on-diverged": "exit with status 1 if any run diverged or failed",
+    })  # fmt: skip
+
+
+def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--engine``, ``--workers`` and ``--scheduler``: where the runs of a sweep go."""
+    parser.add_argument("--engine", choices=ENGINES, default="local", help="default: local")
+    parser.add_argument("--workers", type=int, metavar="W", help="workers (default: all cores)")
+    parser.add_argument("--scheduler", metavar="ADDR", help="Dask scheduler address")
 
 
 def run(args: argparse.Namespace) -> int:

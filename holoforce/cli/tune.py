@@ -24,14 +24,7 @@ from .options import add_scenario_arguments, overrides_of
 RULES = ("torque", "knee", "gamma")
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "tune",
-        help="certify gains over the scenario's [uncertainty_set] and verify them by a sweep",
-        description="Estimate k̄, d̄3 over the scenario's uncertainty set, solve LMI (22) along "
-        "a γ grid, pick a point by a stated rule, verify it (and the scenario's gains) by a "
-        "sweep over the set and write certificate.json / certificate.md.",
-    )
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scenario_arguments(parser)
     parser.add_argument("--out", metavar="DIR", help="output folder (default runs/NAME_tune)")
     parser.add_argument(
@@ -89,8 +82,6 @@ def register(subparsers) -> argparse.ArgumentParser:
     parser.add_argument(
         "--write", action="store_true", help="write the tuned gains into the scenario file"
     )
-    parser.set_defaults(func=run)
-    return parser
 
 
 def _gammas(text: str | None) -> list[float] | None:

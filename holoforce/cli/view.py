@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING
 
 from ..atomic import check_writable
 from ..outputs.settings import DEFAULT_FPS
-from .options import add_log_arguments, load_log
+from .options import add_log_arguments, add_switches, load_log
 
 if TYPE_CHECKING:  # pragma: no cover  (imported where used: `--help` loads no meshcat)
     from ..robot import Robot
@@ -60,30 +60,15 @@ def _add_playback(parser: argparse.ArgumentParser) -> None:
         metavar="URL",
         help="use the meshcat server at URL (default: start one bound to 127.0.0.1)",
     )
-    parser.add_argument("--open", action="store_true", help="open the viewer in a web browser")
-    parser.add_argument(
-        "--no-wait",
-        action="store_true",
-        help="replay at once instead of waiting for a browser to open the viewer",
-    )
-    parser.add_argument(
-        "--no-hold",
-        action="store_true",
-        help="exit after the replay (default: keep the server up until Ctrl-C)",
-    )
+    add_switches(parser, {
+        "--open": "open the viewer in a web browser",
+        "--no-wait": "replay at once instead of waiting for a browser to open the viewer",
+        "--no-hold": "exit after the replay (default: keep the server up until Ctrl-C)",
+    })  # fmt: skip
 
 
-def register(subparsers) -> argparse.ArgumentParser:
-    parser = subparsers.add_parser(
-        "view",
-        help="replay a run in 3-D (meshcat), live or as an HTML file",
-        description="Replay a logged run in meshcat: the robot with its URDF meshes, the true "
-        "surface (orange) and the nominal one (blue), the measured force λ (red) and the "
-        "desired λd (green) at the contact, the contact's path and the time. Live on a "
-        "meshcat server bound to 127.0.0.1, or with --html FILE as one self-contained HTML "
-        "animation that plays with no network and no server.",
-    )
-    parser.add_argument("log", metavar="LOG", help="the run's log.npz")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_log_arguments(parser)
     parser.add_argument(
         "--html", metavar="FILE", help="write the animation to FILE instead of a live replay"
     )
@@ -92,10 +77,7 @@ def register(subparsers) -> argparse.ArgumentParser:
         metavar="SPEC",
         help="the run's robot (URDF path or name) if the log's meta does not name it",
     )
-    add_log_arguments(parser)
     _add_playback(parser)
-    parser.set_defaults(func=run)
-    return parser
 
 
 def run(args: argparse.Namespace) -> int:
@@ -146,19 +128,15 @@ def live_replay(log, args: argparse.Namespace, robot: Robot | None = None) -> in
 def add_view_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the output options of ``holoforce run``: 3-D view, HTML animation, plots."""
     group = parser.add_argument_group("3-D view and plots")
-    group.add_argument(
-        "--view", action="store_true", help="replay the run live in meshcat after it ends"
-    )
+    add_switches(group, {"--view": "replay the run live in meshcat after it ends"})
     group.add_argument(
         "--html", metavar="FILE", help="write the HTML animation to FILE (default DIR/view.html)"
     )
-    group.add_argument("--no-html", action="store_true", help="write no HTML animation")
-    group.add_argument("--no-plots", action="store_true", help="write no PNG plots")
-    group.add_argument(
-        "--paper-figures",
-        action="store_true",
-        help="also draw the paper's Figs. 2–6 (default for the paper's example)",
-    )
+    add_switches(group, {
+        "--no-html": "write no HTML animation",
+        "--no-plots": "write no PNG plots",
+        "--paper-figures": "also draw the paper's Figs. 2–6 (default for the paper's example)",
+    })  # fmt: skip
     _add_playback(group)
 
 
