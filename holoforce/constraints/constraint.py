@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -37,6 +37,8 @@ from ..exceptions import (
 )
 from ..robot import Configuration, Robot
 from ..robot.validation import as_time, as_vector
+from .geometry import finite_vector
+from .motion import Motion
 from .partition import Partition, choose_partition
 from .psi import ManifoldSolver
 from .state import ConstrainedState
@@ -268,6 +270,42 @@ class Constraint(ManifoldSolver, ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.name!r}, m={self.m}, robot={self.robot.name!r})"
+
+    # --- for the ``perturbed`` copies of a kind (the true constraint of an uncertain one) ---
+
+    def _check_deltas(self, unknown: Mapping, what: str, expected: str, why: str = "") -> None:
+        """Refuse the deltas ``unknown`` that ``what`` (e.g. "a plane") has not, naming the
+        ones it has (``expected``); ``why`` a parenthesis on why not."""
+        if unknown:
+            why = f" ({why})" if why else ""
+            raise ConstraintDefinitionError(
+                f"{self.name}: {what} has no parameter(s) {sorted(unknown)} to perturb{why}; "
+                f"expected {expected}"
+            )
+
+    def _shifted(self, value: np.ndarray, offset, size: int) -> np.ndarray:
+        """A copy of ``value`` plus the ``offset`` delta (``size`` numbers; none: a copy)."""
+        if offset is None:
+            return value.copy()
+        return value + finite_vector(offset, size, f"{self.name}: offset delta")
+
+    def _combined_motion(self, delta, size: int):
+        """The signal of the nominal motion plus ``delta`` (``None`` when both are absent)."""
+        own = getattr(self, "motion", None)
+        if delta is None:
+            return None if own is None else own.signal
+        extra = Motion(delta, size, f"{self.name}: motion delta")
+        return extra.signal if own is None else (own + extra).signal
+
+    def _common_kwargs(self) -> dict:
+        """Constructor arguments a perturbed copy keeps (partition, reference q, Newton's)."""
+        return {
+            "partition": self.partition,
+            "reference_q": self.reference_q.copy(),
+            "max_condition": self.max_condition,
+            "newton_tol": self.newton_tol,
+            "newton_max_iter": self.newton_max_iter,
+        }
 
 
 def _is_float_vector(x, n: int) -> bool:

@@ -34,7 +34,6 @@ from ..robot import Configuration, Robot
 from .constraint import Constraint, ConstraintValues
 from .definition import TableDefined
 from .geometry import finite_vector, point_transform, skew
-from .motion import Motion
 from .table import TableReader
 
 #: The [uncertainty] keys of a tilt (planes and lines).
@@ -211,23 +210,8 @@ class FrameConstraint(TableDefined, Constraint):
         return self._reference_point.copy()
 
     def _common_kwargs(self) -> dict:
-        """Constructor arguments shared by a perturbed copy (same frame, partition, ...)."""
-        return {
-            "local_point": self.local_point.copy(),
-            "partition": self.partition,
-            "reference_q": self.reference_q.copy(),
-            "max_condition": self.max_condition,
-            "newton_tol": self.newton_tol,
-            "newton_max_iter": self.newton_max_iter,
-        }
-
-    def _combined_motion(self, delta, size: int):
-        """The signal of the nominal motion plus ``delta`` (``None`` when both are absent)."""
-        own = getattr(self, "motion", None)
-        if delta is None:
-            return None if own is None else own.signal
-        extra = Motion(delta, size, f"{self.name}: motion delta")
-        return extra.signal if own is None else (own + extra).signal
+        """Constructor arguments shared by a perturbed copy (same frame point, partition, ...)."""
+        return {"local_point": self.local_point.copy(), **super()._common_kwargs()}
 
 
 def tilt_arguments(reader: TableReader, table: Mapping) -> dict:

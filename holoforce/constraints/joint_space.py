@@ -19,7 +19,7 @@ from ..robot import Configuration, Robot
 from .constraint import Constraint, ConstraintValues
 from .definition import TableDefined
 from .geometry import finite_vector
-from .motion import Motion
+from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
 _JOINT_SPACE = "no frame: a joint_linear constraint is in joint space"
@@ -75,9 +75,7 @@ class JointLinearConstraint(TableDefined, Constraint):
             if value is None
             else finite_vector(value, self.m, f"{self.name}: value")
         )
-        self.motion = None if motion is None else Motion(motion, self.m, f"{self.name}: motion")
-        if self.motion is not None and self.motion.is_zero:
-            self.motion = None
+        self.motion = surface_motion(motion, self.m, f"{self.name}: motion")
         self._zero = np.zeros(self.m)
 
     @classmethod
@@ -133,27 +131,12 @@ class JointLinearConstraint(TableDefined, Constraint):
 
     def perturbed(self, *, robot=None, offset=None, motion=None, name=None, **unknown):
         """C q = d₀ + Δd₀ + d(t) + Δd(t) (``offset`` = Δd₀, ``motion`` = Δd(t))."""
-        if unknown:
-            raise ConstraintDefinitionError(
-                f"{self.name}: a joint-space constraint has no parameter(s) {sorted(unknown)} "
-                "to perturb; expected robot, offset, motion"
-            )
-        d0 = self.d0.copy()
-        if offset is not None:
-            d0 = d0 + finite_vector(offset, self.m, f"{self.name}: offset delta")
-        own = None if self.motion is None else self.motion
-        if motion is not None:
-            extra = Motion(motion, self.m, f"{self.name}: motion delta")
-            own = extra if own is None else own + extra
+        self._check_deltas(unknown, "a joint-space constraint", "robot, offset, motion")
         return JointLinearConstraint(
             self.robot if robot is None else robot,
             self.matrix.copy(),
-            d0,
-            motion=None if own is None else own.signal,
-            partition=self.partition,
-            reference_q=self.reference_q.copy(),
+            self._shifted(self.d0, offset, self.m),
+            motion=self._combined_motion(motion, self.m),
             name=name or f"{self.name} (true)",
-            max_condition=self.max_condition,
-            newton_tol=self.newton_tol,
-            newton_max_iter=self.newton_max_iter,
+            **self._common_kwargs(),
         )

@@ -35,7 +35,7 @@ from .geometry import (
     unit_vector,
 )
 from .geometry import tilt_axis as _tilt_axis
-from .motion import Motion
+from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
 
@@ -85,9 +85,7 @@ class LineConstraint(FrameConstraint):
         self.normals = self._check_normals(normals)  # N (3×2)
         self._G = np.ascontiguousarray(self.normals.T)  # Nᵀ (2×3)
         self._c = self._G @ self.point
-        self.motion = None if motion is None else Motion(motion, 3, f"{self.name}: motion")
-        if self.motion is not None and self.motion.is_zero:
-            self.motion = None
+        self.motion = surface_motion(motion, 3, f"{self.name}: motion")
 
     @classmethod
     def _surface_arguments(cls, reader: TableReader, table: Mapping) -> dict:
@@ -168,11 +166,7 @@ class LineConstraint(FrameConstraint):
             motion: Δc_m(t), added to the nominal translation.
             name: a name (default: ``"<name> (true)"``).
         """
-        if unknown:
-            raise ConstraintDefinitionError(
-                f"{self.name}: a line has no parameter(s) {sorted(unknown)} to perturb; "
-                "expected robot, offset, tilt, axis, pivot, motion"
-            )
+        self._check_deltas(unknown, "a line", "robot, offset, tilt, axis, pivot, motion")
         tilt = finite_scalar(tilt, f"{self.name}: tilt")
         point, u, N = self.point.copy(), self.direction, self.normals
         if tilt != 0.0:
@@ -185,12 +179,10 @@ class LineConstraint(FrameConstraint):
             R = rotation_about(k, tilt)
             u, N = R @ u, R @ N  # the normals turn with the line: λ keeps its meaning
             point = pivot + R @ (point - pivot)
-        if offset is not None:
-            point = point + finite_vector(offset, 3, f"{self.name}: offset delta")
         return LineConstraint(
             self.robot if robot is None else robot,
             self.frame,
-            point,
+            self._shifted(point, offset, 3),
             u,
             motion=self._combined_motion(motion, 3),
             normals=N,

@@ -55,6 +55,13 @@ class Motion:
         return isinstance(self.signal, Constant) and not np.any(self.signal.c)
 
 
+def surface_motion(spec, size: int, what: str) -> Motion | None:
+    """The :class:`Motion` of ``spec``; ``None`` when there is none or it is the constant zero
+    (a surface at rest, whose kind then skips the motion terms)."""
+    motion = None if spec is None else Motion(spec, size, what)
+    return None if motion is None or motion.is_zero else motion
+
+
 def _compile(sig: Signal, scalar: bool):
     """A function t ↦ (x, ẋ, ẍ) for ``sig``; closed forms where the kind is known."""
     if isinstance(sig, Constant):

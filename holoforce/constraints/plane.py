@@ -32,7 +32,7 @@ from .geometry import (
 from .geometry import (
     tilt_axis as _tilt_axis,
 )
-from .motion import Motion
+from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
 _ZERO1 = np.zeros(1)
@@ -89,9 +89,7 @@ class PlaneConstraint(FrameConstraint):
             self.offset = float(self.normal @ finite_vector(point, 3, f"{self.name}: point"))
         else:
             self.offset = finite_scalar(0.0 if offset is None else offset, f"{self.name}: offset")
-        self.motion = None if motion is None else Motion(motion, 1, f"{self.name}: motion")
-        if self.motion is not None and self.motion.is_zero:
-            self.motion = None
+        self.motion = surface_motion(motion, 1, f"{self.name}: motion")
         self._memo = None
         self._G = self.normal.reshape(1, 3).copy()
         self._G.flags.writeable = False
@@ -179,11 +177,7 @@ class PlaneConstraint(FrameConstraint):
             motion: Δd(t), added to the nominal motion.
             name: a name (default: ``"<name> (true)"``).
         """
-        if unknown:
-            raise ConstraintDefinitionError(
-                f"{self.name}: a plane has no parameter(s) {sorted(unknown)} to perturb; "
-                "expected robot, offset, tilt, axis, pivot, motion"
-            )
+        self._check_deltas(unknown, "a plane", "robot, offset, tilt, axis, pivot, motion")
         tilt = finite_scalar(tilt, f"{self.name}: tilt")
         normal, c = self.normal, self.offset
         if tilt != 0.0:

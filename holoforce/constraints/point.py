@@ -14,11 +14,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..exceptions import ConstraintDefinitionError
 from ..robot import Robot
 from .frame_point import FrameConstraint, motion_argument, offset_argument
 from .geometry import SurfaceGeometry, finite_vector
-from .motion import Motion
+from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
 _I3 = np.eye(3)
@@ -52,9 +51,7 @@ class PointConstraint(FrameConstraint):
     ) -> None:
         super().__init__(robot, frame, 3, local_point=local_point, **kwargs)
         self.point = finite_vector(point, 3, f"{self.name}: point")
-        self.motion = None if motion is None else Motion(motion, 3, f"{self.name}: motion")
-        if self.motion is not None and self.motion.is_zero:
-            self.motion = None
+        self.motion = surface_motion(motion, 3, f"{self.name}: motion")
 
     @classmethod
     def _surface_arguments(cls, reader: TableReader, table: Mapping) -> dict:
@@ -90,18 +87,11 @@ class PointConstraint(FrameConstraint):
         self, *, robot: Robot | None = None, offset=None, motion=None, name=None, **unknown
     ) -> PointConstraint:
         """A point with parameter deltas: ``offset`` (Δc, 3-vector), ``motion`` (Δc_m(t))."""
-        if unknown:
-            raise ConstraintDefinitionError(
-                f"{self.name}: a point has no parameter(s) {sorted(unknown)} to perturb; "
-                "expected robot, offset, motion"
-            )
-        point = self.point.copy()
-        if offset is not None:
-            point = point + finite_vector(offset, 3, f"{self.name}: offset delta")
+        self._check_deltas(unknown, "a point", "robot, offset, motion")
         return PointConstraint(
             self.robot if robot is None else robot,
             self.frame,
-            point,
+            self._shifted(self.point, offset, 3),
             motion=self._combined_motion(motion, 3),
             name=name or f"{self.name} (true)",
             **self._common_kwargs(),

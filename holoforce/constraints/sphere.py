@@ -24,7 +24,7 @@ from ..exceptions import ConstraintDefinitionError, ConstraintError
 from ..robot import Robot
 from .frame_point import FrameConstraint, motion_argument, offset_argument
 from .geometry import SurfaceGeometry, finite_scalar, finite_vector
-from .motion import Motion
+from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
 #: Distance to the centre below which the sphere's normal is undefined.
@@ -74,9 +74,7 @@ class SphereConstraint(FrameConstraint):
             raise ConstraintDefinitionError(
                 f"{self.name}: radius must be > 0 (m), got {self.radius}"
             )
-        self.motion = None if motion is None else Motion(motion, 3, f"{self.name}: motion")
-        if self.motion is not None and self.motion.is_zero:
-            self.motion = None
+        self.motion = surface_motion(motion, 3, f"{self.name}: motion")
         # d²‖e‖ = n̂ᵀ∂²p + ‖(I − n̂n̂ᵀ)∂p‖²/‖e‖ with ‖∂p δ‖ ≤ reach ‖δ‖₁: valid while ‖e‖ ≥ r/2,
         # which holds for the tiny steps where Newton uses the bound (|φ| ≪ r).
         if self.reach is not None:
@@ -159,18 +157,14 @@ class SphereConstraint(FrameConstraint):
             motion: Δc_m(t), added to the nominal centre motion.
             name: a name (default: ``"<name> (true)"``).
         """
-        if unknown:
-            raise ConstraintDefinitionError(
-                f"{self.name}: a sphere has no parameter(s) {sorted(unknown)} to perturb "
-                "(a tilt does not apply to a sphere); expected robot, offset, radius, motion"
-            )
-        center = self.center.copy()
-        if offset is not None:
-            center = center + finite_vector(offset, 3, f"{self.name}: offset delta")
+        self._check_deltas(
+            unknown, "a sphere", "robot, offset, radius, motion",
+            why="a tilt does not apply to a sphere",
+        )  # fmt: skip
         return SphereConstraint(
             self.robot if robot is None else robot,
             self.frame,
-            center,
+            self._shifted(self.center, offset, 3),
             self.radius + finite_scalar(radius, f"{self.name}: radius delta"),
             motion=self._combined_motion(motion, 3),
             name=name or f"{self.name} (true)",
