@@ -33,7 +33,14 @@ from ..exceptions import ConstraintDefinitionError
 from ..robot import Configuration, Robot
 from .constraint import Constraint, ConstraintValues
 from .definition import TableDefined
-from .geometry import finite_vector, point_transform, skew
+from .geometry import (
+    finite_scalar,
+    finite_vector,
+    point_transform,
+    rotation_about,
+    skew,
+    tilt_axis,
+)
 from .table import TableReader
 
 #: The [uncertainty] keys of a tilt (planes and lines).
@@ -208,6 +215,21 @@ class FrameConstraint(TableDefined, Constraint):
         if self._reference_point is None:
             self._reference_point = self.contact_point(self.reference_q)
         return self._reference_point.copy()
+
+    def _tilt(self, tilt, axis, pivot, vector: np.ndarray, nearest):
+        """The ``(R, pivot)`` of a tilt delta, ``None`` for none: R turns ``vector`` (a
+        normal, a direction) by ``tilt`` (rad) about ``axis`` (default: one orthogonal to
+        it) through ``pivot`` (default: ``nearest(a)``, the surface's point nearest the
+        contact a at ``reference_q``, so that the tilt does not also shift the contact)."""
+        tilt = finite_scalar(tilt, f"{self.name}: tilt")
+        if tilt == 0.0:
+            return None
+        k = tilt_axis(vector, axis)
+        if pivot is None:
+            pivot = nearest(self._reference_contact())
+        else:
+            pivot = finite_vector(pivot, 3, f"{self.name}: pivot")
+        return rotation_about(k, tilt), pivot
 
     def _common_kwargs(self) -> dict:
         """Constructor arguments shared by a perturbed copy (same frame point, partition, ...)."""

@@ -28,13 +28,10 @@ from .frame_point import (
 )
 from .geometry import (
     SurfaceGeometry,
-    finite_scalar,
     finite_vector,
     orthonormal_complement,
-    rotation_about,
     unit_vector,
 )
-from .geometry import tilt_axis as _tilt_axis
 from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
@@ -167,16 +164,10 @@ class LineConstraint(FrameConstraint):
             name: a name (default: ``"<name> (true)"``).
         """
         self._check_deltas(unknown, "a line", "robot, offset, tilt, axis, pivot, motion")
-        tilt = finite_scalar(tilt, f"{self.name}: tilt")
-        point, u, N = self.point.copy(), self.direction, self.normals
-        if tilt != 0.0:
-            k = _tilt_axis(u, axis)
-            if pivot is None:
-                a = self._reference_contact()
-                pivot = point + (u @ (a - point)) * u
-            else:
-                pivot = finite_vector(pivot, 3, f"{self.name}: pivot")
-            R = rotation_about(k, tilt)
+        point, u, N = self.point, self.direction, self.normals
+        turn = self._tilt(tilt, axis, pivot, u, lambda a: point + (u @ (a - point)) * u)
+        if turn is not None:
+            R, pivot = turn
             u, N = R @ u, R @ N  # the normals turn with the line: λ keeps its meaning
             point = pivot + R @ (point - pivot)
         return LineConstraint(

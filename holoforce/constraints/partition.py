@@ -63,16 +63,17 @@ class Partition:
     @cached_property
     def E1(self) -> np.ndarray:
         """E1 ∈ Rⁿˣ⁽ⁿ⁻ᵐ⁾: q = E1 q1 + E2 q2 (user joint order). Read-only (shared)."""
-        E = np.zeros((self.n, len(self.q1)))
-        E[self.q1, np.arange(len(self.q1))] = 1.0
-        E.flags.writeable = False
-        return E
+        return self._selection(self.q1)
 
     @cached_property
     def E2(self) -> np.ndarray:
         """E2 ∈ Rⁿˣᵐ. Read-only (shared)."""
-        E = np.zeros((self.n, len(self.q2)))
-        E[self.q2, np.arange(len(self.q2))] = 1.0
+        return self._selection(self.q2)
+
+    def _selection(self, joints: np.ndarray) -> np.ndarray:
+        """The n×k matrix whose column i is the unit vector of joint ``joints[i]`` (read-only)."""
+        E = np.zeros((self.n, len(joints)))
+        E[joints, np.arange(len(joints))] = 1.0
         E.flags.writeable = False
         return E
 

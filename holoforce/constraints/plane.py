@@ -26,11 +26,7 @@ from .geometry import (
     SurfaceGeometry,
     finite_scalar,
     finite_vector,
-    rotation_about,
     unit_vector,
-)
-from .geometry import (
-    tilt_axis as _tilt_axis,
 )
 from .motion import surface_motion
 from .table import SIGNAL, TableReader
@@ -178,16 +174,11 @@ class PlaneConstraint(FrameConstraint):
             name: a name (default: ``"<name> (true)"``).
         """
         self._check_deltas(unknown, "a plane", "robot, offset, tilt, axis, pivot, motion")
-        tilt = finite_scalar(tilt, f"{self.name}: tilt")
         normal, c = self.normal, self.offset
-        if tilt != 0.0:
-            axis = _tilt_axis(normal, axis)
-            if pivot is None:
-                a = self._reference_contact()
-                pivot = a - (normal @ a - c) * normal
-            else:
-                pivot = finite_vector(pivot, 3, f"{self.name}: pivot")
-            normal = rotation_about(axis, tilt) @ normal
+        turn = self._tilt(tilt, axis, pivot, normal, lambda a: a - (normal @ a - c) * normal)
+        if turn is not None:
+            R, pivot = turn
+            normal = R @ normal
             c = float(normal @ pivot)
         true_motion = self._combined_motion(motion, 1)
         return PlaneConstraint(

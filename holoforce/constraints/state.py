@@ -18,6 +18,7 @@ time derivatives of J(q(t), t) and v(q(t), t) along the motion q̇, which on the
 from __future__ import annotations
 
 import math
+from operator import attrgetter
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -113,23 +114,14 @@ class ConstrainedState:
 
     # --- the paper's symbols -----------------------------------------------------------------
 
-    @property
-    def q(self) -> np.ndarray:
-        return self.config.q
-
-    @property
-    def dq(self) -> np.ndarray | None:
-        return self.config.dq
-
-    @property
-    def phi(self) -> np.ndarray:
-        """φ(q, t)."""
-        return self.values.phi
-
-    @property
-    def A(self) -> np.ndarray:
-        """A = ∂φ/∂q."""
-        return self.values.A
+    # those its configuration, values and partition hold, read through
+    q = property(attrgetter("config.q"), doc="q (n,).")
+    dq = property(attrgetter("config.dq"), doc="q̇ (n,), or ``None`` when built without it.")
+    phi = property(attrgetter("values.phi"), doc="φ(q, t).")
+    A = property(attrgetter("values.A"), doc="A = ∂φ/∂q.")
+    phi_t = property(attrgetter("values.phi_t"), doc="∂φ/∂t.")
+    E1 = property(attrgetter("partition.E1"), doc="E1 (n×(n−m)): q = E1 q1 + E2 q2.")
+    E2 = property(attrgetter("partition.E2"), doc="E2 (n×m).")
 
     @property
     def A2(self) -> np.ndarray:
@@ -154,19 +146,6 @@ class ConstrainedState:
     def A1(self) -> np.ndarray:
         """A1 = A E1 (m×(n−m))."""
         return self.values.A[:, self.partition.q1]
-
-    @property
-    def phi_t(self) -> np.ndarray:
-        """∂φ/∂t."""
-        return self.values.phi_t
-
-    @property
-    def E1(self) -> np.ndarray:
-        return self.partition.E1
-
-    @property
-    def E2(self) -> np.ndarray:
-        return self.partition.E2
 
     @property
     def L(self) -> np.ndarray:

@@ -71,6 +71,12 @@ class TableReader:
             f"{self.source}: missing key {full_key(key, prefix)!r}: expected {expected}"
         )
 
+    def present(self, data, key: str, prefix: str, required: bool, expected: str) -> bool:
+        """Whether ``key`` is in ``data``; a missing ``required`` one is refused."""
+        if required and key not in data:
+            self.missing(key, prefix, expected)
+        return key in data
+
     def guard(self, build, key: str):
         """Run a constructor; re-raise its errors with the file (and key) in front."""
         try:
@@ -99,9 +105,7 @@ class TableReader:
                 )
 
     def table(self, data, key: str, required: bool = False, prefix: str = ""):
-        if key not in data:
-            if required:
-                self.missing(key, prefix, "a table")
+        if not self.present(data, key, prefix, required, "a table"):
             return None
         value = data[key]
         if not isinstance(value, dict):
@@ -111,9 +115,7 @@ class TableReader:
     # --- scalars -----------------------------------------------------------------------------
 
     def string(self, data, key: str, prefix: str = "", required: bool = False):
-        if key not in data:
-            if required:
-                self.missing(key, prefix, "a string")
+        if not self.present(data, key, prefix, required, "a string"):
             return None
         if not isinstance(data[key], str):
             self.fail(full_key(key, prefix), "a string", data[key])
@@ -126,9 +128,7 @@ class TableReader:
         return value
 
     def number(self, data, key: str, prefix: str = "", required: bool = False):
-        if key not in data:
-            if required:
-                self.missing(key, prefix, "a number")
+        if not self.present(data, key, prefix, required, "a number"):
             return None
         value = data[key]
         if not is_number(value):
@@ -142,9 +142,7 @@ class TableReader:
     def vector(self, data, key: str, size: int | None, prefix: str = "", required: bool = False):
         """A finite float vector of ``size`` numbers (any size ≥ 1 when ``size`` is None)."""
         what = "a list of numbers" if size is None else f"a list of {size} numbers"
-        if key not in data:
-            if required:
-                self.missing(key, prefix, what)
+        if not self.present(data, key, prefix, required, what):
             return None
         value = data[key]
         full = full_key(key, prefix)
@@ -176,8 +174,7 @@ class TableReader:
         cols = "n" if n is None else str(n)
         what = f"an m×{cols} list of lists of numbers"
         full = full_key(key, prefix)
-        if key not in data:
-            self.missing(key, prefix, what)
+        self.present(data, key, prefix, True, what)
         value = data[key]
         if isinstance(value, np.ndarray):  # from overrides
             value = value.tolist()

@@ -264,28 +264,19 @@ class UncertainConstraint:
         J = self.true.state(q, None, t).J
         return (self.true.jacobian(q, t) - self.nominal.jacobian(q, t)) @ J
 
-    def delta_J2_bound(
-        self,
-        region=None,
-        *,
-        q1_samples=None,
-        t_range=(0.0, 0.0),
-        t_samples=None,
-        n_samples: int = 200,
-        rng: np.random.Generator | int | None = None,
-        refine: bool = True,
-    ) -> DeltaBound:
+    def delta_J2_bound(self, region=None, **sampling) -> DeltaBound:
         """Estimate δ = sup ‖ΔJ2(q1, t)‖ (spectral norm) by sampling.
 
-        Args:
+        Args (all but ``region`` by keyword; the defaults are :meth:`_sup`'s):
             region: ``(low, high)``: a box of q1 (scalars or (n−m,) vectors) sampled
                 uniformly. Give either ``region`` or ``q1_samples``.
             q1_samples: explicit samples (N, n−m), e.g. along a desired trajectory.
             t_range: ``(t0, t1)``: times are drawn uniformly in it (one per sample).
             t_samples: explicit times, one per ``q1_samples`` row (instead of ``t_range``).
-            n_samples: number of random samples in ``region``.
+            n_samples: number of random samples in ``region`` (default 200).
             rng: a NumPy generator or seed (default: seed 0, reproducible).
-            refine: with a region, polish the best sample by a bounded Nelder–Mead ascent.
+            refine: with a region, polish the best sample by a bounded Nelder–Mead ascent
+                (default true).
 
         Returns:
             A :class:`DeltaBound`: the largest value found and where. Samples where ψ or ψ*
@@ -294,12 +285,20 @@ class UncertainConstraint:
         Raises:
             ProjectionError: no sample could be evaluated.
         """
-        return self._sup(
-            self._delta_J2, region, q1_samples, t_range, t_samples, n_samples, rng, refine
-        )
+        return self._sup(self._delta_J2, region, **sampling)
 
-    def delta_AJ_bound(
+    def delta_AJ_bound(self, region=None, **sampling) -> DeltaBound:
+        """Estimate sup ‖ΔA J‖ on the true manifold (the kf‖ΔAJ‖² of condition (14)).
+
+        Same arguments as :meth:`delta_J2_bound`.
+        """
+        return self._sup(self._delta_AJ, region, **sampling)
+
+    # --- sampling -----------------------------------------------------------------------
+
+    def _sup(
         self,
+        fn,
         region=None,
         *,
         q1_samples=None,
@@ -309,17 +308,7 @@ class UncertainConstraint:
         rng: np.random.Generator | int | None = None,
         refine: bool = True,
     ) -> DeltaBound:
-        """Estimate sup ‖ΔA J‖ on the true manifold (the kf‖ΔAJ‖² of condition (14)).
-
-        Same arguments as :meth:`delta_J2_bound`.
-        """
-        return self._sup(
-            self._delta_AJ, region, q1_samples, t_range, t_samples, n_samples, rng, refine
-        )
-
-    # --- sampling -----------------------------------------------------------------------
-
-    def _sup(self, fn, region, q1_samples, t_range, t_samples, n_samples, rng, refine):
+        """sup ‖fn(q1, t)‖ over the samples the arguments of :meth:`delta_J2_bound` give."""
         k = self.n - self.m
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng or 0)
         t0, t1 = (float(x) for x in _pair(t_range, "t_range"))
