@@ -13,11 +13,6 @@ from holoforce.simulation import TruePlant
 FRAME = "panda_hand"
 
 
-@pytest.fixture(scope="module")
-def panda() -> Robot:
-    return Robot.load("panda")
-
-
 def _state(robot: Robot, seed: int):
     rng = np.random.default_rng(seed)
     return robot.random_configuration(rng), rng.normal(size=robot.nv)

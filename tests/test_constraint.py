@@ -16,7 +16,6 @@ from holoforce.exceptions import (
     ProjectionError,
     SingularPartitionError,
 )
-from holoforce.robot import Robot
 
 
 class JointCircle(Constraint):
@@ -45,11 +44,6 @@ class JointCircle(Constraint):
     def drift(self, q, dq, t):
         r, dr, ddr = self._rho(t)
         return np.array([dq[0] ** 2 + dq[1] ** 2 - dr**2 - r * ddr])
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.from_example("panda")
 
 
 @pytest.fixture

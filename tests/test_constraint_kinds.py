@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from poses import PANDA_READY as PANDA_Q0
 
 from holoforce.constraints import (
     CustomConstraint,
@@ -20,22 +21,10 @@ from holoforce.constraints import (
     PointConstraint,
     SphereConstraint,
 )
-from holoforce.robot import Robot
 from holoforce.signals import Sinusoid
 
 H = 1e-6  # central differences of first derivatives: error ~ 1e-10
-PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 PAPER_Q0 = np.array([0.524, 0.913])
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.from_example("panda")
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return Robot.load("paper_two_link")
 
 
 # --- constraints through the contact point of q0 at time t0 ---------------------------------

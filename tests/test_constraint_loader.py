@@ -22,11 +22,6 @@ SHIPPED = {
 }
 
 
-@pytest.fixture(scope="module")
-def robots():
-    return {name: Robot.load(name) for name in ("paper_two_link", "panda", "ur5")}
-
-
 def test_available_constraints_lists_the_shipped_files():
     assert set(SHIPPED) <= set(available_constraints())
     assert constraint_path("panda_line").name == "panda_line.toml"

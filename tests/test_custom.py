@@ -5,12 +5,6 @@ import pytest
 
 from holoforce.constraints import CustomConstraint
 from holoforce.exceptions import ConstraintDefinitionError, DimensionError, NonFiniteError
-from holoforce.robot import Robot
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return Robot.load("paper_two_link")
 
 
 def _phi(q, t):

@@ -1,16 +1,9 @@
 """The one-line note of an opaque φ's finite differences (CLI, summary and report show it)."""
 
 import numpy as np
-import pytest
 
 from holoforce.constraints import CustomConstraint, UncertainConstraint
 from holoforce.constraints.derivatives import finite_difference_calls, finite_difference_note
-from holoforce.robot import Robot
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return Robot.load("paper_two_link")
 
 
 def _circle(robot, **derivatives):

@@ -17,13 +17,10 @@ than skip, when it is missing.
 from __future__ import annotations
 
 import html.parser
-import importlib.util
 import re
 import subprocess
-import sys
 from pathlib import Path
 
-import pytest
 from doc_citations import NOTES, SECTIONS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,30 +42,6 @@ TOOLS = {"tests/test_docs.py", "tests/doc_citations.py"}
 
 #: Strings whose presence means a citation of something outside the repository.
 FOREIGN = (NOTES, "../" + "shared", "shared/" + "paper")
-
-
-def _require_mkdocs() -> None:
-    missing = [m for m in ("mkdocs", "mkdocstrings", "mkdocstrings_handlers.python")
-               if importlib.util.find_spec(m.split(".")[0]) is None]  # fmt: skip
-    if missing:
-        pytest.fail(
-            f"the documentation tests need {', '.join(missing)}: pip install -e '.[docs]' "
-            "(the test extra includes it)"
-        )
-
-
-@pytest.fixture(scope="module")
-def site(tmp_path_factory) -> Path:
-    """The documentation built with ``mkdocs build --strict`` into a temporary folder."""
-    _require_mkdocs()
-    out = tmp_path_factory.mktemp("site")
-    result = subprocess.run(
-        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(ROOT / "mkdocs.yml"),
-         "-d", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert result.returncode == 0, f"mkdocs build --strict failed:\n{result.stderr}"
-    return out
 
 
 class _Ids(html.parser.HTMLParser):

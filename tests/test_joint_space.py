@@ -5,13 +5,7 @@ import pytest
 
 from holoforce.constraints import JointLinearConstraint
 from holoforce.exceptions import ConstraintDefinitionError
-from holoforce.robot import Robot
 from holoforce.signals import Sinusoid
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.from_example("panda")
 
 
 def test_coupled_joints_and_a_moving_joint(panda):

@@ -13,11 +13,6 @@ EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_ellipse.py"
 
 
 @pytest.fixture(scope="module")
-def paper():
-    return Robot.load("paper_two_link")
-
-
-@pytest.fixture(scope="module")
 def ellipse(paper):
     params = {"center": [0.3, 0.2], "semi_axes": [1.5, 1.2], "reference_q": [0.75, 1.62]}
     table = {"kind": "python", "factory": f"{EXAMPLE}:ellipse", "params": params}

@@ -27,11 +27,6 @@ ROBOTS = ("panda", "ur5", "paper_two_link")
 
 
 @pytest.fixture(scope="module")
-def robots() -> dict[str, Robot]:
-    return {name: Robot.load(name) for name in ROBOTS}
-
-
-@pytest.fixture(scope="module")
 def bases(robots) -> dict[str, BaseParameterization]:
     return {name: BaseParameterization(robots[name].parameterization) for name in ROBOTS}
 

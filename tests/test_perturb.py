@@ -38,11 +38,6 @@ def short_arm(arm, out_dir) -> Robot:
     return arm.perturbed(link_lengths={"joint2": 0.95}, out_dir=out_dir)
 
 
-@pytest.fixture(scope="module")
-def panda() -> Robot:
-    return Robot.load("panda")
-
-
 def paper_M(q, th):
     c2 = np.cos(q[1])
     return np.array([[th[0] + 2 * th[1] * c2, th[2] + th[1] * c2], [th[2] + th[1] * c2, th[2]]])

@@ -2,18 +2,12 @@
 
 import numpy as np
 import pytest
+from poses import PANDA_READY as Q0
 
 from holoforce.constraints import PlaneConstraint
 from holoforce.exceptions import ConstraintDefinitionError, UnknownFrameError
 from holoforce.robot import Configuration, Robot
 from holoforce.signals import Sinusoid
-
-Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.from_example("panda")
 
 
 def test_value_and_jacobian_in_closed_form(panda):

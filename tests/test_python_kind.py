@@ -16,7 +16,6 @@ from holoforce.constraints import (
     load_constraint,
 )
 from holoforce.exceptions import ConstraintDefinitionError
-from holoforce.robot import Robot
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_ellipse.py"
 PARAMS = {
@@ -26,11 +25,6 @@ PARAMS = {
     "true_semi_axes": [1.53, 1.17],
     "reference_q": [0.75, 1.62],
 }
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return Robot.load("paper_two_link")
 
 
 @pytest.fixture

@@ -17,12 +17,6 @@ from holoforce.constraints import (
 from holoforce.constraints.frame_point import FrameConstraint, motion_argument
 from holoforce.constraints.table import TableReader
 from holoforce.exceptions import ConstraintDefinitionError
-from holoforce.robot import Robot
-
-
-@pytest.fixture(scope="module")
-def paper():
-    return Robot.load("paper_two_link")
 
 
 def test_the_built_in_kinds_are_listed():

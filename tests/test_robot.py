@@ -22,11 +22,6 @@ from holoforce.robot import PROJECT_URDF_DIR, Robot, project_robot_names
 ROBOTS = ("panda", "ur5", "paper_two_link")
 
 
-@pytest.fixture(scope="module")
-def robots() -> dict[str, Robot]:
-    return {name: Robot.load(name) for name in ROBOTS}
-
-
 def random_state(robot: Robot, rng: np.random.Generator):
     return robot.random_configuration(rng), rng.normal(0.0, 1.5, robot.nv)
 

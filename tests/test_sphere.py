@@ -2,18 +2,11 @@
 
 import numpy as np
 import pytest
+from poses import PANDA_READY as Q0
 
 from holoforce.constraints import SphereConstraint
 from holoforce.exceptions import ConstraintDefinitionError, ConstraintError
-from holoforce.robot import Robot
 from holoforce.signals import Sinusoid
-
-Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.from_example("panda")
 
 
 def test_value_is_the_signed_distance_and_A_has_a_unit_gradient(panda):

@@ -22,17 +22,6 @@ from holoforce.reference.task_space import (
     task_space_from_spec,
     task_space_q1d,
 )
-from holoforce.robot import Robot
-
-
-@pytest.fixture(scope="module")
-def panda():
-    return Robot.load("panda")
-
-
-@pytest.fixture(scope="module")
-def ur5():
-    return Robot.load("ur5")
 
 
 @pytest.fixture(scope="module")

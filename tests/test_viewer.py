@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import umsgpack
 from meshcat.animation import Animation
+from synthetic_log import paper_log
 
 from holoforce.cli import main
 from holoforce.constraints.loader import load_constraint
@@ -30,7 +31,6 @@ from holoforce.outputs.scene import CameraView, RunScene
 from holoforce.robot import Robot
 from holoforce.scenario import load_scenario
 from holoforce.simulation import build_simulation
-from holoforce.simulation.log import Log
 
 RNG = np.random.default_rng(7)
 
@@ -44,38 +44,6 @@ def paper_robot():
 def paper_constraint():
     """The paper run's constraint pair, as its scenario builds it (true robot: l1 = 0.95)."""
     return build_simulation(load_scenario("paper_two_link")).constraint
-
-
-def paper_log(constraint, samples=61, duration=2.0, meta=None) -> Log:
-    """A run of the paper's arm on its true wall (q2 = ψ(q1, t)), as the simulator logs it."""
-    t = np.linspace(0.0, duration, samples)
-    q1 = np.pi / 4 + 0.5 * np.sin(t)
-    q2 = np.array([constraint.true.psi([a], s)[0] for a, s in zip(q1, t, strict=True)])
-    q = np.column_stack([q1, q2])
-    lam_d = (5.0 + np.sin(t))[:, None]
-    z1 = np.zeros((samples, 1))
-    changes = dict(meta or {})
-    scenario = load_scenario("paper_two_link", overrides={
-        "robot.model": changes.pop("robot", "paper_two_link"),
-        "constraint.name": changes.pop("constraint", "paper_vertical_line"),
-    })  # fmt: skip
-    base = {"scenario": scenario.to_table(), "name": "paper_two_link", **changes}
-    return Log(
-        t=t,
-        q=q,
-        dq=np.gradient(q, t, axis=0),
-        lam=lam_d + 0.5 * np.exp(-t)[:, None],
-        lam_d=lam_d,
-        q1d=q1[:, None],
-        dq1d=np.gradient(q1, t)[:, None],
-        tau=np.zeros((samples, 2)),
-        theta_hat=np.zeros((samples, 6)),
-        e_m=z1,
-        s=z1,
-        e_f=z1,
-        phi=z1,
-        meta=base,
-    )
 
 
 @pytest.fixture(scope="module")

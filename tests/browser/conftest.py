@@ -167,37 +167,13 @@ def changed_pixels(a: np.ndarray, b: np.ndarray, threshold: int = 30) -> np.ndar
 def make_paper_log(samples: int = 61, duration: float = 2.0):
     """A run of the paper's arm on its true wall (q2 = ψ(q1, t)) with the meta a run writes
     (its scenario, from which the view rebuilds the robot and the constraints)."""
-    from holoforce.scenario import load_scenario
-    from holoforce.simulation import build_simulation
-    from holoforce.simulation.log import Log
+    from synthetic_log import paper_log  # tests/synthetic_log.py
 
-    scenario = load_scenario("paper_two_link")
-    uc = build_simulation(scenario).constraint
-    t = np.linspace(0.0, duration, samples)
-    q1 = np.pi / 4 + 0.5 * np.sin(t)
-    q2 = np.array([uc.true.psi([a], s)[0] for a, s in zip(q1, t, strict=True)])
-    q = np.column_stack([q1, q2])
-    lam_d = (5.0 + np.sin(t))[:, None]
-    z1 = np.zeros((samples, 1))
-    return Log(
-        t=t,
-        q=q,
-        dq=np.gradient(q, t, axis=0),
-        lam=lam_d + 0.5 * np.exp(-t)[:, None],
-        lam_d=lam_d,
-        q1d=q1[:, None],
-        dq1d=np.gradient(q1, t)[:, None],
-        tau=np.zeros((samples, 2)),
-        theta_hat=np.zeros((samples, 6)),
-        e_m=z1,
-        s=z1,
-        e_f=z1,
-        phi=z1,
-        meta={
-            "scenario": scenario.to_table(),
-            "partition": {"q1": [0], "q2": [1]},
-            "name": "paper_two_link",
-        },
+    from holoforce.simulation import build_simulation
+
+    constraint = build_simulation("paper_two_link").constraint
+    return paper_log(
+        constraint, samples, duration, meta={"partition": {"q1": [0], "q2": [1]}}
     )
 
 

@@ -1,40 +1,25 @@
 """The documentation's mathematics typeset in a real browser, offline.
 
-The site is built (``mkdocs build --strict``) into a temporary folder and the theory page is
-opened from disk in headless Chromium with the network off: MathJax, served from the site
-(docs/hooks.py), must typeset every formula, report no TeX error, and leave no delimiter
-(``$$``, ``\\(``, ``\\begin{``) as text. The page's screenshot is kept with the test's files.
+The site is built (``mkdocs build --strict``: the ``site`` fixture of tests/conftest.py) and
+the theory page is opened from disk in headless Chromium with the network off: MathJax,
+served from the site (docs/hooks.py), must typeset every formula, report no TeX error, and
+leave no delimiter (``$$``, ``\\(``, ``\\begin{``) as text. The page's screenshot is kept
+with the test's files.
 """
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 pytestmark = pytest.mark.browser
 
-ROOT = Path(__file__).resolve().parents[2]
-
 #: Formulas the theory page has at least (the law's equations (1)–(25) and the inline symbols).
 MIN_FORMULAS = 200
 
 #: The equation tags the page must show, typeset.
 TAGS = ("(9)", "(10)", "(13)", "(22)")
-
-
-@pytest.fixture(scope="module")
-def site(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("site")
-    result = subprocess.run(
-        [sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(ROOT / "mkdocs.yml"),
-         "-d", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=600,
-    )  # fmt: skip
-    assert result.returncode == 0, f"mkdocs build --strict failed:\n{result.stderr}"
-    return out
 
 
 def typeset(context, new_page, page: Path):
