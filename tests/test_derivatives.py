@@ -16,6 +16,15 @@ def _circle(robot, **derivatives):
     )
 
 
+#: Every derivative of ``_circle`` given (zeros: only their presence matters here).
+EXACT = {
+    "jacobian": lambda q, t: np.zeros((1, 2)),
+    "drift": lambda q, dq, t: np.zeros(1),
+    "jacobian_dot": lambda q, dq, t: np.zeros((1, 2)),
+    "time_invariant": True,
+}
+
+
 def test_an_opaque_phi_says_what_its_differences_cost_and_where_to_go(paper):
     c = _circle(paper)
     note = finite_difference_note(UncertainConstraint.exact(c))
@@ -26,25 +35,13 @@ def test_an_opaque_phi_says_what_its_differences_cost_and_where_to_go(paper):
 
 
 def test_exact_derivatives_give_no_note(paper):
-    c = _circle(
-        paper,
-        jacobian=lambda q, t: np.zeros((1, 2)),
-        drift=lambda q, dq, t: np.zeros(1),
-        jacobian_dot=lambda q, dq, t: np.zeros((1, 2)),
-        time_invariant=True,
-    )
+    c = _circle(paper, **EXACT)
     assert not c.uses_finite_differences
     assert finite_difference_note(UncertainConstraint.exact(c)) is None
     assert finite_difference_note(c) is None
 
 
 def test_only_the_true_part_named_when_only_it_differs(paper):
-    exact = _circle(
-        paper,
-        jacobian=lambda q, t: np.zeros((1, 2)),
-        drift=lambda q, dq, t: np.zeros(1),
-        jacobian_dot=lambda q, dq, t: np.zeros((1, 2)),
-        time_invariant=True,
-    )
+    exact = _circle(paper, **EXACT)
     note = finite_difference_note(UncertainConstraint(exact, _circle(paper)))
     assert note.startswith("the true constraint's derivatives")

@@ -55,13 +55,17 @@ def test_closed_form_of_the_scalar_lmi():
         assert res.min_eig >= mu - 1e-6 * (1 + d3) and res.min_eig > 0
 
 
-def test_matrix_design_with_a_coupled_Q_satisfies_22_and_14_to_16():
-    rng = np.random.default_rng(1)
-    n1, m = 3, 2
+def _coupled(seed: int, n1: int, m: int):
+    """A random Λm ≻ 0 (n1×n1) and a random coupled Q ⪰ 0 of (22)'s size (2 n1 + 2 m)."""
+    rng = np.random.default_rng(seed)
     A = rng.normal(size=(n1, n1))
-    Lm = A @ A.T + np.eye(n1)
     B = rng.normal(size=(2 * n1 + 2 * m, 2 * n1 + 2 * m))
-    Q = B @ B.T / 10
+    return A @ A.T + np.eye(n1), B @ B.T / 10
+
+
+def test_matrix_design_with_a_coupled_Q_satisfies_22_and_14_to_16():
+    n1, m = 3, 2
+    Lm, Q = _coupled(1, n1, m)
     res = design_gains(Lm, 1.5, 4.0, 12.0, Q, k_bar=3.0, d3_bar=7.0, margin=0.5)
     g = res.gains()
     P = lmi_matrix(g, 3.0, 7.0, n1, m)
@@ -157,12 +161,8 @@ def test_huge_bounds_give_the_same_design_above_them(bound):
 
 
 def test_huge_bounds_with_a_coupled_q_satisfy_22():
-    rng = np.random.default_rng(2)
     n1, m = 2, 1
-    A = rng.normal(size=(n1, n1))
-    Lm = A @ A.T + np.eye(n1)
-    B = rng.normal(size=(2 * n1 + 2 * m, 2 * n1 + 2 * m))
-    Q = B @ B.T / 10
+    Lm, Q = _coupled(2, n1, m)
     small = design_gains(Lm, 1.5, 4.0, 12.0, Q, k_bar=3.0, d3_bar=7.0)
     huge = design_gains(Lm, 1.5, 4.0, 12.0, Q, k_bar=3e12, d3_bar=7e12)
     # (22) in the shifted variables K − k̄ I: the same problem, so the same Λf and K − k̄ I

@@ -1,21 +1,18 @@
 """Points of φ = 0 sampled near a run, for a constraint that describes no surface."""
 
-from pathlib import Path
 
 import numpy as np
 import pytest
+from ellipse_example import ellipse_table
 
 from holoforce.constraints import CustomConstraint, build_constraint
 from holoforce.constraints.level_set import sampled_surface
 from holoforce.robot import Robot
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_ellipse.py"
-
 
 @pytest.fixture(scope="module")
 def ellipse(paper):
-    params = {"center": [0.3, 0.2], "semi_axes": [1.5, 1.2], "reference_q": [0.75, 1.62]}
-    table = {"kind": "python", "factory": f"{EXAMPLE}:ellipse", "params": params}
+    table = ellipse_table(center=[0.3, 0.2], semi_axes=[1.5, 1.2], reference_q=[0.75, 1.62])
     return build_constraint(table, paper).nominal
 
 

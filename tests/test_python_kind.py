@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ellipse_example import EXAMPLE, PARAMS, ellipse_table
 
 from holoforce.constraints import (
     CustomConstraint,
@@ -16,15 +17,6 @@ from holoforce.constraints import (
     load_constraint,
 )
 from holoforce.exceptions import ConstraintDefinitionError
-
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_ellipse.py"
-PARAMS = {
-    "center": [0.3, 0.2],
-    "semi_axes": [1.5, 1.2],
-    "true_center": [0.33, 0.18],
-    "true_semi_axes": [1.53, 1.17],
-    "reference_q": [0.75, 1.62],
-}
 
 
 @pytest.fixture
@@ -180,7 +172,7 @@ def test_load_time_checks_before_any_robot(tmp_path):
 @pytest.fixture(scope="module")
 def ellipse(paper):
     return build_constraint(
-        {"kind": "python", "factory": f"{EXAMPLE}:ellipse", "params": PARAMS}, paper
+        ellipse_table(), paper
     )
 
 

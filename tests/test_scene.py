@@ -1,10 +1,10 @@
 """The scene of a run on a constraint of one's own: path, forces and the sampled surface."""
 
-from pathlib import Path
 
 import meshcat
 import numpy as np
 import pytest
+from ellipse_example import ellipse_table
 
 from holoforce.constraints import build_constraint
 from holoforce.exceptions import LogError
@@ -13,21 +13,11 @@ from holoforce.outputs.recording import SceneRecorder
 from holoforce.outputs.scene import RunScene
 from holoforce.robot import Robot
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "paper_ellipse.py"
-PARAMS = {
-    "center": [0.3, 0.2],
-    "semi_axes": [1.5, 1.2],
-    "true_center": [0.33, 0.18],
-    "true_semi_axes": [1.53, 1.17],
-    "reference_q": [0.75, 1.62],
-}
-
 
 @pytest.fixture(scope="module")
 def scene():
     robot = Robot.load("paper_two_link")
-    uc = build_constraint({"kind": "python", "factory": f"{EXAMPLE}:ellipse", "params": PARAMS},
-                          robot)  # fmt: skip
+    uc = build_constraint(ellipse_table(), robot)
     t = np.linspace(0.0, 2.0, 81)
     q = np.array([uc.true.on_manifold([0.75 + 0.3 * np.sin(tk)], tk) for tk in t])
     lam = 5.0 + np.sin(t)

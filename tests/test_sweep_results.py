@@ -23,6 +23,9 @@ from holoforce.sweep.spec import SweepSpec, parse_axis
 
 DESCRIPTION = {"scenario": "s.toml", "spec": {"vary": ["x=0:1:5"]}}
 
+#: The columns every results table starts with, for a sweep over one parameter x.
+LEADING = ["case", "x", "seed", "status", "diverged", "diverged_at", "error"]
+
 
 def _cases(n=5):
     return SweepSpec([parse_axis(f"x=0:1:{n}")], seed=1).cases()
@@ -62,18 +65,7 @@ def test_rows_are_sorted_by_case_and_floats_read_back_exactly(tmp_path):
             assert row["e"] == results[case.index].metrics["e"]  # bit for bit
             assert row["tau.0"] == results[case.index].metrics["tau.0"]
     header = (tmp_path / "sw" / CSV_FILE).read_text().splitlines()[0].split(",")
-    assert header == [
-        "case",
-        "x",
-        "seed",
-        "status",
-        "diverged",
-        "diverged_at",
-        "error",
-        "e",
-        "tau.0",
-        "warnings",
-    ]
+    assert header == [*LEADING, "e", "tau.0", "warnings"]
 
 
 def test_the_table_does_not_depend_on_the_order_cases_finish(tmp_path):
@@ -163,18 +155,7 @@ def test_columns_and_rows():
     row = make_row(case, CaseResult(1, "ok", metrics={"case": 5.0, "rms": 0.5}, warnings="w"))
     assert row["case"] == 1 and row["metric.case"] == 5.0 and row["warnings"] == "w"
     cols = columns_of([{"case": 0, "b": 1}, {"case": 1, "a": 2, "b": 3}], ["x"])
-    assert cols == [
-        "case",
-        "x",
-        "seed",
-        "status",
-        "diverged",
-        "diverged_at",
-        "error",
-        "b",
-        "a",
-        "warnings",
-    ]
+    assert cols == [*LEADING, "b", "a", "warnings"]
 
 
 def test_non_finite_metrics_survive(tmp_path):
