@@ -138,16 +138,6 @@ def floor_function(robot, param, constraint, states, frame_jacobians: int):
     return floor
 
 
-def psi_evaluations(ctl, states) -> float:
-    """Mean φ evaluations of ψ* per step along the cycled motion (default options)."""
-    step = step_function(ctl, states)
-    counts = []
-    for _ in range(len(states)):
-        step()
-        counts.append(ctl.constraint.last_psi_evaluations)
-    return float(np.mean(counts))
-
-
 def residual_calls(ctl, states) -> float:
     """Mean ``constraint.residual`` calls (one ``computeFrameJacobian`` each) per step.
 

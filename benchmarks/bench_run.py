@@ -34,7 +34,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import format_table, make_row
+from common import make_row, print_rows
 
 TARGET_S = 4.0
 _CLI = "import sys; from holoforce.cli import main; sys.exit(main())"
@@ -151,9 +151,7 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
 
 
 def main() -> None:
-    rows = run()
-    print(format_table(rows))
-    print(f"(1-minute load average: {rows[0]['load_avg_1min']:.2f})")
+    print_rows(run())
 
 
 if __name__ == "__main__":

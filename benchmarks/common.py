@@ -98,23 +98,21 @@ def make_row(
     return row
 
 
+#: The targets a row may carry, in the order the target column lists them: key → its text.
+TARGETS = {
+    "target_us": "≤ {:g} µs",
+    "target_ratio": "≤ {:g}× floor",
+    "target_rneas": "≤ {:g} RNEAs",
+    "target_rtf": "RTF ≥ {:g}",
+    "target_speedup": "throughput 1 → 2 workers ≥ {:g}×",
+    "target_rtf_ratio": "RTF ≥ {:g}× the built-in kind's",
+    "target_speedup_of_default": "default run ≥ {:g}× faster",
+}
+
+
 def target_text(row: dict) -> str:
     """The target column of a row: ``≤ 40 µs: met``, ``RTF ≥ 10: NOT met`` or empty."""
-    parts = []
-    if row.get("target_us") is not None:
-        parts.append(f"≤ {row['target_us']:g} µs")
-    if row.get("target_ratio") is not None:
-        parts.append(f"≤ {row['target_ratio']:g}× floor")
-    if row.get("target_rneas") is not None:
-        parts.append(f"≤ {row['target_rneas']:g} RNEAs")
-    if row.get("target_rtf") is not None:
-        parts.append(f"RTF ≥ {row['target_rtf']:g}")
-    if row.get("target_speedup") is not None:
-        parts.append(f"throughput 1 → 2 workers ≥ {row['target_speedup']:g}×")
-    if row.get("target_rtf_ratio") is not None:
-        parts.append(f"RTF ≥ {row['target_rtf_ratio']:g}× the built-in kind's")
-    if row.get("target_speedup_of_default") is not None:
-        parts.append(f"default run ≥ {row['target_speedup_of_default']:g}× faster")
+    parts = [text.format(row[key]) for key, text in TARGETS.items() if row.get(key) is not None]
     if not parts:
         return ""
     met = row.get("met")
@@ -143,3 +141,10 @@ def format_table(rows: Sequence[dict]) -> str:
             f"{rtf_text:>7s} {rnea_text:>6s}  {target_text(r)}"
         )
     return "\n".join(lines)
+
+
+def print_rows(rows: Sequence[dict]) -> None:
+    """A script's ``main``: its rows as :func:`format_table`, then the load they were measured
+    under (the first row's ``load_avg_1min``)."""
+    print(format_table(rows))
+    print(f"(1-minute load average: {rows[0]['load_avg_1min']:.2f})")
