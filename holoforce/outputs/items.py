@@ -232,6 +232,16 @@ class SurfaceItem:
         self.anchor = np.asarray(anchor, dtype=float)
         self.half_size = float(half_size)
 
+    @classmethod
+    def of(
+        cls, path: str, surface, color: int, anchor: np.ndarray, half_size: float, opacity: float
+    ) -> SurfaceItem:
+        """The drawing of a :class:`~holoforce.constraints.geometry.SurfaceGeometry` (its kind,
+        and the points and faces of a sampled one)."""
+        return cls(
+            path, surface.kind, color, anchor, half_size, opacity, surface.points, surface.faces
+        )
+
     def draw(self, vis) -> None:
         size, th = 2.0 * self.half_size, self.THICKNESS
         if self.kind == "mesh":

@@ -686,18 +686,19 @@ def _paper_legend(fig: Figure, ax) -> None:
 
 def _fig2_position(run: RunSeries) -> Figure:
     unit = run.joint_units[int(run.q1_index[0])]
-    fig, ax = _single("Fig. 2 — joint 1 position", f"q1 ({unit})")
-    ax.plot(run.t, run.q1[:, 0], label="q1")
-    ax.plot(run.t, run.q1d[:, 0], label="q1d", **_DESIRED_STYLE)
-    _header_legend(fig, ax)
-    return fig
+    return _joint1_figure(run, "Fig. 2 — joint 1 position", "q1", unit, run.q1, run.q1d)
 
 
 def _fig3_velocity(run: RunSeries) -> Figure:
-    unit = run.joint_units[int(run.q1_index[0])]
-    fig, ax = _single("Fig. 3 — joint 1 velocity", f"q̇1 ({_rate_unit(unit)})")
-    ax.plot(run.t, run.dq1[:, 0], label="q̇1")
-    ax.plot(run.t, run.dq1d[:, 0], label="q̇1d", **_DESIRED_STYLE)
+    unit = _rate_unit(run.joint_units[int(run.q1_index[0])])
+    return _joint1_figure(run, "Fig. 3 — joint 1 velocity", "q̇1", unit, run.dq1, run.dq1d)
+
+
+def _joint1_figure(run: RunSeries, title: str, symbol: str, unit: str, value, desired) -> Figure:
+    """``symbol`` of the first independent joint against its desired value (Figs. 2, 3)."""
+    fig, ax = _single(title, f"{symbol} ({unit})")
+    ax.plot(run.t, value[:, 0], label=symbol)
+    ax.plot(run.t, desired[:, 0], label=f"{symbol}d", **_DESIRED_STYLE)
     _header_legend(fig, ax)
     return fig
 

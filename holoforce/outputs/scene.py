@@ -392,15 +392,8 @@ class RunScene:
         )
         half = min(max(spread + 0.15 * size, 0.25 * size), 2.0 * size)
         if first.true_surface is not None:
-            drawing.true_surface = SurfaceItem(
-                TRUE_SURFACE_PATH,
-                first.true_surface.kind,
-                TRUE_SURFACE_COLOR,
-                anchor,
-                half,
-                0.4,
-                first.true_surface.points,
-                first.true_surface.faces,
+            drawing.true_surface = SurfaceItem.of(
+                TRUE_SURFACE_PATH, first.true_surface, TRUE_SURFACE_COLOR, anchor, half, 0.4
             )
             drawing.true_surface.draw(vis)
             # frame the part of the surface that is drawn, not only the robot and the path
@@ -410,16 +403,10 @@ class RunScene:
         self._draw_floor(vis, points, drawing.camera)
         drawing.camera.apply(vis)
         if first.nominal_surface is not None:
-            drawing.nominal_surface = SurfaceItem(
-                NOMINAL_SURFACE_PATH,
-                first.nominal_surface.kind,
-                NOMINAL_SURFACE_COLOR,
-                anchor,
-                half,
+            drawing.nominal_surface = SurfaceItem.of(
+                NOMINAL_SURFACE_PATH, first.nominal_surface, NOMINAL_SURFACE_COLOR, anchor, half,
                 0.25,
-                first.nominal_surface.points,
-                first.nominal_surface.faces,
-            )
+            )  # fmt: skip
             drawing.nominal_surface.draw(vis)
         if first.force is not None:
             radius, head = 0.012 * size, 0.06 * size

@@ -235,22 +235,21 @@ def _source_path(robot_or_path) -> Path:
 
 
 def _joint(urdf: yourdfpy.URDF, name: str) -> yourdfpy.Joint:
-    try:
-        return urdf.joint_map[name]
-    except KeyError:
-        raise UnknownJointError(
-            f"URDF {urdf.robot.name!r} has no joint {name!r}; its joints are: "
-            f"{format_choices(urdf.joint_map)}"
-        ) from None
+    return _named(urdf, urdf.joint_map, name, "joint", UnknownJointError)
 
 
 def _link(urdf: yourdfpy.URDF, name: str) -> yourdfpy.Link:
+    return _named(urdf, urdf.link_map, name, "link", UnknownFrameError)
+
+
+def _named(urdf: yourdfpy.URDF, elements: dict, name: str, what: str, error: type[Exception]):
+    """``elements[name]``; an unknown name is ``error``, listing the URDF's ``what``s."""
     try:
-        return urdf.link_map[name]
+        return elements[name]
     except KeyError:
-        raise UnknownFrameError(
-            f"URDF {urdf.robot.name!r} has no link {name!r}; its links are: "
-            f"{format_choices(urdf.link_map)}"
+        raise error(
+            f"URDF {urdf.robot.name!r} has no {what} {name!r}; its {what}s are: "
+            f"{format_choices(elements)}"
         ) from None
 
 
