@@ -36,7 +36,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import cycle as _cycle
 from common import format_table as _format_rows
-from common import make_row, measure_pair, per_call_us
+from common import make_row, measure_pair, per_call_us, print_breakdown
 
 from holoforce.constraints import load_constraint
 from holoforce.robot import Configuration, Robot
@@ -205,11 +205,7 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main() -> None:
-    print(format_table(run()))
-    print()
-    print("Panda plane step, by part (µs):")
-    for label, us in breakdown():
-        print(f"  {label:40s} {us:8.2f}")
+    print_breakdown(format_table(run()), "Panda plane step, by part (µs):", breakdown(), 40)
 
 
 if __name__ == "__main__":

@@ -38,7 +38,7 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import cycle as _cycle
-from common import format_table, make_row, measure_pair, per_call_us
+from common import format_table, make_row, measure_pair, per_call_us, print_breakdown
 
 from holoforce.constraints import load_constraint
 from holoforce.control import Gains, RobustAdaptiveController
@@ -235,11 +235,8 @@ def breakdown(number: int = 1000, repeat: int = 7) -> list[tuple[str, float]]:
 
 
 def main() -> None:
-    print(format_table(run()))
-    print()
-    print("Panda plane step (default options), by part (µs):")
-    for label, us in breakdown():
-        print(f"  {label:46s} {us:8.2f}")
+    title = "Panda plane step (default options), by part (µs):"
+    print_breakdown(format_table(run()), title, breakdown(), 46)
 
 
 if __name__ == "__main__":

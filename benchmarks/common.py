@@ -148,3 +148,13 @@ def print_rows(rows: Sequence[dict]) -> None:
     under (the first row's ``load_avg_1min``)."""
     print(format_table(rows))
     print(f"(1-minute load average: {rows[0]['load_avg_1min']:.2f})")
+
+
+def print_breakdown(table: str, title: str, parts, width: int) -> None:
+    """A script's ``main`` with a breakdown: its ``table`` of rows, then ``title`` and one line
+    per ``(label, µs)`` of ``parts`` (labels ``width`` wide)."""
+    print(table)
+    print()
+    print(title)
+    for label, us in parts:
+        print(f"  {label:{width}s} {us:8.2f}")

@@ -43,6 +43,9 @@ from .geometry import (
 )
 from .table import TableReader
 
+#: The [uncertainty] key of a shift of a line, a sphere's centre or a point (offset_argument).
+OFFSET_KEY = {"offset": "a list of 3 numbers (m)"}
+
 #: The [uncertainty] keys of a tilt (planes and lines).
 TILT_KEYS = {
     "tilt_deg": "a number (degrees)",

@@ -20,6 +20,7 @@ import numpy as np
 from ..exceptions import ConstraintDefinitionError
 from ..robot import Robot
 from .frame_point import (
+    OFFSET_KEY,
     TILT_KEYS,
     FrameConstraint,
     motion_argument,
@@ -58,11 +59,7 @@ class LineConstraint(FrameConstraint):
         "direction": "a non-zero list of 3 numbers",
         "motion": f"a 3-vector translation: {SIGNAL}",
     }
-    UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {
-        "offset": "a list of 3 numbers (m)",
-        **TILT_KEYS,
-        "motion": SIGNAL,
-    }
+    UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {**OFFSET_KEY, **TILT_KEYS, "motion": SIGNAL}
 
     def __init__(
         self,

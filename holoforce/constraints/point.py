@@ -15,7 +15,7 @@ from typing import ClassVar
 import numpy as np
 
 from ..robot import Robot
-from .frame_point import FrameConstraint, motion_argument, offset_argument
+from .frame_point import OFFSET_KEY, FrameConstraint, motion_argument, offset_argument
 from .geometry import SurfaceGeometry, finite_vector
 from .motion import surface_motion
 from .table import SIGNAL, TableReader
@@ -41,10 +41,7 @@ class PointConstraint(FrameConstraint):
         "point": "a list of 3 numbers",
         "motion": f"a 3-vector motion: {SIGNAL}",
     }
-    UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {
-        "offset": "a list of 3 numbers (m)",
-        "motion": SIGNAL,
-    }
+    UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {**OFFSET_KEY, "motion": SIGNAL}
 
     def __init__(
         self, robot: Robot, frame: str, point, *, motion=None, local_point=None, **kwargs

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..exceptions import ConstraintDefinitionError, ConstraintError
 from ..robot import Robot
-from .frame_point import FrameConstraint, motion_argument, offset_argument
+from .frame_point import OFFSET_KEY, FrameConstraint, motion_argument, offset_argument
 from .geometry import SurfaceGeometry, finite_scalar, finite_vector
 from .motion import surface_motion
 from .table import SIGNAL, TableReader
@@ -51,7 +51,7 @@ class SphereConstraint(FrameConstraint):
         "motion": f"a 3-vector motion of the centre: {SIGNAL}",
     }
     UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {
-        "offset": "a list of 3 numbers (m)",
+        **OFFSET_KEY,
         "radius": "a number (m)",
         "motion": SIGNAL,
     }

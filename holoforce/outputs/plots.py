@@ -235,22 +235,27 @@ def _q1_index(meta: dict, n: int, m: int) -> np.ndarray:
     return arr
 
 
-def _joint_names(meta: dict, n: int) -> tuple[str, ...]:
-    names = meta.get("joint_names")
+def _per_joint(meta: dict, key: str, n: int) -> Sequence | None:
+    """The list ``key`` of the log's meta (or of its ``robot``), if it has one entry a joint."""
+    values = meta.get(key)
     robot = meta.get("robot")
-    if names is None and isinstance(robot, Mapping):
-        names = robot.get("joint_names")
-    if isinstance(names, Sequence) and not isinstance(names, str) and len(names) == n:
+    if values is None and isinstance(robot, Mapping):
+        values = robot.get(key)
+    if isinstance(values, Sequence) and not isinstance(values, str) and len(values) == n:
+        return values
+    return None
+
+
+def _joint_names(meta: dict, n: int) -> tuple[str, ...]:
+    names = _per_joint(meta, "joint_names", n)
+    if names is not None:
         return tuple(str(x) for x in names)
     return tuple(f"joint {i + 1}" for i in range(n))
 
 
 def _joint_units(meta: dict, n: int) -> tuple[str, ...]:
-    kinds = meta.get("joint_types")
-    robot = meta.get("robot")
-    if kinds is None and isinstance(robot, Mapping):
-        kinds = robot.get("joint_types")
-    if isinstance(kinds, Sequence) and not isinstance(kinds, str) and len(kinds) == n:
+    kinds = _per_joint(meta, "joint_types", n)
+    if kinds is not None:
         return tuple("m" if _is_prismatic(str(k)) else "rad" for k in kinds)
     return ("rad",) * n
 
