@@ -25,7 +25,6 @@ Run ``python benchmarks/bench_constraints.py``; :func:`run` returns the rows.
 
 from __future__ import annotations
 
-import math
 import statistics
 import sys
 from pathlib import Path
@@ -36,7 +35,7 @@ import pinocchio as pin
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import cycle as _cycle
 from common import format_table as _format_rows
-from common import make_row, measure_pair, per_call_us, print_breakdown
+from common import make_row, measure_pair, per_call_us, print_breakdown, trajectory
 
 from holoforce.constraints import load_constraint
 from holoforce.robot import Configuration, Robot
@@ -45,33 +44,8 @@ from holoforce.robot import Configuration, Robot
 PANDA_TARGET_US = 20.0
 
 #: Control period (s) and number of steps of the cycled motion.
-DT = 1e-3
-STEPS = 2000
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-def trajectory(constraint, steps: int = STEPS, dt: float = DT, amplitude: float = 0.1):
-    """States (q, q̇, t) on the constraint: q1 = q1_ref + a sin(ωt), one period in ``steps``.
-
-    Time runs forward over the cycle; the last step is one period of q1 after the first, so
-    cycling only jumps in t (the surface motion), as a long run would drift anyway.
-    """
-    part = constraint.partition
-    q1_ref = constraint.reference_q[part.q1]
-    omega = 2 * math.pi / (steps * dt)
-    phases = np.linspace(0.0, 1.0, len(q1_ref), endpoint=False) * 2 * math.pi
-    states = []
-    constraint.reset_warm_start()
-    for k in range(steps):
-        t = k * dt
-        q1 = q1_ref + amplitude * np.sin(omega * t + phases)
-        dq1 = amplitude * omega * np.cos(omega * t + phases)
-        q = constraint.on_manifold(q1, t)
-        J, v = constraint.velocity_map(q1, t)
-        states.append((q, J @ dq1 + v, t, q1))
-    constraint.reset_warm_start()
-    return states
 
 
 def step_function(constraint, states):
@@ -80,7 +54,7 @@ def step_function(constraint, states):
     state, psi = constraint.state, constraint.psi
 
     def step():
-        q, dq, t, q1 = next_state()
+        t, q, dq, q1 = next_state()
         st = state(q, dq, t)
         st.J_dot  # noqa: B018 (computed on access)
         return psi(q1, t)
@@ -100,7 +74,7 @@ def floor_function(constraint, states, psi_evaluations: int):
     evals = range(psi_evaluations)
 
     def floor():
-        q, dq, _, _ = next_state()
+        _, q, dq, _ = next_state()
         cjjtv(model, data, q, dq)
         ufp(model, data)
         gfj(model, data, fid, _LWA)
@@ -163,19 +137,19 @@ def breakdown(number: int = 2000, repeat: int = 9) -> list[tuple[str, float]]:
 
     fid = c.frame_id
     parts = {
-        "input checks": cycled(lambda q, dq, t, q1: c._check_state(q, dq, t)),
+        "input checks": cycled(lambda t, q, dq, q1: c._check_state(q, dq, t)),
         "Configuration (Pinocchio kinematics)": cycled(
-            lambda q, dq, t, q1: Configuration(panda, q, dq, check=False)
+            lambda t, q, dq, q1: Configuration(panda, q, dq, check=False)
         ),
         "evaluate (φ, A, ∂φ/∂t, Ȧ, drift)": cycled(
-            lambda q, dq, t, q1: c.evaluate(Configuration(panda, q, dq, check=False), t)
+            lambda t, q, dq, q1: c.evaluate(Configuration(panda, q, dq, check=False), t)
         ),
-        "state (+ J, v)": cycled(lambda q, dq, t, q1: c.state(q, dq, t)),
-        "state + J_dot": cycled(lambda q, dq, t, q1: c.state(q, dq, t).J_dot),
-        "psi (warm)": cycled(lambda q, dq, t, q1: c.psi(q1, t)),
-        "one residual (Newton evaluation)": cycled(lambda q, dq, t, q1: c.residual(q, t)),
+        "state (+ J, v)": cycled(lambda t, q, dq, q1: c.state(q, dq, t)),
+        "state + J_dot": cycled(lambda t, q, dq, q1: c.state(q, dq, t).J_dot),
+        "psi (warm)": cycled(lambda t, q, dq, q1: c.psi(q1, t)),
+        "one residual (Newton evaluation)": cycled(lambda t, q, dq, q1: c.residual(q, t)),
         "computeFrameJacobian alone": cycled(
-            lambda q, dq, t, q1: pin.computeFrameJacobian(model, data, q, fid, _LWA)
+            lambda t, q, dq, q1: pin.computeFrameJacobian(model, data, q, fid, _LWA)
         ),
         "full step": step_function(c, states),
     }

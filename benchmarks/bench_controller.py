@@ -28,7 +28,6 @@ Run ``python benchmarks/bench_controller.py``; :func:`run` returns the rows.
 
 from __future__ import annotations
 
-import math
 import statistics
 import sys
 from pathlib import Path
@@ -38,7 +37,14 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from common import cycle as _cycle
-from common import format_table, make_row, measure_pair, per_call_us, print_breakdown
+from common import (
+    format_table,
+    make_row,
+    measure_pair,
+    per_call_us,
+    print_breakdown,
+    trajectory,
+)
 
 from holoforce.constraints import load_constraint
 from holoforce.control import Gains, RobustAdaptiveController
@@ -51,28 +57,7 @@ from holoforce.signals import Sinusoid
 PANDA_TARGET_US = 40.0
 PANDA_TARGET_RATIO = 3.0
 
-DT = 1e-3
-STEPS = 2000
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-def trajectory(constraint, steps: int = STEPS, dt: float = DT, amplitude: float = 0.1):
-    """(t, q, q̇, q1) on the constraint, q1 = q1_ref + a sin(ωt + phase_i), one period."""
-    part = constraint.partition
-    q1_ref = constraint.reference_q[part.q1]
-    omega = 2 * math.pi / (steps * dt)
-    phases = np.linspace(0.0, 2 * math.pi, len(q1_ref), endpoint=False)
-    out = []
-    constraint.reset_warm_start()
-    for k in range(steps):
-        t = k * dt
-        q1 = q1_ref + amplitude * np.sin(omega * t + phases)
-        dq1 = amplitude * omega * np.cos(omega * t + phases)
-        q = constraint.on_manifold(q1, t)
-        J, v = constraint.velocity_map(q1, t)
-        out.append((t, q, J @ dq1 + v, q1))
-    constraint.reset_warm_start()
-    return out
 
 
 def _cases():

@@ -40,7 +40,7 @@ import numpy as np
 import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import format_table, make_row, measure, time_once
+from common import format_table, make_row, measure, time_once, trajectory
 
 from holoforce.constraints import load_constraint
 from holoforce.resources import data_dir
@@ -202,9 +202,6 @@ def bench_robot(name: str, path: Path, duration: float, number: int, repeat: int
 
 def bench_panda_line(number: int, repeat: int) -> list[dict]:
     """``plant_rhs/panda/m=2``: the Panda example's true robot on the true line (m = 2)."""
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from bench_controller import trajectory
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         sim = build_simulation(SCENARIOS["panda"], overrides={"simulation.duration": 0.01})

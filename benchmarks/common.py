@@ -19,6 +19,8 @@ import statistics
 import timeit
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 #: Fewest repeats whose median is reported.
 MIN_REPEAT = 7
 
@@ -74,6 +76,30 @@ def cycle(states: Sequence):
         return states[k]
 
     return next_state
+
+
+def trajectory(constraint, steps: int = 2000, dt: float = 1e-3, amplitude: float = 0.1):
+    """States ``(t, q, q̇, q1)`` on ``constraint``: q1 = q1_ref + a sin(ωt + phase_i), one period
+    of q1 in ``steps`` steps of ``dt``.
+
+    Time runs forward over the cycle; the last step is one period of q1 after the first, so
+    cycling the states (:func:`cycle`) only jumps in t (the surface motion), as a long run
+    would drift anyway.
+    """
+    q1_ref = constraint.reference_q[constraint.partition.q1]
+    omega = 2 * math.pi / (steps * dt)
+    phases = np.linspace(0.0, 2 * math.pi, len(q1_ref), endpoint=False)
+    states = []
+    constraint.reset_warm_start()
+    for k in range(steps):
+        t = k * dt
+        q1 = q1_ref + amplitude * np.sin(omega * t + phases)
+        dq1 = amplitude * omega * np.cos(omega * t + phases)
+        q = constraint.on_manifold(q1, t)
+        J, v = constraint.velocity_map(q1, t)
+        states.append((t, q, J @ dq1 + v, q1))
+    constraint.reset_warm_start()
+    return states
 
 
 def make_row(
