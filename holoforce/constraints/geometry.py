@@ -49,14 +49,17 @@ class SurfaceGeometry:
     faces: np.ndarray | None = None
 
 
+def float_array(x, expected: str) -> np.ndarray:
+    """``x`` as a float array (a copy); else ConstraintDefinitionError ``<expected>, got x``."""
+    try:
+        return np.array(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ConstraintDefinitionError(f"{expected}, got {x!r}") from None
+
+
 def finite_vector(x, size: int, name: str) -> np.ndarray:
     """``x`` as a finite float vector of length ``size`` (a copy), or ConstraintDefinitionError."""
-    try:
-        arr = np.array(x, dtype=float)
-    except (TypeError, ValueError):
-        raise ConstraintDefinitionError(
-            f"{name} must be a list of {size} numbers, got {x!r}"
-        ) from None
+    arr = float_array(x, f"{name} must be a list of {size} numbers")
     if arr.ndim == 0 and size == 1:
         arr = arr.reshape(1)
     if arr.shape != (size,):

@@ -18,7 +18,7 @@ from ..exceptions import ConstraintDefinitionError
 from ..robot import Configuration, Robot
 from .constraint import Constraint, ConstraintValues
 from .definition import TableDefined
-from .geometry import finite_vector
+from .geometry import finite_vector, float_array
 from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
@@ -49,12 +49,7 @@ class JointLinearConstraint(TableDefined, Constraint):
     UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {"offset": "a list of m numbers", "motion": SIGNAL}
 
     def __init__(self, robot: Robot, matrix, value=None, *, motion=None, **kwargs) -> None:
-        try:
-            C = np.array(matrix, dtype=float)
-        except (TypeError, ValueError):
-            raise ConstraintDefinitionError(
-                f"matrix must be an m×n array, got {matrix!r}"
-            ) from None
+        C = float_array(matrix, "matrix must be an m×n array")
         if C.ndim == 1:
             C = C.reshape(1, -1)
         n = robot.nv if isinstance(robot, Robot) else -1
