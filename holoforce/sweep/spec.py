@@ -476,20 +476,12 @@ class PointSpec(SweepSpec):
     The axes are :class:`Range` axes spanning each column (for the report's plots); case ``i``
     takes row ``i`` of ``points``. ``rule`` describes where the points came from (the set's
     ranges, sampling rule, size and seed) and enters :meth:`to_dict`, so that a resumed sweep
-    is checked against the same points.
+    is checked against the same points. The other keywords (``seed``, ``fixed``, ``aliases``,
+    ``seed_key``, ``common_seed``) are :class:`SweepSpec`'s.
     """
 
     def __init__(
-        self,
-        keys: Sequence[str],
-        points,
-        *,
-        rule: Mapping | None = None,
-        seed: int = 0,
-        fixed: Mapping[str, object] | None = None,
-        aliases: Mapping[str, str] | None = None,
-        seed_key: str | None = DEFAULT_SEED_KEY,
-        common_seed: bool = False,
+        self, keys: Sequence[str], points, *, rule: Mapping | None = None, **options
     ) -> None:
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         if pts.size == 0 or pts.shape[1] != len(keys):
@@ -500,10 +492,7 @@ class PointSpec(SweepSpec):
         axes = [
             Range(k, float(pts[:, j].min()), float(pts[:, j].max())) for j, k in enumerate(keys)
         ]
-        super().__init__(
-            axes, samples=len(pts), seed=seed, fixed=fixed, aliases=aliases, seed_key=seed_key,
-            common_seed=common_seed,
-        )  # fmt: skip
+        super().__init__(axes, samples=len(pts), **options)
         self.points = pts
         self.rule = dict(rule or {})
 

@@ -279,24 +279,16 @@ def build_spec(
     scenario: str | Path,
     vary: Sequence[str],
     *,
-    samples: int | None = None,
-    seed: int = 0,
-    fixed: Mapping[str, object] | None = None,
     aliases: Mapping[str, str] | None = None,
-    seed_key: str | None = DEFAULT_SEED_KEY,
-    common_seed: bool = False,
+    **options,
 ) -> SweepSpec:
-    """A :class:`SweepSpec` from ``--vary`` texts, with the scenario's aliases (and more)."""
+    """A :class:`SweepSpec` from ``--vary`` texts, with the scenario's aliases (and more).
+
+    The other keywords (``samples``, ``seed``, ``fixed``, ``seed_key``, ``common_seed``) are
+    :class:`SweepSpec`'s.
+    """
     table = {**scenario_aliases(scenario), **(aliases or {})}
-    return SweepSpec(
-        [parse_axis(text) for text in vary],
-        samples=samples,
-        seed=seed,
-        fixed=fixed,
-        aliases=table,
-        seed_key=seed_key,
-        common_seed=common_seed,
-    )
+    return SweepSpec([parse_axis(text) for text in vary], aliases=table, **options)
 
 
 #: The scenario tables ``--set-from`` reads a sweep from.
@@ -332,23 +324,15 @@ def spec_from_set(
 
 
 def sweep_scenario(
-    scenario: str | Path,
-    spec: SweepSpec,
-    out: str | Path,
-    *,
-    engine: Engine | None = None,
-    resume: bool = False,
-    force: bool = False,
-    progress: bool = True,
-    rank_by: str | None = None,
-    worst: int = 5,
-    report: bool = True,
-    allow_large: bool = False,
+    scenario: str | Path, spec: SweepSpec, out: str | Path, **options
 ) -> SweepOutcome:
     """A sweep of full simulations of one scenario file (what ``holoforce sweep`` runs).
 
-    The transient of the after-transient metrics is the scenario's ``simulation.transient``
-    (vary or fix it like any key), so that each worst case's rerun command reproduces its row.
+    The keywords (``engine``, ``resume``, ``force``, ``progress``, ``rank_by``, ``worst``,
+    ``report``, ``allow_large``) are :func:`run_sweep`'s; its description, limits and rerun
+    commands come from the scenario. The transient of the after-transient metrics is the
+    scenario's ``simulation.transient`` (vary or fix it like any key), so that each worst
+    case's rerun command reproduces its row.
     """
     path = scenario_path(scenario)
     try:
@@ -364,18 +348,5 @@ def sweep_scenario(
     }
     limits = first.sweep
     return run_sweep(
-        runner,
-        spec,
-        out,
-        engine=engine,
-        resume=resume,
-        force=force,
-        progress=progress,
-        description=description,
-        scenario=scenario,
-        rank_by=rank_by,
-        worst=worst,
-        report=report,
-        limits=limits,
-        allow_large=allow_large,
+        runner, spec, out, description=description, scenario=scenario, limits=limits, **options
     )
