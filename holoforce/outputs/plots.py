@@ -163,24 +163,17 @@ class RunSeries:
             )
         else:
             names, units = _joint_names(meta, n), _joint_units(meta, n)
-        records = RunRecords.from_meta(meta)
-        r = arrays["theta_hat"].shape[1]
-        bounds = records.theta_bounds
-        bounds = bounds if bounds is not None and len(bounds) == r else None
         contact = getattr(log, "extra", {}).get("contact")
         if contact is not None:
             contact = np.asarray(contact, dtype=float).reshape(t.size, -1).min(axis=1) > 0.5
+        records = _from_records(RunRecords.from_meta(meta), arrays["theta_hat"].shape[1])
         return cls(
-            contact=contact,
             t=t,
             q1_index=q1_index,
             joint_names=names,
             joint_units=units,
-            theta_bounds=bounds,
-            title=records.name,
-            parameter_names=records.parameter_names if len(records.parameter_names) == r else (),
-            max_residual=records.max_residual,
-            **_projection(records),
+            contact=contact,
+            **records,
             **arrays,
         )
 
@@ -266,13 +259,21 @@ def _is_prismatic(kind: str) -> bool:
     return "prismatic" in kind.lower() or (len(short) == 2 and short[0] == "P")
 
 
-def _projection(records: RunRecords) -> dict:
-    """The projection variant and its ε of (11), from the run's law record."""
-    if records.law is None:
-        return {}
-    kind = records.law.options.projection
-    epsilon = float(records.law.gains.epsilon)
-    return {"projection": str(getattr(kind, "value", kind)), "epsilon": epsilon}
+def _from_records(records: RunRecords, r: int) -> dict:
+    """What the plots take from the run's records: its name, the θ bounds M_i and names (if
+    there are r of them), the residual tolerance, the projection variant and its ε of (11)."""
+    bounds = records.theta_bounds
+    out = {
+        "title": records.name,
+        "theta_bounds": bounds if bounds is not None and len(bounds) == r else None,
+        "parameter_names": records.parameter_names if len(records.parameter_names) == r else (),
+        "max_residual": records.max_residual,
+    }
+    if records.law is not None:
+        kind = records.law.options.projection
+        out["projection"] = str(getattr(kind, "value", kind))
+        out["epsilon"] = float(records.law.gains.epsilon)
+    return out
 
 
 def run_title(meta: dict) -> str:
