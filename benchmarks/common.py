@@ -19,6 +19,8 @@ import statistics
 import timeit
 from collections.abc import Callable, Sequence
 
+import numpy as np
+
 #: Fewest repeats whose median is reported.
 MIN_REPEAT = 7
 
@@ -76,6 +78,30 @@ def cycle(states: Sequence):
     return next_state
 
 
+def trajectory(constraint, steps: int = 2000, dt: float = 1e-3, amplitude: float = 0.1):
+    """States ``(t, q, q̇, q1)`` on ``constraint``: q1 = q1_ref + a sin(ωt + phase_i), one period
+    of q1 in ``steps`` steps of ``dt``.
+
+    Time runs forward over the cycle; the last step is one period of q1 after the first, so
+    cycling the states (:func:`cycle`) only jumps in t (the surface motion), as a long run
+    would drift anyway.
+    """
+    q1_ref = constraint.reference_q[constraint.partition.q1]
+    omega = 2 * math.pi / (steps * dt)
+    phases = np.linspace(0.0, 2 * math.pi, len(q1_ref), endpoint=False)
+    states = []
+    constraint.reset_warm_start()
+    for k in range(steps):
+        t = k * dt
+        q1 = q1_ref + amplitude * np.sin(omega * t + phases)
+        dq1 = amplitude * omega * np.cos(omega * t + phases)
+        q = constraint.on_manifold(q1, t)
+        J, v = constraint.velocity_map(q1, t)
+        states.append((t, q, J @ dq1 + v, q1))
+    constraint.reset_warm_start()
+    return states
+
+
 def make_row(
     name: str,
     median_us: float,
@@ -98,23 +124,21 @@ def make_row(
     return row
 
 
+#: The targets a row may carry, in the order the target column lists them: key → its text.
+TARGETS = {
+    "target_us": "≤ {:g} µs",
+    "target_ratio": "≤ {:g}× floor",
+    "target_rneas": "≤ {:g} RNEAs",
+    "target_rtf": "RTF ≥ {:g}",
+    "target_speedup": "throughput 1 → 2 workers ≥ {:g}×",
+    "target_rtf_ratio": "RTF ≥ {:g}× the built-in kind's",
+    "target_speedup_of_default": "default run ≥ {:g}× faster",
+}
+
+
 def target_text(row: dict) -> str:
     """The target column of a row: ``≤ 40 µs: met``, ``RTF ≥ 10: NOT met`` or empty."""
-    parts = []
-    if row.get("target_us") is not None:
-        parts.append(f"≤ {row['target_us']:g} µs")
-    if row.get("target_ratio") is not None:
-        parts.append(f"≤ {row['target_ratio']:g}× floor")
-    if row.get("target_rneas") is not None:
-        parts.append(f"≤ {row['target_rneas']:g} RNEAs")
-    if row.get("target_rtf") is not None:
-        parts.append(f"RTF ≥ {row['target_rtf']:g}")
-    if row.get("target_speedup") is not None:
-        parts.append(f"throughput 1 → 2 workers ≥ {row['target_speedup']:g}×")
-    if row.get("target_rtf_ratio") is not None:
-        parts.append(f"RTF ≥ {row['target_rtf_ratio']:g}× the built-in kind's")
-    if row.get("target_speedup_of_default") is not None:
-        parts.append(f"default run ≥ {row['target_speedup_of_default']:g}× faster")
+    parts = [text.format(row[key]) for key, text in TARGETS.items() if row.get(key) is not None]
     if not parts:
         return ""
     met = row.get("met")
@@ -143,3 +167,20 @@ def format_table(rows: Sequence[dict]) -> str:
             f"{rtf_text:>7s} {rnea_text:>6s}  {target_text(r)}"
         )
     return "\n".join(lines)
+
+
+def print_rows(rows: Sequence[dict]) -> None:
+    """A script's ``main``: its rows as :func:`format_table`, then the load they were measured
+    under (the first row's ``load_avg_1min``)."""
+    print(format_table(rows))
+    print(f"(1-minute load average: {rows[0]['load_avg_1min']:.2f})")
+
+
+def print_breakdown(table: str, title: str, parts, width: int) -> None:
+    """A script's ``main`` with a breakdown: its ``table`` of rows, then ``title`` and one line
+    per ``(label, µs)`` of ``parts`` (labels ``width`` wide)."""
+    print(table)
+    print()
+    print(title)
+    for label, us in parts:
+        print(f"  {label:{width}s} {us:8.2f}")

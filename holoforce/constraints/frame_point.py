@@ -33,9 +33,18 @@ from ..exceptions import ConstraintDefinitionError
 from ..robot import Configuration, Robot
 from .constraint import Constraint, ConstraintValues
 from .definition import TableDefined
-from .geometry import finite_vector, point_transform, skew
-from .motion import Motion
+from .geometry import (
+    finite_scalar,
+    finite_vector,
+    point_transform,
+    rotation_about,
+    skew,
+    tilt_axis,
+)
 from .table import TableReader
+
+#: The [uncertainty] key of a shift of a line, a sphere's centre or a point (offset_argument).
+OFFSET_KEY = {"offset": "a list of 3 numbers (m)"}
 
 #: The [uncertainty] keys of a tilt (planes and lines).
 TILT_KEYS = {
@@ -210,24 +219,24 @@ class FrameConstraint(TableDefined, Constraint):
             self._reference_point = self.contact_point(self.reference_q)
         return self._reference_point.copy()
 
-    def _common_kwargs(self) -> dict:
-        """Constructor arguments shared by a perturbed copy (same frame, partition, ...)."""
-        return {
-            "local_point": self.local_point.copy(),
-            "partition": self.partition,
-            "reference_q": self.reference_q.copy(),
-            "max_condition": self.max_condition,
-            "newton_tol": self.newton_tol,
-            "newton_max_iter": self.newton_max_iter,
-        }
+    def _tilt(self, tilt, axis, pivot, vector: np.ndarray, nearest):
+        """The ``(R, pivot)`` of a tilt delta, ``None`` for none: R turns ``vector`` (a
+        normal, a direction) by ``tilt`` (rad) about ``axis`` (default: one orthogonal to
+        it) through ``pivot`` (default: ``nearest(a)``, the surface's point nearest the
+        contact a at ``reference_q``, so that the tilt does not also shift the contact)."""
+        tilt = finite_scalar(tilt, f"{self.name}: tilt")
+        if tilt == 0.0:
+            return None
+        k = tilt_axis(vector, axis)
+        if pivot is None:
+            pivot = nearest(self._reference_contact())
+        else:
+            pivot = finite_vector(pivot, 3, f"{self.name}: pivot")
+        return rotation_about(k, tilt), pivot
 
-    def _combined_motion(self, delta, size: int):
-        """The signal of the nominal motion plus ``delta`` (``None`` when both are absent)."""
-        own = getattr(self, "motion", None)
-        if delta is None:
-            return None if own is None else own.signal
-        extra = Motion(delta, size, f"{self.name}: motion delta")
-        return extra.signal if own is None else (own + extra).signal
+    def _common_kwargs(self) -> dict:
+        """Constructor arguments shared by a perturbed copy (same frame point, partition, ...)."""
+        return {"local_point": self.local_point.copy(), **super()._common_kwargs()}
 
 
 def tilt_arguments(reader: TableReader, table: Mapping) -> dict:

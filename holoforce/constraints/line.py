@@ -20,6 +20,7 @@ import numpy as np
 from ..exceptions import ConstraintDefinitionError
 from ..robot import Robot
 from .frame_point import (
+    OFFSET_KEY,
     TILT_KEYS,
     FrameConstraint,
     motion_argument,
@@ -28,14 +29,11 @@ from .frame_point import (
 )
 from .geometry import (
     SurfaceGeometry,
-    finite_scalar,
     finite_vector,
     orthonormal_complement,
-    rotation_about,
     unit_vector,
 )
-from .geometry import tilt_axis as _tilt_axis
-from .motion import Motion
+from .motion import surface_motion
 from .table import SIGNAL, TableReader
 
 
@@ -64,11 +62,7 @@ class LineConstraint(FrameConstraint):
         "direction": "a non-zero list of 3 numbers",
         "motion": f"a 3-vector translation: {SIGNAL}",
     }
-    UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {
-        "offset": "a list of 3 numbers (m)",
-        **TILT_KEYS,
-        "motion": SIGNAL,
-    }
+    UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {**OFFSET_KEY, **TILT_KEYS, "motion": SIGNAL}
 
     def __init__(
         self,
@@ -88,9 +82,7 @@ class LineConstraint(FrameConstraint):
         self.normals = self._check_normals(normals)  # N (3×2)
         self._G = np.ascontiguousarray(self.normals.T)  # Nᵀ (2×3)
         self._c = self._G @ self.point
-        self.motion = None if motion is None else Motion(motion, 3, f"{self.name}: motion")
-        if self.motion is not None and self.motion.is_zero:
-            self.motion = None
+        self.motion = surface_motion(motion, 3, f"{self.name}: motion")
 
     @classmethod
     def _surface_arguments(cls, reader: TableReader, table: Mapping) -> dict:
@@ -171,29 +163,17 @@ class LineConstraint(FrameConstraint):
             motion: Δc_m(t), added to the nominal translation.
             name: a name (default: ``"<name> (true)"``).
         """
-        if unknown:
-            raise ConstraintDefinitionError(
-                f"{self.name}: a line has no parameter(s) {sorted(unknown)} to perturb; "
-                "expected robot, offset, tilt, axis, pivot, motion"
-            )
-        tilt = finite_scalar(tilt, f"{self.name}: tilt")
-        point, u, N = self.point.copy(), self.direction, self.normals
-        if tilt != 0.0:
-            k = _tilt_axis(u, axis)
-            if pivot is None:
-                a = self._reference_contact()
-                pivot = point + (u @ (a - point)) * u
-            else:
-                pivot = finite_vector(pivot, 3, f"{self.name}: pivot")
-            R = rotation_about(k, tilt)
+        self._check_deltas(unknown, "a line", "robot, offset, tilt, axis, pivot, motion")
+        point, u, N = self.point, self.direction, self.normals
+        turn = self._tilt(tilt, axis, pivot, u, lambda a: point + (u @ (a - point)) * u)
+        if turn is not None:
+            R, pivot = turn
             u, N = R @ u, R @ N  # the normals turn with the line: λ keeps its meaning
             point = pivot + R @ (point - pivot)
-        if offset is not None:
-            point = point + finite_vector(offset, 3, f"{self.name}: offset delta")
         return LineConstraint(
             self.robot if robot is None else robot,
             self.frame,
-            point,
+            self._shifted(point, offset, 3),
             u,
             motion=self._combined_motion(motion, 3),
             normals=N,

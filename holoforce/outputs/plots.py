@@ -163,24 +163,17 @@ class RunSeries:
             )
         else:
             names, units = _joint_names(meta, n), _joint_units(meta, n)
-        records = RunRecords.from_meta(meta)
-        r = arrays["theta_hat"].shape[1]
-        bounds = records.theta_bounds
-        bounds = bounds if bounds is not None and len(bounds) == r else None
         contact = getattr(log, "extra", {}).get("contact")
         if contact is not None:
             contact = np.asarray(contact, dtype=float).reshape(t.size, -1).min(axis=1) > 0.5
+        records = _from_records(RunRecords.from_meta(meta), arrays["theta_hat"].shape[1])
         return cls(
-            contact=contact,
             t=t,
             q1_index=q1_index,
             joint_names=names,
             joint_units=units,
-            theta_bounds=bounds,
-            title=records.name,
-            parameter_names=records.parameter_names if len(records.parameter_names) == r else (),
-            max_residual=records.max_residual,
-            **_projection(records),
+            contact=contact,
+            **records,
             **arrays,
         )
 
@@ -235,22 +228,27 @@ def _q1_index(meta: dict, n: int, m: int) -> np.ndarray:
     return arr
 
 
-def _joint_names(meta: dict, n: int) -> tuple[str, ...]:
-    names = meta.get("joint_names")
+def _per_joint(meta: dict, key: str, n: int) -> Sequence | None:
+    """The list ``key`` of the log's meta (or of its ``robot``), if it has one entry a joint."""
+    values = meta.get(key)
     robot = meta.get("robot")
-    if names is None and isinstance(robot, Mapping):
-        names = robot.get("joint_names")
-    if isinstance(names, Sequence) and not isinstance(names, str) and len(names) == n:
+    if values is None and isinstance(robot, Mapping):
+        values = robot.get(key)
+    if isinstance(values, Sequence) and not isinstance(values, str) and len(values) == n:
+        return values
+    return None
+
+
+def _joint_names(meta: dict, n: int) -> tuple[str, ...]:
+    names = _per_joint(meta, "joint_names", n)
+    if names is not None:
         return tuple(str(x) for x in names)
     return tuple(f"joint {i + 1}" for i in range(n))
 
 
 def _joint_units(meta: dict, n: int) -> tuple[str, ...]:
-    kinds = meta.get("joint_types")
-    robot = meta.get("robot")
-    if kinds is None and isinstance(robot, Mapping):
-        kinds = robot.get("joint_types")
-    if isinstance(kinds, Sequence) and not isinstance(kinds, str) and len(kinds) == n:
+    kinds = _per_joint(meta, "joint_types", n)
+    if kinds is not None:
         return tuple("m" if _is_prismatic(str(k)) else "rad" for k in kinds)
     return ("rad",) * n
 
@@ -261,13 +259,21 @@ def _is_prismatic(kind: str) -> bool:
     return "prismatic" in kind.lower() or (len(short) == 2 and short[0] == "P")
 
 
-def _projection(records: RunRecords) -> dict:
-    """The projection variant and its ε of (11), from the run's law record."""
-    if records.law is None:
-        return {}
-    kind = records.law.options.projection
-    epsilon = float(records.law.gains.epsilon)
-    return {"projection": str(getattr(kind, "value", kind)), "epsilon": epsilon}
+def _from_records(records: RunRecords, r: int) -> dict:
+    """What the plots take from the run's records: its name, the θ bounds M_i and names (if
+    there are r of them), the residual tolerance, the projection variant and its ε of (11)."""
+    bounds = records.theta_bounds
+    out = {
+        "title": records.name,
+        "theta_bounds": bounds if bounds is not None and len(bounds) == r else None,
+        "parameter_names": records.parameter_names if len(records.parameter_names) == r else (),
+        "max_residual": records.max_residual,
+    }
+    if records.law is not None:
+        kind = records.law.options.projection
+        out["projection"] = str(getattr(kind, "value", kind))
+        out["epsilon"] = float(records.law.gains.epsilon)
+    return out
 
 
 def run_title(meta: dict) -> str:
@@ -686,18 +692,19 @@ def _paper_legend(fig: Figure, ax) -> None:
 
 def _fig2_position(run: RunSeries) -> Figure:
     unit = run.joint_units[int(run.q1_index[0])]
-    fig, ax = _single("Fig. 2 — joint 1 position", f"q1 ({unit})")
-    ax.plot(run.t, run.q1[:, 0], label="q1")
-    ax.plot(run.t, run.q1d[:, 0], label="q1d", **_DESIRED_STYLE)
-    _header_legend(fig, ax)
-    return fig
+    return _joint1_figure(run, "Fig. 2 — joint 1 position", "q1", unit, run.q1, run.q1d)
 
 
 def _fig3_velocity(run: RunSeries) -> Figure:
-    unit = run.joint_units[int(run.q1_index[0])]
-    fig, ax = _single("Fig. 3 — joint 1 velocity", f"q̇1 ({_rate_unit(unit)})")
-    ax.plot(run.t, run.dq1[:, 0], label="q̇1")
-    ax.plot(run.t, run.dq1d[:, 0], label="q̇1d", **_DESIRED_STYLE)
+    unit = _rate_unit(run.joint_units[int(run.q1_index[0])])
+    return _joint1_figure(run, "Fig. 3 — joint 1 velocity", "q̇1", unit, run.dq1, run.dq1d)
+
+
+def _joint1_figure(run: RunSeries, title: str, symbol: str, unit: str, value, desired) -> Figure:
+    """``symbol`` of the first independent joint against its desired value (Figs. 2, 3)."""
+    fig, ax = _single(title, f"{symbol} ({unit})")
+    ax.plot(run.t, value[:, 0], label=symbol)
+    ax.plot(run.t, desired[:, 0], label=f"{symbol}d", **_DESIRED_STYLE)
     _header_legend(fig, ax)
     return fig
 
