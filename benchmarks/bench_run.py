@@ -106,10 +106,27 @@ def _wall(argv: list[str], cwd: str) -> float:
     return time.perf_counter() - start
 
 
+#: The two end-to-end rows and the machine's control row.
+ENDS = ("end to end", "end to end, --outputs log,summary")
+MACHINE = "run/machine/2 processes (control)"
+
+
+def row_names() -> list[str]:
+    """Every row name :func:`run` can return (an ``only`` that matches none skips the runs)."""
+    from holoforce.outputs import render
+
+    tasks = render.output_tasks(plots=True, paper_figures=True, view=True)
+    parts = [*ENDS, "imports", "build", "simulate", "log+summary", "report", "outputs, pool",
+             "outputs, serial", *("view" if t == render.VIEW else f"plot {t}" for t in tasks)]
+    return [*(f"run/paper_two_link/{part}" for part in parts), MACHINE]
+
+
 def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
-    """The rows above (``quick``: one repeat)."""
+    """The rows above (``quick``: one repeat); nothing is run when ``only`` rejects them all."""
+    if only is not None and not any(map(only, row_names())):
+        return []
     repeat = 1 if quick else repeat
-    ends = {"end to end": [], "end to end, --outputs log,summary": []}
+    ends = {name: [] for name in ENDS}
     split: dict[str, list[float]] = {}
     floor, control = [], []
     with tempfile.TemporaryDirectory() as tmp:
@@ -143,10 +160,12 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
     ]
     serial = statistics.median(c[0] for c in control)
     both = statistics.median(c[1] for c in control)
-    machine = make_row("run/machine/2 processes (control)", both * 1e6, serial * 1e6,
-                       load_avg_1min=load)  # fmt: skip
+    machine = make_row(MACHINE, both * 1e6, serial * 1e6, load_avg_1min=load)
     machine["ratio"] = serial / both  # the throughput ratio of two processes over one
     rows.append(machine)
+    unnamed = {r["name"] for r in rows} - set(row_names())
+    if unnamed:  # row_names() must know every row, or an --only could skip a row it matches
+        raise RuntimeError(f"bench_run: rows missing from row_names(): {sorted(unnamed)}")
     return [r for r in rows if only is None or only(r["name"])]
 
 
