@@ -179,7 +179,8 @@ def test_generic_law_identities_on_the_panda(panda, kind):
     c = kind(robot)
     q1d, lam_d = panda_refs(c)
     gains = Gains(Lambda_m=np.diag(np.linspace(3, 8, c.n - c.m)), K=15.0, Pm=2.0, km=1.0)
-    ctl = RobustAdaptiveController(robot, param, c, q1d, lam_d, gains)
+    ctl = RobustAdaptiveController(robot, param, c, q1d, lam_d, gains, {"regressor": "explicit"})
+    recursive = RobustAdaptiveController(robot, param, c, q1d, lam_d, gains)  # the default
     rng = np.random.default_rng(2)
     part = c.partition
     for _ in range(5):
@@ -216,6 +217,71 @@ def test_generic_law_identities_on_the_panda(panda, kind):
         np.testing.assert_allclose(
             xdot[: ctl.r][inside], (0.5 * Y.T @ (J0 @ sig["s"]))[inside], rtol=1e-10, atol=1e-12
         )
+        # the recursive products (Y not formed): the same τ, v_a (‖Y2‖) and ẋ_c to round-off
+        fast = recursive.compute(t, q, dq, x)
+        assert "Y" not in fast.cache
+        for got, ref in ((fast.tau, out.tau), (fast.signals["v_a"], sig["v_a"]),
+                         (recursive.derivative(fast, np.zeros(c.m)), xdot)):  # fmt: skip
+            assert np.abs(got - ref).max() <= 1e-12 * max(1.0, np.abs(ref).max())
+
+
+#: (controller kind, options, gains' kc) of the recursive-products agreement test.
+PRODUCT_CASES = [
+    ("paper", {}, None),
+    ("paper", {"y2_norm": "bound", "y2_bound": 3.0}, None),
+    ("paper", {"force_extension": "composite"}, 4.0),
+    ("paper", {"force_extension": "normal_adaptive"}, 4.0),
+    ("paper", {"force_extension": "integral"}, None),
+    ("no_robust", {}, None),
+    ("no_adaptation", {"force_extension": "normal_adaptive"}, 4.0),
+]
+
+
+@pytest.mark.parametrize("base", [False, True], ids=["standard", "base"])
+@pytest.mark.parametrize("kind", [panda_plane, panda_line], ids=["plane_m1", "line_m2"])
+@pytest.mark.parametrize(("law", "options", "kc"), PRODUCT_CASES)
+def test_recursive_products_are_the_explicit_law(panda, kind, base, law, options, kc):
+    """options.regressor = "recursive" (Y not formed) against "explicit": τ, every signal,
+    the normal regressor and ẋ_c at 1e-12 of their size, for each law kind and extension."""
+    from holoforce.robot.parameters import BaseParameterization
+
+    robot, standard = panda
+    param = BaseParameterization(standard) if base else standard
+    c = kind(robot)
+    q1d, lam_d = panda_refs(c)
+    gains = Gains(Lambda_m=3.0, K=15.0, Pm=2.0, km=1.0, kc=kc)
+    ctls = [
+        make_controller(law, robot=robot, parameterization=param, constraint=c, q1d=q1d,
+                        lambda_d=lam_d, gains=gains, options={**options, "regressor": form})
+        for form in ("explicit", "recursive")
+    ]  # fmt: skip
+    assert ctls[1]._products is not None and ctls[0]._products is None
+    rng = np.random.default_rng(9)
+    part = c.partition
+    for _ in range(3):
+        t = rng.uniform(0, 5)
+        q = c.on_manifold(PANDA_Q0[part.q1] + rng.uniform(-0.1, 0.1, c.n - c.m), t)
+        q = q + 1e-3 * rng.normal(size=c.n)
+        dq = rng.normal(size=c.n)
+        x = ctls[0].initial_state() * (1.0 + 0.1 * rng.normal(size=ctls[0].state_size))
+        lam = 5.0 + rng.normal(size=c.m)
+        ref, got = (ctl.compute(t, q, dq, x) for ctl in ctls)
+        pairs = [(got.tau, ref.tau), (ctls[1].derivative(got, lam), ctls[0].derivative(ref, lam))]
+        pairs += [(got.signals[k], v) for k, v in ref.signals.items()]
+        if "Y_n" in ref.cache:
+            pairs.append((got.cache["Y_n"], ref.cache["Y_n"]))
+        for a, b in pairs:
+            assert np.abs(a - b).max() <= 1e-12 * max(1.0, np.abs(b).max())
+
+
+def test_a_closed_form_parameterisation_keeps_its_regressor(paper):
+    """The paper's six-parameter Y is formed under either option (the recursion takes
+    Pinocchio's standard and base parameterisations only)."""
+    robot, wall, param = paper
+    ctl = RobustAdaptiveController(robot, param, wall, *paper_refs(), Gains.paper())
+    assert ctl.options.regressor == "recursive" and ctl._products is None
+    out = ctl.compute(0.3, np.array([0.6, 0.85]), np.array([0.2, -0.1]), ctl.initial_state())
+    assert out.cache["Y"].shape == (2, 6)
 
 
 def test_evaluation_points_agree_on_the_nominal_constraint_and_differ_off_it(paper):

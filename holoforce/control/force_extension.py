@@ -159,8 +159,12 @@ def normal_regressor(Y: np.ndarray, A: np.ndarray, q2_index: np.ndarray) -> np.n
         A: the nominal constraint Jacobian A* (m×n).
         q2_index: the dependent joints q2 (m indices), so that A2* = A* E2 and E2ᵀY = Y[q2].
     """
-    A2 = A[:, q2_index]
-    return np.linalg.solve(A2.T, Y[q2_index])
+    return normal_rows_regressor(Y[q2_index], A, q2_index)
+
+
+def normal_rows_regressor(rows: np.ndarray, A: np.ndarray, q2_index: np.ndarray) -> np.ndarray:
+    """:func:`normal_regressor` of the rows E2ᵀY (m×r) alone (the law's recursive products)."""
+    return np.linalg.solve(A[:, q2_index].T, rows)
 
 
 class CompositeAdaptation:

@@ -47,6 +47,7 @@ from ..exceptions import (
     TrajectoryError,
 )
 from ..robot import Kinematics, Robot
+from ..robot.regressor_product import RegressorProducts, products_unsupported
 from ..robot.validation import as_vector
 from ..signals import Signal, Sinusoid, signal_from_spec
 from .controller import Controller, ControlOutput
@@ -55,7 +56,7 @@ from .force_extension import (
     CompositeAdaptation,
     ForceIntegral,
     NormalAdaptation,
-    normal_regressor,
+    normal_rows_regressor,
 )
 from .force_filter import filter_gain, force_filter_rate
 from .gains import Gains
@@ -428,7 +429,7 @@ class RobustAdaptiveController(MotionForceController):
         self._kf = g.kf
         self._zero_r = np.zeros(self.r)
         k = self.partition.single_q2
-        self._y2_rows = int(k) if k is not None else self.partition.q2
+        self._y2_rows = 0 if k is not None else np.arange(self.m)  # of the rows E2ᵀ Y
         self._y2_fixed = (
             None if self.options.y2_norm == "online" else float(self.options.y2_bound) ** 2
         )
@@ -438,6 +439,7 @@ class RobustAdaptiveController(MotionForceController):
         self._normal = self._normal_adaptation(g)
         if self._normal is not None:
             self.state_size += self.r
+        self._products, self._columns = self._regressor_products()
 
     def _force_extension(self, g: Gains):
         """(integral, composite) of ``options.force_extension``; ``(None, None)`` for "none".
@@ -461,6 +463,22 @@ class RobustAdaptiveController(MotionForceController):
         if self.options.force_extension != "normal_adaptive":
             return None
         return NormalAdaptation(g.kc, self._Gamma, self.projection)
+
+    def _regressor_products(self) -> tuple[RegressorProducts | None, np.ndarray]:
+        """The recursion of ``options.regressor = "recursive"`` (None: Y is formed, for
+        ``"explicit"`` or a parameterisation the recursion does not take) and the template of
+        its columns W = [J* s, E2] (n × k): J* s for the update (10), E2 for the rows E2ᵀ Y of
+        ‖Y2‖ (13) and of the normal regressor, each only when the law uses it."""
+        param = self.parameterization
+        if self.options.regressor != "recursive" or products_unsupported(param) is not None:
+            return None, np.zeros((self.n, 0))
+        normal = self._normal is not None or self._composite is not None
+        rows = normal or (self.use_robust and self._y2_fixed is None)
+        q2 = self._q2_idx if rows else ()
+        W = np.zeros((self.n, int(self.adapt) + len(q2)))
+        for j, k in enumerate(q2):
+            W[k, int(self.adapt) + j] = 1.0  # e_k: (Yᵀ e_k)ᵀ is row k of Y
+        return RegressorProducts(param), W
 
     def _needs_diagonal_gamma(self) -> bool:
         if self.options.projection == "none":
@@ -560,32 +578,45 @@ class RobustAdaptiveController(MotionForceController):
         J = nom.J
         u = J.dot(q_a)  # u = J* q_a
         du = nom.J_dot.dot(q_a) + J.dot(dq_a)  # u̇ = J̇* q_a + J* q̇_a
-        Y = self._regressor(q_e, dq_e, u, du)
+        if self._products is None:
+            Y = self._regressor(q_e, dq_e, u, du)
+            y_theta = Y.dot(theta_hat)
+            rows = Y[self._q2_idx]  # E2ᵀ Y
+            yt_js = Y.T.dot(J.dot(s)) if self.adapt else None
+        else:  # Y θ̂ and Yᵀ [J* s, E2] by the recursion, Y not formed
+            Y = None
+            W = self._columns.copy()
+            if self.adapt:
+                W[:, 0] = J.dot(s)
+            y_theta, yt_w = self._products(q_e, dq_e, u, du, theta_hat, W)
+            yt_js = yt_w[:, 0] if self.adapt else None
+            rows = yt_w[:, int(self.adapt) :].T
         force = lam_d + self._kf * e_f
         if self._integral is not None:
             eta = x[r + self.m :]
             force = force + eta  # λd + kf e_f + η: the integral's normal force
         Y_n = None
+        if self._normal is not None or self._composite is not None:
+            Y_n = normal_rows_regressor(rows, nom.A, self._q2_idx)  # A2*⁻ᵀ E2ᵀ Y
         if self._normal is not None:
-            Y_n = normal_regressor(Y, nom.A, self._q2_idx)
             theta_n = x[r + self.m :]
             eta = self._normal.force(Y_n, theta_n, theta_hat)  # η = −Y_n (θ̂_n − θ̂)
             force = force + eta  # the normal rows get Y_n θ̂_n
         if self._single_q2 is not None:  # m = 1: A*ᵀ w = A*[0] w
-            tau = Y.dot(theta_hat) - nom.A[0] * force.item(0)  # (9), first terms
+            tau = y_theta - nom.A[0] * force.item(0)  # (9), first terms
         else:
-            tau = Y.dot(theta_hat) - nom.A.T.dot(force)  # (9), first terms
+            tau = y_theta - nom.A.T.dot(force)  # (9), first terms
         motion = self._K(s)
         if self.use_robust:
             y2_sq = self._y2_fixed
             if y2_sq is None:
-                y2_sq = y2_norm_squared(Y, self._y2_rows)
+                y2_sq = y2_norm_squared(rows, self._y2_rows)  # rows[j] = row q2[j] of Y
             v_a = self._robust(e_m, s, y2_sq)  # (13)
             motion = motion + v_a
         else:
             v_a = np.zeros(self.n1)
         tau += self._E1.dot(motion)  # + E1 (K s + v_a)
-        rho = self._Gamma(Y.T.dot(J.dot(s))) if self.adapt else None  # ρ = Γ Yᵀ J* s (10)
+        rho = self._Gamma(yt_js) if self.adapt else None  # ρ = Γ Yᵀ J* s (10)
         self._check_tau(tau, t)
         signals = {
             "e_m": e_m,
@@ -602,7 +633,9 @@ class RobustAdaptiveController(MotionForceController):
         if self._normal is not None:
             signals["normal_feedforward"] = eta
             signals["theta_hat_normal"] = theta_n.copy()
-        cache = {"rho": rho, "Y": Y, "nominal": nom}
+        cache = {"rho": rho, "nominal": nom}
+        if Y is not None:
+            cache["Y"] = Y
         if Y_n is not None:
             cache["Y_n"] = Y_n
         return ControlOutput(tau, t, x, signals, cache)
@@ -615,8 +648,7 @@ class RobustAdaptiveController(MotionForceController):
         de_f = force_filter_rate(sig["e_f"], lam_tilde, self._filter)  # (5)
         rho = out.cache["rho"]
         if self._composite is not None:  # ρ + ρ_c, z = λ̃ + kf e_f the normal prediction error
-            Y_n = normal_regressor(out.cache["Y"], out.cache["nominal"].A, self._q2_idx)
-            rho = rho + self._composite.rate(Y_n, lam_tilde + self._kf * sig["e_f"])
+            rho = rho + self._composite.rate(out.cache["Y_n"], lam_tilde + self._kf * sig["e_f"])
         dtheta = self._zero_r if rho is None else self.projection(sig["theta_hat"], rho)
         if self._integral is not None:
             deta = self._integral.rate(sig["force_integral"], lam_tilde)

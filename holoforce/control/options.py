@@ -24,6 +24,12 @@ here, with the reconstruction's choice as default:
 * ``y2_norm``, ``y2_bound`` (Remark 2, ‖Y2‖ in (13)): ``"online"`` spectral norm (default) or
   ``"bound"``, a constant ``y2_bound``.
 
+Beyond the reconstruction, ``regressor`` picks how the law gets the products of Y it uses
+(Y θ̂, Yᵀ J* s and the rows E2ᵀ Y): ``"recursive"`` (default) by one recursion over the bodies
+without forming Y (:mod:`holoforce.robot.regressor_product`), for a standard or base
+parameterisation of Pinocchio's; any other (the paper's closed form, a user's) forms Y.
+``"explicit"`` forms Y always (the reference; the same numbers to round-off).
+
 Beyond the paper, ``force_extension`` (a scenario's ``controller.force_extension``) picks the
 force loop: ``"none"`` (default: the paper's law exactly), ``"integral"``, ``"composite"`` or
 ``"normal_adaptive"`` (:mod:`holoforce.control.force_extension`).
@@ -70,6 +76,10 @@ THETA0_CHOICES = tuple(Theta0Choice)
 Y2Norm = choices("Y2Norm", ("online", "bound"))
 Y2_NORMS = tuple(Y2Norm)
 
+#: How the law gets Y θ̂, Yᵀ J* s and E2ᵀ Y (the module docstring).
+RegressorForm = choices("RegressorForm", ("recursive", "explicit"))
+REGRESSOR_FORMS = tuple(RegressorForm)
+
 #: The projection of (11) and the force loop beyond the paper.
 ProjectionKind = choices("ProjectionKind", PROJECTIONS)
 ForceExtension = choices("ForceExtension", FORCE_EXTENSIONS)
@@ -109,6 +119,7 @@ class LawOptions:
     y2_norm: Y2Norm = _choice(Y2Norm, "online")
     y2_bound: float | None = _number(None, ">= 0")
     force_extension: ForceExtension = _choice(ForceExtension, "none")
+    regressor: RegressorForm = _choice(RegressorForm, "recursive")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
