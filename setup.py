@@ -49,10 +49,11 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
 
 #: The compiled core's sources (also the Makefile's PACKAGING: a change reinstalls).
 #: One source file per part (signal, constraint with its kinds/, law, plant, loop), each with
-#: its binding file in bind/; kinematics.cpp, model.cpp and floor.cpp include Pinocchio.
+#: its binding file in bind/; kinematics.cpp, model.cpp, regressor_products.cpp (the law's
+#: recursion, Pinocchio's spatial algebra) and floor.cpp include Pinocchio.
 CORE_SOURCES = [
     "cpp/kinematics.cpp", "cpp/model.cpp", "cpp/signal.cpp", "cpp/constraint.cpp",
-    "cpp/law.cpp", "cpp/law_extensions.cpp", "cpp/plant.cpp", "cpp/stiction.cpp", "cpp/loop.cpp",
+    "cpp/law.cpp", "cpp/law_extensions.cpp", "cpp/regressor_products.cpp", "cpp/plant.cpp", "cpp/stiction.cpp", "cpp/loop.cpp",
     "cpp/bind/module.cpp", "cpp/bind/signal.cpp", "cpp/bind/constraint.cpp", "cpp/bind/law.cpp",
     "cpp/bind/plant.cpp", "cpp/bind/loop.cpp",
     "cpp/floor.cpp",  # the C++ floor that `holoforce bench` times (includes Pinocchio too)

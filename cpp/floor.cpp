@@ -16,12 +16,15 @@
 #include <algorithm>
 #include <chrono>
 #include <functional>
+#include <limits>
+#include <memory>
 #include <map>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "kinematics_impl.hpp"
+#include "regressor_products.hpp"
 
 namespace py = pybind11;
 
@@ -65,12 +68,17 @@ std::vector<double> medians_us(const std::vector<std::function<void(size_t)>>& f
 
 // The floor of a step (nominal model, its contact frame) and of the plant (true model, frame),
 // at the states (rows of Q, DQ): ``psi_calls`` frame Jacobians (ψ*'s φ evaluations), the
-// kinematics with rates, the frame Jacobian and its rate, and (``regressor``) the two joint
-// torque regressors of the law; the plant's kinematics with rates, J, J̇, crba, nonLinearEffects.
+// kinematics with rates, the frame Jacobian and its rate, and (``regressor``) the law's
+// regressor work: the recursion of its products with ``product_columns`` columns of W
+// (``recursive``, options.regressor = "recursive": regressor_products.cpp, Pinocchio's
+// forwardKinematics and spatial algebra) or the two joint torque regressors ("explicit"); the
+// plant's kinematics with rates, J, J̇, crba, nonLinearEffects. Beside them: one RNEA, one
+// joint torque regressor, one recursion, crba and nonLinearEffects alone.
 std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_n,
                                        const std::string& true_text, int fid_t, const Mat& Q,
                                        const Mat& DQ, int psi_calls, bool regressor,
-                                       long number, int repeat) {
+                                       long number, int repeat, bool recursive,
+                                       int product_columns) {
   const auto qs = rows_of(Q), dqs = rows_of(DQ);
   if (qs.empty() || qs.size() != dqs.size())
     throw std::invalid_argument("floor: Q and DQ need the same, non-zero number of rows");
@@ -91,6 +99,15 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   Mat6x J = Mat6x::Zero(6, mn.nv), Jd = Mat6x::Zero(6, mn.nv);
   Mat6x Jt = Mat6x::Zero(6, mt.nv), Jtd = Mat6x::Zero(6, mt.nv);
   pinocchio::FrameIndex fn = pinocchio::FrameIndex(fid_n), ft = pinocchio::FrameIndex(fid_t);
+  if (product_columns < 0) throw std::invalid_argument("floor: product_columns < 0");
+  const std::string why = hfcore::RegressorProducts::unsupported(*nominal);
+  if (recursive && !why.empty()) throw std::invalid_argument("floor: " + why);
+  std::unique_ptr<hfcore::RegressorProducts> products;
+  if (why.empty()) products = std::make_unique<hfcore::RegressorProducts>(*nominal);
+  const Vec pi = Vec::Ones(10 * (mn.njoints - 1));
+  const Mat W = Mat::Ones(mn.nv, product_columns), W1 = Mat::Ones(mn.nv, 1);
+  Vec y;
+  Mat YtW(pi.size(), product_columns), YtW1(pi.size(), 1);
 
   auto step = [&](size_t k) {
     const Vec &q = qs[k], &dq = dqs[k];
@@ -99,7 +116,9 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
     pinocchio::updateFramePlacements(mn, dn);
     pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
     pinocchio::getFrameJacobianTimeVariation(mn, dn, fn, LWA, Jd);
-    if (regressor) {
+    if (regressor && recursive) {
+      (*products)(q, dq, dq, zero, pi, W, y, YtW);
+    } else if (regressor) {
       pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
       pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
     }
@@ -117,16 +136,21 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   auto one_regressor = [&](size_t k) {
     pinocchio::computeJointTorqueRegressor(mn, dn, qs[k], dqs[k], zero);
   };
+  auto one_recursion = [&](size_t k) {  // Y π and Yᵀ w (one column), or nothing
+    if (products) (*products)(qs[k], dqs[k], dqs[k], zero, pi, W1, y, YtW1);
+  };
   auto crba = [&](size_t k) { pinocchio::crba(mt, dt, qs[k]); };
   auto nle = [&](size_t k) { pinocchio::nonLinearEffects(mt, dt, qs[k], dqs[k]); };
 
-  const std::vector<std::string> names = {"step", "plant", "rnea", "regressor", "crba", "nle"};
+  const std::vector<std::string> names = {"step", "plant",  "rnea", "regressor",
+                                           "crba", "nle", "recursion"};
   std::vector<double> times;
   {
     py::gil_scoped_release release;  // nothing below touches a Python object
-    times = medians_us({step, plant_rhs, rnea, one_regressor, crba, nle}, qs.size(), number,
-                       repeat);
+    times = medians_us({step, plant_rhs, rnea, one_regressor, crba, nle, one_recursion},
+                       qs.size(), number, repeat);
   }
+  if (!products) times.back() = std::numeric_limits<double>::quiet_NaN();
   std::map<std::string, double> out;
   for (size_t i = 0; i < names.size(); ++i) out[names[i]] = times[i];
   return out;
@@ -138,6 +162,8 @@ void bind_floor(py::module_& mod) {
   mod.def("floor_us", &floor_us, py::arg("nominal_model"), py::arg("nominal_frame"),
           py::arg("true_model"), py::arg("true_frame"), py::arg("Q"), py::arg("DQ"),
           py::arg("psi_calls"), py::arg("regressor"), py::arg("number"), py::arg("repeat"),
+          py::arg("recursive") = false, py::arg("product_columns") = 0,
           "Median µs per call, timed in C++: the step's and the plant's Pinocchio calls, one "
-          "RNEA, one joint torque regressor, crba, nonLinearEffects (cpp/floor.cpp).");
+          "RNEA, one joint torque regressor, crba, nonLinearEffects, one recursion of the "
+          "regressor's products (NaN: the model has a joint it does not take; cpp/floor.cpp).");
 }

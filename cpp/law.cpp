@@ -41,6 +41,12 @@ std::shared_ptr<Kinematics> with_double_gravity(const Kinematics& model) {
   return out;
 }
 
+std::shared_ptr<const RegressorProducts> recursion_of(Kinematics& model) {
+  // the recursion when it takes every joint of the model (else the law forms Y)
+  if (!RegressorProducts::unsupported(model).empty()) return nullptr;
+  return std::make_shared<const RegressorProducts>(model);
+}
+
 }  // namespace
 
 Regressor::Regressor(const PaperRegressorParams& params)
@@ -53,7 +59,8 @@ Regressor::Regressor(const StandardRegressorParams& params, std::shared_ptr<Kine
       reg(std::move(model)),
       reg_2g(with_double_gravity(*reg)),
       n_inertial(10 * (reg->njoints() - 1)),
-      n_standard(standard_columns(params, *reg)) {
+      n_standard(standard_columns(params, *reg)),
+      recursion(recursion_of(*reg)) {
   for (const int c : params.columns)
     if (c < 0 || c >= n_standard)
       throw std::invalid_argument("a base column outside the standard regressor's columns");
@@ -68,6 +75,16 @@ Vec inverse_denominator(const Vec& M, double eps) {
 }
 
 bool kind_is(const ControllerParams& c, ControllerKind k) { return c.kind == k; }
+
+// law.py::_regressor_products: the template of W = [J* s, E2] (J* s when adapting, E2 when the
+// rows E2ᵀ Y are used); empty when Y is formed
+Mat product_columns(bool recursive, bool adapt, bool rows, const Constraint& c) {
+  if (!recursive) return Mat::Zero(c.n, 0);
+  const int first = adapt ? 1 : 0, m = rows ? c.m : 0;
+  Mat W = Mat::Zero(c.n, first + m);
+  for (int j = 0; j < m; ++j) W(c.p.q2[j], first + j) = 1.0;  // e_k: (Yᵀ e_k)ᵀ = row k of Y
+  return W;
+}
 
 }  // namespace
 
@@ -115,7 +132,15 @@ Law::Law(std::shared_ptr<Constraint> c, std::shared_ptr<Kinematics> k,
       int_inv_den(inverse_denominator(Vec::Constant(m, g.integral_limit),
                                       INTEGRAL_EPSILON * g.integral_limit)),
       coefficient(0.25 * g.k_theta * (g.delta * g.delta)),  // RobustTerm: ¼ kθ δ²
-      y2_fixed(opt.y2_norm == Y2Norm::online ? NaN : opt.y2_bound * opt.y2_bound) {
+      y2_fixed(opt.y2_norm == Y2Norm::online ? NaN : opt.y2_bound * opt.y2_bound),
+      recursive(!computed_torque && opt.regressor == RegressorForm::recursive && reg != nullptr &&
+                reg->recursion != nullptr),
+      product_columns(hfcore::product_columns(
+          recursive, adapt,
+          force_extension == ForceExtension::normal_adaptive ||
+              force_extension == ForceExtension::composite ||
+              (use_robust && std::isnan(y2_fixed)),
+          *constraint)) {
   if (reg == nullptr && !(computed_torque && !ct_regressor))
     throw std::invalid_argument("the law needs a regressor");
   if (computed_torque && !ct_regressor && robot == nullptr)
@@ -212,6 +237,51 @@ void Regressor::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, co
   for (size_t j = 0; j < columns.size(); ++j) base.col(j) = Y.col(columns[j]);
 }
 
+void Regressor::products(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
+                         const Vec& theta, const Mat& W, Vec& y, Mat& YtW) const {
+  // regressor_product.py::RegressorProducts.__call__: the recursion's inertial columns, then
+  // the friction and armature columns (_extra), then the base columns Y[:, idx_1]
+  const int nv = reg->nv(), k = int(W.cols());
+  const Idx& columns = pin.columns;
+  const Vec* full = &theta;
+  if (!columns.empty()) {  // θ_b scattered into the standard columns
+    w.full.setZero(n_standard);
+    for (size_t j = 0; j < columns.size(); ++j) w.full[columns[j]] = theta[j];
+    full = &w.full;
+  }
+  Mat& out = columns.empty() ? YtW : w.YtWstd;
+  out.resize(n_standard, k);
+  (*recursion)(q, dq, u, du, full->head(n_inertial), W, y, out.topRows(n_inertial));
+  const double band = pin.coulomb_band;
+  int row = n_inertial;
+  if (pin.friction == RegressorFriction::joint) {
+    for (int i = 0; i < nv; ++i) {
+      const double c = coulomb_column(dq[i], band);
+      y[i] += (*full)[row + i] * dq[i] + (*full)[row + nv + i] * c;
+      out.row(row + i) = dq[i] * W.row(i);
+      out.row(row + nv + i) = c * W.row(i);
+    }
+    row += 2 * nv;
+  } else if (pin.friction == RegressorFriction::shared) {
+    out.row(row).setZero(), out.row(row + 1).setZero();
+    for (int i = 0; i < nv; ++i) {
+      const double c = coulomb_column(dq[i], band);
+      y[i] += (*full)[row] * dq[i] + (*full)[row + 1] * c;
+      out.row(row) += dq[i] * W.row(i);
+      out.row(row + 1) += c * W.row(i);
+    }
+    row += 2;
+  }
+  if (pin.armature)
+    for (int i = 0; i < nv; ++i) {
+      y[i] += (*full)[row + i] * du[i];
+      out.row(row + i) = du[i] * W.row(i);
+    }
+  if (columns.empty()) return;
+  YtW.resize(columns.size(), k);  // BaseParameterization: the rows idx_1
+  for (size_t j = 0; j < columns.size(); ++j) YtW.row(j) = out.row(columns[j]);
+}
+
 Mat Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const {
   Mat Y;
   regressor(q, dq, u, du, Y);
@@ -287,28 +357,45 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   gemv(J, q_a, u, false);  // u = J q_a
   gemv(Jd, q_a, du, false);  // u̇ = J̇ q_a + J q̇_a
   gemv(J, dq_a, du, true);
-  Mat& Y = w.Y;
-  regressor(q_e, dq_e, u, du, Y);
+  Mat& rows = w.rows;  // E2ᵀ Y (m × r)
+  if (!recursive) {
+    Mat& Y = w.Y;
+    regressor(q_e, dq_e, u, du, Y);
+    gemv(Y, out.theta_hat, w.y_theta, false);  // Y θ̂
+    rows.resize(m, r);
+    for (int j = 0; j < m; ++j) rows.row(j) = Y.row(c.p.q2[j]);
+    if (adapt) {
+      gemv(J, out.s, w.Js, false);
+      w.YtJs.noalias() = Y.transpose() * w.Js;
+    }
+  } else {  // Y θ̂ and Yᵀ [J* s, E2] by the recursion, Y not formed
+    Mat& W = w.W;
+    W = product_columns;
+    if (adapt) {
+      gemv(J, out.s, w.Js, false);
+      W.col(0) = w.Js;
+    }
+    reg->products(q_e, dq_e, u, du, out.theta_hat, W, w.y_theta, w.YtW);
+    const int first = adapt ? 1 : 0;
+    if (adapt) w.YtJs = w.YtW.col(0);
+    rows = w.YtW.rightCols(W.cols() - first).transpose();
+  }
   Vec& force = w.force;
   force = out.lam_d + gains.kf * out.e_f;
-  if (force_extension != ForceExtension::none) extension_force(out, x, Y, A, force);  // + η
+  if (force_extension != ForceExtension::none) extension_force(out, x, rows, A, force);  // + η
   if (m == 1) {
-    gemv(Y, out.theta_hat, w.y_theta, false);  // Y θ̂
     out.tau = w.y_theta - A.row(0).transpose() * force[0];
   } else {
-    out.tau.noalias() = Y * out.theta_hat - A.transpose() * force;
+    out.tau.noalias() = w.y_theta - A.transpose() * force;
   }
   Vec& motion = w.motion;
   K.apply(out.s, motion);
   if (use_robust) {
     double y2_sq = y2_fixed;
-    if (std::isnan(y2_sq)) {  // robust.py::y2_norm_squared
+    if (std::isnan(y2_sq)) {  // robust.py::y2_norm_squared (of the rows E2ᵀ Y)
       if (m == 1) {
-        y2_sq = Y.row(c.p.q2[0]).dot(Y.row(c.p.q2[0]));
+        y2_sq = rows.row(0).dot(rows.row(0));
       } else {
-        Mat& rows = w.rows;
-        rows.resize(m, r);
-        for (int j = 0; j < m; ++j) rows.row(j) = Y.row(c.p.q2[j]);
         Mat& G = w.Gy;
         G.noalias() = rows * rows.transpose();
         if (m == 2) {
@@ -329,11 +416,7 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   }
   for (int i = 0; i < n1; ++i) out.tau[c.p.q1[i]] += motion[i];  // + E1 (K s + v_a)
   out.has_rho = adapt;
-  if (adapt) {  // ρ = Γ Yᵀ J* s (10)
-    gemv(J, out.s, w.Js, false);
-    w.YtJs.noalias() = Y.transpose() * w.Js;
-    Gamma.apply(w.YtJs, out.rho);
-  }
+  if (adapt) Gamma.apply(w.YtJs, out.rho);  // ρ = Γ Yᵀ J* s (10)
   if (!out.tau.allFinite()) {  // MotionForceController._check_tau
     std::ostringstream s;
     s << "RobustAdaptiveController: the torque is not finite at t = " << fmt("%g", t);

@@ -4,6 +4,7 @@
 #pragma once
 
 #include "constraint.hpp"
+#include "regressor_products.hpp"
 
 namespace hfcore {
 
@@ -22,6 +23,8 @@ enum class Theta0Choice { nominal, zero };  // options.py::THETA0_CHOICES (resol
 HFCORE_ENUM_NAMES(Theta0Choice, "theta0 choice", "nominal", "zero");
 enum class Y2Norm { online, bound };  // options.py::Y2_NORMS
 HFCORE_ENUM_NAMES(Y2Norm, "y2_norm", "online", "bound");
+enum class RegressorForm { recursive, explicit_ };  // options.py::REGRESSOR_FORMS
+HFCORE_ENUM_NAMES(RegressorForm, "regressor form", "recursive", "explicit");
 enum class ForceExtension { none, integral, composite, normal_adaptive };  // FORCE_EXTENSIONS
 HFCORE_ENUM_NAMES(ForceExtension, "force extension", "none", "integral", "composite",
                   "normal_adaptive");
@@ -73,12 +76,13 @@ struct LawOptions {
   double bound_scale, bound_floor, y2_bound;
   Y2Norm y2_norm;
   ForceExtension force_extension;
+  RegressorForm regressor;
   template <class A>
   void Serialize(A* a) {
     HFCORE_FIELD(a, five_reading), HFCORE_FIELD(a, evaluate_at);
     HFCORE_FIELD(a, jacobian_at), HFCORE_FIELD(a, projection), HFCORE_FIELD(a, theta0);
     HFCORE_FIELD(a, bound_scale), HFCORE_FIELD(a, bound_floor), HFCORE_FIELD(a, y2_norm);
-    HFCORE_FIELD(a, y2_bound), HFCORE_FIELD(a, force_extension);
+    HFCORE_FIELD(a, y2_bound), HFCORE_FIELD(a, force_extension), HFCORE_FIELD(a, regressor);
   }
 };
 
@@ -140,7 +144,14 @@ class Regressor {
   const StandardRegressorParams pin;
   const std::shared_ptr<Kinematics> reg, reg_2g;  // the model, and its copy with gravity 2g
   const int n_inertial, n_standard;               // the standard columns: inertial, all
+  // the recursion of the standard regressor's products (null: the paper's regressor, or a
+  // model with a joint the recursion does not take, RegressorProducts::unsupported)
+  const std::shared_ptr<const RegressorProducts> recursion;
   void operator()(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, Mat& Y) const;
+  // Y θ (nv) and Yᵀ W (r × k) by the recursion, Y not formed
+  // (regressor_product.py::RegressorProducts.__call__); needs ``recursion``
+  void products(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, const Vec& theta,
+                const Mat& W, Vec& y, Mat& YtW) const;
 
  private:
   void standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
@@ -148,6 +159,8 @@ class Regressor {
   struct Work {
     Vec w1, w2, zero;
     Mat Ystd;
+    Vec full;    // products: θ_b scattered into the standard columns
+    Mat YtWstd;  // products: Yᵀ W of the standard columns
   };
   mutable Work w;
 };
@@ -180,6 +193,11 @@ class Law {
   const Gain Lm, K, Gamma, two_Pm, filter, Kp, Kd;
   const Vec M2, inv_den, int_M2, int_inv_den;
   const double coefficient, y2_fixed;  // ¼ kθ δ², ‖Y2‖² of y2_norm = "bound" (NaN: on line)
+  // law.py::_regressor_products: options.regressor = "recursive" and a regressor that takes
+  // it; the template of its W = [J* s, E2] (J* s when adapting, E2 when the rows E2ᵀ Y are
+  // used: ‖Y2‖ on line, the normal regressor)
+  const bool recursive;
+  const Mat product_columns;
 
   int state_size() const;  // RobustAdaptiveController.state_size
   ControlOutput compute(double t, const Vec& q, const Vec& dq, const Vec& x) const;
@@ -200,9 +218,9 @@ class Law {
   // controller.kind = "computed_torque" (control/baselines.py::ComputedTorqueController)
   void nominal_terms_manifold(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A,
                               Vec& q_m, Vec& dq_m) const;
-  Mat normal_regressor(const Mat& Y, const Mat& A) const;  // force_extension.py
+  Mat normal_regressor(const Mat& rows, const Mat& A) const;  // of the rows E2ᵀ Y
   Vec composite_rate(const Mat& Y_n, const Vec& z) const;  // CompositeAdaptation.rate
-  void extension_force(ControlOutput& out, const Vec& x, const Mat& Y, const Mat& A,
+  void extension_force(ControlOutput& out, const Vec& x, const Mat& rows, const Mat& A,
                        Vec& force) const;  // the extension's terms of compute
   Vec extension_derivative(const ControlOutput& out, const Vec& lam_tilde,
                            const Vec& de_f) const;  // the extension's terms of derivative
@@ -217,7 +235,7 @@ class Law {
     Mat J, Jd, A, Y;
     Vec ddq1d, lam_d_dot, lam_d_ddot, q1, dq1, de_m, q_a, dq_a, u, du, force, motion, y_theta,
         Js, YtJs;
-    Mat rows, Gy;
+    Mat rows, Gy, W, YtW;  // rows: E2ᵀ Y (m × r); W, YtW: the recursion's columns, Yᵀ W
     Vec q_m, dq1_m, Jdq1, dq_m;  // nominal_terms
     Vec q_e, dq_e;               // compute: (q_m, q̇_m) of evaluate_at = "nominal_manifold"
     Values at_q, at_q_m, values;

@@ -33,14 +33,13 @@ void Law::nominal_terms_manifold(const Vec& q, const Vec& dq, double t, Mat& J, 
   A = at_q_m.A;                          // A* at q_m
 }
 
-Mat Law::normal_regressor(const Mat& Y, const Mat& A) const {
-  // force_extension.py::normal_regressor: Y_n = A2*⁻ᵀ E2ᵀ Y (m×r), A2* = A* E2
+Mat Law::normal_regressor(const Mat& rows, const Mat& A) const {
+  // force_extension.py::normal_rows_regressor: Y_n = A2*⁻ᵀ E2ᵀ Y (m×r), A2* = A* E2, of the
+  // rows E2ᵀ Y
   const Idx& q2 = constraint->p.q2;
-  Mat A2t(m, m), rows(m, r);
-  for (int j = 0; j < m; ++j) {
-    rows.row(j) = Y.row(q2[j]);
+  Mat A2t(m, m);
+  for (int j = 0; j < m; ++j)
     for (int i = 0; i < m; ++i) A2t(i, j) = A(j, q2[i]);
-  }
   if (m == 1) return rows / A2t(0, 0);
   return A2t.partialPivLu().solve(rows);  // np.linalg.solve: LU with partial pivoting
 }
@@ -55,7 +54,7 @@ Vec Law::composite_rate(const Mat& Y_n, const Vec& z) const {
   return Gamma(Y_n.transpose() * z) * (-gains.kc / norm);
 }
 
-void Law::extension_force(ControlOutput& out, const Vec& x, const Mat& Y, const Mat& A,
+void Law::extension_force(ControlOutput& out, const Vec& x, const Mat& rows, const Mat& A,
                           Vec& force) const {
   // RobustAdaptiveController.compute, the extension's terms: λd + kf e_f + η
   if (force_extension == ForceExtension::integral) {
@@ -64,12 +63,12 @@ void Law::extension_force(ControlOutput& out, const Vec& x, const Mat& Y, const 
     force = force + out.eta;  // the integral's normal force
   } else if (force_extension == ForceExtension::normal_adaptive) {
     out.eta_signal = "normal_feedforward";
-    out.Y_n = normal_regressor(Y, A);
+    out.Y_n = normal_regressor(rows, A);
     out.theta_n = x.segment(r + m, r);
     out.eta = out.Y_n * (out.theta_hat - out.theta_n);  // NormalAdaptation.force
     force = force + out.eta;                            // the normal rows get Y_n θ̂_n
   } else if (force_extension == ForceExtension::composite && adapt) {
-    out.Y_n = normal_regressor(Y, A);  // for ρ_c in derivative (law.py: from cache Y, A*)
+    out.Y_n = normal_regressor(rows, A);  // for ρ_c in derivative (law.py: from cache Y, A*)
   }
 }
 

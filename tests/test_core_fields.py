@@ -22,6 +22,7 @@ from holoforce.control.force_extension import FORCE_EXTENSIONS
 from holoforce.control.gains import FIVE_READINGS, Gains
 from holoforce.control.options import (
     EVALUATION_POINTS,
+    REGRESSOR_FORMS,
     THETA0_CHOICES,
     Y2_NORMS,
     LawOptions,
@@ -71,6 +72,7 @@ CHOICES = [
     ("LawOptions", "projection", PROJECTIONS),
     ("LawOptions", "y2_norm", Y2_NORMS),
     ("LawOptions", "force_extension", FORCE_EXTENSIONS),
+    ("LawOptions", "regressor", REGRESSOR_FORMS),
     ("ControllerParams", "model", CT_MODELS),
     ("RunOptions", "integrator", INTEGRATORS),
     ("JointFrictionParams", "model", FRICTION_MODELS),

@@ -255,6 +255,12 @@ def test_law_options(options):
         {"controller.force_extension": "composite", "controller.kind": "no_adaptation"},
         {"controller.force_extension": "normal_adaptive"},
         {"controller.force_extension": "normal_adaptive", "controller.kind": "no_robust"},
+        {"controller.options.regressor": "explicit"},
+        {"controller.options.regressor": "explicit", "controller.force_extension": "composite"},
+        {"controller.options.regressor": "explicit",
+         "controller.force_extension": "normal_adaptive"},
+        {"controller.options.y2_norm": "bound", "controller.options.y2_bound": 3.0},
+        {"controller.kind": "no_adaptation"},
         {"controller.kind": "computed_torque"},
         {"controller.kind": "computed_torque",
          "controller.options.evaluate_at": "nominal_manifold"},
@@ -308,6 +314,58 @@ def test_standard_and_base_regressors(panda):
         for _ in range(3):
             q, dq, u, du = (rng.standard_normal(7) for _ in range(4))
             close(regressor(q, dq, u, du), param.regressor(q, dq, u, du))
+
+
+@pytest.mark.parametrize(
+    ("friction", "armature", "band"),
+    [("joint", False, 0.0), ("joint", True, 1e-3), ("shared", True, 0.05), ("none", False, 0.0)],
+)
+def test_recursive_regressor_products(panda, friction, armature, band):
+    """The core's recursion (cpp/regressor_products.cpp) against the Python one and the
+    explicit Y: Y θ and Yᵀ W (0, 1 and 2 columns), standard and base columns."""
+    from holoforce.robot.parameters import BaseParameterization, StandardParameterization
+    from holoforce.robot.regressor_product import RegressorProducts
+
+    robot, _ = panda
+    standard = StandardParameterization(robot, friction=friction, armature=armature,
+                                        coulomb_band=band)  # fmt: skip
+    base = BaseParameterization(standard)
+    rng = np.random.default_rng(21)
+    for param, columns in ((standard, []), (base, [int(i) for i in base.independent])):
+        regressor = core.Regressor(core.StandardRegressorParams.from_dict(
+            {"friction": friction, "armature": armature, "coulomb_band": band,
+             "columns": columns}), robot.model.saveToString())  # fmt: skip
+        assert regressor.recursive
+        python = RegressorProducts(param)
+        for k in (0, 1, 2):
+            q, dq, u, du = param.sample_state(rng)
+            dq[0] = 4e-4  # inside the Coulomb band
+            theta, W = rng.normal(size=param.size), rng.normal(size=(7, k))
+            y, yt_w = regressor.products(q, dq, u, du, theta, W)
+            ref_y, ref_w = python(q, dq, u, du, theta, W)
+            close(y, ref_y)
+            close(yt_w.reshape(ref_w.shape), ref_w)
+            Y = param.regressor(q, dq, u, du)
+            close(y, Y @ theta)
+            close(yt_w.reshape(ref_w.shape), Y.T @ W)
+
+
+def test_a_joint_the_recursion_does_not_take_forms_y():
+    """A spherical joint: the core's regressor has no recursion (the law forms Y), and asking
+    for its products says so."""
+    model = pin.Model()
+    ball = model.addJoint(0, pin.JointModelSpherical(), pin.SE3.Identity(), "ball")
+    model.appendBodyToJoint(ball, pin.Inertia.Random(), pin.SE3.Identity())
+    hinge = model.addJoint(ball, pin.JointModelRY(), pin.SE3.Random(), "hinge")
+    model.appendBodyToJoint(hinge, pin.Inertia.Random(), pin.SE3.Identity())
+    params = core.StandardRegressorParams.from_dict(
+        {"friction": "none", "armature": False, "coulomb_band": 0.0, "columns": []}
+    )
+    regressor = core.Regressor(params, model.saveToString())
+    assert not regressor.recursive
+    z = np.zeros(model.nv)
+    with pytest.raises(ValueError, match="no recursive products"):
+        regressor.products(pin.neutral(model), z, z, z, np.zeros(20), np.zeros((model.nv, 1)))
 
 
 def standard_regressor(robot, friction: str, band: float, columns: list[int]):

@@ -20,7 +20,7 @@ pytestmark = pytest.mark.skipif(
     core is None or not hasattr(core, "floor_us"), reason=reason or "core without floor_us"
 )
 
-ENTRIES = {"step", "plant", "rnea", "regressor", "crba", "nle"}
+ENTRIES = {"step", "plant", "rnea", "regressor", "crba", "nle", "recursion"}
 
 
 def _paper():
@@ -32,16 +32,19 @@ def _paper():
             plant.constraint.frame_id)  # fmt: skip
 
 
-def _floor(Q, DQ, *, frames=None, psi_calls=2, number=20, repeat=3):
+def _floor(Q, DQ, *, frames=None, psi_calls=2, number=20, repeat=3, **recursion):
     nominal, fid_n, true, fid_t = _paper()
     fid_n, fid_t = frames or (fid_n, fid_t)
     return core.floor_us(nominal.saveToString(), fid_n, true.saveToString(), fid_t, Q, DQ,
-                         psi_calls, False, number, repeat)  # fmt: skip
+                         psi_calls, False, number, repeat, **recursion)  # fmt: skip
 
 
-def test_every_entry_is_a_positive_time():
+@pytest.mark.parametrize("recursion", [{}, {"recursive": True, "product_columns": 2}])
+def test_every_entry_is_a_positive_time(recursion):
+    """Both forms of the law's regressor work (the recursion of its products, with the columns
+    of W it is asked for, or the two joint torque regressors); one recursion call beside."""
     rng = np.random.default_rng(0)
-    times = _floor(rng.uniform(-1, 1, (4, 2)), rng.uniform(-1, 1, (4, 2)))
+    times = _floor(rng.uniform(-1, 1, (4, 2)), rng.uniform(-1, 1, (4, 2)), **recursion)
     assert set(times) == ENTRIES
     assert all(math.isfinite(v) and v > 0 for v in times.values())
 
@@ -55,6 +58,7 @@ def test_every_entry_is_a_positive_time():
         (np.zeros((3, 2)), np.zeros((3, 2)), {"frames": (10_000, 0)}),
         (np.zeros((3, 2)), np.zeros((3, 2)), {"psi_calls": -1}),
         (np.zeros((3, 2)), np.zeros((3, 2)), {"number": 0}),
+        (np.zeros((3, 2)), np.zeros((3, 2)), {"recursive": True, "product_columns": -1}),
     ],
 )
 def test_states_and_frames_that_do_not_fit_are_refused(Q, DQ, kwargs):

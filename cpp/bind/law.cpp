@@ -69,6 +69,18 @@ void bind_law(py::module_& mod) {
         Mat Y;
         r(q, dq, u, du, Y);
         return Y;
+      })
+      // whether the recursion takes the model (a standard regressor of revolute and prismatic
+      // joints), and its products (Y θ, Yᵀ W): the kernel agreement tests' probe
+      .def_property_readonly("recursive", [](const Regressor& r) { return r.recursion != nullptr; })
+      .def("products", [](const Regressor& r, const Vec& q, const Vec& dq, const Vec& u,
+                          const Vec& du, const Vec& theta, const Mat& W) {
+        if (r.recursion == nullptr)
+          throw std::invalid_argument("this regressor has no recursive products");
+        Vec y;
+        Mat YtW;
+        r.products(q, dq, u, du, theta, W, y, YtW);
+        return py::make_tuple(y, YtW);
       });
 
   py::class_<Law, std::shared_ptr<Law>>(mod, "Law")
