@@ -10,7 +10,13 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   ``holoforce._core``; its ``floor_us`` is the same Pinocchio calls timed in C++
   (``_core.floor_us``, cpp/floor.cpp: no binding between them; ``floor_python_us`` keeps the
   Python-called floor) and ``rneas`` its median in C++ RNEAs of the same robot, measured in the
-  same run; for the Panda its targets are ≤ 1.2× the C++ floor and ≤ 6 RNEAs;
+  same run; for the Panda its targets are ≤ 1.2× the C++ floor and ≤ 6 RNEAs. With
+  ``controller.options.regressor = "recursive"`` (the default) the law takes Y θ̂, Yᵀ J* s and
+  E2ᵀ Y from the recursion (cpp/regressor_products.cpp), and the C++ floor times that call in
+  place of the two joint torque regressors;
+* ``controller_step/<robot>/m=1 (compiled, explicit Y)``: the same law with Y formed
+  (``regressor = "explicit"``), in the same run, against the explicit form's C++ floor (two
+  joint torque regressors); ``recursive_over_explicit`` is the recursive row's median over it;
 * ``controller_step/<robot>/m=1 (compiled controller)``: the public API a real robot calls,
   ``compile_controller(ctrl).step(measurement, t, dt)`` (input checks, then τ and the
   forward-Euler update of x_c in one call into the core), against the same floors, with the
@@ -19,7 +25,8 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   floor: kinematics with rates, ``crba``, ``nonLinearEffects`` (the compiled row's in C++);
 * ``floor/<robot>/m=1 (C++)`` — the step's C++ floor itself, and ``rnea/<robot> (C++)`` — one
   C++ RNEA of the nominal robot, the unit of the ``RNEAs`` column (a step's cost that compares
-  across machines); each with the C++ regressor, crba and nonLinearEffects calls beside it;
+  across machines); each with the C++ regressor (one joint torque regressor), recursion (one
+  call of the law's products, one column), crba and nonLinearEffects calls beside it;
 * ``simulation/paper_two_link/m=1`` (both) — the paper example, ``duration`` s at 1 ms (RK4):
   µs per step and real-time factor; the compiled row's target is RTF ≥ 50;
 * ``closed_form/paper_two_link/m=1`` (numpy): the independent closed-form model of
@@ -133,6 +140,7 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
     true, td = plant.robot.model, plant.robot.model.createData()
     fid_t = plant.constraint.frame_id
     pinocchio_regressor = not hasattr(ctrl.parameterization, "kappa")
+    recursive, columns = _recursion(ctrl)
     zero = np.zeros(plant.n)
     evaluations = []
     for t, q, dq, _, x in states:  # ψ*'s φ evaluations per step, counted
@@ -150,7 +158,7 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         pin.updateFramePlacements(nominal, nd)
         pin.getFrameJacobian(nominal, nd, fid_n, _LWA)
         pin.getFrameJacobianTimeVariation(nominal, nd, fid_n, _LWA)
-        if pinocchio_regressor:
+        if pinocchio_regressor:  # the explicit form's two regressors (the Python-called floor)
             pin.computeJointTorqueRegressor(nominal, nd, q, dq, zero)
             pin.computeJointTorqueRegressor(nominal, nd, q, dq, zero)
 
@@ -178,14 +186,20 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
 
         fns += [lambda t, q, dq, tau, x: law.derivative(t, q, dq, x, lam),
                 lambda t, q, dq, tau, x: cplant.solve(t, q, dq, tau), fast_step]  # fmt: skip
+        if recursive:  # the same law with Y formed (options.regressor = "explicit")
+            explicit = core_law(core, _build(path, {"simulation.duration": 0.01,
+                                                    "controller.options.regressor": "explicit"},
+                                              ).controller)  # fmt: skip
+            fns.append(lambda t, q, dq, tau, x: explicit.derivative(t, q, dq, x, lam))
     medians = measure([_Cycle(states, f) for f in fns], number, repeat)
-    cpp = None
+    cpp = cpp_explicit = None
     if compiled and hasattr(core, "floor_us"):  # the same calls timed in C++, this run
-        cpp = core.floor_us(
-            nominal.saveToString(), fid_n, true.saveToString(), fid_t,
-            np.array([st[1] for st in states]), np.array([st[2] for st in states]),
-            calls, pinocchio_regressor, number * 5, repeat,
-        )  # fmt: skip
+        args = (nominal.saveToString(), fid_n, true.saveToString(), fid_t,
+                np.array([st[1] for st in states]), np.array([st[2] for st in states]),
+                calls, pinocchio_regressor, number * 5, repeat)  # fmt: skip
+        cpp = core.floor_us(*args, recursive=recursive, product_columns=columns)
+        if recursive:
+            cpp_explicit = core.floor_us(*args)
     s, sf, p, pf = medians[:4]
     extra = {"psi_evaluations": calls}
     rows = [
@@ -197,7 +211,8 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         skipped = make_row(f"controller_step/{name}/m=1 (compiled)", float("nan"), sf,
                            backend="compiled", skipped=why)  # fmt: skip
         return [*rows, skipped]
-    cs, cp, cc = medians[4:]
+    cs, cp, cc = medians[4:7]
+    extra["regressor_form"] = "recursive" if recursive else "explicit"
     if cpp is None:  # a core without cpp/floor.cpp: the Python-called floor
         cpp = {"step": sf, "plant": pf}
         extra["floor_note"] = "the core has no C++ floor: floor_us is the Python-called one"
@@ -220,8 +235,16 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
     if units:
         cplant_row["rneas"] = cp / cpp["rnea"]
     rows += [row, api, cplant_row]
+    if recursive and cpp_explicit is not None:  # the explicit form in the same run, its floor
+        ce = medians[7]
+        formed = make_row(f"controller_step/{name}/m=1 (compiled, explicit Y)", ce,
+                          cpp_explicit["step"], backend="compiled", regressor_form="explicit",
+                          rnea_us=cpp["rnea"], floor_rneas=cpp_explicit["step"] / cpp["rnea"],
+                          rneas=ce / cpp["rnea"], recursive_over_explicit=cs / ce,
+                          psi_evaluations=calls)  # fmt: skip
+        rows.append(formed)
     if units:
-        calls_us = {k: cpp[k] for k in ("regressor", "crba", "nle")}
+        calls_us = {k: cpp[k] for k in ("regressor", "recursion", "crba", "nle") if k in cpp}
         floor_row = make_row(f"floor/{name}/m=1 (C++)", cpp["step"], sf, backend="compiled",
                              rneas=cpp["step"] / cpp["rnea"], plant_us=cpp["plant"],
                              **calls_us, **extra)  # fmt: skip
@@ -229,6 +252,21 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
                             rneas=1.0, **calls_us)  # fmt: skip
         rows += [floor_row, rnea_row]
     return rows
+
+
+def _recursion(ctrl) -> tuple[bool, int]:
+    """(whether the law takes Y's products from the recursion, the columns of its W): J* s when
+    adapting, E2 (m) when the rows E2ᵀ Y are used (control/law.py, cpp/law.cpp)."""
+    from holoforce.robot.regressor_product import products_unsupported
+
+    options = getattr(ctrl, "options", None)
+    if options is None or options.regressor != "recursive" or getattr(ctrl, "kind", "") == (
+        "computed_torque"
+    ) or products_unsupported(ctrl.parameterization) is not None:  # fmt: skip
+        return False, 0
+    rows = options.y2_norm == "online" or options.force_extension in (
+        "composite", "normal_adaptive")  # fmt: skip
+    return True, int(getattr(ctrl, "adapt", True)) + (ctrl.m if rows else 0)
 
 
 def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float | None):
