@@ -1,5 +1,6 @@
 // Kinematics: one robot model and its Pinocchio data (Model/Data), behind a small facade. Only
-// kinematics.cpp and model.cpp include Pinocchio; the parts call the algorithms through it.
+// kinematics.cpp, model.cpp, regressor_products.cpp (the law's recursion over the bodies) and
+// floor.cpp include Pinocchio; the parts call the algorithms through it.
 #pragma once
 
 #include "common.hpp"
