@@ -11,7 +11,7 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   (``_core.floor_us``, cpp/floor.cpp: no binding between them; ``floor_python_us`` keeps the
   Python-called floor) and ``rneas`` its median in C++ RNEAs of the same robot, measured in the
   same run; for the Panda its targets are ≤ 1.2× the C++ floor and ≤ 6 RNEAs. With
-  ``controller.options.regressor = "recursive"`` (the default) the law takes Y θ̂, Yᵀ J* s and
+  ``controller.options.regressor = "auto"`` (the default; the compiled core's recursion) the law takes Y θ̂, Yᵀ J* s and
   E2ᵀ Y from the recursion (cpp/regressor_products.cpp), and the C++ floor times that call in
   place of the two joint torque regressors;
 * ``controller_step/<robot>/m=1 (compiled, explicit Y)``: the same law with Y formed
@@ -255,12 +255,13 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
 
 
 def _recursion(ctrl) -> tuple[bool, int]:
-    """(whether the law takes Y's products from the recursion, the columns of its W): J* s when
-    adapting, E2 (m) when the rows E2ᵀ Y are used (control/law.py, cpp/law.cpp)."""
+    """(whether the compiled law takes Y's products from the recursion — under "auto" or
+    "recursive" —, the columns of its W): J* s when adapting, E2 (m) when the rows E2ᵀ Y are
+    used (cpp/law.cpp)."""
     from holoforce.robot.regressor_product import products_unsupported
 
     options = getattr(ctrl, "options", None)
-    if options is None or options.regressor != "recursive" or getattr(ctrl, "kind", "") == (
+    if options is None or options.regressor == "explicit" or getattr(ctrl, "kind", "") == (
         "computed_torque"
     ) or products_unsupported(ctrl.parameterization) is not None:  # fmt: skip
         return False, 0

@@ -133,7 +133,7 @@ Law::Law(std::shared_ptr<Constraint> c, std::shared_ptr<Kinematics> k,
                                       INTEGRAL_EPSILON * g.integral_limit)),
       coefficient(0.25 * g.k_theta * (g.delta * g.delta)),  // RobustTerm: ¼ kθ δ²
       y2_fixed(opt.y2_norm == Y2Norm::online ? NaN : opt.y2_bound * opt.y2_bound),
-      recursive(!computed_torque && opt.regressor == RegressorForm::recursive && reg != nullptr &&
+      recursive(!computed_torque && opt.regressor != RegressorForm::explicit_ && reg != nullptr &&
                 reg->recursion != nullptr),
       product_columns(hfcore::product_columns(
           recursive, adapt,

@@ -23,8 +23,9 @@ enum class Theta0Choice { nominal, zero };  // options.py::THETA0_CHOICES (resol
 HFCORE_ENUM_NAMES(Theta0Choice, "theta0 choice", "nominal", "zero");
 enum class Y2Norm { online, bound };  // options.py::Y2_NORMS
 HFCORE_ENUM_NAMES(Y2Norm, "y2_norm", "online", "bound");
-enum class RegressorForm { recursive, explicit_ };  // options.py::REGRESSOR_FORMS
-HFCORE_ENUM_NAMES(RegressorForm, "regressor form", "recursive", "explicit");
+// options.py::REGRESSOR_FORMS; auto_ is the recursion here (the compiled core's faster form)
+enum class RegressorForm { auto_, recursive, explicit_ };
+HFCORE_ENUM_NAMES(RegressorForm, "regressor form", "auto", "recursive", "explicit");
 enum class ForceExtension { none, integral, composite, normal_adaptive };  // FORCE_EXTENSIONS
 HFCORE_ENUM_NAMES(ForceExtension, "force extension", "none", "integral", "composite",
                   "normal_adaptive");

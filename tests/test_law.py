@@ -278,10 +278,23 @@ def test_a_closed_form_parameterisation_keeps_its_regressor(paper):
     """The paper's six-parameter Y is formed under either option (the recursion takes
     Pinocchio's standard and base parameterisations only)."""
     robot, wall, param = paper
-    ctl = RobustAdaptiveController(robot, param, wall, *paper_refs(), Gains.paper())
+    ctl = RobustAdaptiveController(robot, param, wall, *paper_refs(), Gains.paper(),
+                                   options={"regressor": "recursive"})
     assert ctl.options.regressor == "recursive" and ctl._products is None
     out = ctl.compute(0.3, np.array([0.6, 0.85]), np.array([0.2, -0.1]), ctl.initial_state())
     assert out.cache["Y"].shape == (2, 6)
+
+
+def test_auto_forms_y_in_python(panda):
+    """``regressor = "auto"`` (the default) is the explicit form on the Python path, where the
+    two regressor calls cost less than the recursion's Pinocchio calls (the compiled core takes
+    the recursion: tests/test_core_kernels.py)."""
+    robot, standard = panda
+    c = panda_plane(robot)
+    ctl = make_controller("paper", robot=robot, parameterization=standard, constraint=c,
+                          q1d=panda_refs(c)[0], lambda_d=panda_refs(c)[1],
+                          gains=Gains(Lambda_m=3.0, K=15.0, Pm=2.0, km=1.0))
+    assert ctl.options.regressor == "auto" and ctl._products is None
 
 
 def test_evaluation_points_agree_on_the_nominal_constraint_and_differ_off_it(paper):

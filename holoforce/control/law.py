@@ -466,7 +466,8 @@ class RobustAdaptiveController(MotionForceController):
 
     def _regressor_products(self) -> tuple[RegressorProducts | None, np.ndarray]:
         """The recursion of ``options.regressor = "recursive"`` (None: Y is formed, for
-        ``"explicit"`` or a parameterisation the recursion does not take) and the template of
+        ``"explicit"``, for ``"auto"`` — in Python the explicit form is the faster — or for a
+        parameterisation the recursion does not take) and the template of
         its columns W = [J* s, E2] (n × k): J* s for the update (10), E2 for the rows E2ᵀ Y of
         ‖Y2‖ (13) and of the normal regressor, each only when the law uses it."""
         param = self.parameterization

@@ -25,10 +25,13 @@ here, with the reconstruction's choice as default:
   ``"bound"``, a constant ``y2_bound``.
 
 Beyond the reconstruction, ``regressor`` picks how the law gets the products of Y it uses
-(Y θ̂, Yᵀ J* s and the rows E2ᵀ Y): ``"recursive"`` (default) by one recursion over the bodies
-without forming Y (:mod:`holoforce.robot.regressor_product`), for a standard or base
-parameterisation of Pinocchio's; any other (the paper's closed form, a user's) forms Y.
-``"explicit"`` forms Y always (the reference; the same numbers to round-off).
+(Y θ̂, Yᵀ J* s and the rows E2ᵀ Y): ``"recursive"`` by one recursion over the bodies without
+forming Y (:mod:`holoforce.robot.regressor_product`), for a standard or base parameterisation
+of Pinocchio's; any other (the paper's closed form, a user's) forms Y. ``"explicit"`` forms Y
+always (the reference; the same numbers to round-off). ``"auto"`` (default) is each backend's
+faster form: the recursion in the compiled core (≈ 0.35× the explicit work there), Y formed in
+Python (its two regressor calls cost less than the recursion's dozen Pinocchio calls from
+Python, rfc/0020).
 
 Beyond the paper, ``force_extension`` (a scenario's ``controller.force_extension``) picks the
 force loop: ``"none"`` (default: the paper's law exactly), ``"integral"``, ``"composite"`` or
@@ -77,7 +80,7 @@ Y2Norm = choices("Y2Norm", ("online", "bound"))
 Y2_NORMS = tuple(Y2Norm)
 
 #: How the law gets Y θ̂, Yᵀ J* s and E2ᵀ Y (the module docstring).
-RegressorForm = choices("RegressorForm", ("recursive", "explicit"))
+RegressorForm = choices("RegressorForm", ("auto", "recursive", "explicit"))
 REGRESSOR_FORMS = tuple(RegressorForm)
 
 #: The projection of (11) and the force loop beyond the paper.
@@ -119,7 +122,7 @@ class LawOptions:
     y2_norm: Y2Norm = _choice(Y2Norm, "online")
     y2_bound: float | None = _number(None, ">= 0")
     force_extension: ForceExtension = _choice(ForceExtension, "none")
-    regressor: RegressorForm = _choice(RegressorForm, "recursive")
+    regressor: RegressorForm = _choice(RegressorForm, "auto")
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
