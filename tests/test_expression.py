@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy
+from expression_cases import general_expression
 
 from holoforce.constraints import build_constraint, check_definition, codegen, load_constraint
 from holoforce.constraints.expression import ExpressionConstraint
@@ -45,18 +46,7 @@ def paper():
 @pytest.fixture(scope="module")
 def general(ur5):
     """Two rows using p, another frame b, q and t (a moving, joint-coupled constraint)."""
-    return ExpressionConstraint(
-        ur5,
-        "tool0",
-        [
-            "p[2] - h - a*sin(w*t + p[0]) + 0.1*cos(q[5])",
-            "(p[0] - b[0])*(1 + 0.1*q[0]*t) + (p[1] - b[1])**2 - d",
-        ],
-        frames={"b": "wrist_1_link"},
-        params={"h": 0.2, "a": 0.02, "w": 3.0, "d": 0.01},
-        local_point=[0.0, 0.01, 0.05],
-        name="general",
-    )
+    return general_expression(ur5)
 
 
 def _random_states(n, count, seed):

@@ -13,11 +13,11 @@ import warnings
 
 import numpy as np
 import pytest
+from expression_cases import general_expression
 
 from holoforce.compiled import core_module
 from holoforce.constraints import build_constraint
 from holoforce.constraints.compiled import constraint_unsupported, core_constraint
-from holoforce.constraints.expression import ExpressionConstraint
 from holoforce.resources import data_dir
 from holoforce.robot import Configuration, Robot
 from holoforce.simulation import build_simulation
@@ -61,25 +61,11 @@ def ur5():
     return Robot.load("ur5")
 
 
-def _general(robot):
-    return ExpressionConstraint(
-        robot,
-        "tool0",
-        [
-            "p[2] - h - a*sin(w*t + p[0]) + 0.1*cos(q[5])",
-            "(p[0] - b[0])*(1 + 0.1*q[0]*t) + (p[1] - b[1])**2 - d",
-        ],
-        frames={"b": "wrist_1_link"},
-        params={"h": 0.2, "a": 0.02, "w": 3.0, "d": 0.01},
-        local_point=[0.0, 0.01, 0.05],
-    )
-
-
 @needs_kind
 @pytest.mark.parametrize("which", ["general", "sphere"])
 def test_the_core_evaluates_what_python_does(which, ur5):
     c = (
-        _general(ur5)
+        general_expression(ur5, "expression")
         if which == "general"
         else build_constraint({**_sphere_dict(), "partition": ["shoulder_lift_joint"]}, ur5).true
     )
@@ -114,7 +100,7 @@ def test_without_compiled_derivatives_the_run_stays_on_python(ur5, monkeypatch):
     from holoforce.constraints import codegen
 
     monkeypatch.setattr(codegen, "compiler", lambda: (None, "no C compiler found (test)"))
-    c = _general(ur5)
+    c = general_expression(ur5, "expression")
     reason = constraint_unsupported(c, "nominal")
     assert reason.startswith("the nominal expression constraint's derivatives are not compiled")
     assert "no C compiler found (test)" in reason
@@ -174,7 +160,7 @@ def test_expression_examples_agree_on_both_paths(name):
 @pytest.mark.skipif(HAS_KIND, reason="this core has the expression kind")
 def test_a_core_without_the_kind_refuses_it_by_name(ur5):
     """The expression kind runs on Python; ``auto`` says the core lacks it, by the kind's name."""
-    c = _general(ur5)
+    c = general_expression(ur5, "expression")
     assert "the nominal constraint kind ExpressionConstraint" in constraint_unsupported(
         c, "nominal"
     )

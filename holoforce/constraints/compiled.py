@@ -62,15 +62,13 @@ _SPECIAL = {
 
 
 #: The kinds' values that are not attributes of the same name: the expression kind's generated
-#: functions (their C addresses, codegen.DerivativeFunctions.addresses) and input layout.
+#: functions (their C addresses, codegen.DerivativeFunctions.addresses, and input size; its
+#: frame_ids, uses_q and theta are the kind's own properties).
 _KIND_SPECIAL = {
     "expression": {
         "values_address": lambda c: c.functions.addresses()[0],
         "rates_address": lambda c: c.functions.addresses()[1],
         "inputs": lambda c: c.functions.size,
-        "frame_ids": lambda c: list(c._frame_ids),
-        "uses_q": lambda c: c._uses_q,
-        "theta": lambda c: c._buf["th"].copy(),
     },
 }
 

@@ -10,8 +10,11 @@ A kind is a class with a ``kind`` name, registered in a
   :class:`~holoforce.constraints.uncertainty.UncertainConstraint` it defines on
   ``reader.robot``.
 
-:class:`TableDefined` implements both for the parametric kinds (plane, line, sphere, point,
-joint_linear), whose table is::
+:class:`TableKind` is the part every kind shares (``check_table`` = the kind's ``_read``, then
+``normalised``, a deep copy unless the kind resolves something; the top-level keys and the
+check of the nominal/true pair), used by the expression and python kinds as they are.
+:class:`TableDefined`, built on it, implements both for the parametric kinds (plane, line,
+sphere, point, joint_linear), whose table is::
 
     kind, description, robot, partition, reference_q, <the kind's TABLE_KEYS (frame, ...)>
     [nominal]            the kind's NOMINAL_KEYS: the arguments of its constructor
@@ -94,20 +97,98 @@ def true_robot_of(reader: TableReader, uncertainty: Mapping) -> Robot | None:
     return reader.guard(lambda: reader.robot.perturbed(**table), "uncertainty.robot")
 
 
-class TableDefined:
-    """A parametric constraint kind built from [nominal] and [uncertainty] (a mixin).
+class TableKind:
+    """The table protocol's shared part: every kind built from a definition table (a mixin).
 
-    Class attributes (the kind's schema, ``{key: what it expects}``):
-        kind: the name in a definition's ``kind = "..."``.
-        TABLE_KEYS: top-level keys of this kind besides the common ones (e.g. frame).
-        REFUSED_KEYS: keys this kind refuses with a specific reason ({key: why}).
-        NOMINAL_KEYS: the keys of [nominal].
-        UNCERTAINTY_KEYS: the keys of [uncertainty] (besides [uncertainty.robot]).
+    A kind names itself (``kind``), declares its top-level keys (``TABLE_KEYS``, with what each
+    expects; ``REFUSED_KEYS``, keys refused with a specific reason) and implements
+    :meth:`_read` (check every key; robot-free when ``reader.robot`` is None) and
+    :meth:`from_table`. ``check_table`` is ``_read``, then :meth:`_check_sources`, then
+    :meth:`normalised`: one check, one copy, for every kind.
     """
 
     kind: ClassVar[str] = ""
     TABLE_KEYS: ClassVar[dict[str, str]] = {}
     REFUSED_KEYS: ClassVar[dict[str, str]] = {}
+
+    @classmethod
+    @abstractmethod
+    def _read(cls, reader: TableReader, data: Mapping):
+        """Check every key of the table; what :meth:`from_table` builds from (the kind's own)."""
+
+    @classmethod
+    @abstractmethod
+    def from_table(
+        cls,
+        reader: TableReader,
+        data: Mapping,
+        *,
+        name: str,
+        true_robot: Robot | None = None,
+        base_dir=None,
+    ) -> UncertainConstraint:
+        """The nominal constraint on ``reader.robot`` and the true one, as a pair.
+
+        ``true_robot`` (the plant's robot) replaces [uncertainty.robot] when given.
+        """
+
+    @classmethod
+    def top_keys(cls) -> dict[str, str]:
+        """Every key allowed at the top of the table, with what it expects."""
+        return {**DESCRIPTION_KEYS, **cls.TABLE_KEYS}
+
+    @classmethod
+    def check_table(cls, reader: TableReader, data: Mapping, base_dir=None) -> dict:
+        """Check every key (robot-free when ``reader.robot`` is None); a normalised copy."""
+        cls._read(reader, data)
+        cls._check_sources(reader, data, base_dir)
+        return cls.normalised(data, base_dir)
+
+    @classmethod
+    def normalised(cls, data: Mapping, base_dir: Path | None = None) -> dict:
+        """A copy of the table that builds the same constraint anywhere (nothing to resolve)."""
+        return copy.deepcopy(dict(data))
+
+    @classmethod
+    def _check_sources(cls, reader: TableReader, data: Mapping, base_dir) -> None:
+        """Check what the table names outside itself (a file, a module): nothing by default."""
+
+    @classmethod
+    def _read_top(cls, reader: TableReader, data: Mapping) -> None:
+        """The top-level keys known (or refused with their reason); description, robot strings."""
+        reader.keys(data, cls.top_keys(), "", cls.REFUSED_KEYS)
+        for key in ("description", "robot"):
+            reader.string(data, key)
+
+    @staticmethod
+    def _pair(
+        reader: TableReader,
+        nominal,
+        partition,
+        plant_robot: Robot | None,
+        changes: Mapping,
+        key: str,
+        name: str,
+    ) -> UncertainConstraint:
+        """The nominal constraint's partition checked (m joints, A2 regular), the true one
+        ``nominal.perturbed(robot=plant_robot, **changes)`` (its errors named under ``key``),
+        and the pair."""
+        if partition is not None and len(partition) != nominal.m:
+            reader.fail("partition", f"a list of m = {nominal.m} joint names", partition)
+        reader.guard(lambda: nominal.partition, "partition")
+        true = reader.guard(lambda: nominal.perturbed(robot=plant_robot, **changes), key)
+        return reader.guard(lambda: UncertainConstraint(nominal, true, name=name), "")
+
+
+class TableDefined(TableKind):
+    """A parametric constraint kind built from [nominal] and [uncertainty] (a mixin).
+
+    Class attributes (the kind's schema, ``{key: what it expects}``), besides
+    :class:`TableKind`'s ``kind``, ``TABLE_KEYS`` and ``REFUSED_KEYS``:
+        NOMINAL_KEYS: the keys of [nominal].
+        UNCERTAINTY_KEYS: the keys of [uncertainty] (besides [uncertainty.robot]).
+    """
+
     NOMINAL_KEYS: ClassVar[dict[str, str]] = {}
     UNCERTAINTY_KEYS: ClassVar[dict[str, str]] = {}
 
@@ -130,18 +211,7 @@ class TableDefined:
     @classmethod
     def top_keys(cls) -> dict[str, str]:
         """Every key allowed at the top of the table, with what it expects."""
-        return {**DESCRIPTION_KEYS, **cls.TABLE_KEYS, **PARAMETRIC_KEYS}
-
-    @classmethod
-    def check_table(cls, reader: TableReader, data: Mapping, base_dir=None) -> dict:
-        """Check every key (robot-free when ``reader.robot`` is None); a normalised copy."""
-        cls._read(reader, data)
-        return cls.normalised(data, base_dir)
-
-    @classmethod
-    def normalised(cls, data: Mapping, base_dir: Path | None = None) -> dict:
-        """A copy of the table that builds the same constraint anywhere (nothing to resolve)."""
-        return copy.deepcopy(dict(data))
+        return {**super().top_keys(), **PARAMETRIC_KEYS}
 
     @classmethod
     def from_table(
@@ -162,20 +232,14 @@ class TableDefined:
         args, common, uncertainty, deltas = cls._read(reader, data)
         common["name"] = name
         nominal = reader.guard(lambda: cls(reader.robot, **args, **common), "nominal")
+        plant = true_robot if true_robot is not None else true_robot_of(reader, uncertainty)
         partition = common.get("partition")
-        if partition is not None and len(partition) != nominal.m:
-            reader.fail("partition", f"a list of m = {nominal.m} joint names", partition)
-        reader.guard(lambda: nominal.partition, "partition")
-        plant_robot = true_robot if true_robot is not None else true_robot_of(reader, uncertainty)
-        true = reader.guard(lambda: nominal.perturbed(robot=plant_robot, **deltas), "uncertainty")
-        return reader.guard(lambda: UncertainConstraint(nominal, true, name=name), "")
+        return cls._pair(reader, nominal, partition, plant, deltas, "uncertainty", name)
 
     @classmethod
     def _read(cls, reader: TableReader, data: Mapping):
         """(constructor arguments, common arguments, [uncertainty], perturbed arguments)."""
-        reader.keys(data, cls.top_keys(), "", cls.REFUSED_KEYS)
-        for key in ("description", "robot"):
-            reader.string(data, key)
+        cls._read_top(reader, data)
         nominal = reader.table(data, "nominal", required=True)
         uncertainty = reader.table(data, "uncertainty") or {}
         reader.keys(nominal, cls.NOMINAL_KEYS, "nominal")

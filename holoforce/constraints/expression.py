@@ -35,7 +35,6 @@ The true constraint is the same rows with the [true] values, evaluated on the pl
 
 from __future__ import annotations
 
-import copy
 import inspect
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -49,7 +48,7 @@ from ..exceptions import ConstraintDefinitionError, ConstraintError
 from ..robot import Configuration, Robot
 from .codegen import DerivativeFunctions
 from .constraint import ConstraintValues
-from .definition import DESCRIPTION_KEYS, ROBOT_TABLE, check_robot_errors, true_robot_of
+from .definition import ROBOT_TABLE, TableDefined, check_robot_errors, true_robot_of
 from .expression_parser import RESERVED, ExpressionParser, scalar_symbol, vector_symbol
 from .frame_point import FrameConstraint
 from .geometry import SurfaceGeometry, finite_vector, point_transform
@@ -114,7 +113,7 @@ class ExpressionConstraint(FrameConstraint):
         self.rows = tuple(rows)
         super().__init__(robot, frame, len(rows), local_point=local_point, **kwargs)
         self.curvature_bound = None  # no bound for a general f: Newton evaluates φ again
-        self._frame_ids = [robot.frame_id(f) for f in self.frames.values()]
+        self._frame_ids = tuple(robot.frame_id(f) for f in self.frames.values())
         self._theta_names = sorted(self.params)
         n, k = robot.nv, len(self.frames)
         self._qz = 3 + 3 * k  # where q starts in z
@@ -146,6 +145,21 @@ class ExpressionConstraint(FrameConstraint):
         out.update({b: [vector_symbol(b, i) for i in range(3)] for b in frames})
         out.update({s: scalar_symbol(s) for s in params})
         return out
+
+    @property
+    def frame_ids(self) -> tuple[int, ...]:
+        """The other frames' ids (``[frames]``), in the order their positions follow p in z."""
+        return self._frame_ids
+
+    @property
+    def uses_q(self) -> bool:
+        """Whether f depends on q (its g_q columns are added to A)."""
+        return self._uses_q
+
+    @property
+    def theta(self) -> np.ndarray:
+        """The parameter values θ, in the order of the generated functions' input (a copy)."""
+        return self._buf["th"].copy()
 
     @property
     def depends_on_p_only(self) -> bool:
@@ -291,21 +305,12 @@ class ExpressionConstraint(FrameConstraint):
             **self._common_kwargs(),
         )
 
-    # --- the table protocol (a kind of the registry) ---------------------------------------
+    # --- the table protocol (a kind of the registry; check_table and normalised: TableKind's) --
 
     @classmethod
     def top_keys(cls) -> dict[str, str]:
-        return {**DESCRIPTION_KEYS, **cls.TABLE_KEYS}
-
-    @classmethod
-    def check_table(cls, reader: TableReader, data: Mapping, base_dir=None) -> dict:
-        """Every key and every row parsed (robot-free when ``reader.robot`` is None)."""
-        cls._read(reader, data)
-        return cls.normalised(data, base_dir)
-
-    @classmethod
-    def normalised(cls, data: Mapping, base_dir=None) -> dict:
-        return copy.deepcopy(dict(data))
+        """The common keys and TABLE_KEYS: TableKind's, past TableDefined's parametric ones."""
+        return super(TableDefined, cls).top_keys()
 
     @classmethod
     def from_table(
@@ -321,20 +326,13 @@ class ExpressionConstraint(FrameConstraint):
         reader.frame(data)
         args, true, uncertainty = cls._read(reader, data)
         nominal = reader.guard(lambda: cls(reader.robot, **args, name=name), "phi")
-        partition = args.get("partition")
-        if partition is not None and len(partition) != nominal.m:
-            reader.fail("partition", f"a list of m = {nominal.m} joint names", partition)
-        reader.guard(lambda: nominal.partition, "partition")
         plant = true_robot if true_robot is not None else true_robot_of(reader, uncertainty)
-        true_c = reader.guard(lambda: nominal.perturbed(robot=plant, **true), "true")
-        return reader.guard(lambda: UncertainConstraint(nominal, true_c, name=name), "")
+        return cls._pair(reader, nominal, args.get("partition"), plant, true, "true", name)
 
     @classmethod
     def _read(cls, reader: TableReader, data: Mapping):
         """(constructor arguments, [true], [uncertainty]) of a checked table."""
-        reader.keys(data, cls.top_keys(), "")
-        for key in ("description", "robot"):
-            reader.string(data, key)
+        cls._read_top(reader, data)
         frame = reader.frame(data)
         frames = reader.table(data, "frames") or {}
         for symbol, fname in frames.items():

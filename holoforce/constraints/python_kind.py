@@ -51,7 +51,7 @@ from ..exceptions import ConstraintDefinitionError
 from ..robot import Robot
 from ..usercode import USER_ERRORS, describe, guard
 from .constraint import Constraint
-from .definition import DESCRIPTION_KEYS, ROBOT_TABLE, check_robot_errors, true_robot_of
+from .definition import ROBOT_TABLE, TableKind, check_robot_errors, true_robot_of
 from .table import TableReader
 from .uncertainty import UncertainConstraint
 
@@ -61,7 +61,7 @@ FACTORY = (
 )
 
 
-class PythonKind:
+class PythonKind(TableKind):
     """The ``python`` kind: a constraint returned by a user's factory function."""
 
     kind = "python"
@@ -72,15 +72,9 @@ class PythonKind:
     }
 
     @classmethod
-    def top_keys(cls) -> dict[str, str]:
-        return {**DESCRIPTION_KEYS, **cls.TABLE_KEYS}
-
-    @classmethod
-    def check_table(cls, reader: TableReader, data: Mapping, base_dir=None) -> dict:
-        """Keys and types, and the factory: its file or module imports, the function exists."""
-        cls._read(reader, data)
+    def _check_sources(cls, reader: TableReader, data: Mapping, base_dir) -> None:
+        """The factory: its file or module imports, the function exists."""
         load_factory(reader, data["factory"], base_dir)
-        return cls.normalised(data, base_dir)
 
     @classmethod
     def normalised(cls, data: Mapping, base_dir=None) -> dict:
@@ -136,9 +130,7 @@ class PythonKind:
     @classmethod
     def _read(cls, reader: TableReader, data: Mapping):
         """The checked (params, [uncertainty]) of a table."""
-        reader.keys(data, cls.top_keys(), "")
-        for key in ("description", "robot"):
-            reader.string(data, key)
+        cls._read_top(reader, data)
         reader.string(data, "factory", required=True)
         split_factory(reader, data["factory"])
         params = reader.table(data, "params") or {}
