@@ -1,6 +1,7 @@
 """Generated C of φ's derivatives: exact values, the content-keyed cache, the Python fallback."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -30,18 +31,18 @@ def _call(fns, z, dz, th):
     return fns.values(buf).copy(), fns.rates(buf).copy()
 
 
-def _reference(z, dz, th):
+def _reference(z, dz, th, rows=ROWS):
     """φ, ∇φ and (∇²φ) ż by SymPy, evaluated exactly at the point (independent of codegen)."""
     subs = dict(zip((X, Y, T, A, B), (*z, *th), strict=True))
     zs = (X, Y, T)
-    phi = [float(r.subs(subs)) for r in ROWS]
-    grad = [[float(sympy.diff(r, v).subs(subs)) for v in zs] for r in ROWS]
+    phi = [float(r.subs(subs)) for r in rows]
+    grad = [[float(sympy.diff(r, v).subs(subs)) for v in zs] for r in rows]
     hdz = [
         [
             float(sum(sympy.diff(r, v, w).subs(subs) * dw for w, dw in zip(zs, dz, strict=True)))
             for v in zs
         ]
-        for r in ROWS
+        for r in rows
     ]
     return np.array(phi), np.array(grad).ravel(), np.array(hdz).ravel()
 
@@ -54,6 +55,25 @@ def test_values_and_rates_are_the_exact_derivatives(cache):
     phi, grad, hdz = _reference(z, dz, th)
     np.testing.assert_allclose(values, np.concatenate([phi, grad]), rtol=1e-14, atol=1e-15)
     np.testing.assert_allclose(rates, np.concatenate([phi, grad, hdz]), rtol=1e-13, atol=1e-15)
+
+
+def test_small_powers_are_products_and_stay_exact(cache):
+    """x², x⁻³, x^(3/2), x^(−1/2), x^(13/2), x^2.5 are printed without pow() (products and
+    sqrt); x⁷ and x^y keep it; every value is still the exact derivative."""
+    half = sympy.Rational(1, 2)
+    rows = [
+        X**-3 * Y**2 + (X**2 + B) ** (3 * half) - (Y**2 + A) ** -half,
+        (X * Y + A) ** 4 * B ** (13 * half) + X**7 + (X**2 + 1) ** 2.5 + (Y**2 + 1) ** X,
+    ]
+    source = codegen.c_source(derive(rows, (X, Y, T), (A, B)), "p")
+    exponents = re.findall(r"pow\([^,]+, ([^)]+)\)", source)
+    assert exponents and set(exponents) == {"7", "hf_z0"}, exponents  # x⁷ and (y² + 1)^x
+    fns = DerivativeFunctions(rows, (X, Y, T), (A, B), name="pw")
+    z, dz, th = [0.8, -0.6, 0.2], [0.5, 2.0, 1.0], [0.4, 1.3]
+    values, rates = _call(fns, z, dz, th)
+    phi, grad, hdz = _reference(z, dz, th, rows)
+    np.testing.assert_allclose(values, np.concatenate([phi, grad]), rtol=1e-13, atol=1e-14)
+    np.testing.assert_allclose(rates, np.concatenate([phi, grad, hdz]), rtol=1e-13, atol=1e-14)
 
 
 def test_a_second_build_and_other_parameters_compile_nothing(cache):

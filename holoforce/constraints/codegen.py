@@ -41,12 +41,16 @@ from pathlib import Path
 import numpy as np
 import sympy
 from sympy.printing.c import C99CodePrinter
+from sympy.printing.precedence import precedence
 
 from .. import cache as user_cache
 from ..exceptions import CacheError, ConstraintDefinitionError
 
-#: Bumped when the generated code changes meaning (part of every cache key).
-CODEGEN_VERSION = "1"
+#: Bumped when the generated code changes (part of every cache key).
+CODEGEN_VERSION = "2"
+
+#: Integer powers xᵏ with 2 ≤ |k| ≤ this (and x^(k/2)) are printed as products (_Printer).
+MAX_PRODUCT_POWER = 6
 
 #: The compiler flags (those of the core: no FMA contraction, so both paths round alike).
 CFLAGS = ("-O2", "-shared", "-fPIC", "-ffp-contract=off", "-std=c99")
@@ -126,7 +130,24 @@ def derive(phi: Sequence, z: Sequence, theta: Sequence) -> Derivatives:
 
 
 class _Printer(C99CodePrinter):
-    """C99 with the symbols as local doubles (their names are C identifiers already)."""
+    """C99 with the symbols as local doubles (their names are C identifiers already).
+
+    Small integer and half-integer powers become products: x² → (x*x), x⁻² → (1.0/(x*x)),
+    x^(3/2) → (x*sqrt(x)). Without -ffast-math gcc keeps a pow() call for every exponent but
+    2 and −1, and one pow() costs about as much as the rest of a short row's derivatives.
+    """
+
+    def _print_Pow(self, expr):
+        e = expr.exp
+        twice = 2 * e  # k = |2e| factors of √x: ⌊k/2⌋ of x and, k odd, one sqrt(x)
+        exact = twice.is_Integer or (twice.is_Float and float(twice).is_integer())  # 1.5: 3/2
+        k = abs(int(twice)) if exact else 0
+        if not 1 <= k <= 2 * MAX_PRODUCT_POWER + 1 or e in (-1, sympy.S.Half):
+            return super()._print_Pow(expr)  # x⁻¹ → 1.0/x, √x → sqrt(x), else pow()
+        base = self.parenthesize(expr.base, precedence(expr))
+        factors = [base] * (k // 2) + ([f"sqrt({self._print(expr.base)})"] if k % 2 else [])
+        product = "*".join(factors)
+        return f"({product})" if e > 0 else f"(1.0/({product}))"
 
 
 def c_source(d: Derivatives, name: str) -> str:
