@@ -1,7 +1,9 @@
 """Benchmark: a user's φ as an expression, compiled, beside the built-in kinds (issue #25).
 
 Rows (``realtime_factor`` per run, medians of interleaved repeats; ``ratio`` is the
-expression's RTF over the built-in's, measured in the same run):
+expression's RTF over the built-in's, measured in the same run; ``cpu_ratio`` the same from
+the process's CPU time, steadier than wall time when other work shares the cores; the 1-minute
+load average before and after):
 
 * ``simulation/paper_ellipse/m=1 (compiled)`` — examples/paper_ellipse.toml (the ellipse as an
   expression) against ``paper_two_link`` (the built-in line kind), both compiled, same duration;
@@ -58,13 +60,18 @@ def _sim(name: str, duration: float):
 
 def pair_row(expression: str, built_in: str, duration: float, repeat: int) -> dict:
     """The expression example's RTF over the built-in example's, repeats interleaved."""
+    load_before = os.getloadavg()[0]
     sims = {n: _sim(n, duration) for n in (expression, built_in)}
     backends = {n: choose_backend(s) for n, s in sims.items()}
     walls: dict[str, list[float]] = {n: [] for n in sims}
+    cpus: dict[str, list[float]] = {n: [] for n in sims}
     for _ in range(repeat):
         for n, s in sims.items():
+            start = time.process_time()  # the process's CPU time of the same run
             walls[n].append(time_once(s.run))
+            cpus[n].append(time.process_time() - start)
     rtf = {n: duration / statistics.median(w) for n, w in walls.items()}
+    cpu_rtf = {n: duration / statistics.median(c) for n, c in cpus.items()}
     wall = statistics.median(walls[expression])
     row = make_row(
         f"simulation/{expression}/m=1 (compiled)",
@@ -78,6 +85,8 @@ def pair_row(expression: str, built_in: str, duration: float, repeat: int) -> di
         built_in_realtime_factor=rtf[built_in],
         duration=duration,
         target_rtf_ratio=TARGET_RATIO,
+        cpu_ratio=cpu_rtf[expression] / cpu_rtf[built_in],
+        load_avg_1min_before=load_before,
         load_avg_1min=os.getloadavg()[0],
     )
     row["ratio"] = rtf[expression] / rtf[built_in]  # the expression's RTF over the built-in's

@@ -109,12 +109,27 @@ Mat Plant::mass_matrix(const Vec& q) {  // TruePlant.mass_matrix: symmetric, sca
 namespace {
 
 // friction.py::TangentialFriction._normal_part without a constant normal: N = A J_p⁺
-// (cartesian_normals: the minimum-norm solution of N J_p = A, singular values ≤ 1e-12 σ₁
-// dropped as LAPACK dgelss does), then N₀ (N₀ᵀṗ)/‖N₀‖² (m = 1) or N⁺ (N ṗ) (np.linalg.pinv)
+// (cartesian_normals: the minimum-norm least-squares N of N J_p = A, singular values of J_p
+// ≤ 1e-12 σ₁ dropped as LAPACK dgelss does), then N₀ (N₀ᵀṗ)/‖N₀‖² (m = 1) or N⁺ (N ṗ)
+// (np.linalg.pinv). J_pᵀ Nᵀ = Aᵀ is first brought to 3 equations: for n > 3, J_pᵀ = Q R
+// (Householder, R 3×3 with J_p's singular values) and R Nᵀ = (Qᵀ Aᵀ)₁‥₃; for n ≤ 3, J_pᵀ
+// padded with zero rows (zero singular values, dropped by the cut; the same minimum-norm
+// solution). So the SVD is of a fixed-size 3×3 matrix: no heap, no QR preconditioner.
 Vec3 normal_part(const Mat& Jp, const Mat& A, const Vec3& pdot) {
-  Eigen::JacobiSVD<Mat> svd(Mat(Jp.transpose()), Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Eigen::Index n = Jp.cols();
+  Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
+  Mat b = Mat::Zero(3, A.rows());
+  if (n <= 3) {
+    R.topRows(n) = Jp.transpose();
+    b.topRows(n) = A.transpose();
+  } else {
+    const Eigen::HouseholderQR<Mat> qr(Jp.transpose());
+    R = qr.matrixQR().topRows<3>().triangularView<Eigen::Upper>();
+    b = (qr.householderQ().transpose() * A.transpose()).topRows(3);
+  }
+  Eigen::JacobiSVD<Eigen::Matrix3d> svd(R, Eigen::ComputeFullU | Eigen::ComputeFullV);
   svd.setThreshold(1e-12);
-  const Mat N = Mat(svd.solve(Mat(A.transpose()))).transpose();  // m × 3
+  const Mat N = svd.solve(b).transpose();  // m × 3
   if (N.rows() > 1) {
     Eigen::JacobiSVD<Mat> nsvd(N, Eigen::ComputeThinU | Eigen::ComputeThinV);
     nsvd.setThreshold(1e-15);

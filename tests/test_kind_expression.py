@@ -170,3 +170,35 @@ def test_a_core_without_the_kind_refuses_it_by_name(ur5):
     backend = choose_backend(sim)
     assert backend.name == "python"
     assert "constraint kind ExpressionConstraint" in backend.reason
+
+
+@needs_kind
+@pytest.mark.parametrize("name", ["paper_ellipse", "panda_cylinder"])
+def test_the_plants_surface_friction_follows_the_expressions_normal(name):
+    """The core's external forces and KKT solve against the Python plant near the true surface,
+    for a tangent-following wall friction whose normal N = A J_p⁺ varies: the core's SVD of
+    J_pᵀ itself (the paper arm, n = 2) or of R from its QR (the Panda, n = 7) against LAPACK's
+    dgelss, to 1e-12 of each quantity's size."""
+    from holoforce.simulation.compiled import core_plant
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = build_simulation(name, overrides={"simulation.duration": 0.01})
+    plant = sim.plant
+    assert plant.tangential_friction.normal is None  # N follows the surface
+    p = core_plant(core, plant)
+    c = plant.constraint
+    rng = np.random.default_rng(5)
+    for t in (0.0, 0.7):
+        for _ in range(3):
+            q1 = c.reference_q[c.partition.q1] + 0.05 * rng.standard_normal(c.n - c.m)
+            q = c.on_manifold(q1, t, q2_guess=c.reference_q[c.partition.q2])
+            q, dq = q + 1e-3 * rng.standard_normal(c.n), rng.standard_normal(c.n)
+            config = Configuration(plant.robot, q, dq)
+            A = c.jacobian(q, t)
+            tau = rng.standard_normal(c.n)
+            want, sol = plant.external_forces(config, A, t), plant.solve(t, q, dq, tau)
+            got, (ddq, lam, _) = p.external_forces(q, dq, t), p.solve(t, q, dq, tau)
+            for a, b in ((got, want), (ddq, sol.ddq), (lam, sol.lam)):
+                scale = max(1.0, float(np.max(np.abs(b))))
+                assert np.max(np.abs(np.asarray(a) - b)) <= 1e-12 * scale, (a, b)

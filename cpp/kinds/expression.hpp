@@ -48,6 +48,9 @@ class ExpressionSurface final : public Surface {
       throw std::invalid_argument("expression: m ≥ 1 rows and inputs = 3 + 3 k + n + 1 needed");
     w.Jb.resize(k);
     w.Jbd.resize(k);
+    w.z.resize(p.inputs);
+    w.dz.resize(p.inputs);
+    w.out.resize(p.m + 2 * p.m * p.inputs);  // [φ, g] (values) or [φ, g, h] (rates): one size
   }
   const ExpressionParams p;
   const ValuesFn values_fn;
@@ -69,14 +72,14 @@ class ExpressionSurface final : public Surface {
                     const Vec* dq, double t, Vec& phi, Mat& A, Vec& phi_t, Mat* A_dot,
                     Vec* drift) const override {
     // ExpressionConstraint.evaluate (and .residual: A_dot null): every temporary is a scratch
-    // buffer of w, sized at the first call
+    // buffer of w (z, ż and the outputs sized once, in the constructor: values and rates
+    // alternate, and a resize between their sizes would allocate at every call)
     if (int(q.size()) != n)
       throw std::invalid_argument("expression: q has " + std::to_string(q.size()) +
                                   " entries, the generated functions " + std::to_string(n));
     const bool rates = A_dot != nullptr && Jdp != nullptr && dq != nullptr;
     const int m = p.m, N = p.inputs;
     // z = (p, p_b, ..., q, t) (ExpressionConstraint._fill)
-    w.z.resize(N);
     w.z.segment<3>(0) = x;
     for (int j = 0; j < k; ++j) {
       kin.frame_jacobian(p.frame_ids[j], w.Jb[j]);  // (sets the frame's placement)
@@ -86,7 +89,6 @@ class ExpressionSurface final : public Surface {
     w.z.segment(qz, n) = q;
     w.z[N - 1] = t;
     if (!rates) {
-      w.out.resize(m + m * N);
       values_fn(w.z.data(), p.theta.data(), w.out.data());
       const RowMap G(w.out.data() + m, m, N);
       phi = w.out.head(m);
@@ -94,12 +96,12 @@ class ExpressionSurface final : public Surface {
       phi_t = G.col(N - 1);
       return;
     }
-    w.dz.resize(N);  // ż = (J_p q̇, J_b q̇, ..., q̇, 1)
-    w.dz.segment<3>(0).noalias() = Jp * (*dq);
-    for (int j = 0; j < k; ++j) w.dz.segment<3>(3 + 3 * j).noalias() = w.Jb[j].topRows<3>() * (*dq);
+    // ż = (J_p q̇, J_b q̇, ..., q̇, 1)
+    w.dz.segment<3>(0).noalias() = Jp.lazyProduct(*dq);
+    for (int j = 0; j < k; ++j)
+      w.dz.segment<3>(3 + 3 * j).noalias() = w.Jb[j].topRows<3>().lazyProduct(*dq);
     w.dz.segment(qz, n) = *dq;
     w.dz[N - 1] = 1.0;
-    w.out.resize(m + 2 * m * N);
     rates_fn(w.z.data(), w.dz.data(), p.theta.data(), w.out.data());
     const RowMap G(w.out.data() + m, m, N);
     const RowMap H(w.out.data() + m + m * N, m, N);
@@ -107,16 +109,16 @@ class ExpressionSurface final : public Surface {
     chain(G, Jp, A);
     phi_t = G.col(N - 1);
     chain(H, Jp, *A_dot);  // Ȧ = Σ_f (h_f J_f + g_f J̇_f) + h_q
-    A_dot->noalias() += G.leftCols<3>() * (*Jdp);
-    w.v3.noalias() = (*Jdp) * (*dq);  // a = Σ_f g_f J̇_f q̇
-    w.a.noalias() = G.leftCols<3>() * w.v3;
+    A_dot->noalias() += G.leftCols<3>().lazyProduct(*Jdp);
+    w.v3.noalias() = Jdp->lazyProduct(*dq);  // a = Σ_f g_f J̇_f q̇
+    w.a.noalias() = G.leftCols<3>().lazyProduct(w.v3);
     for (int j = 0; j < k; ++j) {
       const auto Gb = G.middleCols<3>(3 + 3 * j);
-      A_dot->noalias() += Gb * w.Jbd[j].topRows<3>();
-      w.v3.noalias() = w.Jbd[j].topRows<3>() * (*dq);
-      w.a.noalias() += Gb * w.v3;
+      A_dot->noalias() += Gb.lazyProduct(w.Jbd[j].topRows<3>());
+      w.v3.noalias() = w.Jbd[j].topRows<3>().lazyProduct(*dq);
+      w.a.noalias() += Gb.lazyProduct(w.v3);
     }
-    drift->noalias() = H * w.dz;  // drift = hᵀ ż + a
+    drift->noalias() = H.lazyProduct(w.dz);  // drift = hᵀ ż + a
     *drift += w.a;
   }
 
@@ -124,9 +126,11 @@ class ExpressionSurface final : public Surface {
   using RowMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
                                                 Eigen::RowMajor>>;
   void chain(const RowMap& G, const Mat& Jp, Mat& A) const {
-    // ExpressionConstraint._chain: Σ_f G_f J_f + G_q
-    A.noalias() = G.leftCols<3>() * Jp;
-    for (int j = 0; j < k; ++j) A.noalias() += G.middleCols<3>(3 + 3 * j) * w.Jb[j].topRows<3>();
+    // ExpressionConstraint._chain: Σ_f G_f J_f + G_q (coefficient-based products: m, 3 and n
+    // are small, and Eigen's GEMV/GEMM dispatch costs more than the sums)
+    A.noalias() = G.leftCols<3>().lazyProduct(Jp);
+    for (int j = 0; j < k; ++j)
+      A.noalias() += G.middleCols<3>(3 + 3 * j).lazyProduct(w.Jb[j].topRows<3>());
     if (p.uses_q) A += G.middleCols(qz, n);
   }
   // Scratch buffers (a Surface is used by one run at a time, as Constraint::Work)

@@ -9,8 +9,8 @@ files are ``slow`` (the Python runs of the Panda/UR5 examples, ≈ 1–3 min eac
 stick–slip examples keep the boundary layers of their Coulomb terms
 (``robot.parameterization.coulomb_band``, ``plant.tangential_friction.coulomb_band``; why:
 rfc/0008, Decision 6); each run prints the largest per-array difference beside the metrics'.
-paper_ellipse's constraint is a user's Python
-φ: it stays on the Python path (tests/test_compiled.py); the paper example's whole run is in
+The expression examples (paper_ellipse, panda_cylinder) are in
+test_compiled_examples_expression.py; the paper example's whole run is in
 test_compiled_agreement.py.
 """
 
