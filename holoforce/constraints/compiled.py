@@ -65,17 +65,15 @@ _SPECIAL = {
 }
 
 
-#: The expression kind's record (it declares no RECORD_FIELDS): its rows, its generated
-#: functions (their C addresses, codegen.DerivativeFunctions.addresses) and input layout.
+#: The kinds' values that are not attributes of the same name: the expression kind's generated
+#: functions (their C addresses, codegen.DerivativeFunctions.addresses, and input size; its
+#: frame_ids, uses_q and theta are the kind's own properties).
 _KIND_SPECIAL = {
     "expression": {
         "m": lambda c: c.m,
         "values_address": lambda c: c.functions.addresses()[0],
         "rates_address": lambda c: c.functions.addresses()[1],
         "inputs": lambda c: c.functions.size,
-        "frame_ids": lambda c: list(c._frame_ids),
-        "uses_q": lambda c: c._uses_q,
-        "theta": lambda c: c._buf["th"].copy(),
     },
 }
 
