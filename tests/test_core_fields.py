@@ -16,6 +16,7 @@ import pytest
 
 from holoforce.compiled import core_module
 from holoforce.constraints.compiled import _KIND_SPECIAL, kind_record
+from holoforce.constraints.expression import ExpressionConstraint
 from holoforce.constraints.line import LineConstraint
 from holoforce.constraints.plane import PlaneConstraint
 from holoforce.constraints.point import PointConstraint
@@ -183,18 +184,20 @@ def test_the_plants_fixed_numbers_reach_the_core_from_the_python_record(paper, m
     assert params.stiction_alpha == SimulationSpec().baumgarte_alpha  # α = 0: the default
 
 
-#: The Python class of each compiled constraint kind (the expression kind: its own table).
+#: The Python class of each compiled constraint kind.
 KIND_CLASSES = {
     "plane": PlaneConstraint, "line": LineConstraint, "sphere": SphereConstraint,
-    "point": PointConstraint,
+    "point": PointConstraint, "expression": ExpressionConstraint,
 }  # fmt: skip
 
 
-@pytest.mark.parametrize("kind", [*sorted(KIND_CLASSES), "expression"])
+@pytest.mark.parametrize("kind", sorted(KIND_CLASSES))
 def test_each_kinds_record_has_the_fields_of_its_core_struct(kind):
-    python = KIND_CLASSES[kind].RECORD_FIELDS if kind in KIND_CLASSES else _KIND_SPECIAL[kind]
+    """RECORD_FIELDS and the special values (the expression kind's generated functions) are
+    the core struct's fields, no more, no fewer."""
+    python = (*KIND_CLASSES[kind].RECORD_FIELDS, *_KIND_SPECIAL.get(kind, {}))
     assert sorted(core.KINDS[kind].fields()) == sorted(python)
-    assert sorted(core.KINDS) == sorted([*KIND_CLASSES, "expression"])
+    assert sorted(core.KINDS) == sorted(KIND_CLASSES)
 
 
 @pytest.fixture(scope="module")

@@ -65,12 +65,11 @@ _SPECIAL = {
 }
 
 
-#: The kinds' values that are not attributes of the same name: the expression kind's generated
-#: functions (their C addresses, codegen.DerivativeFunctions.addresses, and input size; its
-#: frame_ids, uses_q and theta are the kind's own properties).
+#: The kinds' record values that are not attributes of the same name: the expression kind's
+#: generated functions (their C addresses, codegen.DerivativeFunctions.addresses, and input
+#: size; its m, frame_ids, uses_q and theta are its RECORD_FIELDS).
 _KIND_SPECIAL = {
     "expression": {
-        "m": lambda c: c.m,
         "values_address": lambda c: c.functions.addresses()[0],
         "rates_address": lambda c: c.functions.addresses()[1],
         "inputs": lambda c: c.functions.size,
@@ -79,8 +78,8 @@ _KIND_SPECIAL = {
 
 
 def kind_record(c: FrameConstraint) -> dict:
-    """The kind's record of ``c``: its ``RECORD_FIELDS`` by name (the expression kind: its
-    generated functions, :data:`_KIND_SPECIAL`)."""
+    """The kind's record of ``c``: its ``RECORD_FIELDS`` by name, and (the expression kind) its
+    generated functions, :data:`_KIND_SPECIAL`."""
     special = _KIND_SPECIAL.get(c.kind, {})
     return {
         **{name: getattr(c, name) for name in getattr(type(c), "RECORD_FIELDS", ())},

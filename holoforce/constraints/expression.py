@@ -83,6 +83,9 @@ class ExpressionConstraint(FrameConstraint):
     """
 
     kind = "expression"
+    #: The kind's record for the compiled core (with its generated functions' addresses,
+    #: constraints/compiled.py).
+    RECORD_FIELDS: ClassVar[tuple[str, ...]] = ("m", "frame_ids", "uses_q", "theta")
     TABLE_KEYS: ClassVar[dict[str, str]] = {
         **FrameConstraint.TABLE_KEYS,
         "partition": "a list of joint names (the m dependent joints q2)",
