@@ -57,6 +57,27 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def one_blas_thread():
+    """Keep BLAS and LAPACK to one thread in this process (until ``.restore_original_limits()``
+    of what this returns).
+
+    A sweep's worker is one core: a case's linear algebra is small (the base parameters' QR,
+    the true θ's least squares, 7×7 solves), and OpenBLAS's own threads, one per core in every
+    worker, only contend with the other workers — on a loaded 2-core machine a 448×84 least
+    squares took 1.3 s with them and 9 ms without (threadpoolctl sets the libraries' limits at
+    run time, after NumPy has started them).
+    """
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
+def _start_worker(parent: int) -> None:
+    """A pool worker's first call: end with the sweep's process, and one BLAS thread."""
+    lifetime.die_with_parent(parent)
+    one_blas_thread()
+
+
 def _check_workers(workers: int | None) -> int:
     if workers is None:
         return default_workers()
@@ -145,6 +166,7 @@ class ThreadEngine(Engine):
         self._workers = _check_workers(workers)
         self._pool: cf.ThreadPoolExecutor | None = None
         self._processes: LocalEngine | None = None
+        self._blas = None  # this process's BLAS limit while the threads run cases
 
     @property
     def workers(self) -> int:
@@ -154,6 +176,9 @@ class ThreadEngine(Engine):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+        if self._blas is not None:
+            self._blas.restore_original_limits()
+            self._blas = None
         if self._processes is not None:
             self._processes.close()
             self._processes = None
@@ -165,6 +190,7 @@ class ThreadEngine(Engine):
             yield from self._processes.imap_unordered(function, cases)
             return
         if self._pool is None:
+            self._blas = one_blas_thread()  # each thread is a core (see one_blas_thread)
             self._pool = cf.ThreadPoolExecutor(self._workers, thread_name_prefix="holoforce")
         limit = self._workers * QUEUE_PER_WORKER
         yield from bounded_unordered(self._pool, function, iter(cases), limit)
@@ -201,7 +227,7 @@ class LocalEngine(Engine):
         return cf.ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context(self.mp_context),
-            initializer=lifetime.die_with_parent,
+            initializer=_start_worker,
             initargs=(os.getpid(),),
         )
 

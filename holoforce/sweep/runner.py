@@ -223,7 +223,9 @@ class SimulationRunner(CaseRunner):
         transient: seconds excluded from the "after the transient" metrics (``None``: the
             scenario's ``simulation.transient``).
         metrics: more metrics, each a picklable function ``log -> {name: value}`` (module
-            level), merged into the summary (e.g. the margin of the L2 criterion (6)/(24)).
+            level), merged into the summary (e.g. the margin of the L2 criterion (6)/(24));
+            one whose ``takes_simulation`` is true is called ``f(log, simulation)`` with the
+            run's own simulation.
     """
 
     #: Summary entries left out of the table: timings, and what the row already says.
@@ -323,10 +325,12 @@ class SimulationRunner(CaseRunner):
 
     def run(self, overrides):
         from ..outputs.summary import summarize
-        from ..simulation import simulate
+        from ..simulation import build_simulation
 
-        log = simulate(self._source(), overrides=dict(overrides))
+        simulation = build_simulation(self._source(), overrides=dict(overrides))
+        log = simulation.run()
         summary = summarize(log, transient=self.transient)
-        for extra in self.metrics:
-            summary.update(extra(log))
+        for extra in self.metrics:  # a metric that takes the simulation is spared its rebuild
+            takes = getattr(extra, "takes_simulation", False)
+            summary.update(extra(log, simulation) if takes else extra(log))
         return {k: v for k, v in summary.items() if k not in self.VOLATILE}

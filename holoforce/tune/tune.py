@@ -10,16 +10,25 @@
    (:func:`~holoforce.tune.bounds.widen_at`) and steps 2–3 run again, at most ``iterations``
    more times; when every failure is a divergence in the first
    :data:`~holoforce.tune.verify.EARLY` of the run, the step is halved instead (the
-   integration of a larger K, not the bounds, failed);
-4. the scenario's own gains verified on the same cases, and the certificate written
+   integration of a larger K, not the bounds, failed). The same test runs before any sweep
+   on the picked point's own run of the curve: when that run diverges early, the step is
+   halved and the curve run again (at most :data:`REFINEMENTS` times), so that no sweep of
+   the set is spent on a step its gains cannot integrate;
+4. the scenario's own gains verified on the same cases, at the scenario's own step (the gains
+   as the scenario runs them), and the certificate written
    (:class:`~holoforce.tune.certificate.Certificate`).
+
+The curve's runs and the verification's cases run on the engine's workers, each with one BLAS
+thread (:func:`~holoforce.sweep.engines.one_blas_thread`; this process too while it tunes).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +45,9 @@ from .verify import EARLY, failed_points, gain_overrides, metric_of, stiff, veri
 
 #: The metrics of the one run per point of the trade-off curve.
 RUN_METRICS = ("peak_tau", "rms_e_m", "rms_lam_err")
+
+#: Step halvings allowed when the picked point's own run diverges early (before a sweep).
+REFINEMENTS = 3
 
 
 def scenario_gains(scenario) -> Gains:
@@ -65,6 +77,44 @@ def run_metrics(path: Path, overrides: Mapping[str, Any]) -> dict[str, float]:
             return {**dict.fromkeys(RUN_METRICS, math.inf), "diverged_at": at}
         summary = flatten_metrics(summarize(log))
     return {name: metric_of(summary, name) for name in RUN_METRICS}
+
+
+@dataclass(frozen=True)
+class CurveRun:
+    """One run of the scenario with a point's gains (picklable: the engines' workers run it)."""
+
+    path: Path
+    overrides: dict
+
+    def __call__(self, gains: Mapping[str, Any]) -> dict[str, float]:
+        return run_metrics(self.path, {**self.overrides, **gain_overrides(gains)})
+
+
+def curve_metrics(run: CurveRun, gain_sets: Sequence[Mapping[str, Any]], engine) -> list[dict]:
+    """``run(g)`` for every gain set, on the engine's workers (in the given order)."""
+    from ..sweep.engines import LocalEngine
+
+    engine = engine if engine is not None else LocalEngine()
+    out: list[dict | None] = [None] * len(gain_sets)
+    cases = [(i, dict(g)) for i, g in enumerate(gain_sets)]
+    with engine:
+        for (i, _), metrics in engine.imap_unordered(_IndexedRun(run), cases):
+            out[i] = metrics
+    return out
+
+
+@dataclass(frozen=True)
+class _IndexedRun:
+    run: CurveRun
+
+    def __call__(self, case: tuple[int, dict]) -> dict[str, float]:
+        return self.run(case[1])
+
+
+def diverged_early(metrics: Mapping[str, Any], duration: float) -> bool:
+    """Whether a curve run diverged within :data:`~holoforce.tune.verify.EARLY` of the run."""
+    at = metrics.get("diverged_at")
+    return at is not None and float(at) <= EARLY * duration
 
 
 def tune(
@@ -110,6 +160,22 @@ def tune(
         log: where progress lines go (``print``; ``None``: nowhere).
     """
     say = log or (lambda *a, **k: None)
+    from ..sweep.engines import one_blas_thread
+
+    blas = one_blas_thread()  # the bounds' and the LMI's linear algebra is small
+    try:
+        return _tune(
+            scenario, out, overrides, size, seed, rule, gammas, margin, cost, bound_points,
+            bound_samples, search, iterations, widen, engine, curve_runs, progress, plots, say,
+        )  # fmt: skip
+    finally:
+        blas.restore_original_limits()
+
+
+def _tune(
+    scenario, out, overrides, size, seed, rule, gammas, margin, cost, bound_points,
+    bound_samples, search, iterations, widen, engine, curve_runs, progress, plots, say,
+) -> Certificate:  # fmt: skip
     clock = {}
     path = scenario_path(scenario)
     overrides = dict(overrides or {})
@@ -138,35 +204,47 @@ def tune(
     ref_gains = {"K": gains.K, "Pm": gains.Pm, "Lambda_f": gains.Lambda_f, "gamma": gains.gamma}
     grid = list(gammas) if gammas is not None else default_gammas(gains.gamma)
 
-    run_over = dict(overrides)  # every run's overrides (a halved step joins them if needed)
+    run_over = dict(overrides)  # every run's overrides (a smaller step joins them if needed)
 
-    def curve_run(res):
-        g = {"K": res.K, "Pm": res.Pm, "Lambda_f": res.Lambda_f, "gamma": res.inputs["gamma"]}
-        return run_metrics(path, {**run_over, **gain_overrides(g)})
+    def halve_step(why: str) -> None:
+        step = float(sc.with_overrides(run_over).simulation.step) / 2.0
+        run_over["simulation.step"] = step
+        notes.append(
+            f"{why} (the integration, not the law: K/λmin(M_r) against the step); the tuned "
+            f"gains' runs use simulation.step = {step:g} s from here on"
+        )
+        say(notes[-1])
 
     history = []
-    for it in range(int(iterations) + 1):
+    it = refinements = 0
+    while True:
         t0 = time.perf_counter()
-        ref_run = run_metrics(path, {**run_over, **gain_overrides(ref_gains)}) if curve_runs else {}
-        curve = trade_off(
-            gains,
-            bounds["k_bar"],
-            bounds["d3_bar"],
-            grid,
-            n1=n1,
-            m=m,
-            margin=margin,
-            run=curve_run if curve_runs else None,
-        )
+        curve = trade_off(gains, bounds["k_bar"], bounds["d3_bar"], grid, n1=n1, m=m, margin=margin)
+        ref_run = {}
+        if curve_runs:  # one run per point, and the scenario's gains', on the engine's workers
+            sets = [_gains_of(p) for p in curve] + [ref_gains]
+            runs = curve_metrics(CurveRun(path, dict(run_over)), sets, engine)
+            curve = [dataclasses.replace(p, run=r) for p, r in zip(curve, runs, strict=False)]
+            ref_run = runs[-1]
         chosen = pick(
             curve, rule, cost=cost, peak_tau_limit=ref_run.get("peak_tau"), gamma=gains.gamma
         )
-        clock[f"trade_off_{it}"] = time.perf_counter() - t0
+        clock[f"trade_off_{it}" + (f"_{refinements}" if refinements else "")] = (
+            time.perf_counter() - t0
+        )
         point = curve[chosen.index]
         say(
             f"pick γ = {point.gamma:.4g}: K = {point.K}, Pm = {point.Pm}, "
             f"Λf = {point.Lambda_f} ({chosen.reason})"
         )
+        duration = float(sc.with_overrides(run_over).simulation.duration)
+        if refinements < REFINEMENTS and diverged_early(point.run, duration):
+            refinements += 1
+            halve_step(
+                f"the picked gains' own run diverged at t = {point.run['diverged_at']:.4g} s, "
+                f"within {100 * EARLY:g} % of the run, before any verification"
+            )
+            continue
         design = design_gains(
             gains.Lambda_m,
             point.gamma,
@@ -179,12 +257,7 @@ def tune(
             m=m,
             margin=margin,
         )
-        tuned_gains = {
-            "K": point.K,
-            "Pm": point.Pm,
-            "Lambda_f": point.Lambda_f,
-            "gamma": point.gamma,
-        }
+        tuned_gains = _gains_of(point)
         t0 = time.perf_counter()
         say(f"verifying the pick over {size} cases of the set ...")
         tuned = verify(
@@ -215,21 +288,25 @@ def tune(
             say(f"  case {f.case}: {f.reason}\n    {f.command}")
         if tuned.passed or it == int(iterations):
             break
-        duration = float(sc.with_overrides(run_over).simulation.duration)
+        it += 1
         if stiff(tuned, duration):  # the step, not the bounds: halve it and verify again
-            step = float(sc.with_overrides(run_over).simulation.step) / 2.0
-            run_over["simulation.step"] = step
-            notes.append(
-                f"iteration {it}: every failed case diverged within {100 * EARLY:g} % of the "
-                f"run (the integration, not the law: K/λmin(M_r) against the step); the "
-                f"verification runs at simulation.step = {step:g} s from here on"
+            halve_step(
+                f"iteration {it - 1}: every failed case diverged within {100 * EARLY:g} % of "
+                "the run"
             )
-            say(notes[-1])
             continue
         bounds = widen_at(bounds, sc, failed_points(tuned)[:5], gains, factor=widen)
 
     t0 = time.perf_counter()
     say(f"verifying the scenario's gains on the same {size} cases ...")
+    own_step = float(sc.simulation.step)
+    if "simulation.step" in run_over and run_over["simulation.step"] != own_step:
+        notes.append(
+            f"the scenario's gains are verified at the scenario's own simulation.step = "
+            f"{own_step:g} s, as the scenario runs them (they integrate there: the smaller "
+            f"step {run_over['simulation.step']:g} s is the tuned K's need, and RK4's error "
+            "at either step is far below the differences the comparison shows)"
+        )
     reference = verify(
         path,
         ref_gains,
@@ -237,7 +314,7 @@ def tune(
         label="scenario",
         size=size,
         seed=seed,
-        overrides=run_over,
+        overrides=overrides,
         engine=engine,
         progress=progress,
     )
@@ -268,6 +345,11 @@ def tune(
     cert.write(out, plots=plots)
     say(f"certificate: {out / 'certificate.md'} ({'PASSED' if cert.passed else 'NOT PASSED'})")
     return cert
+
+
+def _gains_of(point) -> dict[str, Any]:
+    """A trade-off point's K, Pm, Λf, γ."""
+    return {"K": point.K, "Pm": point.Pm, "Lambda_f": point.Lambda_f, "gamma": point.gamma}
 
 
 def _plain(x: Any) -> Any:
