@@ -28,6 +28,8 @@ Run ``python benchmarks/bench_sweep.py``; :func:`run` returns the rows for ``hol
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import os
 import statistics
 import time
@@ -44,6 +46,25 @@ SCENARIO = data_dir("examples") / "paper_two_link.toml"
 SHORT = {"simulation.duration": 0.5}
 #: threads=2 over threads=1 (issue #27), and what a case may cost beyond its compiled loop.
 TARGET_THREAD_SPEEDUP, TARGET_OVERHEAD_S = 1.9, 0.05
+
+
+@contextlib.contextmanager
+def notes_said_once():
+    """Within: the library's notes (INFO) are not printed, in this process and in the sweep
+    workers it forks.
+
+    The first case's build (``runner.validate``, before this) has said them once; every case
+    builds the same scenario and would say them again, and ``holoforce bench``'s OnceFilter
+    sees this process's records only, not a worker process's (each worker printed its own copy).
+    Warnings still print.
+    """
+    logger = logging.getLogger("holoforce")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def _cases(count: int, scenario: Path):
@@ -96,6 +117,22 @@ def loop_and_build(runner: SimulationRunner, case, repeat: int) -> tuple[float, 
     return statistics.median(loops), statistics.median(builds)
 
 
+def _phases(runner, cases, repeat: int):
+    """The two phases of :func:`run`, and the loop and build of one case."""
+    local = {"serial": SerialEngine(), "workers=1": LocalEngine(1), "workers=2": LocalEngine(2),
+             "threads=1": ThreadEngine(1), "threads=2": ThreadEngine(2)}  # fmt: skip
+    startup, per_run = _measure(local, runner, cases, repeat)
+    loop, build = loop_and_build(runner, cases[0], max(repeat, 5))
+    try:
+        import dask.distributed  # noqa: F401 (the optional extra)
+    except ImportError:
+        dask_phase = None
+    else:
+        pair = {"workers=2": LocalEngine(2), "dask/workers=2": DaskEngine(workers=2)}
+        dask_phase = _measure(pair, runner, cases, repeat)
+    return startup, per_run, loop, build, dask_phase
+
+
 def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict]:
     """Rows ``{name, median_us, floor_us, runs_per_s, speedup, ...}``, one per engine.
 
@@ -105,18 +142,9 @@ def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict
     """
     runner = SimulationRunner(scenario)
     cases = _cases(count, scenario)
-    runner.validate(cases)
-    local = {"serial": SerialEngine(), "workers=1": LocalEngine(1), "workers=2": LocalEngine(2),
-             "threads=1": ThreadEngine(1), "threads=2": ThreadEngine(2)}  # fmt: skip
-    startup, per_run = _measure(local, runner, cases, repeat)
-    loop, build = loop_and_build(runner, cases[0], max(repeat, 5))
-    try:
-        import dask.distributed
-    except ImportError:
-        dask_phase = None
-    else:
-        pair = {"workers=2": LocalEngine(2), "dask/workers=2": DaskEngine(workers=2)}
-        dask_phase = _measure(pair, runner, cases, repeat)
+    runner.validate(cases)  # says the scenario's notes once
+    with notes_said_once():
+        startup, per_run, loop, build, dask_phase = _phases(runner, cases, repeat)
     load = os.getloadavg()[0]  # other work on the machine skews the 2-worker rows: say how much
     floor = per_run["serial"]
 

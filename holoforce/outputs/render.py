@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
-import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from ..cores import available_cores
 from .plots import PAPER_FIGURES, RUN_PLOTS, check_format, run_figures, save_figure
 
 #: The task that writes the 3-D animation.
@@ -58,14 +58,6 @@ def render_one(
         return write_html(log, out / VIEW_HTML, fps=fps or DEFAULT_FPS, speed=speed or 1.0)
     figure = run_figures(log, [task])[task]
     return save_figure(figure, out / f"{task}.{format}", dpi=dpi)
-
-
-def available_cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
 
 
 def render_outputs(

@@ -37,6 +37,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from .. import lifetime
+from ..cores import available_cores
 from ..exceptions import SimulationError
 
 #: Cases kept queued per worker: enough to keep workers busy, few enough to stop quickly.
@@ -50,11 +51,8 @@ class EngineError(SimulationError):
 
 
 def default_workers() -> int:
-    """All the cores this process may use."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
+    """All the cores this process may use (:func:`holoforce.cores.available_cores`)."""
+    return available_cores()
 
 
 def one_blas_thread():

@@ -25,6 +25,7 @@ thread (:func:`~holoforce.sweep.engines.one_blas_thread`; this process too while
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -80,35 +81,45 @@ def run_metrics(path: Path, overrides: Mapping[str, Any]) -> dict[str, float]:
 
 
 @dataclass(frozen=True)
-class CurveRun:
-    """One run of the scenario with a point's gains (picklable: the engines' workers run it)."""
+class OneRun:
+    """One run of the scenario with these overrides on top of the tuning's (picklable: the
+    engines' workers run it)."""
 
     path: Path
     overrides: dict
 
-    def __call__(self, gains: Mapping[str, Any]) -> dict[str, float]:
-        return run_metrics(self.path, {**self.overrides, **gain_overrides(gains)})
+    def __call__(self, case: tuple[int, Mapping[str, Any]]) -> dict[str, float]:
+        return run_metrics(self.path, {**self.overrides, **case[1]})
 
 
-def curve_metrics(run: CurveRun, gain_sets: Sequence[Mapping[str, Any]], engine) -> list[dict]:
-    """``run(g)`` for every gain set, on the engine's workers (in the given order)."""
+def runs_metrics(run: OneRun, cases: Sequence[Mapping[str, Any]], engine) -> list[dict]:
+    """``run`` with each case's overrides, on the engine's workers (in the given order)."""
     from ..sweep.engines import LocalEngine
 
     engine = engine if engine is not None else LocalEngine()
-    out: list[dict | None] = [None] * len(gain_sets)
-    cases = [(i, dict(g)) for i, g in enumerate(gain_sets)]
+    out: list[dict | None] = [None] * len(cases)
     with engine:
-        for (i, _), metrics in engine.imap_unordered(_IndexedRun(run), cases):
+        for (i, _), metrics in engine.imap_unordered(run, list(enumerate(cases))):
             out[i] = metrics
     return out
 
 
-@dataclass(frozen=True)
-class _IndexedRun:
-    run: CurveRun
+def probe_points(uset, limit: int = 64) -> list[dict[str, float]]:
+    """The set's centre and corners (a Latin hypercube of ``limit`` points beyond 2^d > limit),
+    as overrides: where an integration that the gains make too stiff shows first."""
+    d = uset.dim
+    if 2**d <= limit:
+        corners = np.array(list(itertools.product((0.0, 1.0), repeat=d)), dtype=float)
+    else:
+        corners = uset.unit_points(limit, 0)
+    unit = np.vstack([np.full(d, 0.5), corners])
+    return [uset.overrides(p) for p in uset.scale(unit)]
 
-    def __call__(self, case: tuple[int, dict]) -> dict[str, float]:
-        return self.run(case[1])
+
+def probe_overrides(sim) -> dict[str, float]:
+    """The first :data:`~holoforce.tune.verify.EARLY` of the run (whole steps), no transient."""
+    steps = max(1, round(EARLY * float(sim.duration) / float(sim.step)))
+    return {"simulation.duration": steps * float(sim.step), "simulation.transient": 0.0}
 
 
 def diverged_early(metrics: Mapping[str, Any], duration: float) -> bool:
@@ -222,8 +233,8 @@ def _tune(
         curve = trade_off(gains, bounds["k_bar"], bounds["d3_bar"], grid, n1=n1, m=m, margin=margin)
         ref_run = {}
         if curve_runs:  # one run per point, and the scenario's gains', on the engine's workers
-            sets = [_gains_of(p) for p in curve] + [ref_gains]
-            runs = curve_metrics(CurveRun(path, dict(run_over)), sets, engine)
+            sets = [gain_overrides(_gains_of(p)) for p in curve] + [gain_overrides(ref_gains)]
+            runs = runs_metrics(OneRun(path, dict(run_over)), sets, engine)
             curve = [dataclasses.replace(p, run=r) for p, r in zip(curve, runs, strict=False)]
             ref_run = runs[-1]
         chosen = pick(
@@ -245,6 +256,27 @@ def _tune(
                 f"within {100 * EARLY:g} % of the run, before any verification"
             )
             continue
+        tuned_gains = _gains_of(point)
+        if refinements < REFINEMENTS:  # the pick's first moments at the set's centre and corners
+            t0 = time.perf_counter()
+            short = OneRun(
+                path, {**run_over, **probe_overrides(sc.with_overrides(run_over).simulation)}
+            )
+            points = probe_points(uset)
+            probes = runs_metrics(
+                short, [{**p, **gain_overrides(tuned_gains)} for p in points], engine
+            )
+            clock[f"probe_{it}_{refinements}"] = time.perf_counter() - t0
+            bad = [(p, r) for p, r in zip(points, probes, strict=True) if "diverged_at" in r]
+            if bad:
+                refinements += 1
+                halve_step(
+                    f"the picked gains diverged in {len(bad)} of {len(points)} probes of the "
+                    f"set's centre and corners over the first {100 * EARLY:g} % of the run "
+                    f"(e.g. at t = {bad[0][1]['diverged_at']} s at {bad[0][0]}), before any "
+                    "verification"
+                )
+                continue
         design = design_gains(
             gains.Lambda_m,
             point.gamma,
@@ -257,7 +289,6 @@ def _tune(
             m=m,
             margin=margin,
         )
-        tuned_gains = _gains_of(point)
         t0 = time.perf_counter()
         say(f"verifying the pick over {size} cases of the set ...")
         tuned = verify(
