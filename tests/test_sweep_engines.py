@@ -244,3 +244,21 @@ def test_pool_workers_end_when_the_sweep_process_is_killed():
     finally:
         parent.kill()
         parent.wait()
+
+
+def blas_threads(_case=None) -> int:
+    """The most threads any BLAS library of this process may use (picklable, module level)."""
+    from threadpoolctl import threadpool_info
+
+    return max((i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"), default=1)
+
+
+def test_pool_workers_and_threads_keep_blas_to_one_thread():
+    before = blas_threads()
+    with LocalEngine(2) as engine:
+        assert {n for _, n in engine.imap_unordered(blas_threads, [0, 1, 2])} == {1}
+    gil_free = GilFree(lambda overrides: {"n": blas_threads()})
+    with ThreadEngine(2) as engine:
+        results = [r for _, r in engine.imap_unordered(gil_free, _cases(3))]
+    assert {r.metrics["n"] for r in results} == {1}
+    assert blas_threads() == before  # the limit is this process's only while the threads run

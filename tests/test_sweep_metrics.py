@@ -30,3 +30,17 @@ def test_l2_margin_is_nan_for_a_controller_without_estimates():
             overrides={"simulation.duration": 0.05, "controller.kind": "computed_torque"},
         )
     assert math.isnan(l2_margin(log)["l2_margin"])
+
+
+def test_the_margin_is_the_full_criterions_with_or_without_the_runs_simulation():
+    from holoforce.outputs.criterion import l2_criterion_of_run
+    from holoforce.simulation import build_simulation
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.3})
+        log = sim.run()
+    full = l2_criterion_of_run(log, sim)  # M_r at every logged time
+    assert l2_margin.takes_simulation
+    assert l2_margin(log, sim)["l2_margin"] == pytest.approx(full.min_margin, rel=1e-12)
+    assert l2_margin(log)["l2_margin"] == pytest.approx(full.min_margin, rel=1e-12)
