@@ -4,17 +4,29 @@
 tuning and prints the time of each stage (bounds, trade-off, the two verification sweeps) and,
 for a smaller ``--samples`` than ``--target``, the verification's time per case and the
 projected wall time of ``--target`` cases (the bounds and the trade-off do not grow with the
-sample). It has no ``run()``: ``holoforce bench`` skips it (it takes minutes).
+sample). Each progress line of the tuning is printed as it comes with the wall and CPU
+seconds so far (this process and its finished workers: ``resource.getrusage``), so that on a
+shared machine the CPU time tells what the run needs of 2 quiet cores (CPU / 2 for the parallel
+stages) even when the wall time is the load's. The 1-minute load average is printed at the
+start and the end. It has no ``run()``: ``holoforce bench`` skips it (it takes minutes).
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
+import os
+import resource
 import sys
 import tempfile
 import time
 import warnings
+
+
+def cpu_seconds() -> float:
+    """User + system CPU seconds of this process and of its workers that have ended."""
+    own, done = (resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+    return own.ru_utime + own.ru_stime + done.ru_utime + done.ru_stime
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -35,6 +47,12 @@ def main(argv: list[str] | None = None) -> int:
     logging.disable(logging.INFO)
     out = args.out or tempfile.mkdtemp(prefix="tune_bench_")
     t0 = time.perf_counter()
+    print(f"load average at the start: {os.getloadavg()[0]:.2f}", flush=True)
+
+    def log(*parts, **_):
+        wall, cpu = time.perf_counter() - t0, cpu_seconds()
+        print(f"[{wall:7.1f} s wall, {cpu:7.1f} s CPU]", *parts, flush=True)
+
     cert = tune(
         args.scenario,
         out,
@@ -43,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
         search=args.search,
         engine=LocalEngine(args.workers),
         plots=False,
-        log=None,
+        log=log,
     )
     total = time.perf_counter() - t0
     print(f"{args.scenario}: {args.samples} cases, {args.workers} workers, total {total:.1f} s")
@@ -56,6 +74,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  verification: {per_case:.2f} s per case (all workers), fixed part {fixed:.1f} s")
     print(f"  projected for {args.target} cases: {projected / 60:.1f} min")
     print(f"  passed: {cert.passed}; certificate in {out}")
+    cpu = cpu_seconds()
+    print(
+        f"  CPU {cpu:.1f} s (÷ {args.workers} = {cpu / args.workers / 60:.1f} min); load average "
+        f"at the end {os.getloadavg()[0]:.2f}"
+    )
     return 0
 
 
