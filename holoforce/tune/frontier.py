@@ -85,6 +85,25 @@ def default_gammas(gamma: float, count: int = 9) -> list[float]:
     return [float(g) for g in np.geomspace(gamma / 4.0, 4.0 * gamma, count)]
 
 
+def design_at(
+    gains: Gains, gamma: float, k_bar: float, d3_bar: float, *, n1: int, m: int, margin: float
+) -> DesignResult:
+    """LMI (22) at γ with the scenario's Λm, ρ4, kf, Q on the bounds k̄, d̄3: the smallest
+    tr K + tr Pm + tr Λf with P − γ²Q ⪰ μI (:func:`~holoforce.control.design_gains`)."""
+    return design_gains(
+        gains.Lambda_m,
+        gamma,
+        gains.rho4,
+        gains.kf,
+        gains.Q,
+        k_bar=k_bar,
+        d3_bar=d3_bar,
+        n1=n1,
+        m=m,
+        margin=margin,
+    )
+
+
 def trade_off(
     gains: Gains,
     k_bar: float,
@@ -99,18 +118,7 @@ def trade_off(
     """The designed gains at each γ (and ``run(result)``'s metrics, when given)."""
     points = []
     for g in sorted(float(x) for x in gammas):
-        res = design_gains(
-            gains.Lambda_m,
-            g,
-            gains.rho4,
-            gains.kf,
-            gains.Q,
-            k_bar=k_bar,
-            d3_bar=d3_bar,
-            n1=n1,
-            m=m,
-            margin=margin,
-        )
+        res = design_at(gains, g, k_bar, d3_bar, n1=n1, m=m, margin=margin)
         size = float(np.trace(res.K) + np.trace(res.Pm) + np.trace(res.Lambda_f))
         knorm = float(np.linalg.norm(res.K, 2))
         metrics = dict(run(res)) if run is not None else {}

@@ -35,14 +35,22 @@ from typing import Any
 
 import numpy as np
 
-from ..control import Gains, check_conditions, design_gains
+from ..control import Gains, check_conditions
 from ..exceptions import DivergenceError, GainError, ScenarioError
 from ..scenario import load_scenario, scenario_path
 from .bounds import bounds_over_set, widen_at
 from .certificate import Certificate
-from .frontier import default_gammas, pick, trade_off
+from .frontier import default_gammas, design_at, pick, trade_off
 from .plausibility import plausibility_notes
-from .verify import EARLY, failed_points, gain_overrides, metric_of, stiff, verify
+from .verify import (
+    EARLY,
+    Verification,
+    failed_points,
+    gain_overrides,
+    metric_of,
+    stiff,
+    verify,
+)
 
 #: The metrics of the one run per point of the trade-off curve.
 RUN_METRICS = ("peak_tau", "rms_e_m", "rms_lam_err")
@@ -226,6 +234,13 @@ def _tune(
         )
         say(notes[-1])
 
+    def over_set(gain_set, folder: str, label: str, over) -> Verification:
+        """The verification of ``gain_set`` over the set's cases (``out/sweeps/folder``)."""
+        return verify(
+            path, gain_set, out / "sweeps" / folder, label=label, size=size, seed=seed,
+            overrides=over, engine=engine, progress=progress,
+        )  # fmt: skip
+
     history = []
     it = refinements = 0
     while True:
@@ -277,31 +292,12 @@ def _tune(
                     "verification"
                 )
                 continue
-        design = design_gains(
-            gains.Lambda_m,
-            point.gamma,
-            gains.rho4,
-            gains.kf,
-            gains.Q,
-            k_bar=bounds["k_bar"],
-            d3_bar=bounds["d3_bar"],
-            n1=n1,
-            m=m,
-            margin=margin,
+        design = design_at(
+            gains, point.gamma, bounds["k_bar"], bounds["d3_bar"], n1=n1, m=m, margin=margin
         )
         t0 = time.perf_counter()
         say(f"verifying the pick over {size} cases of the set ...")
-        tuned = verify(
-            path,
-            tuned_gains,
-            out / "sweeps" / f"tuned_{it}",
-            label="tuned",
-            size=size,
-            seed=seed,
-            overrides=run_over,
-            engine=engine,
-            progress=progress,
-        )
+        tuned = over_set(tuned_gains, f"tuned_{it}", "tuned", run_over)
         clock[f"verify_{it}"] = time.perf_counter() - t0
         summary = (
             f"iteration {it}: k̄ = {bounds['k_bar']:.6g}, d̄3 = {bounds['d3_bar']:.6g}, "
@@ -338,17 +334,7 @@ def _tune(
             f"step {run_over['simulation.step']:g} s is the tuned K's need, and RK4's error "
             "at either step is far below the differences the comparison shows)"
         )
-    reference = verify(
-        path,
-        ref_gains,
-        out / "sweeps" / "reference",
-        label="scenario",
-        size=size,
-        seed=seed,
-        overrides=overrides,
-        engine=engine,
-        progress=progress,
-    )
+    reference = over_set(ref_gains, "reference", "scenario", overrides)
     clock["verify_reference"] = time.perf_counter() - t0
 
     lmi = _lmi_record(design, gains, bounds, n1, m, ref_run)
