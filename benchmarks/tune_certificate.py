@@ -8,12 +8,15 @@ sample). Each progress line of the tuning is printed as it comes with the wall a
 seconds so far (this process and its finished workers: ``resource.getrusage``), so that on a
 shared machine the CPU time tells what the run needs of 2 quiet cores (CPU / 2 for the parallel
 stages) even when the wall time is the load's. The 1-minute load average is printed at the
-start and the end. It has no ``run()``: ``holoforce bench`` skips it (it takes minutes).
+start and the end. ``--json FILE`` writes the run as one row of ``holoforce bench --json``
+(``median_us``: this one run's wall; target ≤ 15 min for 200 cases on 2 cores, issue #26), for
+``results_page.py``. It has no ``run()``: ``holoforce bench`` skips it (it takes minutes).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import os
 import resource
@@ -21,6 +24,9 @@ import sys
 import tempfile
 import time
 import warnings
+
+#: Issue #26: a certificate over ≥ 200 cases in ≤ 15 min on 2 cores.
+TARGET_CASES, TARGET_S = 200, 15 * 60.0
 
 
 def cpu_seconds() -> float:
@@ -38,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--bound-points", type=int, default=24)
     parser.add_argument("--search", type=int, default=30)
     parser.add_argument("--out", help="certificate folder (default: a temporary one)")
+    parser.add_argument("--json", metavar="FILE", help="also write the run as a bench row")
     args = parser.parse_args(argv)
 
     from holoforce.sweep import LocalEngine
@@ -75,6 +82,22 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  projected for {args.target} cases: {projected / 60:.1f} min")
     print(f"  passed: {cert.passed}; certificate in {out}")
     cpu = cpu_seconds()
+    if args.json:
+        from holoforce.atomic import write_text
+
+        row = {
+            "name": f"tune/{args.scenario}/{args.samples} cases, {args.workers} workers",
+            "backend": "compiled",
+            "median_us": total * 1e6,
+            "target_us": TARGET_S * 1e6 if args.samples >= TARGET_CASES else None,
+            "met": bool(total <= TARGET_S) if args.samples >= TARGET_CASES else None,
+            "cpu_s": cpu,
+            "verify_s_per_case": per_case,
+            "stages_s": dict(cert.timings),
+            "passed": cert.passed,
+            "load_avg_1min": os.getloadavg()[0],
+        }
+        write_text(args.json, json.dumps([row], indent=1))
     print(
         f"  CPU {cpu:.1f} s (÷ {args.workers} = {cpu / args.workers / 60:.1f} min); load average "
         f"at the end {os.getloadavg()[0]:.2f}"
