@@ -71,3 +71,42 @@ def test_the_runs_come_back_in_the_order_of_their_cases():
     assert got == alone
     assert all(math.isfinite(r["peak_tau"]) for r in got)
     assert len({r["peak_tau"] for r in got}) == 3  # each case its own gains
+
+
+def _point(gamma, peak_tau, diverged_at=None):
+    from holoforce.tune.frontier import TradePoint
+
+    run = {"peak_tau": peak_tau, **({"diverged_at": diverged_at} if diverged_at else {})}
+    return TradePoint(gamma, 10 * gamma, 1.0, 1.0, 1.0, 10 * gamma, 12 * gamma, run)
+
+
+def test_the_pick_leaves_out_the_points_that_do_not_integrate_at_the_step():
+    from holoforce.tune.tune import _pick_integrable
+
+    curve = [_point(0.5, 10.0), _point(1.0, 11.0), _point(2.0, 12.0), _point(4.0, 13.0)]
+    probed = []
+
+    def probe(point):  # γ = 4 diverges at a corner of the set
+        probed.append(point.gamma)
+        return "diverged in 1 of 3 probes" if point.gamma > 2 else None
+
+    chosen, point = _pick_integrable(curve, "torque", 0.25, 20.0, 1.0, 10.0, probe, lambda *a: 0)
+    assert point.gamma == 2.0 and chosen.index == 2 and probed == [4.0, 2.0]
+    assert "among the points that integrate at the step" in chosen.reason
+
+
+def test_a_point_whose_own_run_diverged_early_is_not_probed_and_none_left_is_none():
+    from holoforce.tune.tune import _pick_integrable
+
+    curve = [_point(0.5, math.inf, 0.0015), _point(1.0, math.inf, 0.002)]
+    probed = []
+    found = _pick_integrable(curve, "torque", 0.25, 20.0, 1.0, 10.0, probed.append, lambda *a: 0)
+    assert found is None and probed == []
+
+
+def test_a_pick_that_integrates_keeps_the_rules_reason():
+    from holoforce.tune.tune import _pick_integrable
+
+    curve = [_point(0.5, 10.0), _point(1.0, 30.0)]
+    chosen, point = _pick_integrable(curve, "torque", 0.25, 20.0, 1.0, 10.0, lambda p: None, print)
+    assert point.gamma == 0.5 and "among" not in chosen.reason

@@ -40,7 +40,7 @@ from ..exceptions import DivergenceError, GainError, ScenarioError
 from ..scenario import load_scenario, scenario_path
 from .bounds import bounds_over_set, widen_at
 from .certificate import Certificate
-from .frontier import default_gammas, design_at, pick, trade_off
+from .frontier import Pick, default_gammas, design_at, pick, trade_off
 from .plausibility import plausibility_notes
 from .verify import (
     EARLY,
@@ -241,6 +241,25 @@ def _tune(
             overrides=over, engine=engine, progress=progress,
         )  # fmt: skip
 
+    def probe(point) -> str | None:
+        """Why the point's gains do not integrate at the step in its first moments at the
+        set's centre and corners (None: they do)."""
+        t0 = time.perf_counter()
+        short = OneRun(
+            path, {**run_over, **probe_overrides(sc.with_overrides(run_over).simulation)}
+        )
+        points = probe_points(uset)
+        cases = [{**p, **gain_overrides(_gains_of(point))} for p in points]
+        probes = runs_metrics(short, cases, engine)
+        clock["probes"] = clock.get("probes", 0.0) + time.perf_counter() - t0
+        bad = [(p, r) for p, r in zip(points, probes, strict=True) if "diverged_at" in r]
+        if not bad:
+            return None
+        return (
+            f"diverged in {len(bad)} of {len(points)} probes of the set's centre and corners "
+            f"(e.g. at t = {bad[0][1]['diverged_at']} s at {bad[0][0]})"
+        )
+
     history = []
     it = refinements = 0
     while True:
@@ -252,46 +271,29 @@ def _tune(
             runs = runs_metrics(OneRun(path, dict(run_over)), sets, engine)
             curve = [dataclasses.replace(p, run=r) for p, r in zip(curve, runs, strict=False)]
             ref_run = runs[-1]
-        chosen = pick(
-            curve, rule, cost=cost, peak_tau_limit=ref_run.get("peak_tau"), gamma=gains.gamma
-        )
         clock[f"trade_off_{it}" + (f"_{refinements}" if refinements else "")] = (
             time.perf_counter() - t0
         )
-        point = curve[chosen.index]
-        say(
-            f"pick γ = {point.gamma:.4g}: K = {point.K}, Pm = {point.Pm}, "
-            f"Λf = {point.Lambda_f} ({chosen.reason})"
-        )
         duration = float(sc.with_overrides(run_over).simulation.duration)
-        if refinements < REFINEMENTS and diverged_early(point.run, duration):
+        found = _pick_integrable(
+            curve, rule, cost, ref_run.get("peak_tau"), gains.gamma, duration, probe, say
+        )
+        if found is None:  # no point of the curve integrates at this step
+            if refinements >= REFINEMENTS:
+                raise GainError(
+                    f"no point of the trade-off integrates at simulation.step = "
+                    f"{sc.with_overrides(run_over).simulation.step:g} s after {REFINEMENTS} "
+                    "halvings of the step; give a smaller simulation.step"
+                )
             refinements += 1
             halve_step(
-                f"the picked gains' own run diverged at t = {point.run['diverged_at']:.4g} s, "
-                f"within {100 * EARLY:g} % of the run, before any verification"
+                "no point of the trade-off integrated at the step (each one's own run, or its "
+                f"probes of the set's centre and corners, diverged within {100 * EARLY:g} % of "
+                "the run), before any verification"
             )
             continue
+        chosen, point = found
         tuned_gains = _gains_of(point)
-        if refinements < REFINEMENTS:  # the pick's first moments at the set's centre and corners
-            t0 = time.perf_counter()
-            short = OneRun(
-                path, {**run_over, **probe_overrides(sc.with_overrides(run_over).simulation)}
-            )
-            points = probe_points(uset)
-            probes = runs_metrics(
-                short, [{**p, **gain_overrides(tuned_gains)} for p in points], engine
-            )
-            clock[f"probe_{it}_{refinements}"] = time.perf_counter() - t0
-            bad = [(p, r) for p, r in zip(points, probes, strict=True) if "diverged_at" in r]
-            if bad:
-                refinements += 1
-                halve_step(
-                    f"the picked gains diverged in {len(bad)} of {len(points)} probes of the "
-                    f"set's centre and corners over the first {100 * EARLY:g} % of the run "
-                    f"(e.g. at t = {bad[0][1]['diverged_at']} s at {bad[0][0]}), before any "
-                    "verification"
-                )
-                continue
         design = design_at(
             gains, point.gamma, bounds["k_bar"], bounds["d3_bar"], n1=n1, m=m, margin=margin
         )
@@ -362,6 +364,36 @@ def _tune(
     cert.write(out, plots=plots)
     say(f"certificate: {out / 'certificate.md'} ({'PASSED' if cert.passed else 'NOT PASSED'})")
     return cert
+
+
+def _pick_integrable(curve, rule, cost, peak_tau_limit, gamma, duration, probe, say):
+    """The rule's pick among the points whose gains integrate at the step: a point whose own
+    run diverged within :data:`~holoforce.tune.verify.EARLY` of the run, or whose ``probe``
+    says why it diverged, is left out and the rule picks again; ``None`` when none is left."""
+    left = list(range(len(curve)))
+    while left:
+        points = [curve[i] for i in left]
+        chosen = pick(points, rule, cost=cost, peak_tau_limit=peak_tau_limit, gamma=gamma)
+        index = left[chosen.index]
+        point = curve[index]
+        say(
+            f"pick γ = {point.gamma:.4g}: K = {point.K}, Pm = {point.Pm}, "
+            f"Λf = {point.Lambda_f} ({chosen.reason})"
+        )
+        if diverged_early(point.run, duration):
+            why = f"its own run diverged at t = {point.run['diverged_at']:.4g} s"
+        else:
+            why = probe(point)
+        if why is None:
+            if len(left) < len(curve):
+                reason = f"{chosen.reason}, among the points that integrate at the step"
+                chosen = Pick(index, chosen.rule, reason)
+            else:
+                chosen = Pick(index, chosen.rule, chosen.reason)
+            return chosen, point
+        say(f"  γ = {point.gamma:.4g} does not integrate at the step: {why}; left out")
+        left.remove(index)
+    return None
 
 
 def _gains_of(point) -> dict[str, Any]:
