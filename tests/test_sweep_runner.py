@@ -205,9 +205,11 @@ def test_a_worker_without_the_file_runs_the_scenario_from_its_text(tmp_path):
 
 def test_a_runner_reads_its_scenario_once_per_process(monkeypatch):
     import holoforce.scenario as scenario_layer
+    import holoforce.sweep.runner as runner_module
     from holoforce.outputs.summary import summarize
     from holoforce.simulation import simulate
 
+    monkeypatch.setattr(runner_module, "_SOURCES", {})  # no read of an earlier test's
     runner = SimulationRunner(_paper_scenario())
     tiny = {"simulation.duration": 0.05, "simulation.transient": 0.0}
     cases = SweepSpec([parse_axis("plant.link_lengths.joint2=0.95:1.05:3")], seed=0,
@@ -244,3 +246,23 @@ def test_a_simulation_runner_names_its_metrics_before_any_run():
     assert "max_e_m_after" in names and "peak_tau_per_joint" in names and "l2_margin" in names
     assert "wall_time" not in names  # volatile: not in the table
     assert set(SimulationRunner.VOLATILE) <= set(SUMMARY_KEYS)
+
+
+def test_copies_of_a_runner_in_one_process_share_one_read_of_the_scenario(tmp_path, monkeypatch):
+    import holoforce.scenario as scenario_layer
+
+    path = tmp_path / "paper.toml"
+    path.write_text(_paper_scenario().read_text() + "\n# this test's own text\n")
+    runner = SimulationRunner(path)
+    loads = []
+    real = scenario_layer.load_scenario
+    monkeypatch.setattr(
+        scenario_layer, "load_scenario", lambda *a, **k: loads.append(a) or real(*a, **k)
+    )
+    first, second = (pickle.loads(pickle.dumps(runner)) for _ in range(2))  # as two pool tasks
+    assert first._source() is second._source()
+    assert len(loads) == 1
+    path.write_text(path.read_text() + "# edited since the sweep started\n")
+    third = pickle.loads(pickle.dumps(runner))
+    assert third._source() is not first._source()  # from the sweep's text, not the edited file
+    assert len(loads) == 1

@@ -10,6 +10,7 @@ the row ``diverged=True`` (the run did not stay within bounds), and the sweep go
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import math
 import threading
 import tomllib
@@ -92,6 +93,12 @@ class _ThreadWarnings:
 
 #: The one recorder of this process (the warnings machinery it hooks is per process).
 _WARNINGS = _ThreadWarnings()
+
+#: The sweeps' scenarios this process has read, by (path, SHA-256 of the text, whether the
+#: file still holds it): a cache (a :class:`~holoforce.scenario.Scenario` is not changed by
+#: its use; a case applies its overrides to a copy), at most :data:`SOURCES_KEPT` of them.
+_SOURCES: dict[tuple[str, str, bool], object] = {}
+SOURCES_KEPT = 4
 
 
 class CaseRunner(ABC):
@@ -305,7 +312,11 @@ class SimulationRunner(CaseRunner):
 
     def _source(self):
         """The sweep's scenario, read once per process: the file if it still holds the sweep's
-        text, else a scenario from the text (a case applies its overrides to it)."""
+        text, else a scenario from the text (a case applies its overrides to it).
+
+        A process pool sends the runner anew with every case (it pickles the function per
+        task), so the scenario read is kept for the process (:data:`_SOURCES`, by path and
+        text), not only on this copy: a worker reads it once, not once per case."""
         if self._scenario is not None:
             return self._scenario
         from ..scenario import Scenario, load_scenario
@@ -314,13 +325,19 @@ class SimulationRunner(CaseRunner):
             same = Path(self.scenario).read_text() == self.text
         except OSError:
             same = False
-        if same:
-            self._scenario = load_scenario(self.scenario)
-        else:
-            self._scenario = Scenario.from_table(
-                tomllib.loads(self.text), source=self.scenario,
-                base_dir=Path(self.scenario).parent,
-            )  # fmt: skip
+        key = (self.scenario, hashlib.sha256(self.text.encode()).hexdigest(), same)
+        if key not in _SOURCES:
+            if same:
+                scenario = load_scenario(self.scenario)
+            else:
+                scenario = Scenario.from_table(
+                    tomllib.loads(self.text), source=self.scenario,
+                    base_dir=Path(self.scenario).parent,
+                )  # fmt: skip
+            while len(_SOURCES) >= SOURCES_KEPT:  # the oldest first
+                _SOURCES.pop(next(iter(_SOURCES)))
+            _SOURCES[key] = scenario
+        self._scenario = _SOURCES[key]
         return self._scenario
 
     def run(self, overrides):
