@@ -10,32 +10,53 @@
    (:func:`~holoforce.tune.bounds.widen_at`) and steps 2–3 run again, at most ``iterations``
    more times; when every failure is a divergence in the first
    :data:`~holoforce.tune.verify.EARLY` of the run, the step is halved instead (the
-   integration of a larger K, not the bounds, failed);
-4. the scenario's own gains verified on the same cases, and the certificate written
+   integration of a larger K, not the bounds, failed). The same test runs before any sweep
+   on the picked point's own run of the curve: when that run diverges early, the step is
+   halved and the curve run again (at most :data:`REFINEMENTS` times), so that no sweep of
+   the set is spent on a step its gains cannot integrate;
+4. the scenario's own gains verified on the same cases, at the scenario's own step (the gains
+   as the scenario runs them), and the certificate written
    (:class:`~holoforce.tune.certificate.Certificate`).
+
+The curve's runs and the verification's cases run on the engine's workers, each with one BLAS
+thread (:func:`~holoforce.sweep.engines.one_blas_thread`; this process too while it tunes).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..control import Gains, check_conditions, design_gains
+from ..control import Gains, check_conditions
 from ..exceptions import DivergenceError, GainError, ScenarioError
 from ..scenario import load_scenario, scenario_path
 from .bounds import bounds_over_set, widen_at
 from .certificate import Certificate
-from .frontier import default_gammas, pick, trade_off
+from .frontier import Pick, default_gammas, design_at, pick, trade_off
 from .plausibility import plausibility_notes
-from .verify import EARLY, failed_points, gain_overrides, metric_of, stiff, verify
+from .verify import (
+    EARLY,
+    Verification,
+    failed_points,
+    gain_overrides,
+    metric_of,
+    stiff,
+    verify,
+)
 
 #: The metrics of the one run per point of the trade-off curve.
 RUN_METRICS = ("peak_tau", "rms_e_m", "rms_lam_err")
+
+#: Step halvings allowed when the picked point's own run diverges early (before a sweep).
+REFINEMENTS = 3
 
 
 def scenario_gains(scenario) -> Gains:
@@ -65,6 +86,54 @@ def run_metrics(path: Path, overrides: Mapping[str, Any]) -> dict[str, float]:
             return {**dict.fromkeys(RUN_METRICS, math.inf), "diverged_at": at}
         summary = flatten_metrics(summarize(log))
     return {name: metric_of(summary, name) for name in RUN_METRICS}
+
+
+@dataclass(frozen=True)
+class OneRun:
+    """One run of the scenario with these overrides on top of the tuning's (picklable: the
+    engines' workers run it)."""
+
+    path: Path
+    overrides: dict
+
+    def __call__(self, case: tuple[int, Mapping[str, Any]]) -> dict[str, float]:
+        return run_metrics(self.path, {**self.overrides, **case[1]})
+
+
+def runs_metrics(run: OneRun, cases: Sequence[Mapping[str, Any]], engine) -> list[dict]:
+    """``run`` with each case's overrides, on the engine's workers (in the given order)."""
+    from ..sweep.engines import LocalEngine
+
+    engine = engine if engine is not None else LocalEngine()
+    out: list[dict | None] = [None] * len(cases)
+    with engine:
+        for (i, _), metrics in engine.imap_unordered(run, list(enumerate(cases))):
+            out[i] = metrics
+    return out
+
+
+def probe_points(uset, limit: int = 64) -> list[dict[str, float]]:
+    """The set's centre and corners (a Latin hypercube of ``limit`` points beyond 2^d > limit),
+    as overrides: where an integration that the gains make too stiff shows first."""
+    d = uset.dim
+    if 2**d <= limit:
+        corners = np.array(list(itertools.product((0.0, 1.0), repeat=d)), dtype=float)
+    else:
+        corners = uset.unit_points(limit, 0)
+    unit = np.vstack([np.full(d, 0.5), corners])
+    return [uset.overrides(p) for p in uset.scale(unit)]
+
+
+def probe_overrides(sim) -> dict[str, float]:
+    """The first :data:`~holoforce.tune.verify.EARLY` of the run (whole steps), no transient."""
+    steps = max(1, round(EARLY * float(sim.duration) / float(sim.step)))
+    return {"simulation.duration": steps * float(sim.step), "simulation.transient": 0.0}
+
+
+def diverged_early(metrics: Mapping[str, Any], duration: float) -> bool:
+    """Whether a curve run diverged within :data:`~holoforce.tune.verify.EARLY` of the run."""
+    at = metrics.get("diverged_at")
+    return at is not None and float(at) <= EARLY * duration
 
 
 def tune(
@@ -110,6 +179,22 @@ def tune(
         log: where progress lines go (``print``; ``None``: nowhere).
     """
     say = log or (lambda *a, **k: None)
+    from ..sweep.engines import one_blas_thread
+
+    blas = one_blas_thread()  # the bounds' and the LMI's linear algebra is small
+    try:
+        return _tune(
+            scenario, out, overrides, size, seed, rule, gammas, margin, cost, bound_points,
+            bound_samples, search, iterations, widen, engine, curve_runs, progress, plots, say,
+        )  # fmt: skip
+    finally:
+        blas.restore_original_limits()
+
+
+def _tune(
+    scenario, out, overrides, size, seed, rule, gammas, margin, cost, bound_points,
+    bound_samples, search, iterations, widen, engine, curve_runs, progress, plots, say,
+) -> Certificate:  # fmt: skip
     clock = {}
     path = scenario_path(scenario)
     overrides = dict(overrides or {})
@@ -138,66 +223,83 @@ def tune(
     ref_gains = {"K": gains.K, "Pm": gains.Pm, "Lambda_f": gains.Lambda_f, "gamma": gains.gamma}
     grid = list(gammas) if gammas is not None else default_gammas(gains.gamma)
 
-    run_over = dict(overrides)  # every run's overrides (a halved step joins them if needed)
+    run_over = dict(overrides)  # every run's overrides (a smaller step joins them if needed)
 
-    def curve_run(res):
-        g = {"K": res.K, "Pm": res.Pm, "Lambda_f": res.Lambda_f, "gamma": res.inputs["gamma"]}
-        return run_metrics(path, {**run_over, **gain_overrides(g)})
+    def halve_step(why: str) -> None:
+        step = float(sc.with_overrides(run_over).simulation.step) / 2.0
+        run_over["simulation.step"] = step
+        notes.append(
+            f"{why} (the integration, not the law: K/λmin(M_r) against the step); the tuned "
+            f"gains' runs use simulation.step = {step:g} s from here on"
+        )
+        say(notes[-1])
+
+    def over_set(gain_set, folder: str, label: str, over) -> Verification:
+        """The verification of ``gain_set`` over the set's cases (``out/sweeps/folder``)."""
+        return verify(
+            path, gain_set, out / "sweeps" / folder, label=label, size=size, seed=seed,
+            overrides=over, engine=engine, progress=progress,
+        )  # fmt: skip
+
+    def probe(point) -> str | None:
+        """Why the point's gains do not integrate at the step in its first moments at the
+        set's centre and corners (None: they do)."""
+        t0 = time.perf_counter()
+        short = OneRun(
+            path, {**run_over, **probe_overrides(sc.with_overrides(run_over).simulation)}
+        )
+        points = probe_points(uset)
+        cases = [{**p, **gain_overrides(_gains_of(point))} for p in points]
+        probes = runs_metrics(short, cases, engine)
+        clock["probes"] = clock.get("probes", 0.0) + time.perf_counter() - t0
+        bad = [(p, r) for p, r in zip(points, probes, strict=True) if "diverged_at" in r]
+        if not bad:
+            return None
+        return (
+            f"diverged in {len(bad)} of {len(points)} probes of the set's centre and corners "
+            f"(e.g. at t = {bad[0][1]['diverged_at']} s at {bad[0][0]})"
+        )
 
     history = []
-    for it in range(int(iterations) + 1):
+    it = refinements = 0
+    while True:
         t0 = time.perf_counter()
-        ref_run = run_metrics(path, {**run_over, **gain_overrides(ref_gains)}) if curve_runs else {}
-        curve = trade_off(
-            gains,
-            bounds["k_bar"],
-            bounds["d3_bar"],
-            grid,
-            n1=n1,
-            m=m,
-            margin=margin,
-            run=curve_run if curve_runs else None,
+        curve = trade_off(gains, bounds["k_bar"], bounds["d3_bar"], grid, n1=n1, m=m, margin=margin)
+        ref_run = {}
+        if curve_runs:  # one run per point, and the scenario's gains', on the engine's workers
+            sets = [gain_overrides(_gains_of(p)) for p in curve] + [gain_overrides(ref_gains)]
+            runs = runs_metrics(OneRun(path, dict(run_over)), sets, engine)
+            curve = [dataclasses.replace(p, run=r) for p, r in zip(curve, runs, strict=False)]
+            ref_run = runs[-1]
+        clock[f"trade_off_{it}" + (f"_{refinements}" if refinements else "")] = (
+            time.perf_counter() - t0
         )
-        chosen = pick(
-            curve, rule, cost=cost, peak_tau_limit=ref_run.get("peak_tau"), gamma=gains.gamma
+        duration = float(sc.with_overrides(run_over).simulation.duration)
+        found = _pick_integrable(
+            curve, rule, cost, ref_run.get("peak_tau"), gains.gamma, duration, probe, say
         )
-        clock[f"trade_off_{it}"] = time.perf_counter() - t0
-        point = curve[chosen.index]
-        say(
-            f"pick γ = {point.gamma:.4g}: K = {point.K}, Pm = {point.Pm}, "
-            f"Λf = {point.Lambda_f} ({chosen.reason})"
+        if found is None:  # no point of the curve integrates at this step
+            if refinements >= REFINEMENTS:
+                raise GainError(
+                    f"no point of the trade-off integrates at simulation.step = "
+                    f"{sc.with_overrides(run_over).simulation.step:g} s after {REFINEMENTS} "
+                    "halvings of the step; give a smaller simulation.step"
+                )
+            refinements += 1
+            halve_step(
+                "no point of the trade-off integrated at the step (each one's own run, or its "
+                f"probes of the set's centre and corners, diverged within {100 * EARLY:g} % of "
+                "the run), before any verification"
+            )
+            continue
+        chosen, point = found
+        tuned_gains = _gains_of(point)
+        design = design_at(
+            gains, point.gamma, bounds["k_bar"], bounds["d3_bar"], n1=n1, m=m, margin=margin
         )
-        design = design_gains(
-            gains.Lambda_m,
-            point.gamma,
-            gains.rho4,
-            gains.kf,
-            gains.Q,
-            k_bar=bounds["k_bar"],
-            d3_bar=bounds["d3_bar"],
-            n1=n1,
-            m=m,
-            margin=margin,
-        )
-        tuned_gains = {
-            "K": point.K,
-            "Pm": point.Pm,
-            "Lambda_f": point.Lambda_f,
-            "gamma": point.gamma,
-        }
         t0 = time.perf_counter()
         say(f"verifying the pick over {size} cases of the set ...")
-        tuned = verify(
-            path,
-            tuned_gains,
-            out / "sweeps" / f"tuned_{it}",
-            label="tuned",
-            size=size,
-            seed=seed,
-            overrides=run_over,
-            engine=engine,
-            progress=progress,
-        )
+        tuned = over_set(tuned_gains, f"tuned_{it}", "tuned", run_over)
         clock[f"verify_{it}"] = time.perf_counter() - t0
         summary = (
             f"iteration {it}: k̄ = {bounds['k_bar']:.6g}, d̄3 = {bounds['d3_bar']:.6g}, "
@@ -215,32 +317,26 @@ def tune(
             say(f"  case {f.case}: {f.reason}\n    {f.command}")
         if tuned.passed or it == int(iterations):
             break
-        duration = float(sc.with_overrides(run_over).simulation.duration)
+        it += 1
         if stiff(tuned, duration):  # the step, not the bounds: halve it and verify again
-            step = float(sc.with_overrides(run_over).simulation.step) / 2.0
-            run_over["simulation.step"] = step
-            notes.append(
-                f"iteration {it}: every failed case diverged within {100 * EARLY:g} % of the "
-                f"run (the integration, not the law: K/λmin(M_r) against the step); the "
-                f"verification runs at simulation.step = {step:g} s from here on"
+            halve_step(
+                f"iteration {it - 1}: every failed case diverged within {100 * EARLY:g} % of "
+                "the run"
             )
-            say(notes[-1])
             continue
         bounds = widen_at(bounds, sc, failed_points(tuned)[:5], gains, factor=widen)
 
     t0 = time.perf_counter()
     say(f"verifying the scenario's gains on the same {size} cases ...")
-    reference = verify(
-        path,
-        ref_gains,
-        out / "sweeps" / "reference",
-        label="scenario",
-        size=size,
-        seed=seed,
-        overrides=run_over,
-        engine=engine,
-        progress=progress,
-    )
+    own_step = float(sc.simulation.step)
+    if "simulation.step" in run_over and run_over["simulation.step"] != own_step:
+        notes.append(
+            f"the scenario's gains are verified at the scenario's own simulation.step = "
+            f"{own_step:g} s, as the scenario runs them (they integrate there: the smaller "
+            f"step {run_over['simulation.step']:g} s is the tuned K's need, and RK4's error "
+            "at either step is far below the differences the comparison shows)"
+        )
+    reference = over_set(ref_gains, "reference", "scenario", overrides)
     clock["verify_reference"] = time.perf_counter() - t0
 
     lmi = _lmi_record(design, gains, bounds, n1, m, ref_run)
@@ -268,6 +364,41 @@ def tune(
     cert.write(out, plots=plots)
     say(f"certificate: {out / 'certificate.md'} ({'PASSED' if cert.passed else 'NOT PASSED'})")
     return cert
+
+
+def _pick_integrable(curve, rule, cost, peak_tau_limit, gamma, duration, probe, say):
+    """The rule's pick among the points whose gains integrate at the step: a point whose own
+    run diverged within :data:`~holoforce.tune.verify.EARLY` of the run, or whose ``probe``
+    says why it diverged, is left out and the rule picks again; ``None`` when none is left."""
+    left = list(range(len(curve)))
+    while left:
+        points = [curve[i] for i in left]
+        chosen = pick(points, rule, cost=cost, peak_tau_limit=peak_tau_limit, gamma=gamma)
+        index = left[chosen.index]
+        point = curve[index]
+        say(
+            f"pick γ = {point.gamma:.4g}: K = {point.K}, Pm = {point.Pm}, "
+            f"Λf = {point.Lambda_f} ({chosen.reason})"
+        )
+        if diverged_early(point.run, duration):
+            why = f"its own run diverged at t = {point.run['diverged_at']:.4g} s"
+        else:
+            why = probe(point)
+        if why is None:
+            if len(left) < len(curve):
+                reason = f"{chosen.reason}, among the points that integrate at the step"
+                chosen = Pick(index, chosen.rule, reason)
+            else:
+                chosen = Pick(index, chosen.rule, chosen.reason)
+            return chosen, point
+        say(f"  γ = {point.gamma:.4g} does not integrate at the step: {why}; left out")
+        left.remove(index)
+    return None
+
+
+def _gains_of(point) -> dict[str, Any]:
+    """A trade-off point's K, Pm, Λf, γ."""
+    return {"K": point.K, "Pm": point.Pm, "Lambda_f": point.Lambda_f, "gamma": point.gamma}
 
 
 def _plain(x: Any) -> Any:
