@@ -11,9 +11,10 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   (``_core.floor_us``, cpp/floor.cpp: no binding between them; ``floor_python_us`` keeps the
   Python-called floor) and ``rneas`` its median in C++ RNEAs of the same robot, measured in the
   same run; for the Panda its targets are ≤ 1.2× the C++ floor and ≤ 6 RNEAs. With
-  ``controller.options.regressor = "auto"`` (the default; the compiled core's recursion) the law takes Y θ̂, Yᵀ J* s and
-  E2ᵀ Y from the recursion (cpp/regressor_products.cpp), and the C++ floor times that call in
-  place of the two joint torque regressors;
+  ``controller.options.regressor = "auto"`` (the default: the compiled core's recursion) or
+  ``"recursive"``, the compiled law takes Y θ̂, Yᵀ J* s and E2ᵀ Y from the recursion
+  (cpp/regressor_products.cpp), and the C++ floor times that call in place of the two joint
+  torque regressors;
 * ``controller_step/<robot>/m=1 (compiled, explicit Y)``: the same law with Y formed
   (``regressor = "explicit"``), in the same run, against the explicit form's C++ floor (two
   joint torque regressors); ``recursive_over_explicit`` is the recursive row's median over it;

@@ -138,10 +138,11 @@ def run(args) -> int:
 
 def _write(path: Path, cert) -> None:
     from ..atomic import write_text
+    from ..tune.verify import GAIN_KEYS
     from .design import set_gain_values
 
     g = cert.gains
-    values = {k: g[k] for k in ("K", "Pm", "Lambda_f", "gamma")}
+    values = {k: g[k] for k in GAIN_KEYS}
     values |= {"k_bar": cert.bounds["k_bar"], "d3_bar": cert.bounds["d3_bar"]}
     write_text(path, set_gain_values(path.read_text(), values))
-    print(f"wrote K, Pm, Lambda_f, gamma, k_bar, d3_bar into {path} [controller.gains]")
+    print(f"wrote {', '.join(values)} into {path} [controller.gains]")

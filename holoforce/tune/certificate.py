@@ -20,7 +20,7 @@ from ..atomic import atomic_path, write_text
 from ..exceptions import OutputPathError
 from .bounds import BOUND_NAMES, SetBounds
 from .frontier import Pick, TradePoint
-from .verify import METRICS, Verification, compare
+from .verify import GAIN_KEYS, METRICS, Verification, compare
 
 #: What a certified gain guarantees, and what it does not (printed by design and tune).
 GUARANTEE = (
@@ -143,7 +143,7 @@ class Certificate:
             f"| gain | tuned | {ref} |",
             "|---|---|---|",
         ]
-        for k in ("K", "Pm", "Lambda_f", "gamma"):
+        for k in GAIN_KEYS:
             lines.append(
                 f"| {k} | {_fmt(self.gains.get(k))} | {_fmt(self.reference.gains.get(k))} |"
             )

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.design import compact
+from ..control.design import DESIGNED, compact
 
 #: The metrics a verification reports, and whether its worst is the max (True) or the min.
 METRICS: dict[str, bool] = {
@@ -34,7 +34,7 @@ METRICS: dict[str, bool] = {
 EARLY = 0.05
 
 #: The gains a design sets (and the γ that the filter (5) and criterion (6) use).
-GAIN_KEYS = ("K", "Pm", "Lambda_f", "gamma")
+GAIN_KEYS = (*DESIGNED, "gamma")
 
 
 def gain_overrides(gains: Mapping[str, Any]) -> dict[str, Any]:
