@@ -44,6 +44,7 @@ from .frontier import Pick, default_gammas, design_at, pick, trade_off
 from .plausibility import plausibility_notes
 from .verify import (
     EARLY,
+    GAIN_KEYS,
     Verification,
     failed_points,
     gain_overrides,
@@ -220,7 +221,7 @@ def _tune(
             f"search +{100 * b.raised_by:.3g} %)"
         )
     n1, m = bounds.n1, bounds.m
-    ref_gains = {"K": gains.K, "Pm": gains.Pm, "Lambda_f": gains.Lambda_f, "gamma": gains.gamma}
+    ref_gains = _gains_of(gains)
     grid = list(gammas) if gammas is not None else default_gammas(gains.gamma)
 
     run_over = dict(overrides)  # every run's overrides (a smaller step joins them if needed)
@@ -397,8 +398,9 @@ def _pick_integrable(curve, rule, cost, peak_tau_limit, gamma, duration, probe, 
 
 
 def _gains_of(point) -> dict[str, Any]:
-    """A trade-off point's K, Pm, Λf, γ."""
-    return {"K": point.K, "Pm": point.Pm, "Lambda_f": point.Lambda_f, "gamma": point.gamma}
+    """The designed gains and γ (:data:`~holoforce.tune.verify.GAIN_KEYS`) of a trade-off
+    point or of the scenario's gains."""
+    return {k: getattr(point, k) for k in GAIN_KEYS}
 
 
 def _plain(x: Any) -> Any:
