@@ -180,7 +180,8 @@ def test_generic_law_identities_on_the_panda(panda, kind):
     q1d, lam_d = panda_refs(c)
     gains = Gains(Lambda_m=np.diag(np.linspace(3, 8, c.n - c.m)), K=15.0, Pm=2.0, km=1.0)
     ctl = RobustAdaptiveController(robot, param, c, q1d, lam_d, gains, {"regressor": "explicit"})
-    recursive = RobustAdaptiveController(robot, param, c, q1d, lam_d, gains)  # the default
+    recursive = RobustAdaptiveController(robot, param, c, q1d, lam_d, gains,
+                                         {"regressor": "recursive"})
     rng = np.random.default_rng(2)
     part = c.partition
     for _ in range(5):

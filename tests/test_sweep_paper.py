@@ -15,11 +15,11 @@ from pathlib import Path
 
 import pytest
 
-import holoforce.simulation
 from holoforce.cli import main
 from holoforce.sweep.engines import DaskEngine, LocalEngine, SerialEngine
 from holoforce.sweep.report import rerun_command
 from holoforce.sweep.results import CSV_FILE, read_csv
+from holoforce.sweep.runner import SimulationRunner
 from holoforce.sweep.spec import SweepSpec, parse_axis
 from holoforce.sweep.sweep import build_spec, scenario_aliases, sweep_scenario
 
@@ -98,17 +98,17 @@ def test_the_engine_and_the_worker_count_do_not_change_the_table(tmp_path):
 
 
 def test_resume_does_not_rerun_finished_simulations(tmp_path, monkeypatch):
-    real = holoforce.simulation.simulate
+    real = SimulationRunner.run
     calls = []
 
-    def counting(*args, **kw):
+    def counting(self, overrides):
         if len(calls) == counting.stop_at:
             raise KeyboardInterrupt
-        calls.append(kw.get("overrides"))
-        return real(*args, **kw)
+        calls.append(dict(overrides))
+        return real(self, overrides)
 
     counting.stop_at = 2
-    monkeypatch.setattr(holoforce.simulation, "simulate", counting)
+    monkeypatch.setattr(SimulationRunner, "run", counting)
     spec = build_spec(SCENARIO, ["plant.l1=0.95:1.05:3"], fixed=TINY)
     out = tmp_path / "sw"
     with pytest.raises(KeyboardInterrupt):

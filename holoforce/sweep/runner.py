@@ -220,7 +220,8 @@ class SimulationRunner(CaseRunner):
     The runner carries the scenario's path *and* its text: a worker loads the file when it
     holds that text, else (a remote Dask worker without the file, or a file edited since the
     sweep started) it builds the scenario from the text. Either way it applies the case's
-    overrides, runs :func:`holoforce.simulation.simulate` and reduces the log with
+    overrides, builds the run with :func:`holoforce.simulation.build_simulation`, runs it and
+    reduces the log with
     :func:`holoforce.outputs.summary.summarize` (RMS/max e_m and λ̃ after the transient, peak τ,
     max |φ|, ...). The summary's wall-clock entries (:data:`VOLATILE`) are dropped, so that a
     case's row does not depend on the machine, the engine or the load.
