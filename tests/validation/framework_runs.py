@@ -121,16 +121,17 @@ def compiled_marks() -> list:
 
 
 def metric_differences(py, cc) -> dict[str, float]:
-    """|py − cc| / max(|py|, 1e-300) per whole-run metric (max over θ̂'s entries); max |φ|
-    absolute."""
+    """‖py − cc‖∞ / max(‖py‖∞, 1e-300) per whole-run metric (θ̂ at the end as a vector: relative
+    to its size, not entry by entry — an entry the run leaves at round-off, e.g. 3e-44 on
+    panda_slot_line, has no relative digits to agree in); max |φ| absolute."""
     from holoforce.outputs.summary import summarize
 
     a, b = summarize(py), summarize(cc)
     out = {}
     for key in WHOLE_RUN_METRICS:
         x, y = np.atleast_1d(np.asarray(a[key], float)), np.atleast_1d(np.asarray(b[key], float))
-        scale = 1.0 if key == "max_phi" else np.maximum(np.abs(x), 1e-300)
-        out[key] = float(np.max(np.abs(x - y) / scale))
+        scale = 1.0 if key == "max_phi" else max(float(np.abs(x).max()), 1e-300)
+        out[key] = float(np.abs(x - y).max() / scale)
     return out
 
 
