@@ -155,7 +155,8 @@ def _check_sizes(path: Path, scenario, gains: Gains) -> tuple[int, int]:
 
 
 def run(args) -> int:
-    from ..control import Gains, design_gains
+    from ..control import Gains
+    from ..control.design import design_for_gains
     from ..scenario import load_scenario, scenario_path
 
     path = scenario_path(args.scenario)
@@ -211,18 +212,7 @@ def run(args) -> int:
         e = np.shape(gains.Q)[0]
         n1 = n1 if n1 is not None else (e - 2 * m) // 2 if m else None
         m = m if m is not None else (e - 2 * n1) // 2 if n1 else None
-    result = design_gains(
-        gains.Lambda_m,
-        gains.gamma,
-        gains.rho4,
-        gains.kf,
-        gains.Q,
-        k_bar=k_bar,
-        d3_bar=d3_bar,
-        n1=n1,
-        m=m,
-        margin=args.lmi_margin,
-    )
+    result = design_for_gains(gains, k_bar, d3_bar, n1=n1, m=m, margin=args.lmi_margin)
     _report(path, gains, result, k_bar, d3_bar)
     if args.write:
         new_text = set_gains(text, result, k_bar, d3_bar)

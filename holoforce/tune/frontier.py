@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ..control import Gains, design_gains
-from ..control.design import DesignResult, compact
+from ..control import Gains
+from ..control.design import DesignResult, compact, design_for_gains
 from ..exceptions import ControlError, format_choices
 
 #: The rules that pick a point of the trade-off curve (see the module docstring).
@@ -85,25 +85,6 @@ def default_gammas(gamma: float, count: int = 9) -> list[float]:
     return [float(g) for g in np.geomspace(gamma / 4.0, 4.0 * gamma, count)]
 
 
-def design_at(
-    gains: Gains, gamma: float, k_bar: float, d3_bar: float, *, n1: int, m: int, margin: float
-) -> DesignResult:
-    """LMI (22) at γ with the scenario's Λm, ρ4, kf, Q on the bounds k̄, d̄3: the smallest
-    tr K + tr Pm + tr Λf with P − γ²Q ⪰ μI (:func:`~holoforce.control.design_gains`)."""
-    return design_gains(
-        gains.Lambda_m,
-        gamma,
-        gains.rho4,
-        gains.kf,
-        gains.Q,
-        k_bar=k_bar,
-        d3_bar=d3_bar,
-        n1=n1,
-        m=m,
-        margin=margin,
-    )
-
-
 def trade_off(
     gains: Gains,
     k_bar: float,
@@ -118,7 +99,7 @@ def trade_off(
     """The designed gains at each γ (and ``run(result)``'s metrics, when given)."""
     points = []
     for g in sorted(float(x) for x in gammas):
-        res = design_at(gains, g, k_bar, d3_bar, n1=n1, m=m, margin=margin)
+        res = design_for_gains(gains, k_bar, d3_bar, gamma=g, n1=n1, m=m, margin=margin)
         size = float(np.trace(res.K) + np.trace(res.Pm) + np.trace(res.Lambda_f))
         knorm = float(np.linalg.norm(res.K, 2))
         metrics = dict(run(res)) if run is not None else {}

@@ -36,11 +36,12 @@ from typing import Any
 import numpy as np
 
 from ..control import Gains, check_conditions
+from ..control.design import design_for_gains
 from ..exceptions import DivergenceError, GainError, ScenarioError
 from ..scenario import load_scenario, scenario_path
 from .bounds import bounds_over_set, widen_at
 from .certificate import Certificate
-from .frontier import Pick, default_gammas, design_at, pick, trade_off
+from .frontier import Pick, default_gammas, pick, trade_off
 from .plausibility import plausibility_notes
 from .verify import (
     EARLY,
@@ -295,8 +296,8 @@ def _tune(
             continue
         chosen, point = found
         tuned_gains = _gains_of(point)
-        design = design_at(
-            gains, point.gamma, bounds["k_bar"], bounds["d3_bar"], n1=n1, m=m, margin=margin
+        design = design_for_gains(
+            gains, bounds["k_bar"], bounds["d3_bar"], gamma=point.gamma, n1=n1, m=m, margin=margin
         )
         t0 = time.perf_counter()
         say(f"verifying the pick over {size} cases of the set ...")

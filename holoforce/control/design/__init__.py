@@ -18,7 +18,14 @@ from .analysis import (
     lmi_blocks,
     lmi_matrix,
 )
-from .synthesis import OBJECTIVES, SOLVER_BUFFER, SOLVERS, DesignResult, design_gains
+from .synthesis import (
+    OBJECTIVES,
+    SOLVER_BUFFER,
+    SOLVERS,
+    DesignResult,
+    design_for_gains,
+    design_gains,
+)
 from .tables import compact, design_table
 
 __all__ = [
@@ -36,6 +43,7 @@ __all__ = [
     "check_conditions",
     "compact",
     "criterion_weight",
+    "design_for_gains",
     "design_gains",
     "design_table",
     "lmi_blocks",

@@ -291,6 +291,32 @@ def design_gains(
     return _result(K, Pm, Lf, given, Q, used, status, objective, margin, buffer, n1, m)
 
 
+def design_for_gains(
+    gains: Gains,
+    k_bar: float | None,
+    d3_bar: float | None,
+    *,
+    gamma: float | None = None,
+    n1: int | None = None,
+    m: int | None = None,
+    margin: float = 1.0,
+) -> DesignResult:
+    """:func:`design_gains` with the givens of ``gains`` (Λm, ρ4, kf, Q and, unless ``gamma``
+    is given, γ): what ``holoforce design`` and the tuner's trade-off curve solve."""
+    return design_gains(
+        gains.Lambda_m,
+        gains.gamma if gamma is None else gamma,
+        gains.rho4,
+        gains.kf,
+        gains.Q,
+        k_bar=k_bar,
+        d3_bar=d3_bar,
+        n1=n1,
+        m=m,
+        margin=margin,
+    )
+
+
 def _lyapunov(Lm: np.ndarray, d3_bar: float) -> np.ndarray:
     """Pm0 with ΛmᵀPm0 + Pm0Λm = d̄3 I (block 2 of P at zero), symmetric."""
     X = scipy.linalg.solve_continuous_lyapunov(Lm.T, d3_bar * np.eye(Lm.shape[0]))
