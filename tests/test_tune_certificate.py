@@ -57,8 +57,8 @@ def _certificate(failures=()):
             "reference_run": {"peak_tau": 3.0},
         },
         curve=[
-            TradePoint(1.0, 4.0, 5.0, 7.0, 1.0, 4.0, 16.0, {"peak_tau": 2.0}),
-            TradePoint(2.0, 7.0, 5.2, 10.0, 1.0, 7.0, 22.2, {"peak_tau": 2.5}),
+            TradePoint(1.0, dict(K=4.0, Pm=5.0, Lambda_f=7.0), 1.0, 4.0, 16.0, {"peak_tau": 2.0}),
+            TradePoint(2.0, dict(K=7.0, Pm=5.2, Lambda_f=10.0), 1.0, 7.0, 22.2, {"peak_tau": 2.5}),
         ],
         pick=Pick(1, "torque", "the largest γ whose run's peak τ ≤ 3"),
         tuned=_verification("tuned", 7.0, failures),

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from holoforce.control import Gains, check_conditions
+from holoforce.control.design import DESIGNED
 from holoforce.exceptions import ControlError
 from holoforce.tune.frontier import RULES, TradePoint, default_gammas, pick, trade_off
 
@@ -19,15 +20,16 @@ def _curve(run=None):
 def test_the_min_trace_design_is_the_closed_form_at_every_gamma():
     for p in _curve():
         g2 = p.gamma**2
-        assert pytest.approx(K_BAR + g2 + MU, rel=1e-6) == p.K
-        assert p.Pm == pytest.approx((D3_BAR + g2 + MU) / (2 * 10.0), rel=1e-6)
-        assert p.Lambda_f == pytest.approx(max(20.0 / 4, 5.0) + g2 + MU, rel=1e-6)
+        assert set(p.designed) == set(DESIGNED)
+        assert pytest.approx(K_BAR + g2 + MU, rel=1e-6) == p.designed["K"]
+        assert p.designed["Pm"] == pytest.approx((D3_BAR + g2 + MU) / (2 * 10.0), rel=1e-6)
+        assert p.designed["Lambda_f"] == pytest.approx(max(20.0 / 4, 5.0) + g2 + MU, rel=1e-6)
 
 
 def test_every_point_satisfies_14_to_16_with_the_margin():
     for p in _curve():
         assert p.min_eig >= MU * (1 - 1e-6)
-        g = PAPER.replace(K=p.K, Pm=p.Pm, Lambda_f=p.Lambda_f, gamma=p.gamma)
+        g = PAPER.replace(**p.designed, gamma=p.gamma)
         for c in check_conditions(g, K_BAR, D3_BAR, 1, 1):  # Q = I: each block is γ² + μ
             assert c.lhs - c.rhs == pytest.approx(p.gamma**2 + MU, rel=1e-6)
 
@@ -68,7 +70,7 @@ def test_the_gamma_rule_and_bad_rules():
 def test_points_round_trip_and_the_default_grid():
     p = _curve()[1]
     assert TradePoint.from_dict(p.to_dict()) == TradePoint.from_dict(p.to_dict())
-    assert pytest.approx(p.K) == TradePoint.from_dict(p.to_dict()).K
+    assert pytest.approx(p.designed["K"]) == TradePoint.from_dict(p.to_dict()).designed["K"]
     grid = default_gammas(2.0)
     assert grid[0] == pytest.approx(0.5) and grid[-1] == pytest.approx(8.0)
     assert pytest.approx(grid[len(grid) // 2]) == 2.0

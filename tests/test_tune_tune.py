@@ -77,7 +77,8 @@ def _point(gamma, peak_tau, diverged_at=None):
     from holoforce.tune.frontier import TradePoint
 
     run = {"peak_tau": peak_tau, **({"diverged_at": diverged_at} if diverged_at else {})}
-    return TradePoint(gamma, 10 * gamma, 1.0, 1.0, 1.0, 10 * gamma, 12 * gamma, run)
+    designed = {"K": 10 * gamma, "Pm": 1.0, "Lambda_f": 1.0}
+    return TradePoint(gamma, designed, 1.0, 10 * gamma, 12 * gamma, run)
 
 
 def test_the_pick_leaves_out_the_points_that_do_not_integrate_at_the_step():

@@ -206,8 +206,9 @@ class Certificate:
         ]
         for i, p in enumerate(self.curve):
             mark = " **(pick)**" if i == self.pick.index else ""
+            lambda_f = _fmt(p.designed["Lambda_f"])
             lines.append(
-                f"| {p.gamma:.4g}{mark} | {p.K_norm:.5g} | {p.size:.5g} | {_fmt(p.Lambda_f)} | "
+                f"| {p.gamma:.4g}{mark} | {p.K_norm:.5g} | {p.size:.5g} | {lambda_f} | "
                 f"{_fmt(p.run.get('peak_tau'))} | {_fmt(p.run.get('rms_e_m'))} | "
                 f"{_fmt(p.run.get('rms_lam_err'))} |"
             )

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..control import Gains
-from ..control.design import DesignResult, compact, design_for_gains
+from ..control.design import DESIGNED, DesignResult, compact, design_for_gains
 from ..exceptions import ControlError, format_choices
 
 #: The rules that pick a point of the trade-off curve (see the module docstring).
@@ -37,13 +37,11 @@ RULES = ("knee", "torque", "gamma")
 
 @dataclass(frozen=True)
 class TradePoint:
-    """One point of the curve: γ, the designed gains, their sizes and (optionally) a run's
-    peak τ and RMS errors."""
+    """One point of the curve: γ, the designed gains by name (:data:`DESIGNED`: K, Pm, Λf),
+    their sizes and (optionally) a run's peak τ and RMS errors."""
 
     gamma: float
-    K: Any
-    Pm: Any
-    Lambda_f: Any
+    designed: Mapping[str, Any]
     min_eig: float
     K_norm: float
     size: float
@@ -52,9 +50,7 @@ class TradePoint:
     def to_dict(self) -> dict[str, Any]:
         return {
             "gamma": self.gamma,
-            "K": _plain(self.K),
-            "Pm": _plain(self.Pm),
-            "Lambda_f": _plain(self.Lambda_f),
+            **{name: _plain(self.designed[name]) for name in DESIGNED},
             "min_eig": self.min_eig,
             "K_norm": self.K_norm,
             "size": self.size,
@@ -65,9 +61,7 @@ class TradePoint:
     def from_dict(cls, d: Mapping[str, Any]) -> TradePoint:
         return cls(
             float(d["gamma"]),
-            d["K"],
-            d["Pm"],
-            d["Lambda_f"],
+            {name: d[name] for name in DESIGNED},
             float(d["min_eig"]),
             float(d["K_norm"]),
             float(d["size"]),
@@ -100,21 +94,11 @@ def trade_off(
     points = []
     for g in sorted(float(x) for x in gammas):
         res = design_for_gains(gains, k_bar, d3_bar, gamma=g, n1=n1, m=m, margin=margin)
-        size = float(np.trace(res.K) + np.trace(res.Pm) + np.trace(res.Lambda_f))
+        designed = {name: compact(value) for name, value in res.designed().items()}
+        size = float(sum(np.trace(value) for value in res.designed().values()))
         knorm = float(np.linalg.norm(res.K, 2))
         metrics = dict(run(res)) if run is not None else {}
-        points.append(
-            TradePoint(
-                g,
-                compact(res.K),
-                compact(res.Pm),
-                compact(res.Lambda_f),
-                res.min_eig,
-                knorm,
-                size,
-                metrics,
-            )
-        )
+        points.append(TradePoint(g, designed, res.min_eig, knorm, size, metrics))
     return points
 
 

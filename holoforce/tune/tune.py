@@ -379,8 +379,9 @@ def _pick_integrable(curve, rule, cost, peak_tau_limit, gamma, duration, probe, 
         index = left[chosen.index]
         point = curve[index]
         say(
-            f"pick γ = {point.gamma:.4g}: K = {point.K}, Pm = {point.Pm}, "
-            f"Λf = {point.Lambda_f} ({chosen.reason})"
+            f"pick γ = {point.gamma:.4g}: "
+            + ", ".join(f"{name} = {value}" for name, value in point.designed.items())
+            + f" ({chosen.reason})"
         )
         if diverged_early(point.run, duration):
             why = f"its own run diverged at t = {point.run['diverged_at']:.4g} s"
