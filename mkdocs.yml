@@ -100,6 +100,6 @@ nav:
       - simulation: api/simulation.md
       - outputs: api/outputs.md
       - sweep: api/sweep.md
-      - tune: api/tune.md
+      - tuning: api/tuning.md
       - cli: api/cli.md
   - Changelog: changelog.md

@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     from holoforce.sweep import LocalEngine
-    from holoforce.tune import tune
+    from holoforce.tuning import tune
 
     warnings.simplefilter("ignore")
     logging.disable(logging.INFO)

@@ -12,7 +12,7 @@ imports Pinocchio then, ``holoforce.run`` the simulation and outputs), so that
 
 ``holoforce.run(scenario, out=...)`` does what the ``holoforce run`` command does;
 ``holoforce.simulate(scenario)`` returns the log only; ``holoforce.tune(scenario, out)`` does
-what ``holoforce tune`` does (the subpackage ``holoforce.tune`` is callable as its function).
+what ``holoforce tune`` does (its stages are the subpackage ``holoforce.tuning``).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from .robot import Configuration, Robot
     from .scenario import Scenario, load_scenario
     from .simulation import Log, simulate
+    from .tuning import tune
 
 __version__ = "0.1.0"
 
@@ -42,12 +43,13 @@ _LAZY = {
     "Log": ("holoforce.simulation", "Log"),
     "run": ("holoforce.outputs.run", "run"),
     "RunResult": ("holoforce.outputs.run", "RunResult"),
+    "tune": ("holoforce.tuning", "tune"),
 }
 
 #: Subpackages imported on first access as ``holoforce.<name>``.
 _SUBPACKAGES = (
     "constraints", "control", "models", "outputs", "reference", "robot", "scenario", "signals",
-    "simulation", "sweep", "tune",
+    "simulation", "sweep", "tuning",
 )  # fmt: skip
 
 

@@ -21,7 +21,7 @@ FORBIDDEN = {
     "simulation": {"outputs", "cli", "sweep"},
     "outputs": {"cli", "sweep"},
     "sweep": {"cli"},
-    "tune": {"cli"},
+    "tuning": {"cli"},
 }  # fmt: skip
 
 #: The only upward imports, each inside one function body (never at module level), with why:

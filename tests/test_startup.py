@@ -122,6 +122,15 @@ def test_lazy_public_names_still_import():
     assert "pinocchio" in result["modules"]
 
 
+def test_tune_is_the_function_and_tuning_its_package():
+    import inspect
+
+    import holoforce as hf
+
+    assert inspect.isfunction(hf.tune) and hf.tune is hf.tuning.tune
+    assert inspect.ismodule(hf.tuning) and not callable(hf.tuning)
+
+
 def test_unknown_lazy_names_are_attribute_errors():
     import holoforce
     import holoforce.sweep

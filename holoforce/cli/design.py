@@ -95,14 +95,14 @@ def read_gains_table(path: Path) -> tuple[str, dict]:
 
 def _estimate(scenario, gains: Gains, margin: float, samples: int):
     """k̄, d̄3 (and the sizes) sampled from the scenario's true plant and nominal model."""
-    from ..tune.bounds import scenario_bounds
+    from ..tuning.bounds import scenario_bounds
 
     return scenario_bounds(scenario, gains, margin=margin, samples=samples)
 
 
 def _estimate_over_set(scenario, gains: Gains, margin: float, samples: int):
     """k̄, d̄3 as the worst over the scenario's [uncertainty_set] (sampled, then searched)."""
-    from ..tune.bounds import bounds_over_set
+    from ..tuning.bounds import bounds_over_set
 
     uset = scenario.uncertainty_set.resolve(scenario)
     b = bounds_over_set(scenario, uset, gains, samples=samples, margin=margin, seed=uset.seed)
@@ -224,7 +224,7 @@ def run(args) -> int:
 def _report(path: Path, gains: Gains, result: DesignResult, k_bar: float, d3_bar: float) -> None:
     from ..control import certify, check_conditions
     from ..control.design.plausibility import gain_warnings
-    from ..tune.certificate import GUARANTEE
+    from ..tuning.certificate import GUARANTEE
 
     n1, m = result.inputs["n1"], result.inputs["m"]
     print(
@@ -246,7 +246,7 @@ def _report(path: Path, gains: Gains, result: DesignResult, k_bar: float, d3_bar
 
 def _warn_partition(scenario) -> None:
     """Print a warning when the scenario's partition is poorly conditioned along the motion."""
-    from ..tune.plausibility import partition_note
+    from ..tuning.plausibility import partition_note
 
     note = partition_note(scenario)
     if note:

@@ -102,7 +102,7 @@ def run(args) -> int:
     from ..exceptions import ScenarioError
     from ..scenario import scenario_path
     from ..sweep.engines import make_engine
-    from ..tune import GUARANTEE, tune
+    from ..tuning import GUARANTEE, tune
 
     path = scenario_path(args.scenario)
     if args.write and not Path(args.scenario).is_file():
@@ -138,7 +138,7 @@ def run(args) -> int:
 
 def _write(path: Path, cert) -> None:
     from ..atomic import write_text
-    from ..tune.verify import GAIN_KEYS
+    from ..tuning.verify import GAIN_KEYS
     from .design import set_gain_values
 
     g = cert.gains

@@ -3,7 +3,7 @@
 import re
 
 from holoforce.scenario import load_scenario
-from holoforce.tune.plausibility import partition_note, plausibility_notes
+from holoforce.tuning.plausibility import partition_note, plausibility_notes
 
 
 def test_the_papers_partition_is_within_a_factor_three_of_the_best():

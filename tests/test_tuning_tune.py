@@ -8,7 +8,7 @@ import pytest
 
 from holoforce.scenario import load_scenario, scenario_path
 from holoforce.sweep.engines import SerialEngine
-from holoforce.tune.tune import (
+from holoforce.tuning.tune import (
     OneRun,
     diverged_early,
     probe_overrides,
@@ -16,7 +16,7 @@ from holoforce.tune.tune import (
     run_metrics,
     runs_metrics,
 )
-from holoforce.tune.verify import EARLY
+from holoforce.tuning.verify import EARLY
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +74,7 @@ def test_the_runs_come_back_in_the_order_of_their_cases():
 
 
 def _point(gamma, peak_tau, diverged_at=None):
-    from holoforce.tune.frontier import TradePoint
+    from holoforce.tuning.frontier import TradePoint
 
     run = {"peak_tau": peak_tau, **({"diverged_at": diverged_at} if diverged_at else {})}
     designed = {"K": 10 * gamma, "Pm": 1.0, "Lambda_f": 1.0}
@@ -82,7 +82,7 @@ def _point(gamma, peak_tau, diverged_at=None):
 
 
 def test_the_pick_leaves_out_the_points_that_do_not_integrate_at_the_step():
-    from holoforce.tune.tune import _pick_integrable
+    from holoforce.tuning.tune import _pick_integrable
 
     curve = [_point(0.5, 10.0), _point(1.0, 11.0), _point(2.0, 12.0), _point(4.0, 13.0)]
     probed = []
@@ -97,7 +97,7 @@ def test_the_pick_leaves_out_the_points_that_do_not_integrate_at_the_step():
 
 
 def test_a_point_whose_own_run_diverged_early_is_not_probed_and_none_left_is_none():
-    from holoforce.tune.tune import _pick_integrable
+    from holoforce.tuning.tune import _pick_integrable
 
     curve = [_point(0.5, math.inf, 0.0015), _point(1.0, math.inf, 0.002)]
     probed = []
@@ -106,7 +106,7 @@ def test_a_point_whose_own_run_diverged_early_is_not_probed_and_none_left_is_non
 
 
 def test_a_pick_that_integrates_keeps_the_rules_reason():
-    from holoforce.tune.tune import _pick_integrable
+    from holoforce.tuning.tune import _pick_integrable
 
     curve = [_point(0.5, 10.0), _point(1.0, 30.0)]
     chosen, point = _pick_integrable(curve, "torque", 0.25, 20.0, 1.0, 10.0, lambda p: None, print)

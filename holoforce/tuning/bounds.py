@@ -7,7 +7,7 @@ At one point p of the set (one true plant: link lengths, masses, friction, const
     k̄ = sup_{p ∈ P} k̄(p),   d̄3 = sup_{p ∈ P} d̄3(p),
 
 which :func:`bounds_over_set` estimates in two stages: the maxima over a Latin hypercube of P,
-then a bounded local search from the worst point (:func:`holoforce.tune.search.search_worst`)
+then a bounded local search from the worst point (:func:`holoforce.tuning.search.search_worst`)
 for k̄ and d̄3; sup d4 and δ are the maxima over every point evaluated. Each
 :class:`SetBound` says how it was obtained and how much the search raised it over the sample.
 Both stages *under*-estimate a supremum; :func:`widen_at` raises the bounds at points where a

@@ -12,9 +12,9 @@ import pytest
 from holoforce.control import check_conditions
 from holoforce.scenario import load_scenario
 from holoforce.sweep.engines import SerialEngine
-from holoforce.tune import tune, verify
-from holoforce.tune.bounds import scenario_bounds
-from holoforce.tune.tune import scenario_gains
+from holoforce.tuning import tune, verify
+from holoforce.tuning.bounds import scenario_bounds
+from holoforce.tuning.tune import scenario_gains
 
 pytestmark = pytest.mark.validation
 

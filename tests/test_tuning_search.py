@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from holoforce.exceptions import ControlError
-from holoforce.tune.search import search_worst
+from holoforce.tuning.search import search_worst
 
 
 def test_the_search_finds_an_interior_maximum_the_sample_missed():

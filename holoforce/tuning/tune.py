@@ -1,22 +1,23 @@
 """``holoforce.tune``: from a scenario's uncertainty set to certified, verified gains.
 
-1. the bounds k̄, d̄3, sup d4, δ over the set (:func:`~holoforce.tune.bounds.bounds_over_set`:
+1. the bounds k̄, d̄3, sup d4, δ over the set (:func:`~holoforce.tuning.bounds.bounds_over_set`:
    a Latin hypercube of the set, then a bounded local search for the worst case);
-2. the trade-off of LMI (22) over a grid of γ (:func:`~holoforce.tune.frontier.trade_off`:
+2. the trade-off of LMI (22) over a grid of γ (:func:`~holoforce.tuning.frontier.trade_off`:
    the smallest gains tr K + tr Pm + tr Λf certifying each γ with margin μ, and one run of the
-   scenario with each), and a point picked by a stated rule (:func:`~holoforce.tune.frontier.pick`);
-3. a verification sweep of the pick over the set (:func:`~holoforce.tune.verify.verify`); when
+   scenario with each), and a point picked by a stated rule
+   (:func:`~holoforce.tuning.frontier.pick`);
+3. a verification sweep of the pick over the set (:func:`~holoforce.tuning.verify.verify`); when
    a case fails, the bounds are widened from what it saw
-   (:func:`~holoforce.tune.bounds.widen_at`) and steps 2–3 run again, at most ``iterations``
+   (:func:`~holoforce.tuning.bounds.widen_at`) and steps 2–3 run again, at most ``iterations``
    more times; when every failure is a divergence in the first
-   :data:`~holoforce.tune.verify.EARLY` of the run, the step is halved instead (the
+   :data:`~holoforce.tuning.verify.EARLY` of the run, the step is halved instead (the
    integration of a larger K, not the bounds, failed). The same test runs before any sweep
    on the picked point's own run of the curve: when that run diverges early, the step is
    halved and the curve run again (at most :data:`REFINEMENTS` times), so that no sweep of
    the set is spent on a step its gains cannot integrate;
 4. the scenario's own gains verified on the same cases, at the scenario's own step (the gains
    as the scenario runs them), and the certificate written
-   (:class:`~holoforce.tune.certificate.Certificate`).
+   (:class:`~holoforce.tuning.certificate.Certificate`).
 
 The curve's runs and the verification's cases run on the engine's workers, each with one BLAS
 thread (:func:`~holoforce.sweep.engines.one_blas_thread`; this process too while it tunes).
@@ -127,13 +128,13 @@ def probe_points(uset, limit: int = 64) -> list[dict[str, float]]:
 
 
 def probe_overrides(sim) -> dict[str, float]:
-    """The first :data:`~holoforce.tune.verify.EARLY` of the run (whole steps), no transient."""
+    """The first :data:`~holoforce.tuning.verify.EARLY` of the run (whole steps), no transient."""
     steps = max(1, round(EARLY * float(sim.duration) / float(sim.step)))
     return {"simulation.duration": steps * float(sim.step), "simulation.transient": 0.0}
 
 
 def diverged_early(metrics: Mapping[str, Any], duration: float) -> bool:
-    """Whether a curve run diverged within :data:`~holoforce.tune.verify.EARLY` of the run."""
+    """Whether a curve run diverged within :data:`~holoforce.tuning.verify.EARLY` of the run."""
     at = metrics.get("diverged_at")
     return at is not None and float(at) <= EARLY * duration
 
@@ -168,7 +169,7 @@ def tune(
             verification sweeps (resumable).
         overrides: ``--set`` overrides applied to every run.
         size, seed: of the verification sample (default the set's).
-        rule: how a point of the trade-off is picked (:data:`~holoforce.tune.frontier.RULES`).
+        rule: how a point of the trade-off is picked (:data:`~holoforce.tuning.frontier.RULES`).
         gammas: the γ grid of the trade-off (default 9 points from γ/4 to 4γ).
         margin: μ in P − γ²Q ⪰ μI.
         cost: the ``knee`` rule's allowance.
@@ -370,7 +371,7 @@ def _tune(
 
 def _pick_integrable(curve, rule, cost, peak_tau_limit, gamma, duration, probe, say):
     """The rule's pick among the points whose gains integrate at the step: a point whose own
-    run diverged within :data:`~holoforce.tune.verify.EARLY` of the run, or whose ``probe``
+    run diverged within :data:`~holoforce.tuning.verify.EARLY` of the run, or whose ``probe``
     says why it diverged, is left out and the rule picks again; ``None`` when none is left."""
     left = list(range(len(curve)))
     while left:
@@ -400,7 +401,7 @@ def _pick_integrable(curve, rule, cost, peak_tau_limit, gamma, duration, probe, 
 
 
 def _gains_of(point) -> dict[str, Any]:
-    """The designed gains and γ (:data:`~holoforce.tune.verify.GAIN_KEYS`) of a trade-off
+    """The designed gains and γ (:data:`~holoforce.tuning.verify.GAIN_KEYS`) of a trade-off
     point or of the scenario's gains."""
     return {k: getattr(point, k) for k in GAIN_KEYS}
 

@@ -9,7 +9,7 @@ import pytest
 from holoforce.sweep import sweep as sweep_module
 from holoforce.sweep.engines import SerialEngine
 from holoforce.sweep.runner import CaseRunner
-from holoforce.tune.verify import compare, gain_overrides, metric_of, verify
+from holoforce.tuning.verify import compare, gain_overrides, metric_of, verify
 
 PAPER = Path(__file__).resolve().parents[1] / "examples" / "paper_two_link.toml"
 
@@ -104,7 +104,7 @@ def test_a_folder_of_another_tunings_sweep_is_started_over(tmp_path, monkeypatch
 
 
 def test_early_divergences_are_the_steps_not_the_bounds():
-    from holoforce.tune.verify import Failure, Verification, stiff
+    from holoforce.tuning.verify import Failure, Verification, stiff
 
     def v(*ats):
         fails = [Failure(i, "diverged", "d", {}, "c", at) for i, at in enumerate(ats)]

@@ -5,8 +5,14 @@ import numpy as np
 import pytest
 
 from holoforce.scenario import load_scenario
-from holoforce.tune.bounds import BOUND_NAMES, SetBounds, bounds_over_set, scenario_bounds, widen_at
-from holoforce.tune.tune import scenario_gains
+from holoforce.tuning.bounds import (
+    BOUND_NAMES,
+    SetBounds,
+    bounds_over_set,
+    scenario_bounds,
+    widen_at,
+)
+from holoforce.tuning.tune import scenario_gains
 
 SAMPLES = 20
 

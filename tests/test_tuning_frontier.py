@@ -7,7 +7,7 @@ import pytest
 from holoforce.control import Gains, check_conditions
 from holoforce.control.design import DESIGNED
 from holoforce.exceptions import ControlError
-from holoforce.tune.frontier import RULES, TradePoint, default_gammas, pick, trade_off
+from holoforce.tuning.frontier import RULES, TradePoint, default_gammas, pick, trade_off
 
 PAPER = Gains(Lambda_m=10.0, K=20.0, Pm=5.0, Lambda_f=10.0, kf=20.0, rho4=5.0, gamma=2.0)
 K_BAR, D3_BAR, MU = 15.0, 95.0, 1.0

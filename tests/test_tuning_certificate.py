@@ -5,10 +5,10 @@ import json
 import pytest
 
 from holoforce.exceptions import OutputPathError
-from holoforce.tune.bounds import SetBound, SetBounds
-from holoforce.tune.certificate import GUARANTEE, Certificate
-from holoforce.tune.frontier import Pick, TradePoint
-from holoforce.tune.verify import METRICS, Failure, Verification
+from holoforce.tuning.bounds import SetBound, SetBounds
+from holoforce.tuning.certificate import GUARANTEE, Certificate
+from holoforce.tuning.frontier import Pick, TradePoint
+from holoforce.tuning.verify import METRICS, Failure, Verification
 
 
 def _verification(label, k, failures=()):

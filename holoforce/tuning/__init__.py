@@ -9,12 +9,9 @@
 * :mod:`.certificate`: certificate.json / certificate.md / the figures;
 * :mod:`.tune`: :func:`tune`, all of it (``holoforce tune``).
 
-The package itself is callable: ``holoforce.tune(scenario, out)`` is ``holoforce.tune.tune``
-(so that the top-level name is the function users call and the subpackage at once).
+``holoforce.tune(scenario, out)`` is :func:`tune` (the top-level name is the function; this
+package holds its stages).
 """
-
-import sys
-import types
 
 from .bounds import BOUND_NAMES, SetBound, SetBounds, bounds_over_set, scenario_bounds, widen_at
 from .certificate import GUARANTEE, Certificate
@@ -22,16 +19,6 @@ from .frontier import RULES, Pick, TradePoint, pick, trade_off
 from .search import WorstCase, search_worst
 from .tune import tune
 from .verify import METRICS, Failure, Verification, gain_overrides, verify
-
-
-class _CallablePackage(types.ModuleType):
-    """This package, callable as :func:`tune`."""
-
-    def __call__(self, *args, **kwargs):
-        return tune(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallablePackage
 
 __all__ = [
     "BOUND_NAMES",
