@@ -10,11 +10,14 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.interpolate
 
 from .exceptions import TrajectoryError
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 
 @dataclass(frozen=True)
@@ -183,10 +186,12 @@ class Spline(Signal):
         if len(times) < 2 or np.any(np.diff(times) <= 0) or len(values) != len(times):
             raise TrajectoryError("spline needs ≥ 2 strictly increasing times, one value each")
         self.size = values.shape[1]
+        import scipy.interpolate  # here: a run without a spline does not import it
+
         self._s = scipy.interpolate.CubicSpline(times, values, axis=0, bc_type=bc_type)
 
     @property
-    def piecewise(self) -> scipy.interpolate.CubicSpline:
+    def piecewise(self) -> CubicSpline:
         """The SciPy piecewise cubic (its breakpoints ``x`` and coefficients ``c``)."""
         return self._s
 

@@ -139,3 +139,35 @@ def test_version_says_when_the_core_was_built_against_another_pinocchio(monkeypa
         monkeypatch.setattr(cli_module, "_pinocchio_version", lambda: "0.0.0")
         assert cli_module.core_text().endswith("(not the installed one: reinstall holoforce "
                                                "to rebuild it)")  # fmt: skip
+
+
+#: What no run of the paper's example needs, whatever it writes (#27: they were 2/3 of its
+#: imports): the optimiser, SymPy (the expression kind's), SciPy's statistics, splines and
+#: signals (a bound's sampling, a spline reference, the report's force loop of other laws),
+#: yourdfpy (a perturbed URDF already in the cache), the other engines.
+RUN_UNNEEDED = ("cvxpy", "sympy", "scipy.stats", "scipy.interpolate", "scipy.signal",
+                "yourdfpy", "mujoco", "dask")  # fmt: skip
+
+_RUN = """
+import json, sys
+from holoforce.cli import main
+status = main(["-q", "run", "--no-progress", "--jobs", "1", "--out", sys.argv[1],
+               "--set", "simulation.duration=1"])
+print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
+"""
+
+
+def test_the_papers_run_imports_only_what_it_uses(tmp_path, monkeypatch):
+    from holoforce import cache
+    from holoforce.scenario import load_scenario
+    from holoforce.simulation.simulate import build_simulation
+
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
+    build_simulation(load_scenario("paper_two_link"))  # its perturbed URDF into the cache
+    done = subprocess.run([sys.executable, "-c", _RUN, str(tmp_path / "run")],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.splitlines()[-1])
+    assert result["status"] == 0
+    assert (tmp_path / "run" / "report.md").is_file() and (tmp_path / "run" / "view.html").is_file()
+    assert [name for name in RUN_UNNEEDED if name in result["modules"]] == []

@@ -31,6 +31,9 @@ A definition table (a constraint TOML, or a scenario's ``[constraint]``)::
     [uncertainty.robot]               # optional: the plant robot's own errors
 
 The true constraint is the same rows with the [true] values, evaluated on the plant's robot.
+
+SymPy, the parser and the code generator are imported where a method needs them (the class is
+registered as a kind of every run; only a run of this kind pays for SymPy's import).
 """
 
 from __future__ import annotations
@@ -42,14 +45,11 @@ from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
-import sympy
 
 from ..exceptions import ConstraintDefinitionError, ConstraintError
 from ..robot import Configuration, Robot
-from .codegen import DerivativeFunctions
 from .constraint import ConstraintValues
 from .definition import ROBOT_TABLE, TableDefined, check_robot_errors, true_robot_of
-from .expression_parser import RESERVED, ExpressionParser, scalar_symbol, vector_symbol
 from .frame_point import FrameConstraint
 from .geometry import SurfaceGeometry, finite_vector, point_transform
 from .level_mesh import level_set_mesh
@@ -109,6 +109,9 @@ class ExpressionConstraint(FrameConstraint):
         source: str = "<python>",
         **kwargs,
     ) -> None:
+        from .codegen import DerivativeFunctions
+        from .expression_parser import scalar_symbol, vector_symbol
+
         name = kwargs.get("name") or "expression"
         self.params = _check_params(params or {}, name)
         self.frames = _check_frames(frames or {}, name)
@@ -140,6 +143,8 @@ class ExpressionConstraint(FrameConstraint):
     @staticmethod
     def symbols(n: int, frames: Sequence[str] = (), params: Sequence[str] = ()) -> dict:
         """The SymPy symbols an expression may use: ``p``, ``q`` (lists), ``t``, frames, θ."""
+        from .expression_parser import scalar_symbol, vector_symbol
+
         out = {
             "p": [vector_symbol("p", i) for i in range(3)],
             "q": [vector_symbol("q", i) for i in range(n)],
@@ -261,6 +266,10 @@ class ExpressionConstraint(FrameConstraint):
         if self.m != 1 or not self.depends_on_p_only:
             return None
         if self._vectorised is None:
+            import sympy
+
+            from .expression_parser import scalar_symbol, vector_symbol
+
             p = [vector_symbol("p", i) for i in range(3)]
             theta = [scalar_symbol(s) for s in self._theta_names]
             self._vectorised = sympy.lambdify([*p, scalar_symbol("t"), *theta], self.rows[0])
@@ -335,6 +344,8 @@ class ExpressionConstraint(FrameConstraint):
     @classmethod
     def _read(cls, reader: TableReader, data: Mapping):
         """(constructor arguments, [true], [uncertainty]) of a checked table."""
+        from .expression_parser import RESERVED, ExpressionParser
+
         cls._read_top(reader, data)
         frame = reader.frame(data)
         frames = reader.table(data, "frames") or {}
@@ -404,6 +415,8 @@ def _number_table(reader: TableReader, data: Mapping, key: str) -> dict[str, flo
 def _check_params(params: Mapping, name: str) -> dict[str, float]:
     if not isinstance(params, Mapping):
         raise ConstraintDefinitionError(f"{name}: params must be a mapping, got {params!r}")
+    from .expression_parser import RESERVED
+
     out = {}
     for key, value in params.items():
         if not isinstance(key, str) or not key.isidentifier() or key in RESERVED:
@@ -421,6 +434,8 @@ def _check_params(params: Mapping, name: str) -> dict[str, float]:
 def _check_frames(frames: Mapping, name: str) -> dict[str, str]:
     if not isinstance(frames, Mapping):
         raise ConstraintDefinitionError(f"{name}: frames must be a mapping, got {frames!r}")
+    from .expression_parser import RESERVED
+
     for key, value in frames.items():
         if not isinstance(key, str) or not key.isidentifier() or key in RESERVED:
             raise ConstraintDefinitionError(
@@ -433,6 +448,10 @@ def _check_frames(frames: Mapping, name: str) -> dict[str, str]:
 
 def _rows(phi, n: int, frames: Mapping, params: Mapping, source: str, name: str) -> list:
     """The rows as SymPy expressions over the allowed symbols (strings parsed, callables called)."""
+    import sympy
+
+    from .expression_parser import ExpressionParser
+
     symbols = ExpressionConstraint.symbols(n, list(frames), list(params))
     if callable(phi) and not isinstance(phi, sympy.Basic):
         phi = _call_rows(phi, symbols, name)

@@ -23,7 +23,6 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.optimize
 
 from ..exceptions import (
     ConstraintDefinitionError,
@@ -379,7 +378,9 @@ class UncertainConstraint:
             except (ProjectionError, SingularPartitionError):
                 return 0.0
 
-        res = scipy.optimize.minimize(
+        from scipy.optimize import minimize  # here: a slow import, for δ's search only
+
+        res = minimize(
             negative,
             x0,
             method="Nelder-Mead",

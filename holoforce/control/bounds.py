@@ -41,7 +41,6 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-import scipy.stats
 
 from ..exceptions import ConstraintError, ControlError, DimensionError
 from ..signals import Signal
@@ -169,8 +168,10 @@ def _sample_points(lo, hi, t0, t1, n, rng):
     Suprema often sit on the boundary of the region (e.g. ‖ΔJ2‖ at the largest q1), where
     interior samples come close only slowly; the vertices cover the corners exactly.
     """
+    from scipy.stats import qmc  # here: scipy.stats is a slow import, for the bound only
+
     n1 = len(lo)
-    unit = scipy.stats.qmc.LatinHypercube(n1 + 1, seed=rng).random(n)
+    unit = qmc.LatinHypercube(n1 + 1, seed=rng).random(n)
     for u in unit:
         yield lo + u[:n1] * (hi - lo), t0 + float(u[n1]) * (t1 - t0)
     if n1 <= 3 and np.any(hi > lo):

@@ -36,7 +36,6 @@ from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
-from scipy import signal as sps
 
 from ..exceptions import LogError
 from .plots import log_meta
@@ -167,6 +166,8 @@ def force_loop_prediction(log, z: np.ndarray, t: np.ndarray) -> np.ndarray | Non
         z = z - eta[np.searchsorted(np.asarray(log.t, dtype=float), t)]
     if len(t) < 2:
         return z.copy()
+    from scipy import signal as sps  # here: a slow import (its array-API layer), for this only
+
     _, y, _ = sps.lsim(sps.StateSpace(A, B, C, eye), z, t - t[0])
     return np.asarray(y, dtype=float).reshape(len(t), m)
 

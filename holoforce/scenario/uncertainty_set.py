@@ -39,7 +39,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import scipy.stats
 
 from ..exceptions import ScenarioError
 from .fields import Check, Part, choice, integer, is_number, key
@@ -99,7 +98,9 @@ class UncertaintySet:
             axis = np.linspace(0.0, 1.0, per)
             return np.array(list(itertools.product(axis, repeat=d)), dtype=float)
         if self.sampling == "lhs":
-            return scipy.stats.qmc.LatinHypercube(d, seed=seed).random(size)
+            from scipy.stats import qmc  # here: scipy.stats is a slow import
+
+            return qmc.LatinHypercube(d, seed=seed).random(size)
         return np.random.default_rng(seed).uniform(size=(size, d))
 
     def points(self, size: int | None = None, seed: int | None = None) -> np.ndarray:
