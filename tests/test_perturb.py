@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -284,3 +285,53 @@ def test_the_cache_is_per_user_and_a_hand_edited_entry_is_rebuilt_with_a_note(
     with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
         perturb_urdf(arm, link_lengths={"joint2": 0.95})
     assert caplog.text == ""  # a sound entry is reused quietly
+
+
+# --- an answered request: no yourdfpy (#27) ----------------------------------------------------
+
+_AGAIN = """
+import sys
+from holoforce.robot import Robot
+from holoforce.robot.perturb import perturb_urdf
+print(perturb_urdf(Robot.load("paper_two_link"), link_lengths={"joint2": 0.95}))
+print("yourdfpy" in sys.modules)
+"""
+
+
+def test_an_answered_request_is_answered_without_yourdfpy(arm, tmp_path, monkeypatch):
+    """#27: importing yourdfpy (and trimesh) was most of a short run's build; the request's
+    entry names the file it made, which is returned when its bytes still match its name."""
+    import subprocess
+    import sys
+
+    from holoforce import cache
+
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
+    first = perturb_urdf(arm, link_lengths={"joint2": 0.95})
+    done = subprocess.run([sys.executable, "-c", _AGAIN], capture_output=True, text=True,
+                          check=True, timeout=120)  # fmt: skip
+    path, imported = done.stdout.split()
+    assert (Path(path), imported) == (first, "False")
+    other = perturb_urdf(arm, link_lengths={"joint2": 0.9})  # another request, another file
+    assert other != first and b"0.9" in other.read_bytes()
+
+
+def test_an_edited_answer_or_request_entry_is_made_again(arm, tmp_path, monkeypatch, caplog):
+    import logging
+
+    from holoforce import cache
+    from holoforce.robot.perturb import REQUEST_KIND
+
+    monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
+    path = perturb_urdf(arm, payload=("link2", 0.5, [0.1, 0, 0]))
+    good = path.read_bytes()
+    path.write_bytes(good.replace(b'<mass value="', b'<mass value="1'))  # a hand edit
+    with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
+        assert perturb_urdf(arm, payload=("link2", 0.5, [0.1, 0, 0])) == path
+    assert path.read_bytes() == good and "does not match its hash" in caplog.text
+    (entry,) = (p for p in (tmp_path / "cache" / REQUEST_KIND).iterdir() if not p.suffix)
+    entry.write_text("../elsewhere.urdf")  # a planted answer: refused, the URDF made again
+    with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
+        assert perturb_urdf(arm, payload=("link2", 0.5, [0.1, 0, 0])) == path
+    assert path.read_bytes() == good
+    assert entry.read_text() == path.name  # rewritten with the true answer

@@ -25,10 +25,17 @@ note). The changes, applied in this order:
   only.
 * ``payload=(link, mass, com)`` (or a list of them): a point mass at ``com`` in the link's
   frame, merged into the link's inertial with Pinocchio's ``Inertia`` sum.
+
+A request already answered is answered without yourdfpy (whose import, with trimesh's, is
+most of a short run's model build): the cache also keeps, under a key of the request (the
+source's path and bytes, the changes, this module's source and yourdfpy's version), the name
+of the file it produced, and returns that file when its bytes still have the hash in its name
+(:func:`_known_answer`).
 """
 
 from __future__ import annotations
 
+import json
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -54,6 +61,8 @@ if TYPE_CHECKING:
 
 #: The cache kind of perturbed URDFs (:func:`holoforce.cache.path_for`).
 CACHE_KIND = "perturbed_urdf"
+#: The cache kind of the answered requests: request key → the name of its perturbed URDF.
+REQUEST_KIND = "perturbed_urdf_requests"
 
 _PARALLEL_TOL = 1e-9
 
@@ -86,6 +95,14 @@ def perturb_urdf(
         same file. It is checked to load in Pinocchio.
     """
     source = _source_path(robot_or_path)
+    changes = {
+        "link_lengths": link_lengths, "joint_origin_offsets": joint_origin_offsets,
+        "mass_scale": mass_scale, "inertia_scale": inertia_scale, "payload": payload,
+    }  # fmt: skip
+    request = _request_key(source, changes) if out_dir is None else None
+    known = _known_answer(request) if request is not None else None
+    if known is not None:
+        return known
     urdf = load_urdf(source)
     if link_lengths:
         for joint, length in link_lengths.items():
@@ -100,7 +117,44 @@ def perturb_urdf(
     for link, mass, com in _payloads(payload):
         add_point_mass(urdf, link, mass, com)
     _absolute_mesh_paths(urdf, source.parent)
-    return _write_cached(urdf, source.stem, Path(out_dir) if out_dir else None)
+    path = _write_cached(urdf, source.stem, Path(out_dir) if out_dir else None)
+    if request is not None:
+        cache.write(cache.path_for(REQUEST_KIND, request), path.name.encode())
+    return path
+
+
+def _request_key(source: Path, changes: Mapping) -> str | None:
+    """The SHA-256 of what a perturbed URDF is made of: the source file's resolved path
+    (relative mesh names are made absolute against it) and bytes, the changes, this module's
+    source and yourdfpy's version; ``None`` when one of them cannot be read (no shortcut)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        made_of = {
+            "source": str(source.resolve()),
+            "bytes": cache.content_key(source.read_bytes()),
+            "code": cache.content_key(Path(__file__).read_bytes()),
+            "yourdfpy": version("yourdfpy"),
+            "changes": changes,
+        }
+        text = json.dumps(made_of, sort_keys=True, default=lambda x: np.asarray(x).tolist())
+    except (OSError, TypeError, ValueError, PackageNotFoundError):
+        return None  # a missing source, a change that is no number: the full path says why
+    return cache.content_key(text.encode())
+
+
+def _known_answer(request: str) -> Path | None:
+    """The perturbed URDF a request produced before, if its entry and the file are sound
+    (its bytes have the hash its name ends with); else ``None`` (it is made again)."""
+    name = cache.read(cache.path_for(REQUEST_KIND, request))
+    if name is None:
+        return None
+    text = name.decode(errors="replace")
+    digest = text.removesuffix(".urdf").rsplit("-", 1)[-1]
+    if text != Path(text).name or not text.endswith(".urdf"):
+        return None
+    path = cache.path_for(CACHE_KIND, text.removesuffix(".urdf"), ".urdf")
+    return path if cache.read(path, digest) is not None else None
 
 
 def load_urdf(path: str | Path) -> yourdfpy.URDF:
