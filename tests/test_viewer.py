@@ -317,6 +317,36 @@ def test_the_panda_page_carries_its_meshes(tmp_path):
     assert all(c["object"]["object"]["type"] == "_meshfile_object" for c in meshes)
 
 
+def test_commands_are_packed_as_meshcat_packs_them(html_page, scene):
+    """#27: the view's commands are packed by msgpack's C packer; the bytes are umsgpack's
+    (meshcat's packer), typed arrays (extension values) and meshes included."""
+    from holoforce.outputs.recording import pack_command
+
+    panda = Robot.load("panda")
+    uc = load_constraint("panda_tilted_moving_plane", panda)
+    recorder = SceneRecorder()
+    vis = meshcat.Visualizer(window=recorder)
+    sent = []
+    recorder.send = lambda command: sent.append(command.lower())
+    RunScene(uc.true.robot, [0.0, 0.1], np.tile(uc.true.reference_q, (2, 1)), np.ones((2, 1)),
+             np.ones((2, 1)), uc.true, uc.nominal).build(vis)  # fmt: skip
+    scene.build(vis)
+    assert any(isinstance(v, umsgpack.Ext) for c in sent for v in _leaves(c))  # typed arrays
+    assert [pack_command(c) for c in sent] == [umsgpack.packb(c) for c in sent]
+    assert len(sent) > 20
+
+
+def _leaves(value):
+    if isinstance(value, dict):
+        for v in value.values():
+            yield from _leaves(v)
+    elif isinstance(value, list | tuple):
+        for v in value:
+            yield from _leaves(v)
+    else:
+        yield value
+
+
 def test_bad_playback_settings_are_refused(scene):
     with pytest.raises(HoloforceError, match="speed"):
         render_html(scene, speed=0)
