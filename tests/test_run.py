@@ -220,3 +220,19 @@ def test_the_report_alone_and_serial_drawing(tmp_path):
     for a, b in zip(serial.files, pooled.files, strict=True):
         if a.suffix == ".png":
             assert a.read_bytes() == b.read_bytes(), a.name
+
+
+@pytest.mark.parametrize("scenario", ["paper_two_link", "panda_plane"])
+def test_the_report_uses_the_runs_plant_and_says_what_a_rebuilt_one_says(
+    scenario, tmp_path, monkeypatch
+):
+    """#27: the report rebuilt the run's simulation (a second model build) for its criterion
+    and force analysis; it now takes the run's, and its text is the same as from a rebuild."""
+    from holoforce.outputs import rebuild
+    from holoforce.outputs.hooks import write_report
+
+    with monkeypatch.context() as patch:
+        patch.setattr(rebuild, "simulation_of", lambda *a, **k: pytest.fail("rebuilt"))
+        result = hf.run(scenario, out=tmp_path / "run", overrides=SHORT, outputs="log,report")
+    write_report(result.log, tmp_path)  # the simulation rebuilt from the log's scenario
+    assert (tmp_path / "run" / "report.md").read_text() == (tmp_path / "report.md").read_text()

@@ -98,11 +98,14 @@ def write_report(
     *,
     baselines: bool = False,
     on_baseline: Callable[[str], None] | None = None,
+    simulation=None,
 ) -> list[Path]:
     """``report.md`` of a run: the paper's report for its example, the generic one otherwise.
 
     With ``baselines`` also run the baseline controllers and compare them
-    (``on_baseline(kind)`` is called before each; default: a line on stderr).
+    (``on_baseline(kind)`` is called before each; default: a line on stderr). ``simulation``:
+    the run's :class:`~holoforce.simulation.Simulation` (its true plant for the L2 criterion
+    and the force analysis; default: rebuilt from the log's scenario).
     """
     from .claims import run_baselines
     from .report import write_paper_report, write_run_report
@@ -112,4 +115,4 @@ def write_report(
         announce = on_baseline or (lambda kind: print(f"baseline {kind} ...", file=sys.stderr))
         rows = run_baselines(log, progress=announce)
     write = write_paper_report if is_paper_run(log) else write_run_report
-    return write(log, Path(out_dir), baselines=rows)
+    return write(log, Path(out_dir), baselines=rows, simulation=simulation)

@@ -307,7 +307,8 @@ def run(
     log_path = folder / LOG_FILE
 
     def write_the_report() -> list[Path]:
-        return write_report(log, folder, baselines=baselines, on_baseline=on_baseline)
+        return write_report(log, folder, baselines=baselines, on_baseline=on_baseline,
+                            simulation=sim)  # its plant: the report builds no second one
 
     alongside = write_the_report if "report" in chosen else None
     with _after_the_log(log_path):
