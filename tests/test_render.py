@@ -58,3 +58,46 @@ def test_no_task_still_does_the_work_alongside(tmp_path):
     assert render_outputs(synthetic_log(), tmp_path, [], alongside=lambda: [tmp_path]) == [
         tmp_path
     ]
+
+
+# --- a pool started before the run (#27) -------------------------------------------------------
+
+
+def _loaded(name: str) -> bool:
+    import sys
+
+    return name in sys.modules
+
+
+def test_a_pool_started_before_the_run_is_ready_and_draws_the_same_files(tmp_path):
+    """#27: the run starts the pool before it simulates; its workers have the view's modules
+    imported and leave Ctrl-C to the run, and draw what one process draws."""
+    import signal
+
+    from holoforce.outputs.render import output_pool
+
+    log = synthetic_log()
+    tasks = output_tasks(plots=True, paper_figures=False, view=False)
+    with output_pool(len(tasks), workers=2) as pool:
+        assert pool is not None
+        assert pool.submit(_loaded, "meshcat").result() and pool.submit(
+            signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN  # fmt: skip
+        pooled = render_outputs(log, tmp_path / "pool", tasks, pool=pool)
+    serial = render_outputs(log, tmp_path / "one", tasks, workers=1)
+    assert [p.name for p in pooled] == [p.name for p in serial] == [f"{t}.png" for t in tasks]
+    for a, b in zip(pooled, serial, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+    with pytest.raises(RuntimeError, match="shutdown"):
+        pool.submit(_loaded, "os")  # shut down on leaving
+
+
+def test_no_pool_for_fewer_than_two_tasks_or_one_worker_and_shut_down_on_an_error():
+    from holoforce.outputs.render import output_pool
+
+    for tasks, workers in ((1, None), (5, 1), (0, 4)):
+        with output_pool(tasks, workers) as pool:
+            assert pool is None, (tasks, workers)
+    with pytest.raises(KeyError), output_pool(3, workers=2) as pool:
+        raise KeyError("a divergence, a Ctrl-C")
+    with pytest.raises(RuntimeError, match="shutdown"):
+        pool.submit(_loaded, "os")

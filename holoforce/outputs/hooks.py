@@ -53,6 +53,7 @@ def write_run_outputs(
     dpi: float | None = None,
     workers: int | None = None,
     alongside: Callable[[], list[Path]] | None = None,
+    pool=None,
 ) -> list[Path]:
     """Write the plots (and the paper's figures, and ``view.html``) of a run into ``out_dir``,
     each file a task of :func:`holoforce.outputs.render.render_outputs`.
@@ -69,6 +70,7 @@ def write_run_outputs(
         workers: processes drawing at once (default: one per core; 1 draws here, in turn).
         alongside: work done in this process while the pool draws (the run's report); the
             files it returns are listed last.
+        pool: processes started before (:func:`holoforce.outputs.render.output_pool`).
 
     Returns:
         The written files: the plots, the paper's figures, ``view.html``, then
@@ -79,7 +81,7 @@ def write_run_outputs(
     )
     return render_outputs(
         log, Path(out_dir), tasks, format=format, dpi=dpi, fps=fps, speed=speed,
-        workers=workers, alongside=alongside,
+        workers=workers, alongside=alongside, pool=pool,
     )  # fmt: skip
 
 

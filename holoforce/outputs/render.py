@@ -10,16 +10,20 @@ the report). Each file is written atomically by the function that writes it when
 serially (:func:`~holoforce.outputs.plots.save_figure`,
 :func:`~holoforce.outputs.recording.write_html`), so the files are the same either way.
 
-The pool forks: its workers start with the modules this process has imported and need no
-import of their own. Where ``fork`` is not available, or with ``workers=1`` or one task, the
-tasks run here, one after the other.
+The pool forks: its workers start with the modules this process has imported. A run starts
+it before it simulates (:func:`output_pool`), so that the workers import the view's modules
+(meshcat) and load the figures' fonts (:func:`_prepare_worker`) on the other cores while this
+one builds and integrates the run. Where ``fork`` is not available, or with ``workers=1`` or
+one task, the tasks run here, one after the other.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing
-from collections.abc import Callable, Sequence
+import signal
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 from ..cores import available_cores
@@ -38,6 +42,58 @@ def output_tasks(*, plots: bool, paper_figures: bool, view: bool) -> list[str]:
     if plots and paper_figures:
         tasks += PAPER_FIGURES
     return tasks + ([VIEW] if view else [])
+
+
+def _pool_size(tasks: int, workers: int | None) -> int:
+    """Processes for ``tasks`` files: ``workers`` (default one per core), at most one per
+    task; 0 when they are drawn here (fewer than two, or no ``fork``)."""
+    count = min(tasks, workers or available_cores())
+    return count if count >= 2 and "fork" in multiprocessing.get_all_start_methods() else 0
+
+
+def _prepare_worker() -> None:
+    """A new worker's first work, while the run is simulated: Ctrl-C is the run's to handle
+    (the pool is shut down with it), the view's modules imported, the figures' font loaded."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from . import recording  # noqa: F401  meshcat and the scene: the view task's imports
+    from .settings import DEFAULT_DPI
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    fig = Figure(figsize=(1, 1), dpi=DEFAULT_DPI)
+    FigureCanvasAgg(fig)
+    fig.text(0.5, 0.5, "θ̂ λ̃ 0.1")
+    fig.savefig(io.BytesIO(), format="png")  # the font files read, their glyph caches made
+
+
+def _ready() -> None:
+    """A task that only makes the pool start a worker (:func:`output_pool`)."""
+
+
+@contextlib.contextmanager
+def output_pool(tasks: int, workers: int | None = None) -> Iterator[cf.Executor | None]:
+    """The processes that will draw ``tasks`` files (:func:`render_outputs` ``pool=``),
+    started now (``None`` where they would be drawn here); shut down on leaving, the tasks
+    not yet begun cancelled when leaving on an exception."""
+    count = _pool_size(tasks, workers)
+    if not count:
+        yield None
+        return
+    pool = cf.ProcessPoolExecutor(
+        max_workers=count, mp_context=multiprocessing.get_context("fork"),
+        initializer=_prepare_worker,
+    )  # fmt: skip
+    try:
+        for _ in range(count):  # one submit starts one worker while none is idle
+            pool.submit(_ready)
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def render_one(
@@ -71,25 +127,27 @@ def render_outputs(
     speed: float | None = None,
     workers: int | None = None,
     alongside: Callable[[], list[Path]] | None = None,
+    pool: cf.Executor | None = None,
 ) -> list[Path]:
     """Write the files of ``tasks`` (:func:`output_tasks`) into ``out``, ``workers`` at once
     (default: one per core, at most one per task), and call ``alongside()`` here meanwhile.
 
+    ``pool``: the processes of :func:`output_pool`, started before (``workers`` is then
+    theirs); default: a pool made here for these tasks (or none, see :func:`_pool_size`).
     Returns the written files in the order of ``tasks``, then those ``alongside`` returned.
     A task's exception is raised here (after ``alongside`` and the other tasks finished).
     """
     out = Path(out)
     check_format(format)
     options = {"format": format, "dpi": dpi, "fps": fps, "speed": speed}
-    count = min(len(tasks), workers or available_cores())
-    if count < 2 or "fork" not in multiprocessing.get_all_start_methods():
+    if pool is None or len(tasks) < 2:
+        if pool is None and _pool_size(len(tasks), workers):
+            with output_pool(len(tasks), workers) as own:
+                return render_outputs(log, out, tasks, **options, alongside=alongside, pool=own)
         files = [render_one(log, out, task, **options) for task in tasks]
         return files + (alongside() if alongside is not None else [])
-    context = multiprocessing.get_context("fork")
-    with cf.ProcessPoolExecutor(max_workers=count, mp_context=context) as pool:
-        # the view first: the longest task, so that the figures fill the other workers
-        order = sorted(range(len(tasks)), key=lambda k: tasks[k] != VIEW)
-        futures = {k: pool.submit(render_one, log, out, tasks[k], **options) for k in order}
-        extra = alongside() if alongside is not None else []  # forked already: no thread
-        files = [futures[k].result() for k in range(len(tasks))]
-    return files + extra
+    # the view first: the longest task, so that the figures fill the other workers
+    order = sorted(range(len(tasks)), key=lambda k: tasks[k] != VIEW)
+    futures = {k: pool.submit(render_one, log, out, tasks[k], **options) for k in order}
+    extra = alongside() if alongside is not None else []  # forked already: no thread
+    return [futures[k].result() for k in range(len(tasks))] + extra

@@ -12,7 +12,8 @@ One call builds the simulation, integrates it, and writes into ``out`` the outpu
 * ``report``: ``report.md`` (:func:`holoforce.outputs.hooks.write_report`).
 
 The plots and the view are drawn on a pool of processes while this process writes the report
-(:mod:`holoforce.outputs.render`; ``workers=1`` draws them here, in turn).
+(:mod:`holoforce.outputs.render`; ``workers=1`` draws them here, in turn); the pool is started
+before the simulation, so that its workers prepare on the other cores as this one simulates.
 
 The command line (``holoforce run``) is this function with its flags: there is no second
 implementation. The folder is checked before any work: ``out`` defaults to
@@ -51,6 +52,7 @@ from ..simulation.progress import Progress
 from ..simulation.simulate import Simulation, build_simulation
 from .hooks import check_report_options, write_report, write_run_outputs
 from .manifest import check_manifest, remove_previous, write_manifest
+from .render import output_pool, output_tasks
 from .settings import DEFAULT_OUTPUTS, OUTPUTS
 from .summary import summarize, write_summary
 
@@ -293,32 +295,35 @@ def run(
         check_report_options(scn, baselines=baselines)
     # absolute before any user code runs: a factory's os.chdir cannot move the outputs
     folder = check_out(out if out is not None else default_out(scn), force).absolute()
-    sim = build_simulation(scn)
-    check_free_space(folder, _log_bytes(sim))  # a full disk: refused now, not after the run
-    try:
-        log = sim.run(progress=progress)
-    except (DivergenceError, RunInterrupted) as exc:  # keep what was simulated
-        if exc.log is not None:
-            paths = keep_log(exc.log, folder, chosen)[0]
-            write_manifest(folder, paths)
-            LOGGER.warning("partial log written: %s", ", ".join(map(str, paths)) or "nothing")
-        raise
-    files, summary = keep_log(log, folder, chosen)
-    log_path = folder / LOG_FILE
+    drawn = output_tasks(plots="plots" in chosen, paper_figures=paper_figures,
+                         view="view" in chosen)  # fmt: skip
+    with output_pool(len(drawn), workers) as pool:  # started now: it imports as this simulates
+        sim = build_simulation(scn)
+        check_free_space(folder, _log_bytes(sim))  # a full disk: refused now, not after the run
+        try:
+            log = sim.run(progress=progress)
+        except (DivergenceError, RunInterrupted) as exc:  # keep what was simulated
+            if exc.log is not None:
+                paths = keep_log(exc.log, folder, chosen)[0]
+                write_manifest(folder, paths)
+                LOGGER.warning("partial log written: %s", ", ".join(map(str, paths)) or "nothing")
+            raise
+        files, summary = keep_log(log, folder, chosen)
+        log_path = folder / LOG_FILE
 
-    def write_the_report() -> list[Path]:
-        return write_report(log, folder, baselines=baselines, on_baseline=on_baseline,
-                            simulation=sim)  # its plant: the report builds no second one
+        def write_the_report() -> list[Path]:
+            return write_report(log, folder, baselines=baselines, on_baseline=on_baseline,
+                                simulation=sim)  # its plant: the report builds no second one
 
-    alongside = write_the_report if "report" in chosen else None
-    with _after_the_log(log_path):
-        if {"plots", "view"} & chosen:
-            files += write_run_outputs(
-                log, folder, plots="plots" in chosen, paper_figures=paper_figures,
-                html="view" in chosen, fps=fps, speed=speed, format=format, dpi=dpi,
-                workers=workers, alongside=alongside,
-            )  # fmt: skip
-        elif alongside is not None:
-            files += alongside()
-        files.append(write_manifest(folder, files))
+        alongside = write_the_report if "report" in chosen else None
+        with _after_the_log(log_path):
+            if drawn:
+                files += write_run_outputs(
+                    log, folder, plots="plots" in chosen, paper_figures=paper_figures,
+                    html="view" in chosen, fps=fps, speed=speed, format=format, dpi=dpi,
+                    workers=workers, alongside=alongside, pool=pool,
+                )  # fmt: skip
+            elif alongside is not None:
+                files += alongside()
+            files.append(write_manifest(folder, files))
     return RunResult(folder, log, summary, files, sim)
