@@ -101,3 +101,43 @@ def test_no_pool_for_fewer_than_two_tasks_or_one_worker_and_shut_down_on_an_erro
         raise KeyError("a divergence, a Ctrl-C")
     with pytest.raises(RuntimeError, match="shutdown"):
         pool.submit(_loaded, "os")
+
+
+_KILLED_RUN = """
+import os, time
+from holoforce.outputs.render import output_pool
+
+def pid():
+    time.sleep(0.5)
+    return os.getpid()
+
+with output_pool(5, workers=2) as pool:
+    print(*sorted({f.result() for f in [pool.submit(pid), pool.submit(pid)]}), flush=True)
+    os.kill(os.getpid(), 9)
+"""
+
+
+def _gone(pid: int) -> bool:
+    """Whether a process has ended (a zombie that no one reaped yet has)."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            return any(line.startswith("State:") and "Z" in line for line in fh)
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
+def test_the_pools_workers_end_when_the_run_is_killed():
+    """A run killed while it simulates leaves no idle drawing worker behind (rfc/0014)."""
+    import subprocess
+    import sys
+    import time
+
+    done = subprocess.run([sys.executable, "-c", _KILLED_RUN], capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    workers = [int(p) for p in done.stdout.split()]
+    assert done.returncode == -9 and len(workers) == 2
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and not all(_gone(p) for p in workers):
+        time.sleep(0.1)
+    assert all(_gone(p) for p in workers)

@@ -26,6 +26,7 @@ import signal
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
+from .. import lifetime
 from ..cores import available_cores
 from .plots import PAPER_FIGURES, RUN_PLOTS, check_format, run_figures, save_figure
 
@@ -52,8 +53,9 @@ def _pool_size(tasks: int, workers: int | None) -> int:
 
 
 def _prepare_worker() -> None:
-    """A new worker's first work, while the run is simulated: Ctrl-C is the run's to handle
-    (the pool is shut down with it), the view's modules imported, the figures' font loaded."""
+    """A new worker's first work, while the run is simulated: it ends with the run's process
+    (a killed run leaves no idle worker), Ctrl-C is the run's to handle (the pool is shut down
+    with it), the view's modules imported, the figures' font loaded."""
     import io
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -62,6 +64,7 @@ def _prepare_worker() -> None:
     from . import recording  # noqa: F401  meshcat and the scene: the view task's imports
     from .settings import DEFAULT_DPI
 
+    lifetime.die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     fig = Figure(figsize=(1, 1), dpi=DEFAULT_DPI)
     FigureCanvasAgg(fig)
