@@ -151,23 +151,27 @@ RUN_UNNEEDED = ("cvxpy", "sympy", "scipy.stats", "scipy.interpolate", "scipy.sig
 _RUN = """
 import json, sys
 from holoforce.cli import main
-status = main(["-q", "run", "--no-progress", "--jobs", "1", "--out", sys.argv[1],
+status = main(["-q", "run", "--no-progress", "--jobs", sys.argv[2], "--out", sys.argv[1],
                "--set", "simulation.duration=1"])
 print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
 """
 
 
-def test_the_papers_run_imports_only_what_it_uses(tmp_path, monkeypatch):
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_the_papers_run_imports_only_what_it_uses(jobs, tmp_path, monkeypatch):
+    """Drawn here (``--jobs 1``) or by the pool, a run imports nothing of RUN_UNNEEDED; with
+    the pool the figures' and the view's libraries are the workers' only."""
     from holoforce import cache
     from holoforce.scenario import load_scenario
     from holoforce.simulation.simulate import build_simulation
 
     monkeypatch.setenv(cache.CACHE_ENV, str(tmp_path / "cache"))
     build_simulation(load_scenario("paper_two_link"))  # its perturbed URDF into the cache
-    done = subprocess.run([sys.executable, "-c", _RUN, str(tmp_path / "run")],
+    done = subprocess.run([sys.executable, "-c", _RUN, str(tmp_path / "run"), str(jobs)],
                           capture_output=True, text=True, timeout=600)  # fmt: skip
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout.splitlines()[-1])
     assert result["status"] == 0
     assert (tmp_path / "run" / "report.md").is_file() and (tmp_path / "run" / "view.html").is_file()
-    assert [name for name in RUN_UNNEEDED if name in result["modules"]] == []
+    unneeded = (*RUN_UNNEEDED, "matplotlib", "meshcat") if jobs > 1 else RUN_UNNEEDED
+    assert [name for name in unneeded if name in result["modules"]] == []

@@ -145,11 +145,11 @@ def handle_view_arguments(log, args: argparse.Namespace) -> list[Path]:
 
     Returns the files written.
     """
-    from ..outputs.recording import write_html
-
     written = []
     html = getattr(args, "html", None)
     if html and not getattr(args, "no_html", False):
+        from ..outputs.recording import write_html  # here: a run without --html needs no meshcat
+
         fps = getattr(args, "fps", DEFAULT_FPS)
         written.append(write_html(log, Path(html), fps=fps, speed=getattr(args, "speed", 1.0)))
     if getattr(args, "view", False):

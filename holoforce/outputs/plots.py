@@ -2,7 +2,9 @@
 
 Every figure is a :class:`matplotlib.figure.Figure` drawn on the Agg canvas (no display, no
 pyplot state), saved as PNG atomically (a temporary file in the same folder, then
-``os.replace``). The signals are the paper's (docs/theory.md#errors):
+``os.replace``). matplotlib is imported by the first figure drawn, not with this module: a
+run's process that only writes its report, or hands the figures to its pool, never imports it.
+The signals are the paper's (docs/theory.md#errors):
 
 * motion: q1 against q1d and q̇1 against q̇1d for each independent joint (e_m = q1d − q1),
 * force: λ against λd and λ̃ = λd − λ for each constraint,
@@ -19,15 +21,17 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
 from ..atomic import atomic_open
 from ..exceptions import LogError
 from ..simulation.records import RunRecords
 from .settings import DEFAULT_DPI, FORMATS
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: Arrays every log has (RFC 0001, "Simulation → outputs").
 REQUIRED_SIGNALS = ("t", "q", "dq", "lam", "lam_d", "q1d", "dq1d", "tau", "theta_hat", "phi")
@@ -314,6 +318,9 @@ def _figure(
     axes_w = width - 0.9
     fig_w = _LEFT_IN + cols * axes_w + (cols - 1) * hgap + right + 0.15
     fig_h = height * rows + vgap * (rows - 1) + header + 0.55
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
     fig = Figure(figsize=(fig_w, fig_h), dpi=DEFAULT_DPI)
     FigureCanvasAgg(fig)
     fig.subplots_adjust(
