@@ -8,11 +8,12 @@ interleaved with ``python -c pass``, the ``floor_us`` of every row):
   idle 2-core machine;
 * ``run/paper_two_link/end to end, --outputs log,summary`` — the same without the drawing;
 * ``run/paper_two_link/<part>`` — the split, timed inside one fresh interpreter that does what
-  the command does: ``imports`` (the run's modules), ``build`` (the simulation), ``simulate``,
-  ``log+summary``, each output drawn alone in turn (``plot <name>``, ``view``, ``report``),
-  then ``outputs, pool`` — all of them again, drawn the way the command draws them (one
-  process per core, the report here meanwhile) — beside ``outputs, serial`` (the sum of the
-  single ones).
+  the command does: ``imports`` (the command's modules), ``build`` (the simulation, with the
+  drawing pool started before it, as the command starts it), ``simulate``, ``log+summary``,
+  ``outputs, pool`` (every output drawn the way the command draws them: one process per core,
+  the report here meanwhile); then, for comparison, ``imports, drawing`` (matplotlib and the
+  view's modules, which the command's process leaves to its pool) and each output drawn alone
+  in turn here (``plot <name>``, ``view``, ``report``), and ``outputs, serial`` (their sum).
 
 ``run/machine/2 processes (control)``: two CPU-bound loops in two forked processes against the
 same two in one, timed in the same run: its ``ratio`` is what the machine gives the pool at that
@@ -45,30 +46,36 @@ import json, sys, time, tempfile
 from pathlib import Path
 t = {}
 start = time.perf_counter()
+import holoforce.cli.run
 from holoforce.outputs.run import write_log_and_summary
-from holoforce.outputs import plots, recording, report, render
+from holoforce.outputs import render
 from holoforce.outputs.hooks import write_report, is_paper_run
 from holoforce.scenario import load_scenario
 from holoforce.simulation.simulate import build_simulation
 mark = time.perf_counter(); t["imports"] = mark - start
-sim = build_simulation(load_scenario("paper_two_link"))
-now = time.perf_counter(); t["build"] = now - mark; mark = now
-log = sim.run()
-now = time.perf_counter(); t["simulate"] = now - mark; mark = now
-out = Path(tempfile.mkdtemp())
-write_log_and_summary(log, out)
-now = time.perf_counter(); t["log+summary"] = now - mark; mark = now
-tasks = render.output_tasks(plots=True, paper_figures=is_paper_run(log), view=True)
+tasks = render.output_tasks(plots=True, paper_figures=True, view=True)
+with render.output_pool(len(tasks)) as pool:  # as the command: started before the build
+    sim = build_simulation(load_scenario("paper_two_link"))
+    now = time.perf_counter(); t["build"] = now - mark; mark = now
+    log = sim.run()
+    now = time.perf_counter(); t["simulate"] = now - mark; mark = now
+    out = Path(tempfile.mkdtemp())
+    write_log_and_summary(log, out)
+    now = time.perf_counter(); t["log+summary"] = now - mark; mark = now
+    tasks = render.output_tasks(plots=True, paper_figures=is_paper_run(log), view=True)
+    (out / "pool").mkdir()
+    render.render_outputs(log, out / "pool", tasks, pool=pool,
+                          alongside=lambda: write_report(log, out / "pool", simulation=sim))
+    now = time.perf_counter(); t["outputs, pool"] = now - mark; mark = now
+import matplotlib.figure, matplotlib.backends.backend_agg, holoforce.outputs.recording
+now = time.perf_counter(); t["imports, drawing"] = now - mark; mark = now
 (out / "serial").mkdir()
 for task in tasks:
     render.render_one(log, out / "serial", task)
     now = time.perf_counter(); t["view" if task == render.VIEW else f"plot {task}"] = now - mark
     mark = now
-write_report(log, out / "serial")
+write_report(log, out / "serial", simulation=sim)
 now = time.perf_counter(); t["report"] = now - mark; mark = now
-(out / "pool").mkdir()
-render.render_outputs(log, out / "pool", tasks, alongside=lambda: write_report(log, out / "pool"))
-now = time.perf_counter(); t["outputs, pool"] = now - mark
 print(json.dumps(t))
 """
 
@@ -117,7 +124,8 @@ def row_names() -> list[str]:
 
     tasks = render.output_tasks(plots=True, paper_figures=True, view=True)
     parts = [*ENDS, "imports", "build", "simulate", "log+summary", "report", "outputs, pool",
-             "outputs, serial", *("view" if t == render.VIEW else f"plot {t}" for t in tasks)]
+             "imports, drawing", "outputs, serial",
+             *("view" if t == render.VIEW else f"plot {t}" for t in tasks)]  # fmt: skip
     return [*(f"run/paper_two_link/{part}" for part in parts), MACHINE]
 
 

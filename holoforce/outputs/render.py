@@ -90,8 +90,7 @@ def output_pool(tasks: int, workers: int | None = None) -> Iterator[cf.Executor 
         initializer=_prepare_worker,
     )  # fmt: skip
     try:
-        for _ in range(count):  # one submit starts one worker while none is idle
-            pool.submit(_ready)
+        pool.submit(_ready)  # a forking pool forks all its workers at its first task
         yield pool
     except BaseException:
         pool.shutdown(wait=True, cancel_futures=True)
