@@ -160,6 +160,7 @@ class RobotItem:
         self.paths = [
             f"{root}/visuals/{g.name}" for g in self.visual_model.geometryObjects
         ]  # MeshcatVisualizer.getViewerNodeName with rootNodeName=root
+        self._scales = [self._scale(g) for g in self.visual_model.geometryObjects]  # fixed
 
     @property
     def geometry_count(self) -> int:
@@ -179,13 +180,16 @@ class RobotItem:
         """(path, rigid 4×4, scale or None) of every geometry object at q."""
         pin.forwardKinematics(self.robot.model, self._data, q)
         pin.updateGeometryPlacements(self.robot.model, self._data, self.visual_model, self._gdata)
-        out = []
-        for path, geom, oMg in zip(
-            self.paths, self.visual_model.geometryObjects, self._gdata.oMg, strict=True
-        ):
-            scale = np.asarray(geom.meshScale, dtype=float)
-            out.append((path, oMg.homogeneous, None if np.allclose(scale, 1.0) else scale))
-        return out
+        return [
+            (path, oMg.homogeneous, scale)
+            for path, oMg, scale in zip(self.paths, self._gdata.oMg, self._scales, strict=True)
+        ]
+
+    @staticmethod
+    def _scale(geom) -> np.ndarray | None:
+        """A geometry object's mesh scale (``None``: none, 1 on every axis)."""
+        scale = np.asarray(geom.meshScale, dtype=float)
+        return None if np.allclose(scale, 1.0) else scale
 
     def pose(self, painter: Painter, q: np.ndarray) -> None:
         for path, T, scale in self.placements(q):
