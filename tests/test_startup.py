@@ -160,7 +160,8 @@ print(json.dumps({"status": status, "modules": sorted(sys.modules)}))
 @pytest.mark.parametrize("jobs", [1, 2])
 def test_the_papers_run_imports_only_what_it_uses(jobs, tmp_path, monkeypatch):
     """Drawn here (``--jobs 1``) or by the pool, a run imports nothing of RUN_UNNEEDED; with
-    the pool the figures' and the view's libraries are the workers' only."""
+    the pool the view's libraries are the workers' only (matplotlib is imported before the
+    fork, once for both)."""
     from holoforce import cache
     from holoforce.scenario import load_scenario
     from holoforce.simulation.simulate import build_simulation
@@ -173,5 +174,5 @@ def test_the_papers_run_imports_only_what_it_uses(jobs, tmp_path, monkeypatch):
     result = json.loads(done.stdout.splitlines()[-1])
     assert result["status"] == 0
     assert (tmp_path / "run" / "report.md").is_file() and (tmp_path / "run" / "view.html").is_file()
-    unneeded = (*RUN_UNNEEDED, "matplotlib", "meshcat") if jobs > 1 else RUN_UNNEEDED
+    unneeded = (*RUN_UNNEEDED, "meshcat") if jobs > 1 else RUN_UNNEEDED
     assert [name for name in unneeded if name in result["modules"]] == []

@@ -10,10 +10,11 @@ the report). Each file is written atomically by the function that writes it when
 serially (:func:`~holoforce.outputs.plots.save_figure`,
 :func:`~holoforce.outputs.recording.write_html`), so the files are the same either way.
 
-The pool forks: its workers start with the modules this process has imported. A run starts
-it before it simulates (:func:`output_pool`), so that the workers import the view's modules
-(meshcat) and load the figures' fonts (:func:`_prepare_worker`) on the other cores while this
-one builds and integrates the run. Where ``fork`` is not available, or with ``workers=1`` or
+The pool forks: its workers start with the modules this process has imported, matplotlib
+included (imported once, here, for every worker). A run starts it before it simulates
+(:func:`output_pool`), so that the workers import the view's modules (meshcat) and load the
+figures' font (:func:`_prepare_worker`) on the other cores while this one builds and
+integrates the run. Where ``fork`` is not available, or with ``workers=1`` or
 one task, the tasks run here, one after the other.
 """
 
@@ -58,11 +59,10 @@ def _prepare_worker() -> None:
     with it), the view's modules imported, the figures' font loaded."""
     import io
 
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     from . import recording  # noqa: F401  meshcat and the scene: the view task's imports
     from .settings import DEFAULT_DPI
+
+    Figure, FigureCanvasAgg = _drawing_library()
 
     lifetime.die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -70,6 +70,15 @@ def _prepare_worker() -> None:
     FigureCanvasAgg(fig)
     fig.text(0.5, 0.5, "θ̂ λ̃ 0.1")
     fig.savefig(io.BytesIO(), format="png")  # the font files read, their glyph caches made
+
+
+def _drawing_library():
+    """matplotlib's ``Figure`` and Agg canvas (imported before the fork: once for every
+    worker, not once in each)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    return Figure, FigureCanvasAgg
 
 
 def _ready() -> None:
@@ -85,6 +94,7 @@ def output_pool(tasks: int, workers: int | None = None) -> Iterator[cf.Executor 
     if not count:
         yield None
         return
+    _drawing_library()
     pool = cf.ProcessPoolExecutor(
         max_workers=count, mp_context=multiprocessing.get_context("fork"),
         initializer=_prepare_worker,
