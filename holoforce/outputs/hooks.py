@@ -53,6 +53,7 @@ def write_run_outputs(
     dpi: float | None = None,
     workers: int | None = None,
     alongside: Callable[[], list[Path]] | None = None,
+    pool=None,
 ) -> list[Path]:
     """Write the plots (and the paper's figures, and ``view.html``) of a run into ``out_dir``,
     each file a task of :func:`holoforce.outputs.render.render_outputs`.
@@ -69,6 +70,7 @@ def write_run_outputs(
         workers: processes drawing at once (default: one per core; 1 draws here, in turn).
         alongside: work done in this process while the pool draws (the run's report); the
             files it returns are listed last.
+        pool: processes started before (:func:`holoforce.outputs.render.output_pool`).
 
     Returns:
         The written files: the plots, the paper's figures, ``view.html``, then
@@ -79,7 +81,7 @@ def write_run_outputs(
     )
     return render_outputs(
         log, Path(out_dir), tasks, format=format, dpi=dpi, fps=fps, speed=speed,
-        workers=workers, alongside=alongside,
+        workers=workers, alongside=alongside, pool=pool,
     )  # fmt: skip
 
 
@@ -98,11 +100,14 @@ def write_report(
     *,
     baselines: bool = False,
     on_baseline: Callable[[str], None] | None = None,
+    simulation=None,
 ) -> list[Path]:
     """``report.md`` of a run: the paper's report for its example, the generic one otherwise.
 
     With ``baselines`` also run the baseline controllers and compare them
-    (``on_baseline(kind)`` is called before each; default: a line on stderr).
+    (``on_baseline(kind)`` is called before each; default: a line on stderr). ``simulation``:
+    the run's :class:`~holoforce.simulation.Simulation` (its true plant for the L2 criterion
+    and the force analysis; default: rebuilt from the log's scenario).
     """
     from .claims import run_baselines
     from .report import write_paper_report, write_run_report
@@ -112,4 +117,4 @@ def write_report(
         announce = on_baseline or (lambda kind: print(f"baseline {kind} ...", file=sys.stderr))
         rows = run_baselines(log, progress=announce)
     write = write_paper_report if is_paper_run(log) else write_run_report
-    return write(log, Path(out_dir), baselines=rows)
+    return write(log, Path(out_dir), baselines=rows, simulation=simulation)
