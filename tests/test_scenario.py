@@ -102,6 +102,47 @@ def test_overrides(tmp_path):
     assert s.get("plant.noise.q") == 0.0  # s unchanged
 
 
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"plant.link_lengths.joint2": 1.01},
+        {"controller.gains.K": 7.0, "desired.lambda.offset": 4.0},
+        {"constraint.overrides.uncertainty.motion.amplitude": 0.02, "simulation.seed": 3},
+        {"scenario.name": "other", "robot.parameterization.kappa": 0.7},
+        {"plant": {"initial": {"q": [0.5, 0.9]}}},
+    ],
+)
+def test_overrides_read_only_the_sections_they_reach_and_give_the_whole_reading(overrides):
+    s = load_scenario(PAPER, overrides={"plant.friction.viscous": 0.3})
+    t = s.with_overrides(overrides)
+    whole = Scenario.from_table(s.to_table(), s.source, s.base_dir, overrides, path=s.path,
+                                text=s.text)  # fmt: skip
+    assert t.to_table() == whole.to_table()
+    assert t.overrides == {"plant.friction.viscous": 0.3, **overrides}
+    touched = {key.split(".")[0] for key in overrides}
+    for name in SECTIONS:
+        field = "info" if name == "scenario" else name
+        same = getattr(t, field) is getattr(s, field)
+        assert same == (name not in touched), name  # untouched parts are the very same
+
+
+@pytest.mark.parametrize(
+    ("overrides", "says"),
+    [
+        ({"plant.friction.viscus": 0.3}, "plant.friction.viscus"),
+        ({"plant.friction.viscous": "x"}, "plant.friction.viscous"),
+        ({"plants.friction": 1}, "plants"),
+    ],
+)
+def test_a_bad_override_is_refused_as_the_whole_reading_refuses_it(overrides, says):
+    s = load_scenario(PAPER)
+    with pytest.raises(ScenarioError) as part:
+        s.with_overrides(overrides)
+    with pytest.raises(ScenarioError) as whole:
+        Scenario.from_table(s.to_table(), s.source, s.base_dir, overrides)
+    assert str(part.value) == str(whole.value) and says in str(part.value)
+
+
 def test_the_parts_are_frozen_and_tables_are_copies():
     s = load_scenario(PAPER)
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -165,18 +165,9 @@ class Scenario:
                 f"{sorted(SECTIONS)}"
             )
         base = None if base_dir is None else str(Path(base_dir).resolve())
-        parts: dict[str, Any] = {}
-        for name, part_cls in SECTIONS.items():
-            sub = raw.get(name, {})
-            if part_cls is ConstraintSpec:
-                parts["constraint"] = ConstraintSpec.from_table(sub, source, "constraint.", base)
-            else:
-                parts["info" if name == "scenario" else name] = part_cls.from_table(
-                    sub, source, name + "."
-                )
         return cls(
-            **parts, source=source, path=path, text=text, overrides=dict(overrides or {}),
-            base_dir=base,
+            **_parts(raw, SECTIONS, source, base), source=source, path=path, text=text,
+            overrides=dict(overrides or {}), base_dir=base,
         )  # fmt: skip
 
     @classmethod
@@ -217,14 +208,29 @@ class Scenario:
             raise LogError(f"the log's scenario cannot be read back: {exc}") from None
 
     def with_overrides(self, overrides: Mapping[str, Any] | None) -> Scenario:
-        """A new scenario with more dotted-key overrides (validated again)."""
+        """A new scenario with more dotted-key overrides (validated again).
+
+        Only the sections the keys reach are read again (``plant.friction.viscous`` reads
+        ``[plant]`` anew); the others are this scenario's own parts, unchanged — what reading
+        the whole table again would give, at a fraction of the cost (a sweep's every case).
+        """
         if not overrides:
             return self
-        new = Scenario.from_table(
-            self.to_table(), self.source, self.base_dir, overrides, path=self.path,
-            text=self.text,
-        )  # fmt: skip
-        return dataclasses.replace(new, overrides={**self.overrides, **dict(overrides)})
+        touched = {str(key).split(".", 1)[0] for key in overrides}
+        if not touched <= set(SECTIONS):  # an unknown top-level key: the whole table says so
+            return Scenario.from_table(
+                self.to_table(), self.source, self.base_dir, overrides, path=self.path,
+                text=self.text,
+            )  # fmt: skip
+        names = [name for name in SECTIONS if name in touched]
+        own = {name: self._part(name).to_table() for name in names}
+        raw = apply_overrides(own, overrides, self.source)
+        parts = _parts(raw, {name: SECTIONS[name] for name in names}, self.source, self.base_dir)
+        return dataclasses.replace(self, **parts, overrides={**self.overrides, **dict(overrides)})
+
+    def _part(self, section: str) -> Part:
+        """The part that reads the table ``section`` (``[scenario]`` is :attr:`info`)."""
+        return getattr(self, _attribute(section))
 
     # --- reading ----------------------------------------------------------------------------
 
@@ -270,6 +276,23 @@ class Scenario:
     def error(self, dotted: str, message: str) -> ScenarioError:
         """A :class:`ScenarioError` naming this scenario's file and ``dotted`` key."""
         return ScenarioError(f"{self.source}: key {dotted!r}: {message}")
+
+
+def _attribute(section: str) -> str:
+    """The Scenario field of a table: its name, but ``info`` for ``[scenario]``."""
+    return "info" if section == "scenario" else section
+
+
+def _parts(raw: Mapping, sections: Mapping[str, type[Part]], source: str, base: str | None):
+    """The parts of ``sections`` read from their tables in ``raw`` (missing: defaults)."""
+    parts: dict[str, Any] = {}
+    for name, part_cls in sections.items():
+        sub = raw.get(name, {})
+        if part_cls is ConstraintSpec:
+            parts["constraint"] = ConstraintSpec.from_table(sub, source, "constraint.", base)
+        else:
+            parts[_attribute(name)] = part_cls.from_table(sub, source, name + ".")
+    return parts
 
 
 # --- finding scenario files ------------------------------------------------------------------
