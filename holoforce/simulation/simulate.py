@@ -50,6 +50,7 @@ from ..robot.parameters import BaseParameterization, StandardParameterization
 from ..scenario import Scenario, load_scenario
 from ..signals import Signal, signal_from_spec
 from .budget import Budget
+from .build_cache import BuildCache
 from .closed_loop import ClosedLoop, SimulationOptions, run
 from .compiled import choose_backend, run_compiled
 from .disturbance import SignalDisturbance
@@ -130,15 +131,22 @@ def simulate(
 def build_simulation(
     scenario_or_path: Scenario | str | Path | None = None,
     overrides: Mapping[str, Any] | None = None,
+    *,
+    cache: BuildCache | None = None,
 ) -> Simulation:
     """Build the robot, constraint, controller, plant and initial state of a scenario.
 
     User code that it runs (a python constraint's factory and φ) runs isolated
     (:mod:`holoforce.usercode`): ``sys.exit()``, a ``KeyboardInterrupt`` it raises, an
     ``os.chdir`` or any error of its own is a :class:`UserCodeError` naming its function.
+
+    ``cache``: the :class:`~holoforce.simulation.build_cache.BuildCache` of the worker that
+    builds one case after another (a sweep's): the pieces whose scenario sections are those
+    of its last build are reused (:data:`ROBOT_READS`, :data:`TRUE_ROBOT_READS`,
+    :data:`CHECK_READS`). ``None``: everything is made.
     """
     with isolated("while the simulation was built (before the run)"):
-        return _build(scenario_or_path, overrides)
+        return _build(scenario_or_path, overrides, BuildCache() if cache is None else cache)
 
 
 @contextlib.contextmanager
@@ -175,14 +183,31 @@ def _user_failure(exc: BaseException, stage: str) -> UserCodeError | None:
     )
 
 
-def _build(scenario_or_path, overrides) -> Simulation:
+#: What each reusable piece of a build reads (its key in a BuildCache): the nominal robot and
+#: its parameterisation read [robot], the limits and the folder; the true robot also reads
+#: plant's robot errors (link_lengths, mass_scale...); the pre-run check of the desired motion
+#: (q2 = ψ*(q1d(t), t) on the NOMINAL constraint) reads the nominal robot's, [constraint],
+#: [desired], the duration and which controller checks (never the gains or the plant).
+ROBOT_READS = "robot, simulation.limits, base_dir"
+TRUE_ROBOT_READS = f"{ROBOT_READS}, plant.robot_errors()"
+CHECK_READS = f"{ROBOT_READS}, constraint, desired, simulation.duration, controller.kind"
+
+
+def _robot_key(scn: Scenario) -> tuple:
+    """The key of :data:`ROBOT_READS` (the others add theirs to it)."""
+    return (scn.robot, scn.simulation.limits, scn.base_dir)
+
+
+def _build(scenario_or_path, overrides, cache: BuildCache) -> Simulation:
     if isinstance(scenario_or_path, Scenario):
         scn = scenario_or_path.with_overrides(overrides)
     else:
         scn = load_scenario(scenario_or_path, overrides=overrides)
-    robot = _nominal_robot(scn)
-    parameterization = _parameterization(scn, robot)
-    true_robot_given = _true_robot(scn, robot)
+    robot_key = _robot_key(scn)
+    robot, parameterization = cache.get("robot", robot_key, lambda: _robot_and_parameters(scn))
+    true_robot_given = cache.get(
+        "true_robot", (robot_key, scn.plant.robot_errors()), lambda: _true_robot(scn, robot)
+    )  # TRUE_ROBOT_READS
     uc = _constraint(scn, robot, true_robot_given)
     nominal, true = uc.nominal, uc.true
     n, m = robot.nv, nominal.m
@@ -190,7 +215,8 @@ def _build(scenario_or_path, overrides) -> Simulation:
     q1d = _desired_q1(scn, nominal, n - m)
     lambda_d = _signal(scn, scn.desired.lambda_, "desired.lambda", m)
     controller = _controller(scn, robot, parameterization, nominal, q1d, lambda_d)
-    _check_desired(scn, controller)
+    reads = (robot_key, scn.constraint, scn.desired, scn.simulation.duration, scn.controller.kind)
+    cache.get("desired_check", reads, lambda: _check_desired(scn, controller) or True)
     plant = _plant(scn, true)
     noise, sensor = _sensors(scn, n, m)
     loop = _guard(scn, "plant", lambda: ClosedLoop(plant, controller, q1d, lambda_d, noise, sensor))
@@ -273,6 +299,11 @@ def _nominal_robot(scn: Scenario) -> Robot:
             max_links=limits.max_links, max_joints=limits.max_joints,
         ),
     )
+
+
+def _robot_and_parameters(scn: Scenario):
+    robot = _nominal_robot(scn)
+    return robot, _parameterization(scn, robot)
 
 
 def _parameterization(scn: Scenario, robot: Robot):
