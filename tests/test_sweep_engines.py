@@ -117,6 +117,31 @@ def test_dask_local_cluster_gives_the_serial_results():
     assert os.getpid() not in pids
 
 
+class Counting(FunctionRunner):
+    """Counts the calls of its own copy: a worker that keeps one copy counts on."""
+
+    def __init__(self) -> None:
+        super().__init__(dict)
+        self.calls = 0
+
+    def run(self, overrides):
+        self.calls += 1
+        return {"calls": self.calls, "pid": os.getpid()}
+
+
+def test_a_pool_worker_receives_the_function_once_and_keeps_it_for_its_cases():
+    cases = _cases(5)
+    with LocalEngine(1) as engine:
+        first = sorted(r.metrics["calls"] for _, r in engine.imap_unordered(Counting(), cases))
+        counting = Counting()
+        again = [r.metrics["calls"] for _, r in engine.imap_unordered(counting, cases)]
+        more = [r.metrics["calls"] for _, r in engine.imap_unordered(counting, cases[:2])]
+    assert first == [1, 2, 3, 4, 5]  # one copy in the worker, not one per case
+    assert sorted(again) == [1, 2, 3, 4, 5]  # another function: a pool of its own
+    assert sorted(more) == [6, 7]  # the same function: the same pool and copy
+    assert counting.calls == 0  # the copies are the workers'
+
+
 def test_the_pool_keeps_only_a_few_cases_queued():
     consumed = []
 

@@ -203,13 +203,11 @@ def test_a_worker_without_the_file_runs_the_scenario_from_its_text(tmp_path):
     assert here.metrics == there.metrics
 
 
-def test_a_runner_reads_its_scenario_once_per_process(monkeypatch):
+def test_a_runner_reads_its_scenario_once_per_worker(monkeypatch):
     import holoforce.scenario as scenario_layer
-    import holoforce.sweep.runner as runner_module
     from holoforce.outputs.summary import summarize
     from holoforce.simulation import simulate
 
-    monkeypatch.setattr(runner_module, "_SOURCES", {})  # no read of an earlier test's
     runner = SimulationRunner(_paper_scenario())
     tiny = {"simulation.duration": 0.05, "simulation.transient": 0.0}
     cases = SweepSpec([parse_axis("plant.link_lengths.joint2=0.95:1.05:3")], seed=0,
@@ -248,7 +246,7 @@ def test_a_simulation_runner_names_its_metrics_before_any_run():
     assert set(SimulationRunner.VOLATILE) <= set(SUMMARY_KEYS)
 
 
-def test_copies_of_a_runner_in_one_process_share_one_read_of_the_scenario(tmp_path, monkeypatch):
+def test_a_copy_of_a_runner_reads_the_file_once_or_the_sweeps_text(tmp_path, monkeypatch):
     import holoforce.scenario as scenario_layer
 
     path = tmp_path / "paper.toml"
@@ -259,10 +257,11 @@ def test_copies_of_a_runner_in_one_process_share_one_read_of_the_scenario(tmp_pa
     monkeypatch.setattr(
         scenario_layer, "load_scenario", lambda *a, **k: loads.append(a) or real(*a, **k)
     )
-    first, second = (pickle.loads(pickle.dumps(runner)) for _ in range(2))  # as two pool tasks
-    assert first._source() is second._source()
+    first = pickle.loads(pickle.dumps(runner))  # as a pool worker receives it
+    assert first._source() is first._source()
     assert len(loads) == 1
     path.write_text(path.read_text() + "# edited since the sweep started\n")
-    third = pickle.loads(pickle.dumps(runner))
-    assert third._source() is not first._source()  # from the sweep's text, not the edited file
+    second = pickle.loads(pickle.dumps(runner))
+    assert second._source() is not first._source()  # from the sweep's text, not the edited file
     assert len(loads) == 1
+    assert second._source().to_table() == first._source().to_table()

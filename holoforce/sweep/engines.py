@@ -70,10 +70,27 @@ def one_blas_thread():
     return threadpool_limits(limits=1, user_api="blas")
 
 
-def _start_worker(parent: int) -> None:
-    """A pool worker's first call: end with the sweep's process, and one BLAS thread."""
+class _Worker:
+    """The function a pool worker process runs its cases with, received once at its start."""
+
+    function: Callable | None = None
+
+
+#: This process's :class:`_Worker` (set in a pool's worker processes only, by _start_worker).
+_WORKER = _Worker()
+
+
+def _start_worker(parent: int, function: Callable | None = None) -> None:
+    """A pool worker's first call: end with the sweep's process, one BLAS thread, and keep the
+    pool's function (one copy per worker: what it keeps from a case to the next stays)."""
     lifetime.die_with_parent(parent)
     one_blas_thread()
+    _WORKER.function = function
+
+
+def _run_case(case):
+    """A pool task: the worker's function on one case (only the case is sent)."""
+    return _WORKER.function(case)
 
 
 def _check_workers(workers: int | None) -> int:
@@ -197,6 +214,12 @@ class ThreadEngine(Engine):
 class LocalEngine(Engine):
     """A process pool on this machine.
 
+    The pool is made for the function it runs: each worker process receives it once, when it
+    starts, and then only the cases, so that what the function keeps from a case to the next
+    (a :class:`~holoforce.sweep.runner.SimulationRunner`'s scenario and build cache) stays in
+    the worker. :meth:`start` makes a pool for no function yet (its processes start with the
+    first task submitted); ``imap_unordered`` of another function replaces it.
+
     Args:
         workers: processes (default: all cores).
         mp_context: a :mod:`multiprocessing` start method (``"fork"``, ``"spawn"``,
@@ -209,6 +232,7 @@ class LocalEngine(Engine):
         self._workers = _check_workers(workers)
         self.mp_context = mp_context
         self._pool: cf.ProcessPoolExecutor | None = None
+        self._function: Callable | None = None  # the function the pool's workers hold
 
     @property
     def workers(self) -> int:
@@ -218,21 +242,30 @@ class LocalEngine(Engine):
         if self._pool is None:
             self._pool = self._new_pool(self._workers)
 
-    def _new_pool(self, workers: int) -> cf.ProcessPoolExecutor:
-        """A pool whose workers end with this process."""
+    def _bind(self, function: Callable) -> cf.ProcessPoolExecutor:
+        """The pool whose workers hold ``function`` (a new one if the pool holds another)."""
+        if self._pool is None or self._function is not function:
+            self.close()
+            self._pool = self._new_pool(self._workers, function)
+            self._function = function
+        return self._pool
+
+    def _new_pool(self, workers: int, function: Callable | None = None) -> cf.ProcessPoolExecutor:
+        """A pool whose workers end with this process and run ``function``."""
         import multiprocessing
 
         return cf.ProcessPoolExecutor(
             max_workers=workers,
             mp_context=multiprocessing.get_context(self.mp_context),
             initializer=_start_worker,
-            initargs=(os.getpid(),),
+            initargs=(os.getpid(), function),
         )
 
     def close(self) -> None:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+            self._function = None
 
     def imap_unordered(self, function, cases):
         todo = iter(cases)
@@ -247,16 +280,14 @@ class LocalEngine(Engine):
     def _run_pool(self, function, todo) -> Iterator[tuple[Any, Any]]:
         """Run cases on the pool until they are done (returns []) or it breaks (returns the
         cases it held: one of them killed its worker)."""
-        if self._pool is None:
-            self.start()
-        pool = self._pool
+        pool = self._bind(function)
         pending: dict[cf.Future, Any] = {}
         limit = self._workers * QUEUE_PER_WORKER
         try:
             while True:
                 for case in todo:
                     try:
-                        pending[pool.submit(function, case)] = case
+                        pending[pool.submit(_run_case, case)] = case
                     except cf.process.BrokenProcessPool:  # broken while submitting
                         return [*pending.values(), case]
                     if len(pending) >= limit:
@@ -277,8 +308,8 @@ class LocalEngine(Engine):
     def _isolated(self, function, case) -> Any:
         """``function(case)`` alone in a new process; if the process dies, what
         ``function.crashed(case, cause)`` makes of it (or an :class:`EngineError`)."""
-        with self._new_pool(1) as alone:
-            future = alone.submit(function, case)
+        with self._new_pool(1, function) as alone:
+            future = alone.submit(_run_case, case)
             processes = list(getattr(alone, "_processes", {}).values())
             try:
                 return future.result()

@@ -10,7 +10,6 @@ the row ``diverged=True`` (the run did not stay within bounds), and the sweep go
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import math
 import threading
 import tomllib
@@ -19,12 +18,16 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..exceptions import DivergenceError, HoloforceError, ScenarioError, UserCodeError
 from ..usercode import USER_ERRORS
 from .spec import Case
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..simulation.build_cache import BuildCache
 
 #: Status of a run: finished, stopped by the simulator's divergence checks, or raised an error.
 OK, DIVERGED, FAILED = "ok", "diverged", "failed"
@@ -93,13 +96,6 @@ class _ThreadWarnings:
 
 #: The one recorder of this process (the warnings machinery it hooks is per process).
 _WARNINGS = _ThreadWarnings()
-
-#: The sweeps' scenarios this process has read, by (path, SHA-256 of the text, whether the
-#: file still holds it): a cache (a :class:`~holoforce.scenario.Scenario` is not changed by
-#: its use; a case applies its overrides to a copy), at most :data:`SOURCES_KEPT` of them.
-_SOURCES: dict[tuple[str, str, bool], object] = {}
-SOURCES_KEPT = 4
-
 
 class CaseRunner(ABC):
     """Runs one case; subclasses implement :meth:`run` (and :meth:`validate`)."""
@@ -257,10 +253,29 @@ class SimulationRunner(CaseRunner):
             raise TypeError(f"metrics must be callables log -> dict, got {metrics!r}")
         self.transient = transient
         self.metrics = tuple(metrics)
-        self._scenario = None  # the file's scenario, read once per process (not per case)
+        self._scenario = None  # the file's scenario, read once per worker (not per case)
+        self._workers = threading.local()  # each worker thread's BuildCache
 
-    def __getstate__(self) -> dict:
-        return {**self.__dict__, "_scenario": None}  # each worker reads the file once
+    def __getstate__(self) -> dict:  # each worker process reads the file and builds anew
+        return {**self.__dict__, "_scenario": None, "_workers": None}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._workers = threading.local()
+
+    def build_cache(self) -> BuildCache:
+        """This worker's (this thread's) :class:`~holoforce.simulation.build_cache.BuildCache`:
+        what one case's build leaves for the next one that reads the same scenario sections.
+
+        One per thread, as the pieces it holds are used by one build at a time; a process
+        pool's worker receives the runner once (:class:`~holoforce.sweep.engines.LocalEngine`)
+        and keeps its cache for all its cases."""
+        cache = getattr(self._workers, "cache", None)
+        if cache is None:
+            from ..simulation.build_cache import BuildCache
+
+            cache = self._workers.cache = BuildCache()
+        return cache
 
     def metric_names(self) -> frozenset[str]:
         """The summary's keys but :data:`VOLATILE`, and each extra metric's (its function name,
@@ -312,12 +327,9 @@ class SimulationRunner(CaseRunner):
         return None
 
     def _source(self):
-        """The sweep's scenario, read once per process: the file if it still holds the sweep's
-        text, else a scenario from the text (a case applies its overrides to it).
-
-        A process pool sends the runner anew with every case (it pickles the function per
-        task), so the scenario read is kept for the process (:data:`_SOURCES`, by path and
-        text), not only on this copy: a worker reads it once, not once per case."""
+        """The sweep's scenario, read once per worker (this runner keeps it): the file if it
+        still holds the sweep's text, else a scenario from the text (a case applies its
+        overrides to it; a :class:`~holoforce.scenario.Scenario` is not changed by its use)."""
         if self._scenario is not None:
             return self._scenario
         from ..scenario import Scenario, load_scenario
@@ -326,26 +338,23 @@ class SimulationRunner(CaseRunner):
             same = Path(self.scenario).read_text() == self.text
         except OSError:
             same = False
-        key = (self.scenario, hashlib.sha256(self.text.encode()).hexdigest(), same)
-        if key not in _SOURCES:
-            if same:
-                scenario = load_scenario(self.scenario)
-            else:
-                scenario = Scenario.from_table(
-                    tomllib.loads(self.text), source=self.scenario,
-                    base_dir=Path(self.scenario).parent,
-                )  # fmt: skip
-            while len(_SOURCES) >= SOURCES_KEPT:  # the oldest first
-                _SOURCES.pop(next(iter(_SOURCES)))
-            _SOURCES[key] = scenario
-        self._scenario = _SOURCES[key]
-        return self._scenario
+        if same:
+            scenario = load_scenario(self.scenario)
+        else:
+            scenario = Scenario.from_table(
+                tomllib.loads(self.text), source=self.scenario,
+                base_dir=Path(self.scenario).parent,
+            )  # fmt: skip
+        self._scenario = scenario
+        return scenario
 
     def run(self, overrides):
         from ..outputs.summary import summarize
         from ..simulation import build_simulation
 
-        simulation = build_simulation(self._source(), overrides=dict(overrides))
+        simulation = build_simulation(
+            self._source(), overrides=dict(overrides), cache=self.build_cache()
+        )
         log = simulation.run()
         summary = summarize(log, transient=self.transient)
         for extra in self.metrics:  # a metric that takes the simulation is spared its rebuild
