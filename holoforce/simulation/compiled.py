@@ -20,6 +20,7 @@ whole runs' metrics at stated tolerances (tests/test_core_kernels.py, tests/test
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from dataclasses import dataclass
 from types import ModuleType
@@ -216,6 +217,25 @@ def _log(loop: ClosedLoop, rows: np.ndarray, meta: dict) -> Log:
     return Log(**arrays, extra=extra, meta=meta)
 
 
+#: Chunks of a run advanced between progress reports (about 200 reports a run).
+PROGRESS_CHUNKS = 200
+
+
+def chunk_steps(n_steps: int, progress=None) -> int:
+    """Steps the core advances per call (each call releases the GIL and takes it back).
+
+    In the main thread the run goes in :data:`PROGRESS_CHUNKS` chunks: the progress callback
+    is called, and a Ctrl-C is seen, between two of them. In any other thread (the cases of a
+    sweep run from a thread pool) no signal is ever delivered, so without a progress callback
+    the whole run is one call: each time a thread takes the GIL back it may wait for another
+    thread's Python (up to the interpreter's switch interval, 5 ms), and 200 such waits would
+    cost more than the loop itself.
+    """
+    if progress is None and threading.current_thread() is not threading.main_thread():
+        return max(1, n_steps)
+    return max(1, n_steps // PROGRESS_CHUNKS)
+
+
 def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None) -> Log:
     """The closed loop of ``sim`` run by the compiled core (the same contract as
     :func:`holoforce.simulation.closed_loop.run`: a DivergenceError keeps the partial log).
@@ -240,7 +260,7 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
     )
     meta = run_meta(loop, options, sim.meta)
     h, n_steps, t0 = options.step, options.n_steps, options.t0
-    report_every = max(1, n_steps // 200)
+    report_every = chunk_steps(n_steps, progress)
     wall = time.perf_counter()
 
     def partial(message: str) -> Log | None:
