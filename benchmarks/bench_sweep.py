@@ -17,7 +17,11 @@ cluster's threads in this process do not slow the serial floor. Each row
 gives the median over the repeats of the wall time per run (``median_us``) beside the serial
 time per run (``floor_us``), and ``runs_per_s``. ``dask_overhead`` is the Dask time per run over
 the local pool's at the same number of workers; ``speedup`` is the serial time over the engine's.
-The ``threads=2`` row's ``ratio`` is its throughput over ``threads=1``'s (target ≥ 1.9).
+The ``workers=2`` and ``threads=2`` rows' ``ratio`` is their throughput over that of the same
+engine with one worker (target ≥ 1.9, issue #27, for a sweep of 100 short cases);
+``machine_ratio`` is what this machine gives two processes of a CPU-bound pure-Python loop,
+timed beside them (the row ``sweep/paper_two_link/machine (cpu_loop, 2 processes)``): a ratio
+below 1.9 there says the machine was busy (the 2-worker rows cannot do better than it).
 
 ``sweep/paper_two_link/overhead per case`` is what a case costs beyond its compiled loop, in
 this process: the serial time per run less the loop's (``sim.run()`` of the same short case,
@@ -44,8 +48,12 @@ SCENARIO = data_dir("examples") / "paper_two_link.toml"
 
 #: Overrides that make each run short (seconds of simulated time).
 SHORT = {"simulation.duration": 0.5}
-#: threads=2 over threads=1 (issue #27), and what a case may cost beyond its compiled loop.
-TARGET_THREAD_SPEEDUP, TARGET_OVERHEAD_S = 1.9, 0.05
+#: 2 workers over 1 (issue #27), and what a case may cost beyond its compiled loop.
+TARGET_SPEEDUP, TARGET_OVERHEAD_S = 1.9, 0.05
+#: Cases of the sweep (issue #27: "a sweep of 100 short paper cases"), repeats.
+CASES, REPEAT = 100, 3
+#: Iterations of the machine's control loop (≈ 0.05 s, about a case).
+CPU_LOOP = 500_000
 
 
 @contextlib.contextmanager
@@ -102,6 +110,33 @@ def _measure(engines: dict[str, Engine], runner, cases, repeat: int):
     return startup, {name: statistics.median(values) for name, values in times.items()}
 
 
+def cpu_loop(iterations: int) -> int:
+    """A CPU-bound pure-Python loop: the machine's own 1 → 2 process scaling (module level)."""
+    total = 0
+    for i in range(iterations):
+        total += i * i
+    return total
+
+
+def machine_loops(count: int, repeat: int) -> tuple[float, float]:
+    """The median seconds per :func:`cpu_loop` on 1 and on 2 workers (repeats interleaved)."""
+    engines = {1: LocalEngine(1), 2: LocalEngine(2)}
+    items = [CPU_LOOP] * count
+    times: dict[int, list[float]] = {w: [] for w in engines}
+    try:
+        for engine in engines.values():
+            list(engine.imap_unordered(cpu_loop, items[: engine.workers]))  # warm-up
+        for _ in range(repeat):
+            for workers, engine in engines.items():
+                start = time.perf_counter()
+                list(engine.imap_unordered(cpu_loop, items))
+                times[workers].append((time.perf_counter() - start) / count)
+    finally:
+        for engine in engines.values():
+            engine.close()
+    return statistics.median(times[1]), statistics.median(times[2])
+
+
 def loop_and_build(runner: SimulationRunner, case, repeat: int) -> tuple[float, float]:
     """Median seconds of one case's compiled loop (``sim.run()``) and of its build."""
     from holoforce.simulation import build_simulation
@@ -122,6 +157,7 @@ def _phases(runner, cases, repeat: int):
     local = {"serial": SerialEngine(), "workers=1": LocalEngine(1), "workers=2": LocalEngine(2),
              "threads=1": ThreadEngine(1), "threads=2": ThreadEngine(2)}  # fmt: skip
     startup, per_run = _measure(local, runner, cases, repeat)
+    machine = machine_loops(max(8, len(cases) // 10), repeat)
     loop, build = loop_and_build(runner, cases[0], max(repeat, 5))
     try:
         import dask.distributed  # noqa: F401 (the optional extra)
@@ -130,10 +166,10 @@ def _phases(runner, cases, repeat: int):
     else:
         pair = {"workers=2": LocalEngine(2), "dask/workers=2": DaskEngine(workers=2)}
         dask_phase = _measure(pair, runner, cases, repeat)
-    return startup, per_run, loop, build, dask_phase
+    return startup, per_run, machine, loop, build, dask_phase
 
 
-def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict]:
+def run(count: int = CASES, repeat: int = REPEAT, scenario: Path = SCENARIO) -> list[dict]:
     """Rows ``{name, median_us, floor_us, runs_per_s, speedup, ...}``, one per engine.
 
     Two phases: (1) serial, pool of 1, pool of 2, with no Dask cluster alive (its scheduler and
@@ -144,7 +180,7 @@ def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict
     cases = _cases(count, scenario)
     runner.validate(cases)  # says the scenario's notes once
     with notes_said_once():
-        startup, per_run, loop, build, dask_phase = _phases(runner, cases, repeat)
+        startup, per_run, machine, loop, build, dask_phase = _phases(runner, cases, repeat)
     load = os.getloadavg()[0]  # other work on the machine skews the 2-worker rows: say how much
     floor = per_run["serial"]
 
@@ -161,10 +197,12 @@ def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict
         }
 
     rows = [row(name, value, startup[name]) for name, value in per_run.items()]
-    threads = next(r for r in rows if r["name"].endswith("threads=2"))
-    threads["ratio"] = per_run["threads=1"] / per_run["threads=2"]
-    threads["target_speedup"] = TARGET_THREAD_SPEEDUP
-    threads["met"] = bool(threads["ratio"] >= TARGET_THREAD_SPEEDUP)
+    for engine in ("workers", "threads"):
+        two = next(r for r in rows if r["name"].endswith(f"/{engine}=2"))
+        two["ratio"] = per_run[f"{engine}=1"] / per_run[f"{engine}=2"]
+        two["target_speedup"] = TARGET_SPEEDUP
+        two["met"] = bool(two["ratio"] >= TARGET_SPEEDUP)
+        two["machine_ratio"] = machine[0] / machine[1]
     overhead = per_run["serial"] - loop
     rows.append({
         "name": "sweep/paper_two_link/overhead per case", "median_us": overhead * 1e6,
@@ -172,6 +210,12 @@ def run(count: int = 4, repeat: int = 3, scenario: Path = SCENARIO) -> list[dict
         "build_ms": build * 1e3, "target_us": TARGET_OVERHEAD_S * 1e6,
         "met": bool(overhead <= TARGET_OVERHEAD_S), "runs": count, "load_avg_1min": load,
         "runs_per_s": 1.0 / per_run["serial"], "speedup": 1.0, "startup_s": 0.0,
+    })  # fmt: skip
+    one, two = machine
+    rows.append({
+        "name": "sweep/paper_two_link/machine (cpu_loop, 2 processes)", "median_us": two * 1e6,
+        "floor_us": one * 1e6, "ratio": one / two, "runs_per_s": 1 / two, "speedup": one / two,
+        "startup_s": 0.0, "iterations": CPU_LOOP, "load_avg_1min": load,
     })  # fmt: skip
     if dask_phase is not None:
         start2, times2 = dask_phase
@@ -203,8 +247,8 @@ def main() -> None:
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cases", type=int, default=4, help="cases per sweep (default 4)")
-    parser.add_argument("--repeat", type=int, default=3, help="repeats (default 3)")
+    parser.add_argument("--cases", type=int, default=CASES, help=f"cases (default {CASES})")
+    parser.add_argument("--repeat", type=int, default=REPEAT, help=f"repeats (default {REPEAT})")
     args = parser.parse_args()
     print(format_table(run(args.cases, args.repeat)))
 

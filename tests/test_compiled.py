@@ -292,3 +292,36 @@ def test_a_missing_core_falls_back_in_one_line(monkeypatch):
     )
     with pytest.raises(BackendError, match="not built"):
         sim.run()
+
+
+def test_off_the_main_thread_a_run_is_one_core_call_and_gives_the_same_log():
+    import threading
+
+    from holoforce.simulation.compiled import PROGRESS_CHUNKS, chunk_steps
+
+    assert chunk_steps(10_000) == 10_000 // PROGRESS_CHUNKS  # the main thread: Ctrl-C between
+    assert chunk_steps(10_000, progress=print) == 10_000 // PROGRESS_CHUNKS
+    assert chunk_steps(7) == 1
+    got: dict = {}
+
+    def in_a_thread():
+        got["chunk"] = chunk_steps(10_000)
+        got["with_progress"] = chunk_steps(10_000, progress=print)
+        got["log"] = _short_compiled().run()
+
+    worker = threading.Thread(target=in_a_thread)
+    worker.start()
+    worker.join()
+    assert got["chunk"] == 10_000 and got["with_progress"] == 10_000 // PROGRESS_CHUNKS
+    here = _short_compiled().run()
+    for name in ("q", "dq", "lam", "tau", "theta_hat"):
+        np.testing.assert_array_equal(getattr(got["log"], name), getattr(here, name))
+
+
+def _short_compiled():
+    if core_module()[0] is None:
+        pytest.skip("the compiled core is not built")
+    paper = data_dir("examples") / "paper_two_link.toml"
+    return build_simulation(
+        paper, overrides={"simulation.duration": 0.3, "simulation.backend": "compiled"}
+    )
