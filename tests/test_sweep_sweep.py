@@ -174,3 +174,42 @@ def test_a_large_sweep_is_refused_unless_allowed(tmp_path):
     with pytest.raises(ResourceLimitError):
         run_sweep(FunctionRunner(toy), spec, tmp_path / "o", engine=SerialEngine(), limits=limits)
     assert not (tmp_path / "o").exists()
+
+
+def noted(overrides):
+    """Says a note with its own numbers, and a warning, as a case's build does (module level)."""
+    import logging
+
+    log = logging.getLogger("holoforce.simulation.plant")
+    a = overrides["a"]
+    log.info("initial state projected onto 'wall': q [0.5, %r] -> [0.5, 0.9] (panda_link7)", a)
+    log.warning("a warning of a = %r", a)
+    return {"a": a}
+
+
+@pytest.mark.parametrize("engine", ["serial", "local", "threads"])
+def test_a_sweep_says_its_cases_notes_once_with_their_range(tmp_path, capfd, engine):
+    import logging
+    import sys
+
+    from holoforce.sweep.engines import make_engine
+
+    class GilFree(FunctionRunner):
+        releases_gil = True  # the threads engine runs it in threads of this process
+
+    logger = logging.getLogger("holoforce")
+    handler, level = logging.StreamHandler(sys.stderr), logger.level
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+    spec = SweepSpec([parse_axis("a=0.25:0.75:3")], seed=1)
+    try:
+        run_sweep(GilFree(noted), spec, tmp_path / "sw", engine=make_engine(engine, workers=None
+                  if engine != "serial" else 1), progress=False, report=False)  # fmt: skip
+    finally:
+        logger.removeHandler(handler)
+        logger.setLevel(level)
+    err = capfd.readouterr().err
+    assert err.count("initial state projected") == 1, err
+    assert "q [0.5, 0.25…0.75] -> [0.5, 0.9] (panda_link7) (3 cases)" in err
+    assert all(f"a warning of a = {a}" in err for a in (0.25, 0.5, 0.75))  # warnings print
+    assert handler.filters == []  # the handler is given back as it was

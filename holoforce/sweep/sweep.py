@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import logging
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,8 +24,18 @@ from .engines import Engine, LocalEngine, _check_workers, default_workers
 from .metrics import l2_margin
 from .report import write_report
 from .results import ResultStore, SweepMismatchError
-from .runner import DIVERGED, FAILED, OK, CaseRunner, SimulationRunner
+from .runner import (
+    DIVERGED,
+    FAILED,
+    OK,
+    CaseRunner,
+    SimulationRunner,
+    aggregate_notes,
+    recording_notes,
+)
 from .spec import DEFAULT_SEED_KEY, Case, PointSpec, SweepSpec, check_aliases, parse_axis
+
+LOGGER = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -81,7 +92,8 @@ def run_sweep(
         len(cases), runner.estimate(cases[0]), engine.workers,
         limits=limits or SweepDefaults(), allow_large=allow_large,
     )  # fmt: skip
-    runner.validate(cases)
+    with recording_notes():  # validation builds the first case: its notes are said with theirs
+        runner.validate(cases)
     description = {"spec": spec.to_dict(), "cases": len(cases), **(description or {})}
     with ResultStore.open(
         out, description, spec.keys, resume=resume, force=force, interval=interval
@@ -90,7 +102,7 @@ def run_sweep(
         done = store.done
         skipped = len(done)
         todo = (case for case in cases if case.index not in done)
-        ran = 0
+        ran, notes = 0, []
         if skipped < len(cases):
             bar = tqdm(
                 total=len(cases),
@@ -104,9 +116,12 @@ def run_sweep(
                 bar.set_postfix_str(engine.describe(), refresh=False)
                 for case, result in engine.imap_unordered(runner, todo):
                     store.add(case, result)
+                    notes.extend(result.notes)
                     ran += 1
                     bar.update(1)
         rows = store.rows()
+    for line in aggregate_notes(notes):  # once per sweep, not once per case
+        LOGGER.info("%s", line)
     directory = Path(out)
     if report:
         numeric = [axis.key for axis in spec.axes if axis.numeric]
