@@ -18,7 +18,6 @@ import numpy as np
 from ..exceptions import HoloforceError, LogError
 from ..robot import Robot
 from ..scenario import Scenario
-from .plots import log_meta, run_title
 
 
 def simulation_of(log, overrides=None):
@@ -71,6 +70,8 @@ def rebuild_run(log, robot: Robot | None = None, constraint=None) -> RebuiltRun:
         LogError: the log has no scenario and no robot is given, or the log's q does not fit
             the robot.
     """
+    from .plots import log_meta, run_title  # here: matplotlib only to draw (never in a sweep)
+
     title = run_title(log_meta(log))
     meta = log_meta(log)
     if isinstance(meta.get("scenario"), dict):
