@@ -76,6 +76,24 @@ def test_mass_matrix_is_symmetric_positive_definite(robots, name):
 
 
 @pytest.mark.parametrize("name", ROBOTS)
+def test_mass_matrix_is_crbas_upper_triangle_and_the_rneas_columns(robots, name):
+    import pinocchio as pin
+
+    robot = robots[name]
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        q = robot.random_configuration(rng)
+        M = robot.mass_matrix(q)
+        upper = np.triu_indices(robot.nv)
+        np.testing.assert_array_equal(M[upper], pin.crba(robot.model, robot.model.createData(),
+                                                         q)[upper])  # fmt: skip
+        g = robot.gravity(q)
+        for i, e in enumerate(np.eye(robot.nv)):  # M e_i = RNEA(q, 0, e_i) − g(q)
+            column = robot.inverse_dynamics(q, np.zeros(robot.nv), e) - g
+            np.testing.assert_allclose(M[:, i], column, rtol=0, atol=1e-12 * (1 + abs(M).max()))
+
+
+@pytest.mark.parametrize("name", ROBOTS)
 def test_mass_matrix_rate_is_right(robots, name):
     """The Ṁ used below agrees with a five-point central difference of M along q̇."""
     robot = robots[name]

@@ -100,6 +100,7 @@ class Robot:
         self._kinematics = None  # the default Kinematics of Configurations (see kinematics)
         # Per frame: (data, translation, rotation) views into data.oMf[fid] (see _frame_views).
         self._views: dict[int, tuple] = {}
+        self._lower: tuple[np.ndarray, np.ndarray] | None = None  # see _lower_triangle
 
     # --- construction -----------------------------------------------------------------------
 
@@ -311,8 +312,17 @@ class Robot:
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia M(q) (symmetric, from CRBA)."""
         q = self.check_q(q)
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(self.model, self.data, q).copy()  # CRBA fills the upper triangle
+        lower = self._lower_triangle()
+        M[lower] = M.T[lower]
+        return M
+
+    def _lower_triangle(self) -> tuple[np.ndarray, np.ndarray]:
+        """The indices below the diagonal of an nv × nv matrix (made once: ``np.triu`` of a
+        7 × 7 matrix costs 20 times its CRBA)."""
+        if self._lower is None:
+            self._lower = np.tril_indices(self.nv, -1)
+        return self._lower
 
     def coriolis_matrix(self, q, dq) -> np.ndarray:
         """Coriolis matrix C(q, q̇) in Christoffel form: Ṁ − 2C is skew-symmetric."""
