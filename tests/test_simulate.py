@@ -460,3 +460,18 @@ def test_a_phi_that_fails_in_the_pre_run_check_is_a_user_code_error_naming_it(tm
         simulate(scenario, overrides={"simulation.duration": 0.2})
     assert info.value.function.startswith("failing() at") and "rogue.py" in str(info.value)
     assert info.value.log is None
+
+
+@pytest.mark.parametrize("name", ["paper_two_link", "panda_plane", "panda_wipe_plane"])
+def test_the_logged_scenario_table_is_plain_json_as_it_is(name):
+    """The metadata's scenario table goes in unconverted: it must be JSON's types already."""
+    import json
+
+    from holoforce.resources import data_dir
+
+    sim = build_simulation(data_dir("examples") / f"{name}.toml",
+                           overrides={"simulation.duration": 0.01})  # fmt: skip
+    table = sim.meta["scenario"]
+    assert json.loads(json.dumps(table)) == table  # a tuple or an array would not come back
+    assert table == sim.scenario.to_table()
+    assert list(sim.meta).index("scenario") == list(sim.meta).index("scenario_text") + 1

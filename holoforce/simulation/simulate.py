@@ -534,14 +534,14 @@ def _meta(scn, robot, true_robot, parameterization, uc, controller, plant, initi
     njoints = robot.model.njoints
     kappa = spec.parameterization.kappa if spec.parameterization.kind == "paper_two_link" else None
     control_rate = scn.simulation.control_rate
-    return _jsonable(
+    meta = _jsonable(
         {
             "version": __version__,
             "scenario_name": scn.name,
             "scenario_path": scn.source if scn.path is not None else None,
             "scenario_base_dir": scn.base_dir,
             "scenario_text": scn.text,
-            "scenario": scn.to_table(),
+            "scenario": None,  # below: plain already (JSON's types), not walked again
             "overrides": scn.overrides,
             "joint_names": robot.joint_names,
             "joint_types": [robot.model.joints[j].shortname() for j in range(1, njoints)],
@@ -593,6 +593,8 @@ def _meta(scn, robot, true_robot, parameterization, uc, controller, plant, initi
             },
         }
     )
+    meta["scenario"] = scn.to_table()
+    return meta
 
 
 def _jsonable(x):
