@@ -183,6 +183,7 @@ def atomic_open(
     check: Callable[[str], None] | None = None,
     encoding: str | None = "utf-8",
     newline: str | None = None,
+    sync: bool = True,
 ) -> Iterator[IO]:
     """Open a temporary file that replaces ``path`` when the ``with`` block ends without error.
 
@@ -192,6 +193,11 @@ def atomic_open(
         check: called with the temporary file's name after it is written and closed, before
             the rename; raise to keep the destination as it was (e.g. "does it load?").
         encoding, newline: for text mode.
+        sync: ``fsync`` the file before the rename (default), so that a crash of the machine
+            leaves the old file or the new one; ``False`` for a file checked when read (a
+            cache entry, :mod:`holoforce.cache`): a crash may leave it cut short, and its
+            reader finds that and makes it again. Other processes never see half a file
+            either way.
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open writes new files: mode must be 'w' or 'wb', got {mode!r}")
@@ -203,7 +209,8 @@ def atomic_open(
             yield fh
             with _os_errors(path):
                 fh.flush()
-                os.fsync(fh.fileno())
+                if sync:
+                    os.fsync(fh.fileno())
         os.chmod(tmp, file_mode())
         if check is not None:
             check(tmp)

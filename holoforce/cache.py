@@ -15,8 +15,10 @@ in a shared temporary folder, and never trusted by its name alone.
 * **Rebuilt, with a note**: an entry that is a symbolic link, not a regular file, owned by
   another user, or whose bytes do not match is removed and reported (a ``holoforce.cache``
   warning: ``note``/``warning`` on the command line); the caller builds it again.
-* **Atomic**: :func:`write` goes through :mod:`holoforce.atomic` (temporary file, ``fsync``,
-  rename), so concurrent sweeps writing the same entry never see half a file.
+* **Atomic**: :func:`write` goes through :mod:`holoforce.atomic` (temporary file, rename), so
+  concurrent sweeps writing the same entry never see half a file. Without ``fsync``: an entry
+  is checked when read, so one that a crash of the machine cut short is found and rebuilt, and
+  a sweep writing a perturbed URDF per case does not wait for the disk each time.
 """
 
 from __future__ import annotations
@@ -125,9 +127,9 @@ def write(
     if path.is_symlink() or (path.exists() and not path.is_file()):
         _remove(path)
     if record:
-        with atomic_open(path.with_name(path.name + DIGEST_SUFFIX), "w") as fh:
+        with atomic_open(path.with_name(path.name + DIGEST_SUFFIX), "w", sync=False) as fh:
             fh.write(content_key(data) + "\n")
-    with atomic_open(path, "wb", check=check) as fh:
+    with atomic_open(path, "wb", check=check, sync=False) as fh:
         fh.write(data)
     return path
 

@@ -92,3 +92,15 @@ def test_an_os_error_while_writing_becomes_an_output_path_error(tmp_path):
             atomic.write_text(target, "text")
         with pytest.raises(OutputPathError), atomic.atomic_path(target):
             pass
+
+
+def test_a_file_is_synced_before_its_rename_unless_asked_not_to(tmp_path, monkeypatch):
+    synced = []
+    real = os.fsync
+    monkeypatch.setattr(os, "fsync", lambda fd: synced.append(fd) or real(fd))
+    with atomic.atomic_open(tmp_path / "durable.txt") as fh:
+        fh.write("kept")
+    assert len(synced) == 1
+    with atomic.atomic_open(tmp_path / "checked.txt", sync=False) as fh:
+        fh.write("rebuilt if cut")
+    assert len(synced) == 1 and (tmp_path / "checked.txt").read_text() == "rebuilt if cut"

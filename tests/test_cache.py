@@ -92,3 +92,22 @@ def test_a_foreign_entry_is_rebuilt(root, monkeypatch, caplog):
     with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
         assert cache.read(path) is None
     assert "belongs to another user" in caplog.text
+
+
+@pytest.mark.parametrize("record", [True, False])
+def test_an_entry_is_written_without_waiting_for_the_disk_and_a_cut_one_is_rebuilt(
+    root, monkeypatch, caplog, record
+):
+    """No fsync: an entry a crash cut short (here: emptied) is found when read, and rebuilt."""
+    synced = []
+    monkeypatch.setattr(os, "fsync", lambda fd: synced.append(fd))
+    data = b"<robot name='a'/>"
+    key = cache.content_key(data)
+    path = cache.path_for("perturbed_urdf", key, ".urdf")
+    cache.write(path, data, record=record)
+    assert synced == []
+    assert cache.read(path, None if record else key) == data
+    path.write_bytes(b"")  # what a crash before the data reached the disk may leave
+    with caplog.at_level(logging.WARNING, logger="holoforce.cache"):
+        assert cache.read(path, None if record else key) is None
+    assert "rebuilt" in caplog.text and not path.exists()
