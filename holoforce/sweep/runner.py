@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import logging
 import math
-import re
 import threading
 import tomllib
 import warnings
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -27,6 +25,7 @@ import numpy as np
 
 from ..exceptions import DivergenceError, HoloforceError, ScenarioError, UserCodeError
 from ..usercode import USER_ERRORS
+from .notes import recording_notes
 from .spec import Case
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -103,70 +102,6 @@ class _ThreadWarnings:
 #: The one recorder of this process (the warnings machinery it hooks is per process).
 _WARNINGS = _ThreadWarnings()
 
-#: The loggers whose notes a case records (the library's), below this level (warnings print).
-NOTES_LOGGER, NOTES_BELOW = "holoforce", logging.WARNING
-
-
-class _CaseNotes(logging.Handler):
-    """The library's notes of the cases running in this process, each case's apart.
-
-    While a case runs, its thread's info-level records of the ``holoforce`` loggers are kept
-    for its result and held back from every other handler of those loggers and the root's
-    (through a filter on them: a logger's own filters never see its children's records); a
-    record of another thread, or a warning, passes as before. The first case to start installs
-    the handler and the filters, the last to finish removes them.
-    """
-
-    def __init__(self) -> None:
-        super().__init__(logging.NOTSET)
-        self.guard = threading.Lock()
-        self.records: dict[int, list[str]] = {}  # per recording thread
-        self.held: list[logging.Handler] = []
-        self.hold = self._not_a_case_note  # the other handlers' filter while cases run
-
-    def _note_of_a_case(self, record: logging.LogRecord) -> bool:
-        return record.levelno < NOTES_BELOW and record.thread in self.records
-
-    def _not_a_case_note(self, record: logging.LogRecord) -> bool:
-        return not self._note_of_a_case(record)
-
-    def emit(self, record: logging.LogRecord) -> None:
-        if self._note_of_a_case(record):
-            self.records[record.thread].append(record.getMessage())
-
-    @contextlib.contextmanager
-    def recording(self) -> Iterator[list[str]]:
-        """The notes this thread's code logs inside the block."""
-        ident = threading.get_ident()
-        with self.guard:
-            if not self.records:
-                logger = logging.getLogger(NOTES_LOGGER)
-                self.held = [*logger.handlers, *logging.getLogger().handlers]
-                for handler in self.held:
-                    handler.addFilter(self.hold)
-                logger.addHandler(self)
-            self.records[ident] = notes = []
-        try:
-            yield notes
-        finally:
-            with self.guard:
-                del self.records[ident]
-                if not self.records:
-                    logging.getLogger(NOTES_LOGGER).removeHandler(self)
-                    for handler in self.held:
-                        handler.removeFilter(self.hold)
-                    self.held = []
-
-
-#: The one notes recorder of this process (the logging machinery it hooks is per process).
-_NOTES = _CaseNotes()
-
-
-def recording_notes() -> contextlib.AbstractContextManager[list[str]]:
-    """Within: this thread's library notes are kept in the list it gives, not printed (what a
-    case does; the sweep also holds the notes of its validation, which builds a case)."""
-    return _NOTES.recording()
-
 class CaseRunner(ABC):
     """Runs one case; subclasses implement :meth:`run` (and :meth:`validate`)."""
 
@@ -199,7 +134,7 @@ class CaseRunner(ABC):
         return CaseResult(case.index, FAILED, error=f"WorkerCrash: {cause} running this case")
 
     def __call__(self, case: Case) -> CaseResult:
-        with _WARNINGS.recording() as caught, _NOTES.recording() as notes:
+        with _WARNINGS.recording() as caught, recording_notes() as notes:
             try:
                 metrics = flatten_metrics(self.run(case.overrides))
             except UserCodeError as exc:  # user code raised: a failed run, not a divergence
@@ -219,37 +154,6 @@ def _failure(case: Case, status: str, exc: BaseException, time, caught) -> CaseR
     return CaseResult(
         case.index, status, error=error_text(exc), diverged_at=at, warnings=_warning_text(caught)
     )
-
-
-#: A number in a note (not a digit inside a name such as ``panda_link7``).
-_NUMBER = re.compile(r"(?<![\w.])[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?(?![\w.])")
-
-
-def aggregate_notes(notes: Iterable[str]) -> list[str]:
-    """One line per kind of note: the notes that differ only in their numbers are one line,
-    each number that varies given as its range ``lo…hi``, and how many cases said it.
-
-    ``["q 0.5 -> 0.52 (|φ| 0.04)", "q 0.5 -> 0.53 (|φ| 0.05)"]`` gives
-    ``["q 0.5 -> 0.52…0.53 (|φ| 0.04…0.05) (2 cases)"]``; the lines keep the order in which
-    each kind was first said.
-    """
-    groups: dict[tuple[str, ...], list[list[str]]] = {}
-    for note in notes:
-        groups.setdefault(tuple(_NUMBER.split(note)), []).append(_NUMBER.findall(note))
-    lines = []
-    for text, numbers in groups.items():
-        slots = [_span(column) for column in zip(*numbers, strict=True)]
-        line = "".join(t + n for t, n in zip(text, [*slots, ""], strict=True))
-        lines.append(line if len(numbers) == 1 else f"{line} ({len(numbers)} cases)")
-    return lines
-
-
-def _span(values: Sequence[str]) -> str:
-    """The one value, or ``lo…hi`` of the values that differ (as they were written)."""
-    if len(set(values)) == 1:
-        return values[0]
-    lo, hi = min(values, key=float), max(values, key=float)
-    return f"{lo}…{hi}"
 
 
 def error_text(exc: BaseException) -> str:

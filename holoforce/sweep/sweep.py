@@ -22,17 +22,10 @@ from ..scenario.scenario import SweepDefaults
 from ..simulation.budget import format_duration
 from .engines import Engine, LocalEngine, _check_workers, default_workers
 from .metrics import l2_margin
+from .notes import aggregate_notes, recording_notes
 from .report import write_report
 from .results import ResultStore, SweepMismatchError
-from .runner import (
-    DIVERGED,
-    FAILED,
-    OK,
-    CaseRunner,
-    SimulationRunner,
-    aggregate_notes,
-    recording_notes,
-)
+from .runner import DIVERGED, FAILED, OK, CaseRunner, SimulationRunner
 from .spec import DEFAULT_SEED_KEY, Case, PointSpec, SweepSpec, check_aliases, parse_axis
 
 LOGGER = logging.getLogger(__name__)
