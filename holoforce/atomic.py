@@ -1,8 +1,9 @@
 """Atomic file writes: nothing holoforce writes is ever left half written.
 
-Every file goes to a temporary file in the destination folder, is flushed and fsynced, gets
-the usual mode of a new file (``mkstemp`` alone makes it 0600), then replaces the destination
-with ``os.replace`` (atomic on POSIX). If anything fails on the way, the temporary file is
+Every file goes to a temporary file in the destination folder, is flushed and fsynced (but a
+cache entry, checked when read: ``sync=False``), gets the usual mode of a new file
+(``mkstemp`` alone makes it 0600), then replaces the destination with ``os.replace`` (atomic
+on POSIX). If anything fails on the way, the temporary file is
 removed and the destination is untouched; an operating-system error (no such folder, no
 permission, a read-only or special file system, a full disk) becomes an
 :class:`~holoforce.exceptions.OutputPathError` naming the path.
