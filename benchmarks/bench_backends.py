@@ -9,19 +9,25 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   ``computeJointTorqueRegressor`` for a Pinocchio regressor). The compiled row is one call into
   ``holoforce._core``; its ``floor_us`` is the same Pinocchio calls timed in C++
   (``_core.floor_us``, cpp/floor.cpp: no binding between them; ``floor_python_us`` keeps the
-  Python-called floor) and ``rneas`` its median in C++ RNEAs of the same robot, measured in the
-  same run; for the Panda its targets are ≤ 1.2× the C++ floor and ≤ 6 RNEAs. With
+  Python-called floor). Its ``median_us`` is the compiled step timed in C++ too, beside its
+  floor in the same ``floor_us`` call (``Law::compute`` + ``Law::derivative`` at the same
+  states: ``timed_in = "C++"``), so that step and floor are timed alike; ``python_call_us``
+  keeps the same step called from Python (``law.derivative(t, q, q̇, x, λ)``: the binding's
+  argument conversions and result array on top). ``rneas`` is the median in C++ RNEAs of
+  the same robot, measured in the same run; for the Panda its targets are ≤ 1.2× the C++
+  floor and ≤ 6 RNEAs. With
   ``controller.options.regressor = "auto"`` (the default: the compiled core's recursion) or
   ``"recursive"``, the compiled law takes Y θ̂, Yᵀ J* s and E2ᵀ Y from the recursion
   (cpp/regressor_products.cpp), and the C++ floor times that call in place of the two joint
   torque regressors;
 * ``controller_step/<robot>/m=1 (compiled, explicit Y)``: the same law with Y formed
-  (``regressor = "explicit"``), in the same run, against the explicit form's C++ floor (two
-  joint torque regressors); ``recursive_over_explicit`` is the recursive row's median over it;
+  (``regressor = "explicit"``), in the same run, timed in C++ beside the explicit form's C++
+  floor (two joint torque regressors); ``recursive_over_explicit`` is the recursive row's
+  median over it;
 * ``controller_step/<robot>/m=1 (compiled controller)``: the public API a real robot calls,
   ``compile_controller(ctrl).step(measurement, t, dt)`` (input checks, then τ and the
-  forward-Euler update of x_c in one call into the core), against the same floors, with the
-  same targets;
+  forward-Euler update of x_c in one call into the core), called from Python, against the same
+  C++ floor, with the same targets;
 * ``plant_rhs/<robot>/m=1`` (both): ``TruePlant.solve`` / the core's ``Plant.solve``;
   floor: kinematics with rates, ``crba``, ``nonLinearEffects`` (the compiled row's in C++);
 * ``floor/<robot>/m=1 (C++)`` — the step's C++ floor itself, and ``rnea/<robot> (C++)`` — one
@@ -198,9 +204,12 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         args = (nominal.saveToString(), fid_n, true.saveToString(), fid_t,
                 np.array([st[1] for st in states]), np.array([st[2] for st in states]),
                 calls, pinocchio_regressor, number * 5, repeat)  # fmt: skip
-        cpp = core.floor_us(*args, recursive=recursive, product_columns=columns)
+        # the compiled step itself timed in C++ beside its floor ("law"), at the same states
+        at = {"T": np.array([st[0] for st in states]), "X": np.array([st[4] for st in states]),
+              "lam": lam}  # fmt: skip
+        cpp = core.floor_us(*args, recursive=recursive, product_columns=columns, law=law, **at)
         if recursive:
-            cpp_explicit = core.floor_us(*args)
+            cpp_explicit = core.floor_us(*args, law=explicit, **at)
     s, sf, p, pf = medians[:4]
     extra = {"psi_evaluations": calls}
     rows = [
@@ -220,13 +229,19 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
     units = {}
     if "rnea" in cpp:
         units = {"rnea_us": cpp["rnea"], "floor_rneas": cpp["step"] / cpp["rnea"]}
-    row = make_row(f"controller_step/{name}/m=1 (compiled)", cs, cpp["step"], backend="compiled",
+    # the step timed in C++ (Law::compute + derivative) against the floor timed in C++; the
+    # same step called from Python (law.derivative: the binding's conversions) is a column
+    step_us, timed = (cpp["law"], "C++") if "law" in cpp else (cs, "Python")
+    row = make_row(f"controller_step/{name}/m=1 (compiled)", step_us, cpp["step"],
+                   backend="compiled", timed_in=timed, python_call_us=cs,
                    floor_python_us=sf, **units, **extra)  # fmt: skip
     api = make_row(f"controller_step/{name}/m=1 (compiled controller)", cc, cpp["step"],
                    backend="compiled", floor_python_us=sf, **units, **extra)  # fmt: skip
     for r in (row, api):
         if units:
             r["rneas"] = r["median_us"] / cpp["rnea"]
+    if units:
+        row["python_call_rneas"] = cs / cpp["rnea"]
         if name == "panda":  # the target rows
             r["target_ratio"], r["target_rneas"] = TARGET_STEP_RATIO, TARGET_STEP_RNEAS
             r["met"] = bool(r["ratio"] <= TARGET_STEP_RATIO
@@ -237,11 +252,13 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         cplant_row["rneas"] = cp / cpp["rnea"]
     rows += [row, api, cplant_row]
     if recursive and cpp_explicit is not None:  # the explicit form in the same run, its floor
-        ce = medians[7]
+        ce_python = medians[7]
+        ce = cpp_explicit.get("law", ce_python)
         formed = make_row(f"controller_step/{name}/m=1 (compiled, explicit Y)", ce,
                           cpp_explicit["step"], backend="compiled", regressor_form="explicit",
-                          rnea_us=cpp["rnea"], floor_rneas=cpp_explicit["step"] / cpp["rnea"],
-                          rneas=ce / cpp["rnea"], recursive_over_explicit=cs / ce,
+                          timed_in=timed, python_call_us=ce_python, rnea_us=cpp["rnea"],
+                          floor_rneas=cpp_explicit["step"] / cpp["rnea"],
+                          rneas=ce / cpp["rnea"], recursive_over_explicit=step_us / ce,
                           psi_evaluations=calls)  # fmt: skip
         rows.append(formed)
     if units:

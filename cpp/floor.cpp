@@ -2,7 +2,9 @@
 // plant right-hand side make (the same list as benchmarks/bench_backends.py's Python-called
 // floor), and one RNEA of the same robot as the unit, so that a step reads as "k RNEAs".
 // Timed here, without the Python binding between the calls; `holoforce bench` reports them in
-// the same run as the compiled step. Nothing here is used by a simulation.
+// the same run as the compiled step, and (given the compiled law) that step itself timed in
+// C++ beside them: Law::compute + Law::derivative at the same states, no binding either.
+// Nothing here is used by a simulation.
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -24,6 +26,7 @@
 #include <vector>
 
 #include "kinematics_impl.hpp"
+#include "law.hpp"
 #include "regressor_products.hpp"
 
 namespace py = pybind11;
@@ -73,15 +76,23 @@ std::vector<double> medians_us(const std::vector<std::function<void(size_t)>>& f
 // (``recursive``, options.regressor = "recursive": regressor_products.cpp, Pinocchio's
 // forwardKinematics and spatial algebra) or the two joint torque regressors ("explicit"); the
 // plant's kinematics with rates, J, J̇, crba, nonLinearEffects. Beside them: one RNEA, one
-// joint torque regressor, one recursion, crba and nonLinearEffects alone.
+// joint torque regressor, one recursion, crba and nonLinearEffects alone, and (``law`` given)
+// the compiled step itself, "law": Law::compute(t, q, q̇, x) + Law::derivative(·, λ) at the
+// states (T, Q, DQ, X rows) with the forces ``lam``, what the binding's law.derivative runs.
 std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_n,
                                        const std::string& true_text, int fid_t, const Mat& Q,
                                        const Mat& DQ, int psi_calls, bool regressor,
                                        long number, int repeat, bool recursive,
-                                       int product_columns) {
-  const auto qs = rows_of(Q), dqs = rows_of(DQ);
+                                       int product_columns,
+                                       const std::shared_ptr<hfcore::Law>& law,
+                                       const Vec& T, const Mat& X, const Vec& lam) {
+  const auto qs = rows_of(Q), dqs = rows_of(DQ), xs = rows_of(X);
   if (qs.empty() || qs.size() != dqs.size())
     throw std::invalid_argument("floor: Q and DQ need the same, non-zero number of rows");
+  if (law && (size_t(T.size()) != qs.size() || xs.size() != qs.size() ||
+              X.cols() != law->state_size() || lam.size() != law->m || Q.cols() != law->n))
+    throw std::invalid_argument(
+        "floor: the law's T, X and lam do not fit the states (a t and an x per row, m forces)");
   auto nominal = hfcore::make_kinematics(nominal_text);
   auto plant = hfcore::make_kinematics(true_text);
   for (const auto* kin : {nominal.get(), plant.get()}) {
@@ -139,20 +150,29 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   auto one_recursion = [&](size_t k) {  // Y π and Yᵀ w (one column), or nothing
     if (products) (*products)(qs[k], dqs[k], dqs[k], zero, pi, W1, y, YtW1);
   };
+  hfcore::ControlOutput law_out;
+  Vec dx;
+  auto law_step = [&](size_t k) {  // bind/law.cpp's derivative, without the binding
+    if (!law) return;
+    law->compute(T[Eigen::Index(k)], qs[k], dqs[k], xs[k], law_out);
+    law->derivative(law_out, lam, dx);
+  };
   auto crba = [&](size_t k) { pinocchio::crba(mt, dt, qs[k]); };
   auto nle = [&](size_t k) { pinocchio::nonLinearEffects(mt, dt, qs[k], dqs[k]); };
 
-  const std::vector<std::string> names = {"step", "plant",  "rnea", "regressor",
-                                           "crba", "nle", "recursion"};
+  std::vector<std::string> names = {"step", "plant", "rnea", "regressor",
+                                     "crba", "nle",   "recursion"};
+  std::vector<std::function<void(size_t)>> fns = {step, plant_rhs, rnea, one_regressor,
+                                                  crba, nle,       one_recursion};
+  if (law) names.emplace_back("law"), fns.emplace_back(law_step);
   std::vector<double> times;
   {
     py::gil_scoped_release release;  // nothing below touches a Python object
-    times = medians_us({step, plant_rhs, rnea, one_regressor, crba, nle, one_recursion},
-                       qs.size(), number, repeat);
+    times = medians_us(fns, qs.size(), number, repeat);
   }
-  if (!products) times.back() = std::numeric_limits<double>::quiet_NaN();
   std::map<std::string, double> out;
   for (size_t i = 0; i < names.size(); ++i) out[names[i]] = times[i];
+  if (!products) out["recursion"] = std::numeric_limits<double>::quiet_NaN();
   return out;
 }
 
@@ -163,7 +183,11 @@ void bind_floor(py::module_& mod) {
           py::arg("true_model"), py::arg("true_frame"), py::arg("Q"), py::arg("DQ"),
           py::arg("psi_calls"), py::arg("regressor"), py::arg("number"), py::arg("repeat"),
           py::arg("recursive") = false, py::arg("product_columns") = 0,
+          py::arg("law").none(true) = nullptr, py::arg("T") = Vec(), py::arg("X") = Mat(),
+          py::arg("lam") = Vec(),
           "Median µs per call, timed in C++: the step's and the plant's Pinocchio calls, one "
           "RNEA, one joint torque regressor, crba, nonLinearEffects, one recursion of the "
-          "regressor's products (NaN: the model has a joint it does not take; cpp/floor.cpp).");
+          "regressor's products (NaN: the model has a joint it does not take) and, given a "
+          "compiled Law with a t and an x per state and the forces lam, its step "
+          "(compute + derivative) as 'law' (cpp/floor.cpp).");
 }

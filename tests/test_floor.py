@@ -1,7 +1,8 @@
 """The C++ floor of a compiled step (cpp/floor.cpp): the Pinocchio calls timed in C++.
 
-Only what can fail without timing anything: the entries it returns, and its refusals of states
-or frames that do not fit the models (its times are the benchmark's, bench_backends.py).
+Only what can fail without timing anything: the entries it returns (the compiled step itself,
+"law", when the law is given), and its refusals of states, frames or law inputs that do not
+fit (its times are the benchmark's, bench_backends.py).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 from holoforce.compiled import core_module
+from holoforce.control.compiled import core_law
 from holoforce.simulation import build_simulation
 
 core, reason = core_module()
@@ -23,10 +25,14 @@ pytestmark = pytest.mark.skipif(
 ENTRIES = {"step", "plant", "rnea", "regressor", "crba", "nle", "recursion"}
 
 
-def _paper():
+def _sim():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+        return build_simulation("paper_two_link", overrides={"simulation.duration": 0.01})
+
+
+def _paper():
+    sim = _sim()
     ctrl, plant = sim.controller, sim.plant
     return (ctrl.constraint.robot.model, ctrl.constraint.frame_id, plant.robot.model,
             plant.constraint.frame_id)  # fmt: skip
@@ -64,3 +70,32 @@ def test_every_entry_is_a_positive_time(recursion):
 def test_states_and_frames_that_do_not_fit_are_refused(Q, DQ, kwargs):
     with pytest.raises(ValueError, match="floor: "):
         _floor(Q, DQ, **kwargs)
+
+
+def _law_inputs(rows: int):
+    """The compiled paper law and a t, q, q̇, x per row (near its initial state), λ."""
+    ctrl = _sim().controller
+    rng = np.random.default_rng(1)
+    Q = ctrl.constraint.reference_q + 0.01 * rng.standard_normal((rows, 2))
+    X = ctrl.initial_state() + 0.1 * rng.standard_normal((rows, ctrl.state_size))
+    return core_law(core, ctrl), np.linspace(0.0, 0.1, rows), Q, rng.standard_normal((rows, 2)), X
+
+
+def test_the_compiled_step_is_timed_beside_its_floor():
+    """Given the compiled law, its step (compute + derivative at each state) is one more
+    entry, "law", timed in the same interleaved repeats."""
+    law, T, Q, DQ, X = _law_inputs(4)
+    times = _floor(Q, DQ, law=law, T=T, X=X, lam=np.array([5.0]))
+    assert set(times) == ENTRIES | {"law"}
+    assert all(math.isfinite(v) and v > 0 for v in times.values())
+
+
+@pytest.mark.parametrize(
+    "change", [{"T": np.zeros(3)}, {"X": np.zeros((4, 2))}, {"lam": np.zeros(2)}],
+    ids=["a t short", "x of the wrong size", "two forces for m = 1"],
+)
+def test_law_inputs_that_do_not_fit_are_refused(change):
+    law, T, Q, DQ, X = _law_inputs(4)
+    given = {"T": T, "X": X, "lam": np.array([5.0]), **change}
+    with pytest.raises(ValueError, match="floor: the law's T, X and lam do not fit"):
+        _floor(Q, DQ, law=law, **given)

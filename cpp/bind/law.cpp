@@ -39,6 +39,15 @@ bool as_vector(const Array& a, long size, Vec& out) {
   return true;
 }
 
+// A one-dimensional float array into ``out`` (its buffer reused when the size is the same);
+// another shape is a ValueError naming the argument.
+void read_vector(const Array& a, const char* name, Vec& out) {
+  if (a.ndim() != 1)
+    throw std::invalid_argument(std::string(name) + " must be a vector (a 1-D array), not " +
+                                std::to_string(a.ndim()) + "-D");
+  out = Eigen::Map<const Vec>(a.data(), a.shape(0));
+}
+
 }  // namespace
 
 void bind_law(py::module_& mod) {
@@ -114,10 +123,14 @@ void bind_law(py::module_& mod) {
              return output_dict(law.compute(t, q, dq, x));
            })
       .def("derivative",
-           [](const Law& law, double t, const Vec& q, const Vec& dq, const Vec& x, const Vec& lam) {
-             // the hot path's out-parameters (benchmarks/bench_backends.py times this call)
+           [](const Law& law, double t, const Array& q_in, const Array& dq_in, const Array& x_in,
+              const Array& lam_in) {
+             // the hot path's arguments and out-parameters, reused (benchmarks/bench_backends.py
+             // times this call): a float64 vector is read in place, copied into its buffer
              thread_local ControlOutput out;
-             thread_local Vec dx;
+             thread_local Vec q, dq, x, lam, dx;
+             read_vector(q_in, "q", q), read_vector(dq_in, "dq", dq);
+             read_vector(x_in, "x", x), read_vector(lam_in, "lam", lam);
              law.compute(t, q, dq, x, out);
              law.derivative(out, lam, dx);
              return dx;
