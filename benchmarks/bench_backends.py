@@ -7,9 +7,10 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   calls the step makes, called from Python (``computeFrameJacobian`` per ψ* evaluation,
   counted, the kinematics with rates, the frame Jacobian and its rate, and two
   ``computeJointTorqueRegressor`` for a Pinocchio regressor). The compiled row is one call into
-  ``holoforce._core``; its ``floor_us`` is the same Pinocchio calls timed in C++
-  (``_core.floor_us``, cpp/floor.cpp: no binding between them; ``floor_python_us`` keeps the
-  Python-called floor). Its ``median_us`` is the compiled step timed in C++ too, beside its
+  ``holoforce._core``; its ``floor_us`` is the Pinocchio calls of the compiled step timed in
+  C++ (``_core.floor_us``, cpp/floor.cpp: no binding between them, and no
+  ``updateFramePlacements``, which the compiled step does not call: ``getFrameJacobian`` sets
+  the contact frame's placement; ``floor_python_us`` keeps the Python-called floor). Its ``median_us`` is the compiled step timed in C++ too, beside its
   floor in the same ``floor_us`` call (``Law::compute`` + ``Law::derivative`` at the same
   states: ``timed_in = "C++"``), so that step and floor are timed alike; ``python_call_us``
   keeps the same step called from Python (``law.derivative(t, q, q̇, x, λ)``: the binding's

@@ -124,7 +124,8 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
     const Vec &q = qs[k], &dq = dqs[k];
     for (int i = 0; i < psi_calls; ++i) pinocchio::computeFrameJacobian(mn, dn, q, fn, LWA, J);
     pinocchio::computeJointJacobiansTimeVariation(mn, dn, q, dq);
-    pinocchio::updateFramePlacements(mn, dn);
+    // (no updateFramePlacements: the compiled step reads only the contact frame's placement,
+    // which getFrameJacobian sets; Kinematics::configure(q, &dq, false))
     pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
     pinocchio::getFrameJacobianTimeVariation(mn, dn, fn, LWA, Jd);
     if (regressor && recursive) {

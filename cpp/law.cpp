@@ -246,40 +246,44 @@ void Regressor::products(const Vec& q, const Vec& dq, const Vec& u, const Vec& d
   const Vec* full = &theta;
   if (!columns.empty()) {  // θ_b scattered into the standard columns
     w.full.setZero(n_standard);
-    for (size_t j = 0; j < columns.size(); ++j) w.full[columns[j]] = theta[j];
+    for (size_t j = 0; j < columns.size(); ++j) w.full[columns[j]] = theta[Eigen::Index(j)];
     full = &w.full;
   }
   Mat& out = columns.empty() ? YtW : w.YtWstd;
   out.resize(n_standard, k);
   (*recursion)(q, dq, u, du, full->head(n_inertial), W, y, out.topRows(n_inertial));
+  // (entry by entry: a row of a column-major matrix per joint was a block expression each,
+  // their set-up costlier than the few products they hold)
   const double band = pin.coulomb_band;
+  const Vec& th = *full;
   int row = n_inertial;
   if (pin.friction == RegressorFriction::joint) {
     for (int i = 0; i < nv; ++i) {
       const double c = coulomb_column(dq[i], band);
-      y[i] += (*full)[row + i] * dq[i] + (*full)[row + nv + i] * c;
-      out.row(row + i) = dq[i] * W.row(i);
-      out.row(row + nv + i) = c * W.row(i);
+      y[i] += th[row + i] * dq[i] + th[row + nv + i] * c;
+      for (int j = 0; j < k; ++j)
+        out(row + i, j) = dq[i] * W(i, j), out(row + nv + i, j) = c * W(i, j);
     }
     row += 2 * nv;
   } else if (pin.friction == RegressorFriction::shared) {
-    out.row(row).setZero(), out.row(row + 1).setZero();
+    out.middleRows(row, 2).setZero();
     for (int i = 0; i < nv; ++i) {
       const double c = coulomb_column(dq[i], band);
-      y[i] += (*full)[row] * dq[i] + (*full)[row + 1] * c;
-      out.row(row) += dq[i] * W.row(i);
-      out.row(row + 1) += c * W.row(i);
+      y[i] += th[row] * dq[i] + th[row + 1] * c;
+      for (int j = 0; j < k; ++j) out(row, j) += dq[i] * W(i, j), out(row + 1, j) += c * W(i, j);
     }
     row += 2;
   }
   if (pin.armature)
     for (int i = 0; i < nv; ++i) {
-      y[i] += (*full)[row + i] * du[i];
-      out.row(row + i) = du[i] * W.row(i);
+      y[i] += th[row + i] * du[i];
+      for (int j = 0; j < k; ++j) out(row + i, j) = du[i] * W(i, j);
     }
   if (columns.empty()) return;
-  YtW.resize(columns.size(), k);  // BaseParameterization: the rows idx_1
-  for (size_t j = 0; j < columns.size(); ++j) YtW.row(j) = out.row(columns[j]);
+  const int nb = int(columns.size());
+  YtW.resize(nb, k);  // BaseParameterization: the rows idx_1
+  for (int j = 0; j < k; ++j)
+    for (int b = 0; b < nb; ++b) YtW(b, j) = out(columns[size_t(b)], j);
 }
 
 Mat Law::regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du) const {
