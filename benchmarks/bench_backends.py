@@ -10,17 +10,17 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   ``holoforce._core``; its ``floor_us`` is the Pinocchio calls of the compiled step timed in
   C++ (``_core.floor_us``, cpp/floor.cpp: no binding between them, and no
   ``updateFramePlacements``, which the compiled step does not call: ``getFrameJacobian`` sets
-  the contact frame's placement; ``floor_python_us`` keeps the Python-called floor). Its ``median_us`` is the compiled step timed in C++ too, beside its
-  floor in the same ``floor_us`` call (``Law::compute`` + ``Law::derivative`` at the same
-  states: ``timed_in = "C++"``), so that step and floor are timed alike; ``python_call_us``
-  keeps the same step called from Python (``law.derivative(t, q, q̇, x, λ)``: the binding's
-  argument conversions and result array on top). ``rneas`` is the median in C++ RNEAs of
-  the same robot, measured in the same run; for the Panda its targets are ≤ 1.2× the C++
-  floor and ≤ 6 RNEAs. With
-  ``controller.options.regressor = "auto"`` (the default: the compiled core's recursion) or
-  ``"recursive"``, the compiled law takes Y θ̂, Yᵀ J* s and E2ᵀ Y from the recursion
-  (cpp/regressor_products.cpp), and the C++ floor times that call in place of the two joint
-  torque regressors;
+  the contact frame's placement; ``floor_python_us`` keeps the Python-called floor). Its
+  ``median_us`` is the compiled step timed in C++ too, beside its floor in the same
+  ``floor_us`` call (``Law::compute`` + ``Law::derivative`` at the same states:
+  ``timed_in = "C++"``), so that step and floor are timed alike; ``python_call_us`` keeps the
+  same step called from Python (``law.derivative(t, q, q̇, x, λ)``: the binding's argument
+  conversions and result array on top). ``rneas`` is the median in C++ RNEAs of the same
+  robot, measured in the same run; for the Panda its targets are ≤ 1.2× the C++ floor and
+  ≤ 6 RNEAs. With ``controller.options.regressor = "auto"`` (the default: the compiled
+  core's recursion) or ``"recursive"``, the compiled law takes Y θ̂, Yᵀ J* s and E2ᵀ Y from
+  the recursion (cpp/regressor_products.cpp), and the C++ floor times that call in place of
+  the two joint torque regressors;
 * ``controller_step/<robot>/m=1 (compiled, explicit Y)``: the same law with Y formed
   (``regressor = "explicit"``), in the same run, timed in C++ beside the explicit form's C++
   floor (two joint torque regressors); ``recursive_over_explicit`` is the recursive row's
