@@ -208,7 +208,10 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         # the compiled step itself timed in C++ beside its floor ("law"), at the same states
         at = {"T": np.array([st[0] for st in states]), "X": np.array([st[4] for st in states]),
               "lam": lam}  # fmt: skip
-        cpp = core.floor_us(*args, recursive=recursive, product_columns=columns, law=law, **at)
+        # the law's recursion reads the placements of ψ*'s first evaluation: so does the floor
+        shared = bool(getattr(law, "share_placements", False))
+        cpp = core.floor_us(*args, recursive=recursive, product_columns=columns,
+                            shared_placements=shared, law=law, **at)  # fmt: skip
         if recursive:
             cpp_explicit = core.floor_us(*args, law=explicit, **at)
     s, sf, p, pf = medians[:4]

@@ -127,11 +127,21 @@ void Constraint::evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t
 }
 
 void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const {
-  // FrameConstraint.residual: one computeFrameJacobian, then (G B) J_f for an offset point
-  Kinematics& kin = *residual_kin;
+  residual_on(*residual_kin, false, q, t, phi, A, phi_t);
+}
+
+void Constraint::residual(Kinematics& kin, const Vec& q, double t, Vec& phi, Mat& A,
+                          Vec& phi_t) const {
+  residual_on(kin, true, q, t, phi, A, phi_t);
+}
+
+void Constraint::residual_on(Kinematics& kin, bool all_joints, const Vec& q, double t, Vec& phi,
+                             Mat& A, Vec& phi_t) const {
+  // FrameConstraint.residual: one computeFrameJacobian (or, all_joints, the joint Jacobians
+  // and the frame's), then (G B) J_f for an offset point
   Mat6x& Jf = w.Jfd;  // (evaluate's J̇_f buffer: residual and evaluate never overlap)
   if (surface->whole_state()) {  // ExpressionConstraint.residual (other frames: their J too)
-    if (surface->other_frames()) {
+    if (all_joints || surface->other_frames()) {
       kin.configure(q, nullptr, false);
       kin.frame_jacobian(frame_id, Jf);
     } else {
@@ -149,7 +159,12 @@ void Constraint::residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) 
     surface->state_values(kin, x, w.Jp, nullptr, q, nullptr, t, phi, A, phi_t, nullptr, nullptr);
     return;
   }
-  kin.compute_frame_jacobian(q, frame_id, Jf);
+  if (all_joints) {
+    kin.configure(q, nullptr, false);
+    kin.frame_jacobian(frame_id, Jf);
+  } else {
+    kin.compute_frame_jacobian(q, frame_id, Jf);
+  }
   const Vec3 pf = kin.frame_translation(frame_id);
   Mat& G = w.Gr;
   if (has_offset) {
@@ -173,7 +188,8 @@ double Constraint::certified_step_squared(bool square) const {
 }
 
 void Constraint::newton(const Vec& q0, double t, const Idx& idx, const char* what,
-                        const Vec& where, Values* first, Root& root) const {
+                        const Vec& where, Values* first, Root& root,
+                        Kinematics* first_kin) const {
   // ManifoldSolver._newton: Newton / Gauss–Newton on φ(q, t) = 0 in q[idx], backtracking
   // (into root; the iterates are the scratch buffers w)
   Vec& q = w.q;
@@ -181,7 +197,10 @@ void Constraint::newton(const Vec& q0, double t, const Idx& idx, const char* wha
   Vec &phi = w.phi, &phi_t = w.phi_t;
   Mat& A = w.A;
   root.phi_valid = true;
-  residual(q, t, phi, A, phi_t);
+  if (first_kin != nullptr)
+    residual(*first_kin, q, t, phi, A, phi_t);
+  else
+    residual(q, t, phi, A, phi_t);
   if (first != nullptr) {
     first->phi = phi;
     first->A = A;
@@ -268,10 +287,10 @@ void Constraint::newton(const Vec& q0, double t, const Idx& idx, const char* wha
 }
 
 void Constraint::psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q,
-                                Values& at_q_m) const {
+                                Values& at_q_m, Kinematics* at_q_kin) const {
   // ManifoldSolver.psi_from_state (its warm-start memory is not used by the closed loop)
   Root& root = w.root;
-  newton(q, t, p.q2, "psi", q, &at_q, root);
+  newton(q, t, p.q2, "psi", q, &at_q, root, at_q_kin);
   q_m = root.q;
   if (root.phi_valid) {
     at_q_m.phi = root.phi, at_q_m.A = root.A, at_q_m.phi_t = root.phi_t;

@@ -97,17 +97,23 @@ class Constraint {
   void evaluate(Kinematics& kin, const Vec& q, const Vec* dq, double t, bool need_rates,
                 Values& v) const;  // the same into v (the hot path: no allocation)
   void residual(const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const;
+  // the same on ``kin``, configured at q for every joint (computeJointJacobians: the placements
+  // of all the bodies, which a caller then reads at q without computing them again)
+  void residual(Kinematics& kin, const Vec& q, double t, Vec& phi, Mat& A, Vec& phi_t) const;
   // psi.py::ManifoldSolver._newton; returns false in ``phi_valid`` when the step was certified
   struct Root {
     Vec q, phi, phi_t;
     Mat A;
     bool phi_valid = true;
   };
+  // (``first_kin``: the first evaluation, at q0, on it, configured at q0 for every joint)
   void newton(const Vec& q0, double t, const Idx& idx, const char* what, const Vec& where,
-              Values* first, Root& root) const;
+              Values* first, Root& root, Kinematics* first_kin = nullptr) const;
   double certified_step_squared(bool square) const;
-  // psi.py::ManifoldSolver.psi_from_state: (q_m, at_q, at_q_m)
-  void psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q, Values& at_q_m) const;
+  // psi.py::ManifoldSolver.psi_from_state: (q_m, at_q, at_q_m); ``at_q_kin``: at_q evaluated
+  // on it (left configured at the measured q, every joint: the law's regressor reads it)
+  void psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q, Values& at_q_m,
+                      Kinematics* at_q_kin = nullptr) const;
   // Constraint.evaluate / Constraint.state at (q, q̇, t) on a fresh Kinematics (for tests)
   Values evaluate_at(const Vec& q, const Vec* dq, double t) const;
   // state.py::velocity_map, velocity_map_rate, velocity_drift_rate
@@ -119,6 +125,9 @@ class Constraint {
                           const Vec& drift) const;
 
  private:
+  // residual on kin (``all_joints``: configured at q for every joint, else its frame's only)
+  void residual_on(Kinematics& kin, bool all_joints, const Vec& q, double t, Vec& phi, Mat& A,
+                   Vec& phi_t) const;
   // the surface's (h, G, ∂h/∂t) at p, t, the motion memoised per instant (MotionSignal's memo)
   void surface_at(const Vec3& p, double t, Vec& h, Mat& G, Vec& h_t) const;
   void motion_at(double t) const;  // w.motion_d, _dd, _ddd at t (memoised per instant)

@@ -79,11 +79,13 @@ std::vector<double> medians_us(const std::vector<std::function<void(size_t)>>& f
 // joint torque regressor, one recursion, crba and nonLinearEffects alone, and (``law`` given)
 // the compiled step itself, "law": Law::compute(t, q, q̇, x) + Law::derivative(·, λ) at the
 // states (T, Q, DQ, X rows) with the forces ``lam``, what the binding's law.derivative runs.
+// ``shared_placements`` (the law's share_placements): the step's first ψ* evaluation computes
+// every joint's Jacobian and its recursion reads those placements (no kinematics of its own).
 std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_n,
                                        const std::string& true_text, int fid_t, const Mat& Q,
                                        const Mat& DQ, int psi_calls, bool regressor,
                                        long number, int repeat, bool recursive,
-                                       int product_columns,
+                                       int product_columns, bool shared_placements,
                                        const std::shared_ptr<hfcore::Law>& law,
                                        const Vec& T, const Mat& X, const Vec& lam) {
   const auto qs = rows_of(Q), dqs = rows_of(DQ), xs = rows_of(X);
@@ -120,16 +122,26 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   Vec y;
   Mat YtW(pi.size(), product_columns), YtW1(pi.size(), 1);
 
+  // shared_placements (Law::share_placements): ψ*'s first evaluation computes every joint's
+  // Jacobian (the placements the recursion then reads: it computes no kinematics of its own)
+  const bool share = shared_placements && recursive && regressor && psi_calls > 0;
   auto step = [&](size_t k) {
     const Vec &q = qs[k], &dq = dqs[k];
-    for (int i = 0; i < psi_calls; ++i) pinocchio::computeFrameJacobian(mn, dn, q, fn, LWA, J);
+    for (int i = 0; i < psi_calls; ++i) {
+      if (share && i == 0) {
+        pinocchio::computeJointJacobians(mn, dn, q);
+        pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
+      } else {
+        pinocchio::computeFrameJacobian(mn, dn, q, fn, LWA, J);
+      }
+    }
     pinocchio::computeJointJacobiansTimeVariation(mn, dn, q, dq);
     // (no updateFramePlacements: the compiled step reads only the contact frame's placement,
     // which getFrameJacobian sets; Kinematics::configure(q, &dq, false))
     pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
     pinocchio::getFrameJacobianTimeVariation(mn, dn, fn, LWA, Jd);
-    if (regressor && recursive) {
-      (*products)(q, dq, dq, zero, pi, W, y, YtW);
+    if (regressor && recursive) {  // (dn is at q: the kinematics with rates above)
+      (*products)(q, dq, dq, zero, pi, W, y, YtW, share ? nominal.get() : nullptr);
     } else if (regressor) {
       pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
       pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
@@ -184,11 +196,12 @@ void bind_floor(py::module_& mod) {
           py::arg("true_model"), py::arg("true_frame"), py::arg("Q"), py::arg("DQ"),
           py::arg("psi_calls"), py::arg("regressor"), py::arg("number"), py::arg("repeat"),
           py::arg("recursive") = false, py::arg("product_columns") = 0,
-          py::arg("law").none(true) = nullptr, py::arg("T") = Vec(), py::arg("X") = Mat(),
-          py::arg("lam") = Vec(),
+          py::arg("shared_placements") = false, py::arg("law").none(true) = nullptr,
+          py::arg("T") = Vec(), py::arg("X") = Mat(), py::arg("lam") = Vec(),
           "Median µs per call, timed in C++: the step's and the plant's Pinocchio calls, one "
           "RNEA, one joint torque regressor, crba, nonLinearEffects, one recursion of the "
           "regressor's products (NaN: the model has a joint it does not take) and, given a "
           "compiled Law with a t and an x per state and the forces lam, its step "
-          "(compute + derivative) as 'law' (cpp/floor.cpp).");
+          "(compute + derivative) as 'law'; shared_placements: the step's recursion reads "
+          "the placements of its first psi evaluation (cpp/floor.cpp).");
 }

@@ -140,7 +140,9 @@ Law::Law(std::shared_ptr<Constraint> c, std::shared_ptr<Kinematics> k,
           force_extension == ForceExtension::normal_adaptive ||
               force_extension == ForceExtension::composite ||
               (use_robust && std::isnan(y2_fixed)),
-          *constraint)) {
+          *constraint)),
+      share_placements(recursive && evaluate_at_measured && !jacobian_at_measured &&
+                       RegressorProducts::same_model(*reg->reg, *constraint->residual_kin)) {
   if (reg == nullptr && !(computed_torque && !ct_regressor))
     throw std::invalid_argument("the law needs a regressor");
   if (computed_torque && !ct_regressor && robot == nullptr)
@@ -166,9 +168,9 @@ void Law::terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* kno
 // MotionForceController.nominal_terms: ψ*'s Newton solve from the measured q, its failure a
 // ControlError naming the measured q1
 void psi_for_law(const Constraint& c, const Vec& q, double t, Vec& q_m, Values& at_q,
-                 Values& at_q_m) {
+                 Values& at_q_m, Kinematics* at_q_kin) {
   try {
-    c.psi_from_state(q, t, q_m, at_q, at_q_m);
+    c.psi_from_state(q, t, q_m, at_q, at_q_m, at_q_kin);
   } catch (const CoreError& exc) {
     if (exc.kind != "ProjectionError" && exc.kind != "SingularPartitionError") throw;
     throw CoreError("ControlError",
@@ -179,17 +181,21 @@ void psi_for_law(const Constraint& c, const Vec& q, double t, Vec& q_m, Values& 
 }
 
 
-void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A) const {
+Kinematics* Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd,
+                               Mat& A) const {
   // MotionForceController.nominal_terms, for evaluate_at = "measured" (the q, q̇ of Y are
   // the measured ones; evaluate_at = "nominal_manifold" is not compiled)
   const Constraint& c = *constraint;
   if (jacobian_at_measured) {
     terms_at(q, dq, t, nullptr, J, Jd, A);
-    return;
+    return nullptr;
   }
   Vec& q_m = w.q_m;
   Values &at_q = w.at_q, &at_q_m = w.at_q_m;
-  psi_for_law(c, q, t, q_m, at_q, at_q_m);
+  // the recursion's Y is at the measured q: ψ*'s first evaluation (at q) on the regressor's
+  // model computes q's placements once for both
+  Kinematics* placed = share_placements ? reg->reg.get() : nullptr;
+  psi_for_law(c, q, t, q_m, at_q, at_q_m, placed);
   VelocityMap& known = w.known;
   c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m, known);
   take(dq, c.p.q1, w.dq1_m);
@@ -197,6 +203,7 @@ void Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, 
   w.dq_m = w.Jdq1 + known.v;
   terms_at(q_m, w.dq_m, t, &known, J, Jd, A);
   A = at_q.A;  // A* at the measured q
+  return placed;
 }
 
 void Regressor::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
@@ -238,7 +245,8 @@ void Regressor::standard_regressor(const Vec& q, const Vec& dq, const Vec& u, co
 }
 
 void Regressor::products(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
-                         const Vec& theta, const Mat& W, Vec& y, Mat& YtW) const {
+                         const Vec& theta, const Mat& W, Vec& y, Mat& YtW,
+                         Kinematics* placed) const {
   // regressor_product.py::RegressorProducts.__call__: the recursion's inertial columns, then
   // the friction and armature columns (_extra), then the base columns Y[:, idx_1]
   const int nv = reg->nv(), k = int(W.cols());
@@ -251,7 +259,7 @@ void Regressor::products(const Vec& q, const Vec& dq, const Vec& u, const Vec& d
   }
   Mat& out = columns.empty() ? YtW : w.YtWstd;
   out.resize(n_standard, k);
-  (*recursion)(q, dq, u, du, full->head(n_inertial), W, y, out.topRows(n_inertial));
+  (*recursion)(q, dq, u, du, full->head(n_inertial), W, y, out.topRows(n_inertial), placed);
   // (entry by entry: a row of a column-major matrix per joint was a block expression each,
   // their set-up costlier than the few products they hold)
   const double band = pin.coulomb_band;
@@ -329,8 +337,9 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   Mat &J = w.J, &Jd = w.Jd, &A = w.A;
   // evaluate_at = "nominal_manifold": Y's (q, q̇) = (q_m, q̇_m) (NominalTerms.q)
   Vec &q_m = w.q_e, &dq_m = w.dq_e;
+  Kinematics* placed = nullptr;  // the regressor's model configured at q (nominal_terms)
   if (evaluate_at_measured)
-    nominal_terms(q, dq, t, J, Jd, A);
+    placed = nominal_terms(q, dq, t, J, Jd, A);
   else
     nominal_terms_manifold(q, dq, t, J, Jd, A, q_m, dq_m);
   const Vec& q_e = evaluate_at_measured ? q : q_m;
@@ -379,7 +388,7 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
       gemv(J, out.s, w.Js, false);
       W.col(0) = w.Js;
     }
-    reg->products(q_e, dq_e, u, du, out.theta_hat, W, w.y_theta, w.YtW);
+    reg->products(q_e, dq_e, u, du, out.theta_hat, W, w.y_theta, w.YtW, placed);
     const int first = adapt ? 1 : 0;
     if (adapt) w.YtJs = w.YtW.col(0);
     rows = w.YtW.rightCols(W.cols() - first).transpose();

@@ -151,8 +151,9 @@ class Regressor {
   void operator()(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, Mat& Y) const;
   // Y θ (nv) and Yᵀ W (r × k) by the recursion, Y not formed
   // (regressor_product.py::RegressorProducts.__call__); needs ``recursion``
+  // (``placed``: reg configured at q, its placements read: RegressorProducts::operator())
   void products(const Vec& q, const Vec& dq, const Vec& u, const Vec& du, const Vec& theta,
-                const Mat& W, Vec& y, Mat& YtW) const;
+                const Mat& W, Vec& y, Mat& YtW, Kinematics* placed = nullptr) const;
 
  private:
   void standard_regressor(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
@@ -167,9 +168,9 @@ class Regressor {
 };
 
 // MotionForceController.nominal_terms: ψ*'s Newton solve from the measured q, its failure a
-// ControlError naming the measured q1 (law.cpp)
+// ControlError naming the measured q1 (law.cpp); at_q on ``at_q_kin`` when given
 void psi_for_law(const Constraint& c, const Vec& q, double t, Vec& q_m, Values& at_q,
-                 Values& at_q_m);
+                 Values& at_q_m, Kinematics* at_q_kin = nullptr);
 
 class Law {
  public:
@@ -199,6 +200,10 @@ class Law {
   // used: ‖Y2‖ on line, the normal regressor)
   const bool recursive;
   const Mat product_columns;
+  // the recursion reads the placements of ψ*'s first evaluation (at the measured q, on the
+  // regressor's model): recursive, Y at the measured q, J* at q_m, and the regressor's model
+  // the constraint's (kinematics once per state)
+  const bool share_placements;
 
   int state_size() const;  // RobustAdaptiveController.state_size
   ControlOutput compute(double t, const Vec& q, const Vec& dq, const Vec& x) const;
@@ -211,8 +216,11 @@ class Law {
   void project(const Vec& theta_hat, const Vec& rho, Vec& out) const;
 
  private:
-  // nominal_terms → (J, J̇, A) (MotionForceController.nominal_terms, _terms_at)
-  void nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd, Mat& A) const;
+  // nominal_terms → (J, J̇, A) (MotionForceController.nominal_terms, _terms_at); returns the
+  // regressor's Kinematics left configured at the measured q when ψ*'s first evaluation ran
+  // on it (the recursion then reads its placements), else null
+  Kinematics* nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Mat& Jd,
+                            Mat& A) const;
   void terms_at(const Vec& q, const Vec& dq, double t, const VelocityMap* known, Mat& J, Mat& Jd,
                 Mat& A) const;
   // --- law_extensions.cpp: evaluate_at = "nominal_manifold", the force extensions, and

@@ -69,6 +69,10 @@ std::string RegressorProducts::unsupported(Kinematics& kin) {
   return "";
 }
 
+bool RegressorProducts::same_model(Kinematics& a, Kinematics& b) {
+  return a.impl().model == b.impl().model;
+}
+
 RegressorProducts::RegressorProducts(Kinematics& kin) {
   const std::string why = unsupported(kin);
   if (!why.empty()) throw std::invalid_argument("no recursive regressor products for " + why);
@@ -92,16 +96,17 @@ RegressorProducts::~RegressorProducts() = default;
 
 void RegressorProducts::operator()(const Vec& q, const Vec& dq, const Vec& u, const Vec& du,
                                    const Eigen::Ref<const Vec>& pi, const Mat& W, Vec& y,
-                                   Eigen::Ref<Mat> YtW) const {
+                                   Eigen::Ref<Mat> YtW, Kinematics* placed) const {
   RegressorProductsImpl& w = *impl_;
   const pinocchio::Model& model = w.model;
-  pinocchio::forwardKinematics(model, w.data, q);
+  if (placed == nullptr) pinocchio::forwardKinematics(model, w.data, q);
+  const auto& liMi = placed == nullptr ? w.data.liMi : placed->impl().data.liMi;
   const int nj = model.njoints, k = int(W.cols());
   if (int(w.sigma.size()) != nj * k) w.sigma.assign(size_t(nj) * k, Motion::Zero());
   w.p[0].setZero(), w.m[0].setZero(), w.a[0] = w.minus_g;
   for (int c = 0; c < k; ++c) w.sigma[c].setZero();  // σ_0 = 0 (row 0 of each column block)
   for (int i = 1; i < nj; ++i) {  // the forward sweep: p, m, a, σ, Φ
-    const SE3& X = w.data.liMi[i];
+    const SE3& X = liMi[i];
     const int parent = int(model.parents[i]), j = w.v_index[i];
     const Motion& S = w.S[i];
     const double hp = 0.5 * (dq[j] + u[j]), hm = dq[j] - hp;  // (q̇ ± u)/2 of joint i
@@ -124,7 +129,7 @@ void RegressorProducts::operator()(const Vec& q, const Vec& dq, const Vec& u, co
   for (int i = nj - 1; i > 0; --i) {  // the backward sweep: τ_i = S_iᵀ f_i, f_λ += λXᵢ* f_i
     y[w.v_index[i]] = w.S[i].dot(w.f[i]);
     const int parent = int(model.parents[i]);
-    if (parent > 0) w.f[parent] += w.data.liMi[i].act(w.f[i]);
+    if (parent > 0) w.f[parent] += liMi[i].act(w.f[i]);
   }
 }
 

@@ -14,10 +14,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from holoforce.compiled import core_module, core_signal
+from holoforce.compiled import core_module, core_signal, core_struct
 from holoforce.constraints import load_constraint
 from holoforce.constraints.compiled import core_constraint
-from holoforce.control.compiled import core_law
+from holoforce.control.compiled import LAW_PARTS, core_law, law_record, regressor_record
 from holoforce.robot import Configuration, Robot
 from holoforce.signals import signal_from_spec
 from holoforce.simulation import build_simulation
@@ -723,3 +723,49 @@ def test_example_law_and_plant_kernels(name):
         close(law.derivative(t, q, dq, x, lam), ctrl.derivative(out, lam))
         tau = 5.0 * rng.standard_normal(plant.n)
         check_plant(p, plant, t, q, dq, tau)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "shared"),
+    [
+        ({}, True),  # the default: Y at the measured q (its placements from ψ*'s first φ)
+        ({"controller.options.jacobian_at": "measured"}, False),  # no ψ*: the recursion's own
+        ({"controller.options.regressor": "explicit"}, False),  # Y formed: no recursion
+    ],
+)
+def test_kinematics_once_per_state(overrides, shared):
+    """The recursion reads the joint placements that ψ*'s first evaluation (at the measured q)
+    computed on the regressor's model, when it runs at that q: the same τ, signals and ẋ_c as
+    Python either way."""
+    sim = build_simulation("panda_plane", overrides={"simulation.duration": 0.01, **overrides})
+    ctrl = sim.controller
+    law = core_law(core, ctrl)
+    assert law.share_placements is shared
+    rng = np.random.default_rng(21)
+    for t in (0.0, 0.37):
+        q, dq = near_manifold(ctrl.constraint, rng, t, spread=0.02)
+        x = ctrl.initial_state() + 0.1 * rng.standard_normal(ctrl.state_size)
+        got, out = law.compute(t, q, dq, x), ctrl.compute(t, q, dq, x)
+        close(got["tau"], out.tau)
+        close(got["rho"], out.cache["rho"])
+        lam = np.array([3.0])
+        close(law.derivative(t, q, dq, x, lam), ctrl.derivative(out, lam))
+
+
+def test_a_regressor_on_another_model_does_not_share_its_placements():
+    """A standard regressor built on another model than the constraint's (here the heavier
+    plant's) computes its own kinematics: the constraint's placements are not its own."""
+    sim = build_simulation("panda_plane", overrides={"simulation.duration": 0.01})
+    ctrl = sim.controller
+    record = law_record(ctrl)
+    parts = {part: core_struct(getattr(core, cls), record[part])
+             for part, (cls, _) in LAW_PARTS.items()}  # fmt: skip
+    cls, values, _ = regressor_record(core, ctrl.parameterization)
+    other = core.Regressor(core_struct(getattr(core, cls), values),
+                           sim.plant.robot.model.saveToString())  # fmt: skip
+    law = core.Law(core_constraint(core, ctrl.constraint),
+                   ctrl.constraint.robot.model.saveToString(), parts["controller"],
+                   parts["gains"], parts["options"], other, core_signal(core, ctrl.q1d, ctrl.n1),
+                   core_signal(core, ctrl.lambda_d, ctrl.m), None)  # fmt: skip
+    assert other.recursive and law.share_placements is False
+    assert core_law(core, ctrl).share_placements is True

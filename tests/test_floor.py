@@ -45,7 +45,11 @@ def _floor(Q, DQ, *, frames=None, psi_calls=2, number=20, repeat=3, **recursion)
                          psi_calls, False, number, repeat, **recursion)  # fmt: skip
 
 
-@pytest.mark.parametrize("recursion", [{}, {"recursive": True, "product_columns": 2}])
+@pytest.mark.parametrize(
+    "recursion",
+    [{}, {"recursive": True, "product_columns": 2},
+     {"recursive": True, "product_columns": 1, "shared_placements": True}],
+)  # fmt: skip
 def test_every_entry_is_a_positive_time(recursion):
     """Both forms of the law's regressor work (the recursion of its products, with the columns
     of W it is asked for, or the two joint torque regressors); one recursion call beside."""

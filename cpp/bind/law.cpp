@@ -112,6 +112,7 @@ void bind_law(py::module_& mod) {
                                                         : py::cast(law.reg->paper);
                              })
       .def_property_readonly("state_size", &Law::state_size)
+      .def_readonly("share_placements", &Law::share_placements)
       .def_property_readonly("gains", [](const Law& law) { return law.gains; })
       .def_property_readonly("options", [](const Law& law) { return law.options; })
       .def("regressor",
