@@ -241,11 +241,11 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
                    floor_python_us=sf, **units, **extra)  # fmt: skip
     api = make_row(f"controller_step/{name}/m=1 (compiled controller)", cc, cpp["step"],
                    backend="compiled", floor_python_us=sf, **units, **extra)  # fmt: skip
+    if units:
+        row["python_call_rneas"] = cs / cpp["rnea"]
     for r in (row, api):
         if units:
             r["rneas"] = r["median_us"] / cpp["rnea"]
-    if units:
-        row["python_call_rneas"] = cs / cpp["rnea"]
         if name == "panda":  # the target rows
             r["target_ratio"], r["target_rneas"] = TARGET_STEP_RATIO, TARGET_STEP_RNEAS
             r["met"] = bool(r["ratio"] <= TARGET_STEP_RATIO
