@@ -104,15 +104,45 @@ Mat Plant::mass_matrix(const Vec& q) {  // TruePlant.mass_matrix: symmetric, sca
 
 namespace {
 
+// The one normal (m = 1) N₀ᵀ = (J_pᵀ)⁺ aᵀ by a column-pivoted QR when J_p has full rank
+// r = min(n, 3) far above dgelss's cut (|R_rr| > 1e-9 |R_11|, so σ_r > 1e-10 σ₁ and the cut
+// drops nothing: the least-squares solution is unique, or for n < 3 the minimum-norm one of
+// a full row rank J_pᵀ — the same N₀ as the SVD's, to round-off). n < 3: J_p P = Q R, N₀ᵀ =
+// Q₁ R⁻ᵀ Pᵀ aᵀ; n ≥ 3: J_pᵀ P = Q R, N₀ᵀ = P R⁻¹ (Qᵀ aᵀ)₁‥₃. False: rank-deficient or near
+// it (a singular arm), the SVD decides.
+bool full_rank_normal(const Mat& Jp, const Mat& A, Vec3& n0) {
+  const Eigen::Index n = Jp.cols();
+  if (n < 3) {
+    using Mat3x = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3>;
+    const Eigen::ColPivHouseholderQR<Mat3x> qr{Mat3x(Jp)};
+    const auto& R = qr.matrixQR();
+    if (!(std::abs(R(n - 1, n - 1)) > 1e-9 * qr.maxPivot())) return false;
+    Vec3 y = Vec3::Zero();
+    y.head(n) = R.topLeftCorner(n, n).triangularView<Eigen::Upper>().transpose().solve(
+        qr.colsPermutation().transpose() * A.row(0).transpose());
+    n0 = qr.householderQ() * y;
+    return true;
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 3>> qr(Jp.transpose());
+  if (!(std::abs(qr.matrixQR()(2, 2)) > 1e-9 * qr.maxPivot())) return false;
+  n0 = qr.solve(A.row(0).transpose());
+  return true;
+}
+
 // friction.py::TangentialFriction._normal_part without a constant normal: N = A J_p⁺
 // (cartesian_normals: the minimum-norm least-squares N of N J_p = A, singular values of J_p
 // ≤ 1e-12 σ₁ dropped as LAPACK dgelss does), then N₀ (N₀ᵀṗ)/‖N₀‖² (m = 1) or N⁺ (N ṗ)
-// (np.linalg.pinv). J_pᵀ Nᵀ = Aᵀ is first brought to 3 equations: for n > 3, J_pᵀ = Q R
-// (Householder, R 3×3 with J_p's singular values) and R Nᵀ = (Qᵀ Aᵀ)₁‥₃; for n ≤ 3, J_pᵀ
-// padded with zero rows (zero singular values, dropped by the cut; the same minimum-norm
-// solution). So the SVD is of a fixed-size 3×3 matrix: no heap, no QR preconditioner.
+// (np.linalg.pinv). One normal of a full-rank J_p: full_rank_normal. Otherwise J_pᵀ Nᵀ = Aᵀ
+// is first brought to 3 equations: for n > 3, J_pᵀ = Q R (Householder, R 3×3 with J_p's
+// singular values) and R Nᵀ = (Qᵀ Aᵀ)₁‥₃; for n ≤ 3, J_pᵀ padded with zero rows (zero
+// singular values, dropped by the cut; the same minimum-norm solution). So the SVD is of a
+// fixed-size 3×3 matrix: no heap, no QR preconditioner.
 Vec3 normal_part(const Mat& Jp, const Mat& A, const Vec3& pdot) {
   const Eigen::Index n = Jp.cols();
+  if (Vec3 n0; A.rows() == 1 && full_rank_normal(Jp, A, n0)) {
+    const double norm2 = n0.dot(n0);
+    return norm2 > 0 ? Vec3(n0 * (n0.dot(pdot) / norm2)) : Vec3::Zero();
+  }
   Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
   Mat b = Mat::Zero(3, A.rows());
   if (n <= 3) {

@@ -202,3 +202,34 @@ def test_the_plants_surface_friction_follows_the_expressions_normal(name):
             for a, b in ((got, want), (ddq, sol.ddq), (lam, sol.lam)):
                 scale = max(1.0, float(np.max(np.abs(b))))
                 assert np.max(np.abs(np.asarray(a) - b)) <= 1e-12 * scale, (a, b)
+
+
+@needs_kind
+@pytest.mark.parametrize("q2", [0.0, np.pi])
+def test_the_surface_frictions_normal_at_a_stretched_or_folded_arm(q2):
+    """The paper arm stretched (q2 = 0) or folded (q2 = π): J_p has rank 1, so the core's one
+    normal comes from the SVD with dgelss's cut (not the full-rank QR), and its external forces
+    still equal the Python plant's to 1e-12 of their size; one state off the singular set takes
+    the QR, to the same tolerance. There ṗ lies in the span of the one normal, so the sliding
+    velocity w = ṗ − N₀(N₀ᵀṗ)/‖N₀‖² is round-off: a Coulomb band of 1 mm/s keeps the friction
+    continuous in it (without one, w/‖w‖ is round-off's direction)."""
+    from holoforce.simulation.compiled import core_plant
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = build_simulation("paper_ellipse", overrides={"simulation.duration": 0.01})
+    plant, tf = sim.plant, sim.plant.tangential_friction
+    assert tf.normal is None and tf.direction == "tangent"
+    tf.coulomb_band = 1e-3
+    p = core_plant(core, plant)
+    rng = np.random.default_rng(8)
+    for q, t in (([0.6, q2], 0.0), ([1.1, q2], 0.3), ([0.75, q2 + 0.4], 0.1)):
+        q, dq = np.array(q), rng.standard_normal(2)
+        config = Configuration(plant.robot, q, dq)
+        J = tf.point_jacobian(config)
+        rank = np.linalg.matrix_rank(J, tol=1e-12 * np.linalg.norm(J, 2))
+        assert rank == (2 if q[1] != q2 else 1)
+        want = plant.external_forces(config, plant.constraint.jacobian(q, t), t)
+        got = p.external_forces(q, dq, t)
+        scale = max(1.0, float(np.max(np.abs(want))))
+        assert np.max(np.abs(np.asarray(got) - want)) <= 1e-12 * scale, (got, want)

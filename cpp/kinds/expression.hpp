@@ -51,6 +51,7 @@ class ExpressionSurface final : public Surface {
     w.z.resize(p.inputs);
     w.dz.resize(p.inputs);
     w.out.resize(p.m + 2 * p.m * p.inputs);  // [φ, g] (values) or [φ, g, h] (rates): one size
+    w.a.resize(3 + 3 * k);                   // J̇_f q̇ of every frame f
   }
   const ExpressionParams p;
   const ValuesFn values_fn;
@@ -71,72 +72,110 @@ class ExpressionSurface final : public Surface {
   void state_values(Kinematics& kin, const Vec3& x, const Mat& Jp, const Mat* Jdp, const Vec& q,
                     const Vec* dq, double t, Vec& phi, Mat& A, Vec& phi_t, Mat* A_dot,
                     Vec* drift) const override {
-    // ExpressionConstraint.evaluate (and .residual: A_dot null): every temporary is a scratch
-    // buffer of w (z, ż and the outputs sized once, in the constructor: values and rates
-    // alternate, and a resize between their sizes would allocate at every call)
+    // ExpressionConstraint.evaluate (and .residual: A_dot null). m, 3, k and n are small, so
+    // every product is a plain loop over the column-major J's and the row-major g, h (Eigen's
+    // dynamic-size expressions cost more in their size checks and dispatch than the sums);
+    // every temporary is a scratch buffer of w, sized once in the constructor
     if (int(q.size()) != n)
       throw std::invalid_argument("expression: q has " + std::to_string(q.size()) +
                                   " entries, the generated functions " + std::to_string(n));
     const bool rates = A_dot != nullptr && Jdp != nullptr && dq != nullptr;
     const int m = p.m, N = p.inputs;
+    double* z = w.z.data();
     // z = (p, p_b, ..., q, t) (ExpressionConstraint._fill)
-    w.z.segment<3>(0) = x;
+    z[0] = x[0], z[1] = x[1], z[2] = x[2];
     for (int j = 0; j < k; ++j) {
       kin.frame_jacobian(p.frame_ids[j], w.Jb[j]);  // (sets the frame's placement)
-      w.z.segment<3>(3 + 3 * j) = kin.frame_translation(p.frame_ids[j]);
+      const Vec3 pb = kin.frame_translation(p.frame_ids[j]);
+      z[3 + 3 * j] = pb[0], z[4 + 3 * j] = pb[1], z[5 + 3 * j] = pb[2];
       if (rates) kin.frame_jacobian_dot(p.frame_ids[j], w.Jbd[j]);
     }
-    w.z.segment(qz, n) = q;
-    w.z[N - 1] = t;
+    for (int c = 0; c < n; ++c) z[qz + c] = q[c];
+    z[N - 1] = t;
+    const double* out = w.out.data();
+    const double* G = out + m;  // g, row-major m × N
+    phi.resize(m);
+    phi_t.resize(m);
+    A.resize(m, n);
     if (!rates) {
-      values_fn(w.z.data(), p.theta.data(), w.out.data());
-      const RowMap G(w.out.data() + m, m, N);
-      phi = w.out.head(m);
-      chain(G, Jp, A);
-      phi_t = G.col(N - 1);
+      values_fn(z, p.theta.data(), w.out.data());
+      for (int i = 0; i < m; ++i) phi[i] = out[i], phi_t[i] = G[i * N + N - 1];
+      chain(G, Jp.data(), A.data());  // A = Σ_f g_f J_f + g_q
       return;
     }
     // ż = (J_p q̇, J_b q̇, ..., q̇, 1)
-    w.dz.segment<3>(0).noalias() = Jp.lazyProduct(*dq);
-    for (int j = 0; j < k; ++j)
-      w.dz.segment<3>(3 + 3 * j).noalias() = w.Jb[j].topRows<3>().lazyProduct(*dq);
-    w.dz.segment(qz, n) = *dq;
-    w.dz[N - 1] = 1.0;
-    rates_fn(w.z.data(), w.dz.data(), p.theta.data(), w.out.data());
-    const RowMap G(w.out.data() + m, m, N);
-    const RowMap H(w.out.data() + m + m * N, m, N);
-    phi = w.out.head(m);
-    chain(G, Jp, A);
-    phi_t = G.col(N - 1);
-    chain(H, Jp, *A_dot);  // Ȧ = Σ_f (h_f J_f + g_f J̇_f) + h_q
-    A_dot->noalias() += G.leftCols<3>().lazyProduct(*Jdp);
-    w.v3.noalias() = Jdp->lazyProduct(*dq);  // a = Σ_f g_f J̇_f q̇
-    w.a.noalias() = G.leftCols<3>().lazyProduct(w.v3);
-    for (int j = 0; j < k; ++j) {
-      const auto Gb = G.middleCols<3>(3 + 3 * j);
-      A_dot->noalias() += Gb.lazyProduct(w.Jbd[j].topRows<3>());
-      w.v3.noalias() = w.Jbd[j].topRows<3>().lazyProduct(*dq);
-      w.a.noalias() += Gb.lazyProduct(w.v3);
+    double* dz = w.dz.data();
+    const double* v = dq->data();
+    times_dq(Jp.data(), 3, v, dz);
+    for (int j = 0; j < k; ++j) times_dq(w.Jb[j].data(), 6, v, dz + 3 + 3 * j);
+    for (int c = 0; c < n; ++c) dz[qz + c] = v[c];
+    dz[N - 1] = 1.0;
+    rates_fn(z, dz, p.theta.data(), w.out.data());
+    const double* H = G + m * N;  // h, row-major m × N
+    for (int i = 0; i < m; ++i) phi[i] = out[i], phi_t[i] = G[i * N + N - 1];
+    chain(G, Jp.data(), A.data());
+    A_dot->resize(m, n);
+    drift->resize(m);
+    double* Ad = A_dot->data();
+    chain(H, Jp.data(), Ad);  // Ȧ = Σ_f (h_f J_f + g_f J̇_f) + h_q
+    add_chain(G, 0, Jdp->data(), 3, Ad);
+    for (int j = 0; j < k; ++j) add_chain(G, 3 + 3 * j, w.Jbd[j].data(), 6, Ad);
+    // drift = hᵀ ż + Σ_f g_f J̇_f q̇
+    double* a = w.a.data();
+    times_dq(Jdp->data(), 3, v, a);
+    for (int j = 0; j < k; ++j) times_dq(w.Jbd[j].data(), 6, v, a + 3 + 3 * j);
+    for (int i = 0; i < m; ++i) {
+      const double* h = H + i * N;
+      const double* g = G + i * N;
+      double s = 0.0;
+      for (int l = 0; l < N; ++l) s += h[l] * dz[l];
+      double e = 0.0;
+      for (int l = 0; l < qz; ++l) e += g[l] * a[l];
+      (*drift)[i] = s + e;
     }
-    drift->noalias() = H.lazyProduct(w.dz);  // drift = hᵀ ż + a
-    *drift += w.a;
   }
 
  private:
-  using RowMap = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
-                                                Eigen::RowMajor>>;
-  void chain(const RowMap& G, const Mat& Jp, Mat& A) const {
-    // ExpressionConstraint._chain: Σ_f G_f J_f + G_q (coefficient-based products: m, 3 and n
-    // are small, and Eigen's GEMV/GEMM dispatch costs more than the sums)
-    A.noalias() = G.leftCols<3>().lazyProduct(Jp);
-    for (int j = 0; j < k; ++j)
-      A.noalias() += G.middleCols<3>(3 + 3 * j).lazyProduct(w.Jb[j].topRows<3>());
-    if (p.uses_q) A += G.middleCols(qz, n);
+  // y (the first 3 rows of J q̇) of a column-major J with ``ld`` rows
+  void times_dq(const double* J, int ld, const double* v, double* y) const {
+    double y0 = 0.0, y1 = 0.0, y2 = 0.0;
+    for (int c = 0; c < n; ++c) {
+      const double* Jc = J + ld * c;
+      y0 += Jc[0] * v[c], y1 += Jc[1] * v[c], y2 += Jc[2] * v[c];
+    }
+    y[0] = y0, y[1] = y1, y[2] = y2;
+  }
+  // out (m × n, column-major) = Σ_f R_f J_f + R_q for R = g or h (row-major m × N)
+  // (ExpressionConstraint._chain)
+  void chain(const double* R, const double* Jp, double* out) const {
+    for (int c = 0; c < n; ++c) {
+      const double* J = Jp + 3 * c;
+      for (int i = 0; i < p.m; ++i) {
+        const double* r = R + i * p.inputs;
+        double s = r[0] * J[0] + r[1] * J[1] + r[2] * J[2];
+        for (int j = 0; j < k; ++j) {
+          const double* Jb = w.Jb[j].data() + 6 * c;
+          const double* rb = r + 3 + 3 * j;
+          s += rb[0] * Jb[0] + rb[1] * Jb[1] + rb[2] * Jb[2];
+        }
+        if (p.uses_q) s += r[qz + c];
+        out[i + p.m * c] = s;
+      }
+    }
+  }
+  // out += R_{·, col..col+2} J (the first 3 rows of a column-major J with ``ld`` rows)
+  void add_chain(const double* R, int col, const double* J, int ld, double* out) const {
+    for (int c = 0; c < n; ++c) {
+      const double* Jc = J + ld * c;
+      for (int i = 0; i < p.m; ++i) {
+        const double* r = R + i * p.inputs + col;
+        out[i + p.m * c] += r[0] * Jc[0] + r[1] * Jc[1] + r[2] * Jc[2];
+      }
+    }
   }
   // Scratch buffers (a Surface is used by one run at a time, as Constraint::Work)
   struct Work {
     Vec z, dz, out, a;
-    Vec3 v3;
     std::vector<Mat6x> Jb, Jbd;
   };
   mutable Work w;
