@@ -104,28 +104,73 @@ Mat Plant::mass_matrix(const Vec& q) {  // TruePlant.mass_matrix: symmetric, sca
 
 namespace {
 
-// The one normal (m = 1) N₀ᵀ = (J_pᵀ)⁺ aᵀ by a column-pivoted QR when J_p has full rank
-// r = min(n, 3) far above dgelss's cut (|R_rr| > 1e-9 |R_11|, so σ_r > 1e-10 σ₁ and the cut
-// drops nothing: the least-squares solution is unique, or for n < 3 the minimum-norm one of
-// a full row rank J_pᵀ — the same N₀ as the SVD's, to round-off). n < 3: J_p P = Q R, N₀ᵀ =
-// Q₁ R⁻ᵀ Pᵀ aᵀ; n ≥ 3: J_pᵀ P = Q R, N₀ᵀ = P R⁻¹ (Qᵀ aᵀ)₁‥₃. False: rank-deficient or near
-// it (a singular arm), the SVD decides.
+// Gram–Schmidt, twice for each vector (orthogonal to round-off), of the k ≤ 3 rows of V
+// (k × L, row-major) into orthonormal rows qᵢ: row j was Σ_{i ≤ j} R(i, j) qᵢ (R k×k upper
+// triangular); false on a zero vector.
+bool orthonormalise(double* V, int k, int L, Eigen::Matrix3d& R) {
+  R.setZero();
+  for (int j = 0; j < k; ++j) {
+    double* v = V + j * L;
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int i = 0; i < j; ++i) {
+        const double* q = V + i * L;
+        double r = 0.0;
+        for (int l = 0; l < L; ++l) r += q[l] * v[l];
+        for (int l = 0; l < L; ++l) v[l] -= r * q[l];
+        R(i, j) += r;
+      }
+    }
+    double norm2 = 0.0;
+    for (int l = 0; l < L; ++l) norm2 += v[l] * v[l];
+    if (!(norm2 > 0.0)) return false;
+    R(j, j) = std::sqrt(norm2);
+    for (int l = 0; l < L; ++l) v[l] /= R(j, j);
+  }
+  return true;
+}
+
+// The one normal (m = 1) N₀ᵀ = (J_pᵀ)⁺ aᵀ when J_p has full rank k = min(n, 3) far above
+// dgelss's cut, by an orthogonalisation of k vectors (no SVD, no heap). Π R_ii = Π σᵢ, so
+// σ_k / σ₁ ≥ Π R_ii / ‖J_p‖_F^k > 1e-9: the 1e-12 σ₁ cut drops nothing and N₀ is the unique
+// least-squares solution (n ≥ 3: the rows of J_p, J_pᵀ = Q R, N₀ᵀ = R⁻¹ Qᵀ aᵀ) or the
+// minimum-norm one of a full row rank J_pᵀ (n < 3: its columns, J_p = Q R, N₀ᵀ = Q R⁻ᵀ aᵀ) —
+// the SVD's N₀ to round-off. False: rank-deficient or near it (a singular arm), or n > 64.
 bool full_rank_normal(const Mat& Jp, const Mat& A, Vec3& n0) {
-  const Eigen::Index n = Jp.cols();
-  if (n < 3) {
-    using Mat3x = Eigen::Matrix<double, 3, Eigen::Dynamic, 0, 3, 3>;
-    const Eigen::ColPivHouseholderQR<Mat3x> qr{Mat3x(Jp)};
-    const auto& R = qr.matrixQR();
-    if (!(std::abs(R(n - 1, n - 1)) > 1e-9 * qr.maxPivot())) return false;
-    Vec3 y = Vec3::Zero();
-    y.head(n) = R.topLeftCorner(n, n).triangularView<Eigen::Upper>().transpose().solve(
-        qr.colsPermutation().transpose() * A.row(0).transpose());
-    n0 = qr.householderQ() * y;
+  const int n = int(Jp.cols());
+  const int k = n < 3 ? n : 3;
+  const int L = n < 3 ? 3 : n;
+  constexpr int max_n = 64;
+  if (n > max_n) return false;
+  double V[3 * max_n];
+  const double* J = Jp.data();  // column-major 3 × n
+  for (int c = 0; c < n; ++c)
+    for (int r = 0; r < 3; ++r) (n < 3 ? V[c * 3 + r] : V[r * n + c]) = J[3 * c + r];
+  Eigen::Matrix3d R;
+  if (!orthonormalise(V, k, L, R)) return false;
+  double det = 1.0;
+  for (int i = 0; i < k; ++i) det *= R(i, i);
+  if (!(det > 1e-9 * std::pow(Jp.norm(), k))) return false;
+  Vec3 y = Vec3::Zero();
+  if (n < 3) {  // Rᵀ y = aᵀ, N₀ᵀ = Σ yᵢ qᵢ
+    for (int i = 0; i < k; ++i) {
+      double s = A(0, i);
+      for (int j = 0; j < i; ++j) s -= R(j, i) * y[j];
+      y[i] = s / R(i, i);
+    }
+    n0.setZero();
+    for (int i = 0; i < k; ++i) n0 += y[i] * Eigen::Map<const Vec3>(V + 3 * i);
     return true;
   }
-  const Eigen::ColPivHouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 3>> qr(Jp.transpose());
-  if (!(std::abs(qr.matrixQR()(2, 2)) > 1e-9 * qr.maxPivot())) return false;
-  n0 = qr.solve(A.row(0).transpose());
+  for (int i = 0; i < 3; ++i) {  // yᵢ = qᵢ · aᵀ, then R N₀ᵀ = y
+    double s = 0.0;
+    for (int l = 0; l < n; ++l) s += V[i * n + l] * A(0, l);
+    y[i] = s;
+  }
+  for (int i = 2; i >= 0; --i) {
+    double s = y[i];
+    for (int j = i + 1; j < 3; ++j) s -= R(i, j) * n0[j];
+    n0[i] = s / R(i, i);
+  }
   return true;
 }
 
