@@ -69,8 +69,10 @@ void Plant::friction_torque(const Vec& dq, Vec& f) const {
   f.resize(n);
   std::vector<char>& stuck = w.stuck;
   stuck.assign(n, 0);
-  if (stick_slip)
-    for (int i : sticking(dq)) stuck[i] = 1;
+  if (stick_slip) {
+    sticking(dq, w.held);
+    for (int i : w.held) stuck[i] = 1;
+  }
   for (int i = 0; i < n; ++i) {
     const double sg = stuck[i] ? 0.0 : sign(dq[i]);
     double fi = friction->viscous[i] * dq[i];
@@ -88,12 +90,17 @@ void Plant::friction_torque(const Vec& dq, Vec& f) const {
 }
 
 Idx Plant::sticking(const Vec& dq) const {
-  // JointFriction.sticking: |q̇_i| < v_th with dry friction (stick_slip only)
   Idx out;
-  if (!stick_slip) return out;
+  sticking(dq, out);
+  return out;
+}
+
+void Plant::sticking(const Vec& dq, Idx& out) const {
+  // JointFriction.sticking: |q̇_i| < v_th with dry friction (stick_slip only)
+  out.clear();
+  if (!stick_slip) return;
   for (int i = 0; i < n; ++i)
     if (std::abs(dq[i]) < friction->stick_velocity && breakaway[i] > 0) out.push_back(i);
-  return out;
 }
 
 Mat Plant::mass_matrix(const Vec& q) {  // TruePlant.mass_matrix: symmetric, scaled
@@ -245,13 +252,19 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
   Vec &extra = w.extra, &b0 = w.b0;
   external_forces(q, dq, t, &values.A, extra);
   bias(q, dq, b0);
-  const Idx stuck = sticking(dq);
-  if (!stuck.empty()) {  // TruePlant._solve_stuck
+  Idx& stuck = w.held;
+  sticking(dq, stuck);
+  if (!stuck.empty()) {  // TruePlant._solve_stuck (mass_matrix into the workspace)
     sol.phi = values.phi;
-    const Vec phi_dot = values.A * dq + values.phi_t;
-    const Vec gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
-    solve_sticking(mass_matrix(q), tau - b0 - extra, values.A, gamma, dq, stuck, breakaway,
-                   p.stiction_alpha, p.stiction_release, sol.ddq, sol.lam);
+    w.phi_dot = values.A * dq + values.phi_t;
+    w.gamma = -values.drift - two_alpha * w.phi_dot - beta_sq * values.phi;
+    Mat& M = w.M_full;
+    M = dyn->crba(q);
+    M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
+    if (u.mass != 0.0) M *= 1.0 + u.mass;
+    w.rhs_b = tau - b0 - extra;
+    solve_sticking(M, w.rhs_b, values.A, w.gamma, dq, stuck, breakaway, p.stiction_alpha,
+                   p.stiction_release, sol.ddq, sol.lam, w.sticking);
     return;
   }
   const Mat& M_upper = dyn->crba(q);  // the upper triangle

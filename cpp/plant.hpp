@@ -56,6 +56,14 @@ struct PlantSolution {
   Vec ddq, lam, phi;
 };
 
+// The scratch buffers of solve_sticking (see Constraint::Work)
+struct StickingWork {
+  Eigen::LLT<Mat, Eigen::Upper> llt;
+  Vec applied, r, ddq_s, r_f, e, x;
+  Mat At, MinvAt, S, A_f, A_s, S_r, X, M_ff, M_fs, rhs, e_mat, lam_mat;
+  Idx free, keep;
+};
+
 class Plant {
  public:
   Plant(std::shared_ptr<Constraint> constraint, std::shared_ptr<Kinematics> kin,
@@ -82,6 +90,7 @@ class Plant {
   const Vec3 tangential_n;
 
   Idx sticking(const Vec& dq) const;                             // JointFriction.sticking
+  void sticking(const Vec& dq, Idx& out) const;                  // the same into out
   Vec friction_torque(const Vec& dq) const;                      // JointFriction.torque
   Mat mass_matrix(const Vec& q);                                 // TruePlant.mass_matrix
   Vec tangential_torque(const Vec& dq, const Mat* A = nullptr);  // TangentialFriction.torque
@@ -109,14 +118,18 @@ class Plant {
     Eigen::LLT<Mat, Eigen::Upper> llt;
     Mat Jp;
     std::vector<char> stuck;
+    Idx held;      // the sticking joints (solve's and friction_torque's)
+    Mat M_full;    // the stuck solve's symmetric M
+    StickingWork sticking;
     double d_t = NaN;  // the disturbance at the last t (external_forces' memo)
   };
   mutable Work w;
 };
 
-// stiction.py::solve_sticking (stiction.cpp): (q̈, λ) with the held joints' q̈_s = −2α q̇_s
+// stiction.py::solve_sticking (stiction.cpp): (q̈, λ) with the held joints' q̈_s = −2α q̇_s;
+// ``held`` (the sticking joints) is the caller's and is changed
 void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, const Vec& dq,
-                    Idx held, const Vec& breakaway, double alpha, double release, Vec& ddq,
-                    Vec& lam);
+                    Idx& held, const Vec& breakaway, double alpha, double release, Vec& ddq,
+                    Vec& lam, StickingWork& w);
 
 }  // namespace hfcore

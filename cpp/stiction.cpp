@@ -9,11 +9,12 @@ namespace hfcore {
 namespace {
 
 
-// stiction.py::_cholesky_solve: M⁻¹ rhs by Cholesky (of M's upper triangle, as LAPACK dposv)
-Mat cholesky_solve(const Mat& M, const Mat& rhs) {
-  const Eigen::LLT<Mat, Eigen::Upper> llt(M);
+// stiction.py::_cholesky_solve: M⁻¹ rhs by Cholesky (of M's upper triangle, as LAPACK dposv),
+// into out (the factorisation's storage is the workspace's: no allocation once sized)
+void cholesky_solve(Eigen::LLT<Mat, Eigen::Upper>& llt, const Mat& M, const Mat& rhs, Mat& out) {
+  llt.compute(M);
   if (llt.info() != Eigen::Success) throw CoreError("LinAlgError", "Matrix is not positive definite");
-  return llt.solve(rhs);
+  out = llt.solve(rhs);
 }
 
 // stiction.py::_extreme_eigenvalues: (λ_min, λ_max) of a small symmetric S (its lower triangle):
@@ -39,30 +40,43 @@ std::pair<double, double> extreme_eigenvalues(const Mat& S) {
 // stiction torque f_s = (M q̈ − r − Aᵀλ)_s exceeds the break-away level slips, and one is
 // released while λ_min(A_f M_ff⁻¹ A_fᵀ) ≤ release · λ_max(A M⁻¹ Aᵀ) (stiction.py::RELEASE)
 void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, const Vec& dq,
-                    Idx held, const Vec& breakaway, double alpha, double release, Vec& ddq,
-                    Vec& lam) {
+                    Idx& held, const Vec& breakaway, double alpha, double release, Vec& ddq,
+                    Vec& lam, StickingWork& w) {
+  // the same expressions as stiction.py, their temporaries the workspace's (w)
   const Eigen::Index n = M.rows(), m = A.rows();
-  Vec applied = Vec::Zero(n);
-  const double scale = m ? extreme_eigenvalues(A * cholesky_solve(M, A.transpose())).second : 0.0;
+  Vec& applied = w.applied;
+  applied.setZero(n);
+  double scale = 0.0;
+  if (m) {
+    w.At = A.transpose();
+    cholesky_solve(w.llt, M, w.At, w.MinvAt);
+    w.S.noalias() = A * w.MinvAt;
+    scale = extreme_eigenvalues(w.S).second;
+  }
+  Idx &free = w.free, &keep = w.keep;
   while (true) {
-    Idx free;
+    free.clear();
     for (int i = 0; i < n; ++i)
       if (std::find(held.begin(), held.end(), i) == held.end()) free.push_back(i);
     const Eigen::Index nf = free.size(), ns = held.size();
-    const Vec r = b + applied;
-    ddq = Vec::Zero(n);
-    Vec ddq_s(ns);
-    Mat A_f(m, nf), A_s(m, ns);
+    Vec& r = w.r;
+    r = b + applied;
+    ddq.setZero(n);
+    Vec& ddq_s = w.ddq_s;
+    Mat &A_f = w.A_f, &A_s = w.A_s, &S_r = w.S_r, &X = w.X;
+    ddq_s.resize(ns);
+    A_f.resize(m, nf), A_s.resize(m, ns);
     for (Eigen::Index k = 0; k < ns; ++k) {
       ddq_s[k] = -2.0 * alpha * dq[held[k]];
       ddq[held[k]] = ddq_s[k];
       A_s.col(k) = A.col(held[k]);
     }
     for (Eigen::Index j = 0; j < nf; ++j) A_f.col(j) = A.col(free[j]);
-    Mat S_r = Mat::Zero(m, m), X;
+    S_r.setZero(m, m);
     if (nf) {
-      Mat M_ff(nf, nf), M_fs(nf, ns), rhs(nf, 1 + m);
-      Vec r_f(nf);
+      Mat &M_ff = w.M_ff, &M_fs = w.M_fs, &rhs = w.rhs;
+      Vec& r_f = w.r_f;
+      M_ff.resize(nf, nf), M_fs.resize(nf, ns), rhs.resize(nf, 1 + m), r_f.resize(nf);
       for (Eigen::Index j = 0; j < nf; ++j) {
         r_f[j] = r[free[j]];
         for (Eigen::Index l = 0; l < nf; ++l) M_ff(j, l) = M(free[j], free[l]);
@@ -70,8 +84,10 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
       }
       rhs.col(0) = r_f - M_fs * ddq_s;
       rhs.rightCols(m) = A_f.transpose();
-      X = cholesky_solve(M_ff, rhs);  // M_ff⁻¹ [r_f − M_fs q̈_s, A_fᵀ]
+      cholesky_solve(w.llt, M_ff, rhs, X);  // M_ff⁻¹ [r_f − M_fs q̈_s, A_fᵀ]
       S_r = A_f * X.rightCols(m);
+    } else {
+      X.resize(0, 1 + m);
     }
     if (m && ns && !(nf && extreme_eigenvalues(S_r).first > release * scale)) {
       // release the held joint that moves the contact most along the normals
@@ -84,19 +100,24 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
       held.erase(held.begin() + best);
       continue;
     }
-    lam = Vec::Zero(m);
+    lam.setZero(m);
     if (m) {
-      const Vec e = gamma - A_s * ddq_s - A_f * X.col(0);
-      if (m == 1)
+      Vec& e = w.e;
+      e = gamma - A_s * ddq_s - A_f * X.col(0);
+      if (m == 1) {
         lam = e / S_r(0, 0);
-      else
-        lam = cholesky_solve(S_r, e).col(0);
+      } else {
+        w.e_mat = e;
+        cholesky_solve(w.llt, S_r, w.e_mat, w.lam_mat);
+        lam = w.lam_mat.col(0);
+      }
     }
     if (nf) {
-      const Vec x = X.col(0) + X.rightCols(m) * lam;
+      Vec& x = w.x;
+      x = X.col(0) + X.rightCols(m) * lam;
       for (Eigen::Index j = 0; j < nf; ++j) ddq[free[j]] = x[j];
     }
-    Idx keep;
+    keep.clear();
     bool slipped = false;
     for (Eigen::Index k = 0; k < ns; ++k) {
       const int i = held[k];
@@ -109,7 +130,7 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
       }
     }
     if (!slipped) return;
-    held = keep;
+    held.swap(keep);
   }
 }
 
