@@ -19,8 +19,17 @@ Run::Run(std::shared_ptr<Law> law_, std::shared_ptr<Plant> plant_, const Vec& X0
       X(X0) {
   if (X.size() < 2 * n + nc)
     throw std::invalid_argument("the initial state needs 2n + the controller's state entries");
-  rows.reserve(size_t(n_steps / opt.log_every + 2) * row_size());
+  capacity = n_steps / opt.log_every + 2;
+  long offset = 0;
+  block_widths = layout();
+  for (const int width : block_widths) {
+    block_offsets.push_back(offset);
+    offset += capacity * width;
+  }
+  log.reset(new double[size_t(offset)]);  // uninitialised: each row is written before it is read
 }
+
+double* Run::take_log() { return log.release(); }
 
 void Run::measurement(const Mat& draws, double omega) {
   has_noise = draws.rows() > 0;
@@ -128,14 +137,23 @@ void Run::step(double t, const Vec& X, double h, const Vec& first, bool is_held,
   out.head(n) = X.head(n) + h * out.segment(n, n);
 }
 
-int Run::row_size() const {
-  // t, q, dq, lam, lam_d, q1d, dq1d, tau, theta_hat, e_m, s, e_f, phi, lam_meas, v_a
+std::vector<int> Run::layout() const {
+  // t, q, dq, lam, lam_d, q1d, dq1d, tau, theta_hat, e_m, s, e_f, phi, lam_meas, v_a, then the
+  // extension's: lam_int (computed torque), force_integral, or η and θ̂_n (normal_adaptive)
   const int n1 = n - m, r = law->r;
-  const int ext = law->computed_torque                        ? m       // lam_int
-                  : law->force_extension == ForceExtension::integral        ? m       // force_integral
-                  : law->force_extension == ForceExtension::normal_adaptive ? m + r   // η, θ̂_n
-                                                              : 0;
-  return 1 + n + n + m + m + n1 + n1 + n + r + n1 + n1 + m + m + m + n1 + ext;
+  std::vector<int> widths{1, n, n, m, m, n1, n1, n, r, n1, n1, m, m, m, n1};
+  if (law->computed_torque || law->force_extension == ForceExtension::integral ||
+      law->force_extension == ForceExtension::normal_adaptive)
+    widths.push_back(m);
+  if (!law->computed_torque && law->force_extension == ForceExtension::normal_adaptive)
+    widths.push_back(r);
+  return widths;
+}
+
+int Run::row_size() const {
+  int size = 0;
+  for (const int width : layout()) size += width;
+  return size;
 }
 
 void Run::append_row(double t, const Vec& X, const Eval& ev) {
@@ -150,9 +168,18 @@ void Run::append_row(double t, const Vec& X, const Eval& ev) {
   take(X, plant->constraint->p.q1, w.q1);  // q1 of q = X[:n]
   Vec& e_m = w.e_m;
   e_m = *q1d - w.q1;
-  auto put = [&](const double* v, Eigen::Index size) { rows.insert(rows.end(), v, v + size); };
+  if (log == nullptr || n_rows >= capacity)
+    throw CoreError("RuntimeError", "the run's log is full or was taken");
+  size_t block = 0;  // the signal put() writes: row n_rows of its block
+  auto put = [&](const double* v, Eigen::Index size) {
+    if (size != block_widths[block])
+      throw CoreError("RuntimeError", "log signal " + std::to_string(block) + " has " +
+                                          std::to_string(size) + " entries, its block " +
+                                          std::to_string(block_widths[block]));
+    std::copy(v, v + size, log.get() + block_offsets[block++] + n_rows * size);
+  };
   auto put_vec = [&](const Vec& v) { put(v.data(), v.size()); };
-  rows.push_back(t);
+  put(&t, 1);
   put(X.data(), n);      // q
   put(X.data() + n, n);  // q̇
   put_vec(ev.lam);

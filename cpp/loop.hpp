@@ -40,6 +40,8 @@ class Run {
   void measurement(const Mat& noise_draws, double lowpass_omega);
   long advance(long max_steps);  // closed_loop.run's loop, at most max_steps steps
   int row_size() const;
+  // the log's signals in row order (t, q, dq, λ, ...: their widths; see append_row)
+  std::vector<int> layout() const;
   // the run's state: X, step k, time t; status after advance(): "" running or finished,
   // "diverged" (a _problem) or an error kind, with its message
   Vec X;
@@ -47,8 +49,16 @@ class Run {
   double t = 0.0;
   bool done = false;
   std::string status, message;
-  std::vector<double> rows;  // the log, row after row (see row_size, append_row)
+  // The log, one block per signal of layout(): block b holds ``capacity`` rows of its width,
+  // row i at block_offset(b) + i · width, so that each signal is one contiguous (rows × width)
+  // array that Python takes without a copy (take_log). The capacity is the most rows a run
+  // logs (n_steps / log_every + 2), allocated once.
   long n_rows = 0;
+  long capacity = 0;
+  std::unique_ptr<double[]> log;  // null once taken
+  std::vector<long> block_offsets;  // per signal of layout()
+  std::vector<int> block_widths;
+  double* take_log();  // the log's buffer, now the caller's (delete[]); null if taken
 
  private:
   struct Eval {

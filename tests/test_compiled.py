@@ -27,6 +27,7 @@ from holoforce.simulation.log import REQUIRED
 
 #: The module (holoforce.simulation.simulate is also the name of its function).
 simulate_module = importlib.import_module("holoforce.simulation.simulate")
+compiled_module = importlib.import_module("holoforce.simulation.compiled")
 
 core, REASON = core_module()
 needs_core = pytest.mark.skipif(core is None, reason=f"compiled core unavailable: {REASON}")
@@ -223,6 +224,28 @@ def test_a_trajectory_error_is_the_same_divergence(monkeypatch):
     assert str(py) == str(cc)
     assert py.time == cc.time
     assert max(max_differences(py.log, cc.log).values()) <= AGREEMENT
+
+
+@needs_core
+def test_the_log_is_the_cores_own_arrays_taken_once():
+    """The core logs each signal in one block of its own (Run.layout: the Python side's
+    _layout), and the Log's arrays are those blocks without a copy: contiguous, sharing one
+    buffer, the rows the run logged; a second take raises."""
+    sim = build_simulation("paper_two_link", overrides={"simulation.duration": 0.05})
+    runner = compiled_module.core_run(core, sim)
+    assert runner.layout() == [w for _, w in compiled_module._layout(sim.loop)]
+    runner.advance(10**6)
+    assert runner.done and not runner.status and runner.n_rows == 51
+    blocks = runner.take_log()
+    assert [b.shape for b in blocks] == [(51, w) for w in runner.layout()]
+    assert all(b.flags.c_contiguous for b in blocks)
+    assert len({id(b.base) for b in blocks}) == 1  # one owner of the buffer
+    np.testing.assert_array_equal(blocks[0][:, 0], np.arange(51) * 1e-3)
+    with pytest.raises(RuntimeError, match="already taken"):
+        runner.take_log()
+    log = sim.run()
+    assert all(log[name].flags.c_contiguous for name in (*REQUIRED, *log.extra))
+    np.testing.assert_array_equal(log.q, blocks[1])  # the same run, the same rows
 
 
 @needs_core

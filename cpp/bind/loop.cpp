@@ -26,11 +26,22 @@ void bind_loop(py::module_& mod) {
       .def_readonly("k", &Run::k)
       .def_readonly("t", &Run::t)
       .def_readonly("n_rows", &Run::n_rows)
-      .def("rows", [](const Run& run) {
-        const int w = run.row_size();
-        Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
-            table(run.rows.data(), run.n_rows, w);
-        return Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>(table);
+      .def("layout", &Run::layout)
+      // the log's signals as (n_rows × width) arrays in layout() order, without a copy: the
+      // buffer moves to NumPy (one owner for all the arrays); a second call raises
+      .def("take_log", [](Run& run) {
+        double* data = run.take_log();
+        if (data == nullptr) throw std::runtime_error("the run's log was already taken");
+        const py::capsule owner(data, [](void* p) { delete[] static_cast<double*>(p); });
+        py::list blocks;
+        for (size_t b = 0; b < run.block_widths.size(); ++b) {
+          const py::ssize_t w = run.block_widths[b];
+          blocks.append(py::array_t<double>({py::ssize_t(run.n_rows), w},
+                                            {w * py::ssize_t(sizeof(double)),
+                                             py::ssize_t(sizeof(double))},
+                                            data + run.block_offsets[b], owner));
+        }
+        return blocks;
       });
 }
 

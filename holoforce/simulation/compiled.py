@@ -193,7 +193,7 @@ def core_plant(core: ModuleType, plant):
 
 
 def _layout(loop: ClosedLoop) -> list[tuple[str, int]]:
-    """The log row of the compiled run (cpp/loop.cpp Run::append_row), name and width."""
+    """The log's signals of the compiled run (cpp/loop.cpp Run::layout), name and width."""
     n, m = loop.n, loop.m
     ctrl = loop.controller
     n1, r = n - m, ctrl.r
@@ -204,16 +204,38 @@ def _layout(loop: ClosedLoop) -> list[tuple[str, int]]:
     ]  # fmt: skip
 
 
-def _log(loop: ClosedLoop, rows: np.ndarray, meta: dict) -> Log:
-    """The :class:`Log` of the compiled rows (the same arrays, shapes and order as Python's)."""
-    arrays, start = {}, 0
-    for name, width in _layout(loop):
-        block = rows[:, start : start + width]
-        arrays[name] = np.ascontiguousarray(block[:, 0] if name == "t" else block)
-        start += width
+def _log(loop: ClosedLoop, runner, meta: dict) -> Log:
+    """The :class:`Log` of the compiled run (the same arrays, shapes and order as Python's):
+    the core's own arrays, one per signal, taken without a copy."""
+    layout = _layout(loop)
+    if runner.layout() != [width for _, width in layout]:  # the two sides' one contract
+        raise BackendError(
+            f"the compiled log's layout {runner.layout()} is not the Python side's {layout}"
+        )
+    arrays = dict(zip((name for name, _ in layout), runner.take_log(), strict=True))
+    arrays["t"] = arrays["t"][:, 0]
     names = ("lam_meas", "v_a", *(k for k, _ in extension_signals(loop.controller)))
     extra = {k: arrays.pop(k) for k in names}
     return Log(**arrays, extra=extra, meta=meta)
+
+
+def core_run(core: ModuleType, sim: Simulation):
+    """The ``_core.Run`` of ``sim``: its law, plant, initial state and loop settings, the same
+    noise draws as the Python loop's and its force sensor (closed_loop.ClosedLoop)."""
+    loop, options = sim.loop, sim.options
+    xc0 = np.asarray(loop.controller.initial_state(), dtype=float).reshape(-1)
+    runner = core.Run(
+        core_law(core, loop.controller), core_plant(core, loop.plant),
+        loop.initial_state(options.t0, sim.q0, sim.dq0, xc0),
+        core_struct(core.RunOptions, dataclasses.asdict(options)), options.n_steps,
+        options.steps_per_sample,
+    )  # fmt: skip
+    sensor = loop.force_sensor
+    runner.measurement(
+        loop.noise_draws(options.n_steps, options.steps_per_sample),
+        0.0 if sensor is None else sensor.omega,
+    )
+    return runner
 
 
 def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None) -> Log:
@@ -225,19 +247,7 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
         if core is None:
             raise BackendError(reason)
     loop, options = sim.loop, sim.options
-    xc0 = np.asarray(loop.controller.initial_state(), dtype=float).reshape(-1)
-    runner = core.Run(
-        core_law(core, loop.controller), core_plant(core, loop.plant),
-        loop.initial_state(options.t0, sim.q0, sim.dq0, xc0),
-        core_struct(core.RunOptions, dataclasses.asdict(options)), options.n_steps,
-        options.steps_per_sample,
-    )  # fmt: skip
-    # the same noise draws as the Python loop's, and its force sensor (closed_loop.ClosedLoop)
-    sensor = loop.force_sensor
-    runner.measurement(
-        loop.noise_draws(options.n_steps, options.steps_per_sample),
-        0.0 if sensor is None else sensor.omega,
-    )
+    runner = core_run(core, sim)
     meta = run_meta(loop, options, sim.meta)
     h, n_steps, t0 = options.step, options.n_steps, options.t0
     report_every = max(1, n_steps // 200)
@@ -246,7 +256,7 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
     def partial(message: str) -> Log | None:
         meta["wall_time"] = time.perf_counter() - wall
         meta["diverged"] = {"time": runner.t, "message": message}
-        return _log(loop, runner.rows(), meta) if runner.n_rows else None
+        return _log(loop, runner, meta) if runner.n_rows else None
 
     try:
         while not runner.done:
@@ -268,4 +278,4 @@ def run_compiled(sim: Simulation, progress=None, core: ModuleType | None = None)
     meta["wall_time"] = time.perf_counter() - wall
     if progress is not None:
         progress(runner.t, runner.t)
-    return _log(loop, runner.rows(), meta)
+    return _log(loop, runner, meta)
