@@ -29,13 +29,16 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   across machines); each with the C++ regressor (one joint torque regressor), recursion (one
   call of the law's products, one column), crba and nonLinearEffects calls beside it;
 * ``simulation/paper_two_link/m=1`` (both) — the paper example, ``duration`` s at 1 ms (RK4):
-  µs per step and real-time factor; the compiled row's target is RTF ≥ 50;
+  µs per step and real-time factor of ``sim.run()`` (the compiled row: the median of
+  ``SIM_REPEAT`` runs), its wall split into ``loop_s`` (the loop itself) and ``python_s`` (the
+  Python before and after it); the compiled row's target is RTF ≥ 150 (issue #27);
 * ``closed_form/paper_two_link/m=1`` (numpy): the independent closed-form model of
   ``tests/validation/paper_closed_form.py`` (a checkout only) at the same step; its row's
   ``ratio`` is its wall time over the compiled run's (target ≥ 3: the generic compiled path
   beats the hand-written special case);
 * ``simulation/panda_wipe_plane/m=1`` — the default backend's run of the example (compiled,
-  its task-space q1d included; the row says which backend ran and why); target RTF ≥ 5;
+  its task-space q1d included; the row says which backend ran and why), split the same way;
+  target RTF ≥ 10 (issue #27);
 * ``sweep/paper_two_link/workers=1`` and ``workers=2`` (compiled) — the same small sweep of
   compiled paper-example runs (``plant.l1`` varied, ``SWEEP_DURATION`` s each) on the local
   process pool with 1 and with 2 workers, each pool started and warmed up (one case per
@@ -86,9 +89,12 @@ WIPE = EXAMPLES / "panda_wipe_plane.toml"
 #: The closed-form model sits in the validation tests of a checkout (not in a wheel).
 CLOSED_FORM = Path(__file__).resolve().parents[1] / "tests" / "validation"
 
-TARGET_RTF_PAPER = 50.0
+#: the compiled simulations' real-time factors (issue #27)
+TARGET_RTF_PAPER = 150.0
 TARGET_CLOSED_FORM_RATIO = 3.0
-TARGET_RTF_WIPE = 5.0
+TARGET_RTF_WIPE = 10.0
+#: whole runs timed per simulation row of the compiled path (the median is the row's)
+SIM_REPEAT = 5
 #: controller_step/panda/m=1, compiled: within 1.2× its C++ floor and 6 C++ RNEAs (issue #27)
 TARGET_STEP_RATIO, TARGET_STEP_RNEAS = 1.2, 6.0
 PANDA = EXAMPLES / "panda_plane.toml"
@@ -271,26 +277,41 @@ def _recursion(ctrl) -> tuple[bool, int]:
     return True, int(getattr(ctrl, "adapt", True)) + (ctrl.m if rows else 0)
 
 
-def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float | None):
-    """One simulation row; ``target`` (an RTF) is the compiled path's, None for a reference."""
-    sim = _build(path, {"simulation.duration": duration, "simulation.backend": backend})
-    chosen = choose_backend(sim)
-    wall = time_once(sim.run)
+def _simulation_row(path: Path, name: str, duration: float, backend: str, target: float | None,
+                    repeat: int = 1):  # fmt: skip
+    """One simulation row; ``target`` (an RTF) is the compiled path's, None for a reference.
+
+    ``sim.run()`` is timed ``repeat`` times, each on a fresh build; the row's wall time is the
+    median, split into the loop (the log's ``meta["wall_time"]``: the compiled core's chunks or
+    the Python loop) and the Python before and after it (``python_s``: the core's structs from
+    the records, the noise draws, the metadata, the log)."""
+    walls, loops = [], []
+    for _ in range(repeat):
+        sim = _build(path, {"simulation.duration": duration, "simulation.backend": backend})
+        chosen = choose_backend(sim)
+        start = time.perf_counter()
+        log = sim.run()
+        walls.append(time.perf_counter() - start)
+        loops.append(log.meta["wall_time"])
+    wall, loop = statistics.median(walls), statistics.median(loops)
+    python = statistics.median([w - lp for w, lp in zip(walls, loops, strict=True)])
     rtf = duration / wall
     label = f"simulation/{name}/m=1" + (" (compiled)" if chosen.name == "compiled" else "")
     row = make_row(label, wall / sim.options.n_steps * 1e6, None, backend=chosen.name,
                    backend_reason=chosen.reason, realtime_factor=rtf, step=sim.options.step,
-                   duration=duration, wall_s=wall, target_rtf=target)  # fmt: skip
+                   duration=duration, wall_s=wall, loop_s=loop, python_s=python, repeat=repeat,
+                   target_rtf=target)  # fmt: skip
     if target is not None:
         row["met"] = bool(rtf >= target)
     return row
 
 
-def simulation_rows(duration: float, wipe_duration: float) -> list[dict]:
-    """The paper example through both backends and the closed form; panda_wipe_plane (auto)."""
+def simulation_rows(duration: float, wipe_duration: float, repeat: int = SIM_REPEAT) -> list[dict]:
+    """The paper example through both backends and the closed form; panda_wipe_plane (auto).
+    The default-backend rows are the medians of ``repeat`` runs, the Python reference one."""
     rows = [
         _simulation_row(PAPER, "paper_two_link", duration, "python", None),  # the reference
-        _simulation_row(PAPER, "paper_two_link", duration, "auto", TARGET_RTF_PAPER),
+        _simulation_row(PAPER, "paper_two_link", duration, "auto", TARGET_RTF_PAPER, repeat),
     ]
     compiled = rows[-1]
     if (CLOSED_FORM / "paper_closed_form.py").is_file():
@@ -306,7 +327,9 @@ def simulation_rows(duration: float, wipe_duration: float) -> list[dict]:
         row["ratio"] = wall / compiled["wall_s"]
         row["met"] = bool(compiled["backend"] == "compiled" and row["ratio"] >= 3.0)
         rows.append(row)
-    rows.append(_simulation_row(WIPE, "panda_wipe_plane", wipe_duration, "auto", TARGET_RTF_WIPE))
+    rows.append(
+        _simulation_row(WIPE, "panda_wipe_plane", wipe_duration, "auto", TARGET_RTF_WIPE, repeat)
+    )
     return rows
 
 
@@ -390,7 +413,7 @@ def run(duration: float = 10.0, number: int = 200, repeat: int = 7, quick: bool 
         if only is None or any(only(n) for n in names):
             rows += step_rows(path, name, number, repeat)
     if only is None or only("simulation/paper_two_link/m=1") or only("closed_form"):
-        rows += simulation_rows(duration, wipe)
+        rows += simulation_rows(duration, wipe, 2 if quick else SIM_REPEAT)
     sweep_names = [f"sweep/paper_two_link/workers={w} (compiled)" for w in (1, 2)]
     sweep_names.append("sweep/cpu_loop/workers=2 (machine)")
     if only is None or any(only(n) for n in sweep_names):
