@@ -58,7 +58,8 @@ struct PlantSolution {
 
 // The scratch buffers of solve_sticking (see Constraint::Work)
 struct StickingWork {
-  Eigen::LLT<Mat, Eigen::Upper> llt;
+  // one factorisation per matrix (M, M_ff, S_r): each keeps its storage between calls
+  Eigen::LLT<Mat, Eigen::Upper> llt_M, llt_ff, llt_S;
   Vec applied, r, ddq_s, r_f, e, x;
   Mat At, MinvAt, S, A_f, A_s, S_r, X, M_ff, M_fs, rhs, e_mat, lam_mat;
   Idx free, keep;

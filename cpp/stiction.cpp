@@ -49,7 +49,7 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
   double scale = 0.0;
   if (m) {
     w.At = A.transpose();
-    cholesky_solve(w.llt, M, w.At, w.MinvAt);
+    cholesky_solve(w.llt_M, M, w.At, w.MinvAt);
     w.S.noalias() = A * w.MinvAt;
     scale = extreme_eigenvalues(w.S).second;
   }
@@ -84,7 +84,7 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
       }
       rhs.col(0) = r_f - M_fs * ddq_s;
       rhs.rightCols(m) = A_f.transpose();
-      cholesky_solve(w.llt, M_ff, rhs, X);  // M_ff⁻¹ [r_f − M_fs q̈_s, A_fᵀ]
+      cholesky_solve(w.llt_ff, M_ff, rhs, X);  // M_ff⁻¹ [r_f − M_fs q̈_s, A_fᵀ]
       S_r = A_f * X.rightCols(m);
     } else {
       X.resize(0, 1 + m);
@@ -108,7 +108,7 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
         lam = e / S_r(0, 0);
       } else {
         w.e_mat = e;
-        cholesky_solve(w.llt, S_r, w.e_mat, w.lam_mat);
+        cholesky_solve(w.llt_S, S_r, w.e_mat, w.lam_mat);
         lam = w.lam_mat.col(0);
       }
     }
