@@ -1,7 +1,8 @@
-"""benchmarks/bench_backends.py's controller-step rows: what they report, not their times.
+"""benchmarks/bench_backends.py's rows: what they report, not their times.
 
 The compiled step row is the law's step timed in C++ beside its C++ floor (the Python-called
-step a column), and the Panda's rows carry the issue's targets and whether this run met them.
+step a column), and the Panda's rows carry the issue's targets and whether this run met them;
+a simulation row is the median of its runs, split into the loop and the Python around it.
 """
 
 from __future__ import annotations
@@ -51,3 +52,17 @@ def test_the_panda_step_rows_carry_their_targets(rows, name):
     row = rows[name]
     assert (row["target_ratio"], row["target_rneas"]) == (1.2, 6.0)
     assert row["met"] is (row["ratio"] <= 1.2 and row["rneas"] <= 6.0)
+
+
+def test_a_simulation_row_is_the_median_of_its_runs_split_into_loop_and_python():
+    import bench_backends
+
+    row = bench_backends._simulation_row(
+        bench_backends.PAPER, "paper_two_link", 0.05, "auto", bench_backends.TARGET_RTF_PAPER,
+        repeat=3,
+    )  # fmt: skip
+    assert row["name"] == "simulation/paper_two_link/m=1 (compiled)"
+    assert row["backend"] == "compiled" and row["repeat"] == 3
+    assert 0.0 < row["loop_s"] < row["wall_s"] and row["python_s"] > 0.0
+    assert math.isclose(row["realtime_factor"], 0.05 / row["wall_s"])
+    assert row["target_rtf"] == 150.0 and row["met"] == (row["realtime_factor"] >= 150.0)
