@@ -21,6 +21,7 @@
 #include <limits>
 #include <memory>
 #include <map>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -87,7 +88,13 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
                                        long number, int repeat, bool recursive,
                                        int product_columns, bool shared_placements,
                                        const std::shared_ptr<hfcore::Law>& law,
-                                       const Vec& T, const Mat& X, const Vec& lam) {
+                                       const std::optional<Vec>& T_in,
+                                       const std::optional<Mat>& X_in,
+                                       const std::optional<Vec>& lam_in) {
+  // Optional, not Eigen defaults: a default Eigen value is converted to a NumPy array when the
+  // module is imported, and `holoforce --version` imports the module without NumPy.
+  const Vec T = T_in.value_or(Vec()), lam = lam_in.value_or(Vec());
+  const Mat X = X_in.value_or(Mat());
   const auto qs = rows_of(Q), dqs = rows_of(DQ), xs = rows_of(X);
   if (qs.empty() || qs.size() != dqs.size())
     throw std::invalid_argument("floor: Q and DQ need the same, non-zero number of rows");
@@ -197,7 +204,7 @@ void bind_floor(py::module_& mod) {
           py::arg("psi_calls"), py::arg("regressor"), py::arg("number"), py::arg("repeat"),
           py::arg("recursive") = false, py::arg("product_columns") = 0,
           py::arg("shared_placements") = false, py::arg("law").none(true) = nullptr,
-          py::arg("T") = Vec(), py::arg("X") = Mat(), py::arg("lam") = Vec(),
+          py::arg("T") = py::none(), py::arg("X") = py::none(), py::arg("lam") = py::none(),
           "Median µs per call, timed in C++: the step's and the plant's Pinocchio calls, one "
           "RNEA, one joint torque regressor, crba, nonLinearEffects, one recursion of the "
           "regressor's products (NaN: the model has a joint it does not take) and, given a "

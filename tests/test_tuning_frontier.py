@@ -69,6 +69,8 @@ def test_the_gamma_rule_and_bad_rules():
 
 def test_points_round_trip_and_the_default_grid():
     p = _curve()[1]
+    assert p.gains() == {**p.designed, "gamma": p.gamma}
+    assert list(p.gains()) == [*DESIGNED, "gamma"]
     assert TradePoint.from_dict(p.to_dict()) == TradePoint.from_dict(p.to_dict())
     assert pytest.approx(p.designed["K"]) == TradePoint.from_dict(p.to_dict()).designed["K"]
     grid = default_gammas(2.0)

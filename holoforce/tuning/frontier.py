@@ -47,6 +47,10 @@ class TradePoint:
     size: float
     run: dict[str, float] = field(default_factory=dict)
 
+    def gains(self) -> dict[str, Any]:
+        """The designed gains and γ by name (the keys of a scenario's ``controller.gains``)."""
+        return {**{name: self.designed[name] for name in DESIGNED}, "gamma": self.gamma}
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "gamma": self.gamma,

@@ -42,7 +42,7 @@ from ..exceptions import DivergenceError, GainError, ScenarioError
 from ..scenario import load_scenario, scenario_path
 from .bounds import bounds_over_set, widen_at
 from .certificate import Certificate
-from .frontier import Pick, default_gammas, pick, trade_off
+from .frontier import Pick, TradePoint, default_gammas, pick, trade_off
 from .plausibility import plausibility_notes
 from .verify import (
     EARLY,
@@ -400,9 +400,11 @@ def _pick_integrable(curve, rule, cost, peak_tau_limit, gamma, duration, probe, 
     return None
 
 
-def _gains_of(point) -> dict[str, Any]:
+def _gains_of(point: TradePoint | Gains) -> dict[str, Any]:
     """The designed gains and γ (:data:`~holoforce.tuning.verify.GAIN_KEYS`) of a trade-off
     point or of the scenario's gains."""
+    if isinstance(point, TradePoint):
+        return point.gains()
     return {k: getattr(point, k) for k in GAIN_KEYS}
 
 
