@@ -10,6 +10,10 @@ BIN := $(VENV)/bin
 # What a reinstall depends on: the packaging files and the compiled core's sources (cpp/), so
 # that a change to the C++ rebuilds the extension (rfc/0008-performance.md).
 PACKAGING := pyproject.toml setup.py $(wildcard cpp/*.cpp cpp/*.hpp cpp/*/*.cpp cpp/*/*.hpp)
+# The build-system requirements of pyproject.toml, installed into .venv before the project so
+# that the editable build (and with it the compiled core) runs without build isolation: against
+# the very Pinocchio the package then imports, and without a second, temporary install of it.
+BUILD_REQUIRES := $(shell $(PYTHON) -c "import shlex, tomllib; print(shlex.join(tomllib.load(open('pyproject.toml', 'rb'))['build-system']['requires']))")
 RUN_ARGS ?=
 PYTEST_ARGS ?=
 # One pytest worker per core; a test file stays on one worker (its module fixtures run once).
@@ -36,12 +40,14 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip setuptools wheel
 
 $(VENV)/.installed-run: $(PACKAGING) | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e .
+	$(BIN)/python -m pip install --quiet $(BUILD_REQUIRES)
+	$(BIN)/python -m pip install --quiet --no-build-isolation -e .
 	touch $@
 
 # The test extras include everything `make run` needs: its stamp is renewed too.
 $(VENV)/.installed-test: $(PACKAGING) | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e ".[test,dask]"
+	$(BIN)/python -m pip install --quiet $(BUILD_REQUIRES)
+	$(BIN)/python -m pip install --quiet --no-build-isolation -e ".[test,dask]"
 	touch $@ $(VENV)/.installed-run
 
 # Debian's chromium for the browser tests: installed when missing and we are root with apt,
