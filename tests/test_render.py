@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 import pytest
+from processes import gone
 from test_plots import synthetic_log
 
 from holoforce.exceptions import LogError
@@ -117,14 +118,6 @@ with output_pool(5, workers=2) as pool:
 """
 
 
-def _gone(pid: int) -> bool:
-    """Whether a process has ended (a zombie that no one reaped yet has)."""
-    try:
-        with open(f"/proc/{pid}/status") as fh:
-            return any(line.startswith("State:") and "Z" in line for line in fh)
-    except FileNotFoundError:
-        return True
-
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc")
 def test_the_pools_workers_end_when_the_run_is_killed():
@@ -138,6 +131,6 @@ def test_the_pools_workers_end_when_the_run_is_killed():
     workers = [int(p) for p in done.stdout.split()]
     assert done.returncode == -9 and len(workers) == 2
     deadline = time.monotonic() + 10
-    while time.monotonic() < deadline and not all(_gone(p) for p in workers):
+    while time.monotonic() < deadline and not all(gone(p) for p in workers):
         time.sleep(0.1)
-    assert all(_gone(p) for p in workers)
+    assert all(gone(p) for p in workers)

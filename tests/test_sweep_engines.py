@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from processes import gone
 
 from holoforce.exceptions import SimulationError
 from holoforce.sweep.engines import (
@@ -238,13 +239,6 @@ time.sleep(600)
 """
 
 
-def _gone(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/status") as fh:
-            return any(line.startswith("State:") and "Z" in line for line in fh)
-    except FileNotFoundError:
-        return True
-
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc")
 def test_pool_workers_end_when_the_sweep_process_is_killed():
@@ -259,13 +253,13 @@ def test_pool_workers_end_when_the_sweep_process_is_killed():
                               env=env, text=True)
     try:
         workers = [int(p) for p in parent.stdout.readline().split()]
-        assert len(workers) == 2 and not any(_gone(p) for p in workers)
+        assert len(workers) == 2 and not any(gone(p) for p in workers)
         parent.send_signal(signal.SIGKILL)
         parent.wait(timeout=10)
         deadline = time.monotonic() + 5
-        while time.monotonic() < deadline and not all(_gone(p) for p in workers):
+        while time.monotonic() < deadline and not all(gone(p) for p in workers):
             time.sleep(0.1)
-        assert all(_gone(p) for p in workers)
+        assert all(gone(p) for p in workers)
     finally:
         parent.kill()
         parent.wait()

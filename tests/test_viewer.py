@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import umsgpack
 from meshcat.animation import Animation
+from processes import gone
 from synthetic_log import paper_log
 
 from holoforce.cli import main
@@ -589,17 +590,10 @@ def test_the_server_ends_with_its_parent_whatever_signal_ends_it(sig):
         parent.send_signal(getattr(signal, sig))
         parent.wait(timeout=10)
         deadline = time.monotonic() + 5
-        while time.monotonic() < deadline and (_listening(port) or _alive(pid)):
+        while time.monotonic() < deadline and (_listening(port) or not gone(pid)):
             time.sleep(0.1)
-        assert not _listening(port) and not _alive(pid)
+        assert not _listening(port) and gone(pid)
     finally:
         parent.kill()
         parent.wait()
 
-
-def _alive(pid: int) -> bool:
-    try:
-        with open(f"/proc/{pid}/status") as fh:
-            return not any(line.startswith("State:") and "Z" in line for line in fh)
-    except FileNotFoundError:
-        return False
