@@ -354,7 +354,7 @@ def _tune(
             "margin": margin,
             "Q": None if gains.Q is None else _plain(gains.Q),
         },
-        gains=tuned_gains | {k: _plain(v) for k, v in tuned_gains.items()},
+        gains={k: _plain(v) for k, v in tuned_gains.items()},
         lmi=lmi,
         curve=curve,
         pick=chosen,
