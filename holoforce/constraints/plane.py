@@ -85,13 +85,22 @@ class PlaneConstraint(FrameConstraint):
                 f"{self.name}: give the plane's offset or a point, not both"
             )
         if point is not None:
-            self.offset = float(self.normal @ finite_vector(point, 3, f"{self.name}: point"))
+            self._offset = float(self.normal @ finite_vector(point, 3, f"{self.name}: point"))
         else:
-            self.offset = finite_scalar(0.0 if offset is None else offset, f"{self.name}: offset")
+            self._offset = finite_scalar(0.0 if offset is None else offset, f"{self.name}: offset")
         self.motion = surface_motion(motion, 1, f"{self.name}: motion")
+        # c as a 1-vector: nᵀp − c is then an array−array subtraction (the same number, about
+        # half the cost of NumPy's array−float one on a vector this small)
+        self._offset_row = np.array([self._offset])
+        self._offset_row.flags.writeable = False
         self._memo = None
         self._G = self.normal.reshape(1, 3).copy()
         self._G.flags.writeable = False
+
+    @property
+    def offset(self) -> float:
+        """c in nᵀx = c + d(t) (m), read only."""
+        return self._offset
 
     @classmethod
     def _surface_arguments(cls, reader: TableReader, table: Mapping) -> dict:
@@ -124,7 +133,7 @@ class PlaneConstraint(FrameConstraint):
     def _residual(self, p, t):
         G = self._G
         if self.motion is None:
-            return G.dot(p) - self.offset, G, _ZERO1
+            return G.dot(p) - self._offset_row, G, _ZERO1
         c, phi_t, _ = self._at(t)
         return G.dot(p) - c, G, phi_t
 
@@ -132,11 +141,11 @@ class PlaneConstraint(FrameConstraint):
         return None if self.motion is None else self._at(t)[2]
 
     def _at(self, t):
-        """(c + d(t), ∂φ/∂t = [−ḋ], ∂²φ/∂t² = [−d̈]) at t, computed once per instant."""
+        """([c + d(t)], ∂φ/∂t = [−ḋ], ∂²φ/∂t² = [−d̈]) at t (1-vectors), once per instant."""
         memo = self._memo
         if memo is None or memo[0] != t:
             d, dd, ddd = self.motion(t)
-            memo = self._memo = (t, self.offset + d, np.array([-dd]), np.array([-ddd]))
+            memo = self._memo = (t, np.array([self.offset + d]), np.array([-dd]), np.array([-ddd]))
         return memo[1:]
 
     # --- geometry and uncertainty -----------------------------------------------------------
