@@ -102,14 +102,16 @@ def _references(q1d: Signal, lambda_d: Signal):
         np.concatenate((getattr(q1d, k), getattr(lambda_d, k)))
         for k in ("offset", "amplitude", "omega", "phase")
     )
-    aw, aww = a * w, a * w * w
+    aw, neg_aww = a * w, -(a * w * w)  # −aww s is (−aww) s: negated once here
     sin, cos = np.sin, np.cos
 
     def stacked(t: float):
-        angle = w * t + p
+        angle = w * t
+        angle += p
         s = sin(angle)
-        x = o + a * s
-        return x[:n1], (aw * cos(angle))[:n1], (-aww * s)[:n1], x[n1:]
+        x = a * s
+        x += o  # o + a s
+        return x[:n1], (aw * cos(angle))[:n1], (neg_aww * s)[:n1], x[n1:]
 
     return stacked
 
@@ -258,18 +260,19 @@ class MotionForceController(Controller):
         if opts.evaluate_at == "nominal_manifold":
             if opts.jacobian_at == "nominal_manifold":
                 return self._terms_at(q_m, dq_m, t, q_m, dq_m, known)
-            nom = self._terms_at(q, dq, t, q_m, dq_m)  # J* at the measured q
-            return nom._replace(A=A_m)
-        nom = self._terms_at(q_m, dq_m, t, q, dq, known)
-        return nom._replace(A=at_q[1])  # A* at the measured q
+            return self._terms_at(q, dq, t, q_m, dq_m, A=A_m)  # J* at the measured q
+        return self._terms_at(q_m, dq_m, t, q, dq, known, A=at_q[1])  # A* at the measured q
 
-    def _terms_at(self, q, dq, t, q_y, dq_y, known: VelocityMap | None = None) -> NominalTerms:
+    def _terms_at(
+        self, q, dq, t, q_y, dq_y, known: VelocityMap | None = None, A: np.ndarray | None = None
+    ) -> NominalTerms:
         """J, J̇ (and v, v̇ for :attr:`needs_v_dot`) of the nominal constraint at (q, q̇, t).
 
         One ``evaluate`` on the controller's own kinematics, then the formulas of
         :class:`~holoforce.constraints.ConstrainedState` (:func:`velocity_map` and its rates)
         without building one. ``known`` = the velocity map already computed at q.
-        ``q_y``, ``dq_y`` are recorded as where Y is evaluated.
+        ``q_y``, ``dq_y`` are recorded as where Y is evaluated, and ``A`` (default: A at q)
+        as A*.
         """
         c = self.constraint
         values = c.evaluate(self.kinematics.configuration(q, dq, check=False), t)
@@ -280,7 +283,7 @@ class MotionForceController(Controller):
         vd = None
         if self.needs_v_dot:
             vd = velocity_drift_rate(part, vm.A2_inv, values.A_dot, vm.v, dq, values.drift)
-        return NominalTerms(vm.J, Jd, values.A, q_y, dq_y, v, vd)
+        return NominalTerms(vm.J, Jd, values.A if A is None else A, q_y, dq_y, v, vd)
 
     def check_q_dq(self, q, dq) -> tuple[np.ndarray, np.ndarray]:
         """(q, q̇) as float64 vectors of size n, else the robot's error for bad input.
@@ -427,9 +430,12 @@ class RobustAdaptiveController(MotionForceController):
         self._robust = RobustTerm(g.Pm, g.k_theta, g.delta, g.km)  # (13)
         self._filter = GainOperator(filter_gain(g.Lambda_f, g.gamma))  # (5)
         self._kf = g.kf
+        self._kf_scalar = np.array(g.kf)  # kf e_f as an array product (the same numbers)
         self._zero_r = np.zeros(self.r)
         k = self.partition.single_q2
         self._y2_rows = 0 if k is not None else np.arange(self.m)  # of the rows E2ᵀ Y
+        # E2ᵀ Y as a view when m = 1 (the row slice k:k+1), else a copy by ``take``
+        self._q2_rows = None if k is None else slice(k, k + 1)
         self._y2_fixed = (
             None if self.options.y2_norm == "online" else float(self.options.y2_bound) ** 2
         )
@@ -547,7 +553,7 @@ class RobustAdaptiveController(MotionForceController):
         if self._products is None:
             Y = self._regressor(q_e, dq_e, u, du)
             y_theta = Y.dot(theta_hat)
-            rows = Y[self._q2_idx]  # E2ᵀ Y
+            rows = Y[self._q2_rows] if self._q2_rows is not None else Y.take(self._q2_idx, 0)
             yt_js = Y.T.dot(J.dot(s)) if self.adapt else None
         else:  # Y θ̂ and Yᵀ [J* s, E2] by the recursion, Y not formed
             Y = None
@@ -557,7 +563,7 @@ class RobustAdaptiveController(MotionForceController):
             y_theta, yt_w = self._products(q_e, dq_e, u, du, theta_hat, W)
             yt_js = yt_w[:, 0] if self.adapt else None
             rows = yt_w[:, int(self.adapt) :].T
-        force = lam_d + self._kf * e_f
+        force = lam_d + self._kf_scalar * e_f
         if self._integral is not None:
             eta = x[r + self.m :]
             force = force + eta  # λd + kf e_f + η: the integral's normal force
@@ -568,8 +574,8 @@ class RobustAdaptiveController(MotionForceController):
             theta_n = x[r + self.m :]
             eta = self._normal.force(Y_n, theta_n, theta_hat)  # η = −Y_n (θ̂_n − θ̂)
             force = force + eta  # the normal rows get Y_n θ̂_n
-        if self._single_q2 is not None:  # m = 1: A*ᵀ w = A*[0] w
-            tau = y_theta - nom.A[0] * force.item(0)  # (9), first terms
+        if self._single_q2 is not None:  # m = 1: A*ᵀ w = A*[0] w (w a 1-vector)
+            tau = y_theta - nom.A[0] * force  # (9), first terms
         else:
             tau = y_theta - nom.A.T.dot(force)  # (9), first terms
         motion = self._K(s)
