@@ -24,7 +24,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -110,9 +110,9 @@ class Unstructured:
         return self.mass == 0.0 and self.coriolis == 0.0 and self.gravity == 0.0
 
 
-@dataclass(frozen=True)
-class PlantSolution:
-    """The plant at one (t, q, q̇, τ)."""
+class PlantSolution(NamedTuple):
+    """The plant at one (t, q, q̇, τ) (an immutable record: built four times per RK4 step, a
+    named tuple costs a third of a frozen dataclass)."""
 
     ddq: np.ndarray  #: q̈ (n,)
     lam: np.ndarray  #: λ (m,), paper's convention (+Aᵀλ)
