@@ -108,3 +108,11 @@ def test_the_exported_constants_are_those_of_eq_11():
     ell = (theta**2 - p.M_squared) * p.inverse_denominator
     expected = np.where((ell > 0) & (theta * rho > 0), (1 - ell) * rho, rho)
     np.testing.assert_allclose(p(theta, rho), expected, rtol=1e-15)
+
+
+def test_projection_refuses_estimates_of_another_size():
+    proj = Projection("pomet_praly", np.ones(3), 0.5)
+    cases = ((np.ones(2), np.ones(2)), (np.ones(4), np.ones(4)), (np.ones(3), np.ones(2)))
+    for theta, rho in cases:
+        with pytest.raises(ControlError, match="bounds' size 3"):
+            proj(theta, rho)

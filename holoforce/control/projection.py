@@ -69,12 +69,18 @@ class Projection:
     def _pomet_praly_small(self, theta_hat: np.ndarray, rho: np.ndarray) -> np.ndarray:
         """(11) element by element in Python floats (few parameters: fewer calls than NumPy)."""
         out = None
-        values = zip(theta_hat.tolist(), self._M2_list, self._inv_list, strict=True)
-        for i, (th, m2, inv) in enumerate(values):
+        M2 = self._M2_list
+        values = theta_hat.tolist()
+        if len(values) != len(M2) or rho.shape != theta_hat.shape:
+            raise ControlError(
+                f"Proj(θ̂, ρ) needs θ̂ and ρ of the bounds' size {len(M2)}, got "
+                f"{theta_hat.shape} and {rho.shape}"
+            )
+        for i, th in enumerate(values):
             sq = th * th
-            if sq <= m2:
+            if sq <= M2[i]:
                 continue
-            ell = (sq - m2) * inv
+            ell = (sq - M2[i]) * self._inv_list[i]
             if ell > 0.0:
                 r = rho.item(i)
                 if th * r > 0.0:
