@@ -238,7 +238,7 @@ def velocity_map(constraint: Constraint, A: np.ndarray, phi_t: np.ndarray, q) ->
         if not cond < constraint.max_condition:
             raise _singular(constraint, part, A, cond, q)
         inv = 1.0 / a2
-        J[k] = row.take(part.q1) * -inv
+        np.multiply(row.take(part.q1), -inv, out=J[k])  # row k of J: −a1/a2
         v[k] = -(inv * phi_t.item(0))
         return VelocityMap(J, v, inv, cond)
     A2 = A[:, part.q2]
@@ -258,7 +258,7 @@ def velocity_map_rate(
     Jd = np.zeros(J.shape)
     k = part.single_q2
     if k is not None:
-        Jd[k] = A_dot[0].dot(J) * -A2_inv
+        np.multiply(A_dot[0].dot(J), -A2_inv, out=Jd[k])  # row k of J̇
     else:
         Jd[part.q2] = -(A2_inv.dot(A_dot.dot(J)))
     return Jd
