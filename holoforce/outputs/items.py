@@ -8,7 +8,9 @@ keyframes of a ``meshcat.animation.Animation``. :class:`SceneDrawing` holds the 
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
+from importlib.util import find_spec
 from typing import TYPE_CHECKING
 
 import meshcat.geometry as mg
@@ -113,19 +115,82 @@ class LivePainter(Painter):
         self.vis[path].set_property("visible", bool(visible))
 
 
+def rotation_quaternions(rotations: np.ndarray) -> np.ndarray:
+    """The unit quaternions (x, y, z, w), w ≥ 0, of rotation matrices (k×3×3), all at once.
+
+    meshcat's own ``transformations.quaternion_from_matrix`` (Bar-Itzhack's method: the
+    eigenvector of the largest eigenvalue of the symmetric 4×4 matrix K built from R, sign
+    chosen so that w ≥ 0), batched: the same K, entry by entry, through one stacked
+    ``numpy.linalg.eigh`` (the same LAPACK routine on each K), so that each quaternion is the
+    one meshcat's ``js_quaternion`` gives, to the last bit.
+    """
+    R = np.asarray(rotations, dtype=float).reshape(-1, 3, 3)
+    m00, m01, m02 = R[:, 0, 0], R[:, 0, 1], R[:, 0, 2]
+    m10, m11, m12 = R[:, 1, 0], R[:, 1, 1], R[:, 1, 2]
+    m20, m21, m22 = R[:, 2, 0], R[:, 2, 1], R[:, 2, 2]
+    K = np.zeros((len(R), 4, 4))  # lower triangle, as meshcat fills it (eigh reads it)
+    K[:, 0, 0] = m00 - m11 - m22
+    K[:, 1, 0], K[:, 1, 1] = m01 + m10, m11 - m00 - m22
+    K[:, 2, 0], K[:, 2, 1], K[:, 2, 2] = m02 + m20, m12 + m21, m22 - m00 - m11
+    K[:, 3, 0], K[:, 3, 1], K[:, 3, 2] = m21 - m12, m02 - m20, m10 - m01
+    K[:, 3, 3] = m00 + m11 + m22
+    K /= 3.0
+    w, V = np.linalg.eigh(K)
+    q = V[np.arange(len(R)), :, np.argmax(w, axis=1)]  # (x, y, z, w): K's order
+    return np.where(q[:, 3:] < 0.0, -q, q)
+
+
+class KeyframeQuaternions:
+    """The quaternion keyframes of an animation, computed together at the end.
+
+    :meth:`add` takes a pose's rotation and returns the (still empty) list that is the
+    keyframe's value; :meth:`fill` computes every quaternion at once
+    (:func:`rotation_quaternions`) and writes it into its list, so that the animation holds
+    what meshcat's per-frame ``set_transform`` would have put there.
+    """
+
+    def __init__(self) -> None:
+        self._rotations: list[np.ndarray] = []
+        self._values: list[list] = []
+
+    def add(self, matrix: np.ndarray) -> list:
+        self._rotations.append(np.array(matrix[:3, :3], dtype=float))
+        value: list = []
+        self._values.append(value)
+        return value
+
+    def fill(self) -> None:
+        if not self._values:
+            return
+        for value, q in zip(self._values, rotation_quaternions(np.array(self._rotations)),
+                            strict=True):  # fmt: skip
+            value[:] = q  # NumPy floats, as meshcat's js_quaternion gives
+        self._rotations, self._values = [], []
+
+
 class FramePainter(Painter):
     """Poses written as keyframes of one frame of a ``meshcat.animation.Animation``.
 
-    Position and quaternion come from the rigid matrix; scale is its own track (meshcat's
-    animation ``set_transform`` keeps no scale).
+    Position and quaternion come from the rigid matrix (meshcat's animation
+    ``set_transform``: tracks ``position`` and ``quaternion``); scale is its own track
+    (that ``set_transform`` keeps no scale). With ``quaternions`` (shared by the frames of
+    one animation) the quaternions are left to :meth:`KeyframeQuaternions.fill`, which
+    computes them all at once.
     """
 
-    def __init__(self, frame) -> None:
+    def __init__(self, frame, quaternions: KeyframeQuaternions | None = None) -> None:
         self.frame = frame
+        self.quaternions = quaternions
 
     def set_pose(self, path: str, matrix: np.ndarray, scale=None) -> None:
         node = self.frame[path]
-        node.set_transform(np.asarray(matrix, dtype=float))
+        matrix = np.asarray(matrix, dtype=float)
+        if self.quaternions is None:
+            node.set_transform(matrix)
+        else:  # meshcat's AnimationFrameVisualizer.set_transform, its quaternion deferred
+            clip, frame = node.get_clip(), node.current_frame
+            clip.set_property(frame, "position", "vector3", list(matrix[:3, 3]))
+            clip.set_property(frame, "quaternion", "quaternion", self.quaternions.add(matrix))
         if scale is not None:
             node.set_property("scale", "vector3", [float(s) for s in scale])
 
@@ -144,13 +209,35 @@ def _material(color: int, opacity: float = 1.0) -> mg.MeshPhongMaterial:
     return mg.MeshPhongMaterial(color=color)
 
 
+def meshcat_visualizer() -> type:
+    """Pinocchio's ``MeshcatVisualizer`` class, imported without trimesh when viser is absent.
+
+    ``pinocchio.visualize`` also imports its viser viewer, which imports trimesh (and with it
+    scipy.spatial: ≈ 0.7 s) before it finds that viser is not installed. Without viser that
+    viewer cannot be used, so trimesh is kept out of that one import (``sys.modules`` entry
+    ``None``: its ``import`` fails at once, as the viewer expects) and then let in again.
+    """
+    blocked = (
+        "pinocchio.visualize" not in sys.modules
+        and "trimesh" not in sys.modules
+        and find_spec("viser") is None
+    )
+    if blocked:
+        sys.modules["trimesh"] = None
+    try:
+        from pinocchio.visualize import MeshcatVisualizer
+    finally:
+        if blocked:
+            del sys.modules["trimesh"]
+    return MeshcatVisualizer
+
+
 class RobotItem:
     """The robot's visual geometry (URDF meshes and primitives) through Pinocchio's
     ``MeshcatVisualizer``; poses come from ``pin.updateGeometryPlacements``."""
 
     def __init__(self, robot: Robot, root: str = ROBOT_PATH) -> None:
-        from pinocchio.visualize import MeshcatVisualizer
-
+        MeshcatVisualizer = meshcat_visualizer()
         self.robot = robot
         self.root = root
         self.visual_model = robot.visual_model
@@ -235,6 +322,7 @@ class SurfaceItem:
         self.faces = None if faces is None else np.asarray(faces, dtype=np.int64)
         self.anchor = np.asarray(anchor, dtype=float)
         self.half_size = float(half_size)
+        self._rotation: tuple[bytes, np.ndarray] | None = None  # the last axis and its frame
 
     @classmethod
     def of(
@@ -273,15 +361,23 @@ class SurfaceItem:
         if self.kind == "plane":
             n = np.asarray(surface.normal, dtype=float)
             centre = self.anchor - float(n @ (self.anchor - p)) * n
-            return homogeneous(frame_for_normal(n), centre), None
+            return homogeneous(self._frame(frame_for_normal, n), centre), None
         if self.kind == "line":
             d = np.asarray(surface.direction, dtype=float)
             centre = p + float(d @ (self.anchor - p)) * d
-            return homogeneous(frame_for_axis_y(d), centre), None
+            return homogeneous(self._frame(frame_for_axis_y, d), centre), None
         if self.kind == "sphere":
             r = float(surface.radius)
             return homogeneous(None, p), np.array([r, r, r])
         return homogeneous(None, p), None
+
+    def _frame(self, frame_for, axis: np.ndarray) -> np.ndarray:
+        """``frame_for(axis)``, computed again only when the axis changes (a surface that
+        only moves keeps its normal over every frame of an animation)."""
+        key = axis.tobytes()
+        if self._rotation is None or self._rotation[0] != key:
+            self._rotation = (key, frame_for(axis))
+        return self._rotation[1]
 
     def pose(self, painter: Painter, surface: SurfaceGeometry) -> None:
         T, scale = self.placement(surface)

@@ -32,6 +32,7 @@ from .items import (
     TRAIL_PATH,
     TRUE_SURFACE_COLOR,
     FramePainter,
+    KeyframeQuaternions,
     SceneDrawing,
     trail_line,
 )
@@ -267,11 +268,13 @@ def build_animation(scene: RunScene, drawing: SceneDrawing, vis, fps: float) -> 
     times = scene.frame_times(fps)
     frames = (times - scene.t0) * fps
     contacts = []
+    quaternions = KeyframeQuaternions()  # every frame's, computed at once after the loop
     for t, f in zip(times, frames, strict=True):
         state = scene.state(t)
         with anim.at_frame(vis, float(f)) as frame:
-            drawing.pose(FramePainter(frame), state)
+            drawing.pose(FramePainter(frame, quaternions), state)
         contacts.append(state.contact)
+    quaternions.fill()
     if len(times) >= 2 and all(c is not None for c in contacts):
         _animate_trail(anim, vis, np.asarray(contacts), frames)
     return anim

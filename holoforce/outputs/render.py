@@ -56,11 +56,14 @@ def _pool_size(tasks: int, workers: int | None) -> int:
 def _prepare_worker() -> None:
     """A new worker's first work, while the run is simulated: it ends with the run's process
     (a killed run leaves no idle worker), Ctrl-C is the run's to handle (the pool is shut down
-    with it), the view's modules imported, the figures' font loaded."""
+    with it), the view's modules imported (Pinocchio's viewer too), the figures' font loaded."""
     import io
 
     from . import recording  # noqa: F401  meshcat and the scene: the view task's imports
+    from .items import meshcat_visualizer
     from .settings import DEFAULT_DPI
+
+    meshcat_visualizer()  # Pinocchio's viewer module, the robot's drawing
 
     Figure, FigureCanvasAgg = _drawing_library()
 
