@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ..constraints.state import velocity_map
 from ..exceptions import DimensionError, GainError, LogError, NonFiniteError, ParameterizationError
 from .rebuild import simulation_of
 
@@ -251,13 +252,29 @@ def l2_criterion(
 
 
 def reduced_inertia_along(log, plant) -> np.ndarray:
-    """M_r(t) = JᵀMJ with the true plant's M(q) and the true constraint's J at (q(t), t)."""
+    """M_r(t) = JᵀMJ with the true plant's M(q) and the true constraint's J at (q(t), t).
+
+    Only what M_r needs, at each logged sample: the constraint's A (its ``residual``, one
+    kinematics pass) and J of eq. (2) from it (:func:`~holoforce.constraints.state.
+    velocity_map`, the J of ``Constraint.state``), and M(q); then JᵀMJ for every sample at once.
+
+    Raises:
+        SingularPartitionError: A2 is ill-conditioned at a logged sample (as ``state`` would).
+    """
     c = plant.constraint
-    out = []
-    for t, q in zip(np.asarray(log.t, dtype=float), np.asarray(log.q, dtype=float), strict=True):
-        J = c.state(q, None, float(t)).J
-        out.append(J.T @ plant.mass_matrix(q) @ J)
-    return np.array(out)
+    q = np.asarray(log.q, dtype=float)
+    times = np.asarray(log.t, dtype=float).reshape(-1)
+    if q.ndim != 2 or q.shape != (len(times), c.n) or not np.isfinite(q).all():
+        raise LogError(f"log q has shape {q.shape} or non-finite values; expected "
+                       f"({len(times)}, {c.n}) finite, for the constraint {c.name!r}")  # fmt: skip
+    J = np.empty((len(times), c.n, c.n - c.m))
+    M = np.empty((len(times), c.n, c.n))
+    for k, t in enumerate(times.tolist()):
+        qk = q[k]
+        _, A, phi_t = c.residual(qk, t)
+        J[k] = velocity_map(c, A, phi_t, qk).J
+        M[k] = plant.mass_matrix(qk)
+    return np.einsum("nji,njk,nkl->nil", J, M, J)
 
 
 def true_parameters(

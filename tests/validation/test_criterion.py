@@ -161,3 +161,29 @@ def test_criterion_of_run_needs_the_adaptive_law():
         )
     with pytest.raises(LogError, match="paper's law"):
         l2_criterion_of_run(sim.run(), sim)
+
+
+@pytest.mark.parametrize("name", ["paper_two_link", "panda_slot_line", "paper_ellipse"])
+def test_reduced_inertia_is_that_of_the_constrained_state_at_every_sample(name):
+    """M_r from A alone (the report's path) is JᵀMJ with the J of ``Constraint.state``, for a
+    plane (m = 1), a slot line (m = 2, n = 7) and an ellipse, along a short run: to 1e-12
+    relative (one kinematics call instead of another: round-off at most)."""
+    from holoforce.scenario import load_scenario
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sim = build_simulation(load_scenario(name, overrides={"simulation.duration": 0.05}))
+        log = sim.run()
+    M_r = reduced_inertia_along(log, sim.plant)
+    c, plant = sim.plant.constraint, sim.plant
+    assert M_r.shape == (len(log.t), c.n - c.m, c.n - c.m) and len(log.t) > 10
+    for k, (t, q) in enumerate(zip(log.t, log.q, strict=True)):
+        J = c.state(q, None, float(t)).J
+        expected = J.T @ plant.mass_matrix(q) @ J
+        scale = np.abs(expected).max()
+        np.testing.assert_allclose(M_r[k], expected, rtol=1e-12, atol=1e-12 * scale)
+    bad = log.q.copy()
+    bad[3, 0] = np.nan
+    log.q = bad
+    with pytest.raises(LogError, match="non-finite"):
+        reduced_inertia_along(log, plant)
