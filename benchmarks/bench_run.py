@@ -20,6 +20,10 @@ same two in one, timed in the same run: its ``ratio`` is what the machine gives 
 moment (≈ 2 on an idle 2-core machine; ≈ 1 when other jobs hold the other core, and then the
 pool cannot beat the serial outputs). Each row carries the 1-minute load average: under load the
 ratios are the figures to compare.
+Every timed process runs as an installed copy runs: with its modules' bytecode cached. The
+cache is a folder of this run (``PYTHONPYCACHEPREFIX``; nothing is written beside the
+sources), filled by one untimed run of the command first; ``PYTHONDONTWRITEBYTECODE``, which
+would make each process compile holoforce's sources again (≈ 0.3 s), is not passed on.
 Run ``python benchmarks/bench_run.py``; :func:`run` returns the rows.
 """
 
@@ -106,10 +110,17 @@ def machine_ratio() -> tuple[float, float]:
     return serial, both
 
 
-def _wall(argv: list[str], cwd: str) -> float:
+def _environment(cache: str) -> dict[str, str]:
+    """The timed processes' environment: this one's, with the bytecode cached in ``cache``."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPYCACHEPREFIX"] = cache
+    return env
+
+
+def _wall(argv: list[str], cwd: str, env: dict[str, str]) -> float:
     start = time.perf_counter()
     subprocess.run([sys.executable, *argv], check=True, cwd=cwd, stdout=subprocess.DEVNULL,
-                   stderr=subprocess.DEVNULL)  # fmt: skip
+                   stderr=subprocess.DEVNULL, env=env)  # fmt: skip
     return time.perf_counter() - start
 
 
@@ -138,17 +149,19 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
     split: dict[str, list[float]] = {}
     floor, control = [], []
     with tempfile.TemporaryDirectory() as tmp:
+        env = _environment(os.path.join(tmp, "bytecode"))
+        _wall(["-c", _CLI, "-q", "run", "--no-progress", "--out", "warm-up"], tmp, env)
         for k in range(repeat):
-            floor.append(_wall(["-c", "pass"], tmp))
+            floor.append(_wall(["-c", "pass"], tmp, env))
             ends["end to end"].append(
-                _wall(["-c", _CLI, "-q", "run", "--no-progress", "--out", f"all{k}"], tmp)
+                _wall(["-c", _CLI, "-q", "run", "--no-progress", "--out", f"all{k}"], tmp, env)
             )
             ends["end to end, --outputs log,summary"].append(_wall(
                 ["-c", _CLI, "-q", "run", "--no-progress", "--out", f"log{k}",
-                 "--outputs", "log,summary"], tmp,
+                 "--outputs", "log,summary"], tmp, env,
             ))  # fmt: skip
             done = subprocess.run([sys.executable, "-c", _SPLIT], check=True, cwd=tmp,
-                                  capture_output=True, text=True)  # fmt: skip
+                                  capture_output=True, text=True, env=env)  # fmt: skip
             for part, seconds in json.loads(done.stdout.splitlines()[-1]).items():
                 split.setdefault(part, []).append(seconds)
             control.append(machine_ratio())

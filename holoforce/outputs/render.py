@@ -56,22 +56,23 @@ def _pool_size(tasks: int, workers: int | None) -> int:
 def _prepare_worker() -> None:
     """A new worker's first work, while the run is simulated: it ends with the run's process
     (a killed run leaves no idle worker), Ctrl-C is the run's to handle (the pool is shut down
-    with it), the view's modules imported (Pinocchio's viewer too), the figures' font loaded."""
+    with it), the view's modules imported (Pinocchio's viewer too), the figures' font loaded
+    and mathtext's parser made (the residual's log ticks)."""
     import io
+
+    lifetime.die_with_parent()  # first: the imports below take a while
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     from . import recording  # noqa: F401  meshcat and the scene: the view task's imports
     from .items import meshcat_visualizer
     from .settings import DEFAULT_DPI
 
     meshcat_visualizer()  # Pinocchio's viewer module, the robot's drawing
-
     Figure, FigureCanvasAgg = _drawing_library()
-
-    lifetime.die_with_parent()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
     fig = Figure(figsize=(1, 1), dpi=DEFAULT_DPI)
     FigureCanvasAgg(fig)
     fig.text(0.5, 0.5, "θ̂ λ̃ 0.1")
+    fig.text(0.5, 0.2, r"$\mathdefault{10^{-1}}$")  # a log axis's tick: mathtext's parser built
     fig.savefig(io.BytesIO(), format="png")  # the font files read, their glyph caches made
 
 
