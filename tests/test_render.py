@@ -70,9 +70,17 @@ def _loaded(name: str) -> bool:
     return name in sys.modules
 
 
+def _mathtext_ready() -> bool:
+    """Whether matplotlib's mathtext parser (built at its first use, once a process) exists."""
+    from matplotlib.mathtext import MathTextParser
+
+    return MathTextParser._parser is not None
+
+
 def test_a_pool_started_before_the_run_is_ready_and_draws_the_same_files(tmp_path):
-    """#27: the run starts the pool before it simulates; its workers have the view's modules
-    imported and leave Ctrl-C to the run, and draw what one process draws."""
+    """#27: the run starts the pool before it simulates; its workers have the figures' font
+    and mathtext ready, leave the view's modules (meshcat) to the view's task, leave Ctrl-C
+    to the run, and draw what one process draws."""
     import signal
 
     from holoforce.outputs.render import output_pool
@@ -81,8 +89,9 @@ def test_a_pool_started_before_the_run_is_ready_and_draws_the_same_files(tmp_pat
     tasks = output_tasks(plots=True, paper_figures=False, view=False)
     with output_pool(len(tasks), workers=2) as pool:
         assert pool is not None
-        assert pool.submit(_loaded, "meshcat").result() and pool.submit(
-            signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN  # fmt: skip
+        assert all(pool.submit(_mathtext_ready).result() for _ in range(4))
+        assert not any(pool.submit(_loaded, "meshcat").result() for _ in range(4))
+        assert pool.submit(signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN
         pooled = render_outputs(log, tmp_path / "pool", tasks, pool=pool)
     serial = render_outputs(log, tmp_path / "one", tasks, workers=1)
     assert [p.name for p in pooled] == [p.name for p in serial] == [f"{t}.png" for t in tasks]

@@ -12,9 +12,10 @@ serially (:func:`~holoforce.outputs.plots.save_figure`,
 
 The pool forks: its workers start with the modules this process has imported, matplotlib
 included (imported once, here, for every worker). A run starts it before it simulates
-(:func:`output_pool`), so that the workers import the view's modules (meshcat) and load the
-figures' font (:func:`_prepare_worker`) on the other cores while this one builds and
-integrates the run. Where ``fork`` is not available, or with ``workers=1`` or
+(:func:`output_pool`), so that the workers load the figures' font (:func:`_prepare_worker`) on
+the other cores while this one builds and integrates the run. The view's modules (meshcat,
+with IPython and tornado: ≈ 0.3 s) are imported by the one worker that draws the view, in
+that task, not by every worker. Where ``fork`` is not available, or with ``workers=1`` or
 one task, the tasks run here, one after the other.
 """
 
@@ -56,18 +57,15 @@ def _pool_size(tasks: int, workers: int | None) -> int:
 def _prepare_worker() -> None:
     """A new worker's first work, while the run is simulated: it ends with the run's process
     (a killed run leaves no idle worker), Ctrl-C is the run's to handle (the pool is shut down
-    with it), the view's modules imported (Pinocchio's viewer too), the figures' font loaded
-    and mathtext's parser made (the residual's log ticks)."""
+    with it), the figures' font loaded and mathtext's parser made (the residual's log ticks).
+    The view's modules are left to the view's task: one worker needs them, not each."""
     import io
 
     lifetime.die_with_parent()  # first: the imports below take a while
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
-    from . import recording  # noqa: F401  meshcat and the scene: the view task's imports
-    from .items import meshcat_visualizer
     from .settings import DEFAULT_DPI
 
-    meshcat_visualizer()  # Pinocchio's viewer module, the robot's drawing
     Figure, FigureCanvasAgg = _drawing_library()
     fig = Figure(figsize=(1, 1), dpi=DEFAULT_DPI)
     FigureCanvasAgg(fig)
