@@ -7,6 +7,9 @@ interleaved with ``python -c pass``, the ``floor_us`` of every row):
   plots and the paper's figures, view.html, report.md) into a fresh folder; target ≤ 4 s on an
   idle 2-core machine;
 * ``run/paper_two_link/end to end, --outputs log,summary`` — the same without the drawing;
+* ``run/paper_two_link/end to end, CPU`` — the CPU time (user + system) of the first row's
+  command and of every process it started (the drawing pool), against that of
+  ``python -c pass``: what a loaded machine changes least (the wall time of a pool is not);
 * ``run/paper_two_link/<part>`` — the split, timed inside one fresh interpreter that does what
   the command does: ``imports`` (the command's modules), ``build`` (the simulation, with the
   drawing pool started before it, as the command starts it), ``simulate``, ``log+summary``,
@@ -117,15 +120,25 @@ def _environment(cache: str) -> dict[str, str]:
     return env
 
 
-def _wall(argv: list[str], cwd: str, env: dict[str, str]) -> float:
+def _wall(argv: list[str], cwd: str, env: dict[str, str], cpu: list | None = None) -> float:
+    """Seconds of wall time of ``python argv``; its CPU seconds (user + system, its own and
+    its children's) appended to ``cpu``."""
+    import resource
+
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     subprocess.run([sys.executable, *argv], check=True, cwd=cwd, stdout=subprocess.DEVNULL,
                    stderr=subprocess.DEVNULL, env=env)  # fmt: skip
-    return time.perf_counter() - start
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if cpu is not None:
+        cpu.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return wall
 
 
-#: The two end-to-end rows and the machine's control row.
+#: The two end-to-end rows, the first one's CPU row and the machine's control row.
 ENDS = ("end to end", "end to end, --outputs log,summary")
+CPU = "end to end, CPU"
 MACHINE = "run/machine/2 processes (control)"
 
 
@@ -134,7 +147,7 @@ def row_names() -> list[str]:
     from holoforce.outputs import render
 
     tasks = render.output_tasks(plots=True, paper_figures=True, view=True)
-    parts = [*ENDS, "imports", "build", "simulate", "log+summary", "report", "outputs, pool",
+    parts = [*ENDS, CPU, "imports", "build", "simulate", "log+summary", "report", "outputs, pool",
              "imports, drawing", "outputs, serial",
              *("view" if t == render.VIEW else f"plot {t}" for t in tasks)]  # fmt: skip
     return [*(f"run/paper_two_link/{part}" for part in parts), MACHINE]
@@ -147,15 +160,15 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
     repeat = 1 if quick else repeat
     ends = {name: [] for name in ENDS}
     split: dict[str, list[float]] = {}
-    floor, control = [], []
+    floor, control, cpu_floor, cpu = [], [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         env = _environment(os.path.join(tmp, "bytecode"))
         _wall(["-c", _CLI, "-q", "run", "--no-progress", "--out", "warm-up"], tmp, env)
         for k in range(repeat):
-            floor.append(_wall(["-c", "pass"], tmp, env))
-            ends["end to end"].append(
-                _wall(["-c", _CLI, "-q", "run", "--no-progress", "--out", f"all{k}"], tmp, env)
-            )
+            floor.append(_wall(["-c", "pass"], tmp, env, cpu_floor))
+            ends["end to end"].append(_wall(
+                ["-c", _CLI, "-q", "run", "--no-progress", "--out", f"all{k}"], tmp, env, cpu
+            ))  # fmt: skip
             ends["end to end, --outputs log,summary"].append(_wall(
                 ["-c", _CLI, "-q", "run", "--no-progress", "--out", f"log{k}",
                  "--outputs", "log,summary"], tmp, env,
@@ -175,6 +188,8 @@ def run(repeat: int = 3, quick: bool = False, only=None) -> list[dict]:
                  TARGET_S * 1e6 if name == "end to end" else None, load_avg_1min=load)
         for name, s in ends.items()
     ]  # fmt: skip
+    rows.append(make_row(f"run/paper_two_link/{CPU}", statistics.median(cpu) * 1e6,
+                         statistics.median(cpu_floor) * 1e6, load_avg_1min=load))  # fmt: skip
     rows += [
         make_row(f"run/paper_two_link/{part}", seconds * 1e6, floor_us, load_avg_1min=load)
         for part, seconds in medians.items()
