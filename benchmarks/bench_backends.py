@@ -10,7 +10,9 @@ Rows (each with a ``backend`` field, "compiled" or "python"; rfc/0008-performanc
   ``holoforce._core``; its ``floor_us`` is the Pinocchio calls of the compiled step timed in
   C++ (``_core.floor_us``, cpp/floor.cpp: no binding between them, and no
   ``updateFramePlacements``, which the compiled step does not call: ``getFrameJacobian`` sets
-  the contact frame's placement; ``floor_python_us`` keeps the Python-called floor). Its
+  the contact frame's placement; its ψ* evaluations are those the compiled step makes at each
+  state, counted in the core, ``psi_evaluations`` their mean — Newton's and, after a certified
+  last step, the one at q_m —; ``floor_python_us`` keeps the Python-called floor). Its
   ``median_us`` is the compiled step timed in C++ too, beside its floor in the same
   ``floor_us`` call (``Law::compute`` + ``Law::derivative`` at the same states:
   ``timed_in = "C++"``), so that step and floor are timed alike; ``python_call_us`` keeps the
@@ -233,6 +235,8 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
         return [*rows, skipped]
     cs, cp, cc = medians[4:7]
     extra["regressor_form"] = "recursive" if recursive else "explicit"
+    if cpp is not None and "psi_evaluations" in cpp:  # the compiled step's own, counted
+        extra["psi_evaluations"] = cpp["psi_evaluations"]
     if cpp is None:  # a core without cpp/floor.cpp: the Python-called floor
         cpp = {"step": sf, "plant": pf}
         extra["floor_note"] = "the core has no C++ floor: floor_us is the Python-called one"
@@ -269,7 +273,8 @@ def step_rows(path: Path, name: str, number: int, repeat: int) -> list[dict]:
                           timed_in=timed, python_call_us=ce_python, rnea_us=cpp["rnea"],
                           floor_rneas=cpp_explicit["step"] / cpp["rnea"],
                           rneas=ce / cpp["rnea"], recursive_over_explicit=step_us / ce,
-                          psi_evaluations=calls)  # fmt: skip
+                          psi_evaluations=cpp_explicit.get("psi_evaluations", calls),
+                          )  # fmt: skip
         rows.append(formed)
     if units:
         calls_us = {k: cpp[k] for k in ("regressor", "recursion", "crba", "nle") if k in cpp}

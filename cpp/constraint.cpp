@@ -201,6 +201,7 @@ void Constraint::newton(const Vec& q0, double t, const Idx& idx, const char* wha
     residual(*first_kin, q, t, phi, A, phi_t);
   else
     residual(q, t, phi, A, phi_t);
+  ++w.evaluations;
   if (first != nullptr) {
     first->phi = phi;
     first->A = A;
@@ -265,7 +266,7 @@ void Constraint::newton(const Vec& q0, double t, const Idx& idx, const char* wha
       else
         for (size_t j = 0; j < idx.size(); ++j) trial[idx[j]] += alpha * step[j];
       residual(trial, t, phi_trial, A_trial, phi_t_trial);
-      ++evaluations;
+      ++evaluations, ++w.evaluations;
       err_trial = norm(phi_trial);
       if (err_trial < err || err_trial <= p.newton_tol) break;
       alpha *= 0.5;
@@ -296,6 +297,7 @@ void Constraint::psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q,
     at_q_m.phi = root.phi, at_q_m.A = root.A, at_q_m.phi_t = root.phi_t;
   } else {
     residual(q_m, t, at_q_m.phi, at_q_m.A, at_q_m.phi_t);
+    ++w.evaluations;
   }
 }
 

@@ -110,6 +110,10 @@ class Constraint {
   void newton(const Vec& q0, double t, const Idx& idx, const char* what, const Vec& where,
               Values* first, Root& root, Kinematics* first_kin = nullptr) const;
   double certified_step_squared(bool square) const;
+  // φ evaluations (residual calls) of newton and psi_from_state since construction: Newton's,
+  // and psi_from_state's one at a q_m certified without one; a caller counts a solve's
+  // evaluations by the difference (the C++ floor lists those of a compiled step)
+  long newton_evaluations() const { return w.evaluations; }
   // psi.py::ManifoldSolver.psi_from_state: (q_m, at_q, at_q_m); ``at_q_kin``: at_q evaluated
   // on it (left configured at the measured q, every joint: the law's regressor reads it)
   void psi_from_state(const Vec& q, double t, Vec& q_m, Values& at_q, Values& at_q_m,
@@ -135,6 +139,7 @@ class Constraint {
   // by one run at a time; the results the methods return never alias them).
   struct Work {
     double motion_t = NaN;
+    long evaluations = 0;    // newton_evaluations()
     Vec motion_d, motion_dd, motion_ddd;
     Mat6x Jf, Jfd;           // evaluate / residual: the frame Jacobians
     Mat G, Jp, Jdp;          // evaluate: ∂h/∂p, J_p, J̇_p

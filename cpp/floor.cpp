@@ -79,7 +79,9 @@ std::vector<double> medians_us(const std::vector<std::function<void(size_t)>>& f
 // plant's kinematics with rates, J, J̇, crba, nonLinearEffects. Beside them: one RNEA, one
 // joint torque regressor, one recursion, crba and nonLinearEffects alone, and (``law`` given)
 // the compiled step itself, "law": Law::compute(t, q, q̇, x) + Law::derivative(·, λ) at the
-// states (T, Q, DQ, X rows) with the forces ``lam``, what the binding's law.derivative runs.
+// states (T, Q, DQ, X rows) with the forces ``lam``, what the binding's law.derivative runs;
+// the floor's ψ* evaluations are then the step's own at each state (counted, not psi_calls),
+// their mean an entry, "psi_evaluations".
 // ``shared_placements`` (the law's share_placements): the step's first ψ* evaluation computes
 // every joint's Jacobian and its recursion reads those placements (no kinematics of its own).
 std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_n,
@@ -128,13 +130,26 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   const Mat W = Mat::Ones(mn.nv, product_columns), W1 = Mat::Ones(mn.nv, 1);
   Vec y;
   Mat YtW(pi.size(), product_columns), YtW1(pi.size(), 1);
+  hfcore::ControlOutput law_out;
+  Vec dx;
 
+  // ψ*'s φ evaluations per state: given the law, those its step makes there (counted on its
+  // constraint, Constraint::newton_evaluations: Newton's and the one at a certified q_m), so
+  // that the floor cannot drift from the step; else psi_calls at every state
+  std::vector<int> calls(qs.size(), psi_calls);
+  if (law) {
+    for (size_t k = 0; k < qs.size(); ++k) {
+      const long before = law->constraint->newton_evaluations();
+      law->compute(T[Eigen::Index(k)], qs[k], dqs[k], xs[k], law_out);
+      calls[k] = int(law->constraint->newton_evaluations() - before);
+    }
+  }
   // shared_placements (Law::share_placements): ψ*'s first evaluation computes every joint's
   // Jacobian (the placements the recursion then reads: it computes no kinematics of its own)
-  const bool share = shared_placements && recursive && regressor && psi_calls > 0;
+  const bool share = shared_placements && recursive && regressor;
   auto step = [&](size_t k) {
     const Vec &q = qs[k], &dq = dqs[k];
-    for (int i = 0; i < psi_calls; ++i) {
+    for (int i = 0; i < calls[k]; ++i) {
       if (share && i == 0) {
         pinocchio::computeJointJacobians(mn, dn, q);
         pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
@@ -148,7 +163,8 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
     pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
     pinocchio::getFrameJacobianTimeVariation(mn, dn, fn, LWA, Jd);
     if (regressor && recursive) {  // (dn is at q: the kinematics with rates above)
-      (*products)(q, dq, dq, zero, pi, W, y, YtW, share ? nominal.get() : nullptr);
+      (*products)(q, dq, dq, zero, pi, W, y, YtW,
+                  share && calls[k] > 0 ? nominal.get() : nullptr);
     } else if (regressor) {
       pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
       pinocchio::computeJointTorqueRegressor(mn, dn, q, dq, zero);
@@ -170,8 +186,6 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   auto one_recursion = [&](size_t k) {  // Y π and Yᵀ w (one column), or nothing
     if (products) (*products)(qs[k], dqs[k], dqs[k], zero, pi, W1, y, YtW1);
   };
-  hfcore::ControlOutput law_out;
-  Vec dx;
   auto law_step = [&](size_t k) {  // bind/law.cpp's derivative, without the binding
     if (!law) return;
     law->compute(T[Eigen::Index(k)], qs[k], dqs[k], xs[k], law_out);
@@ -193,6 +207,11 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   std::map<std::string, double> out;
   for (size_t i = 0; i < names.size(); ++i) out[names[i]] = times[i];
   if (!products) out["recursion"] = std::numeric_limits<double>::quiet_NaN();
+  if (law) {  // the mean of the step's φ evaluations, the floor's psi calls
+    double sum = 0.0;
+    for (const int c : calls) sum += c;
+    out["psi_evaluations"] = sum / double(calls.size());
+  }
   return out;
 }
 
@@ -209,6 +228,7 @@ void bind_floor(py::module_& mod) {
           "RNEA, one joint torque regressor, crba, nonLinearEffects, one recursion of the "
           "regressor's products (NaN: the model has a joint it does not take) and, given a "
           "compiled Law with a t and an x per state and the forces lam, its step "
-          "(compute + derivative) as 'law'; shared_placements: the step's recursion reads "
-          "the placements of its first psi evaluation (cpp/floor.cpp).");
+          "(compute + derivative) as 'law', the floor's psi evaluations then the step's own "
+          "at each state (their mean: 'psi_evaluations'); shared_placements: the step's "
+          "recursion reads the placements of its first psi evaluation (cpp/floor.cpp).");
 }

@@ -169,6 +169,27 @@ def test_psi_newton(which, paper, panda):
             close(at_q_m[key], ref_at_q_m[k])
 
 
+@pytest.mark.parametrize("which", ["paper", "panda"])
+def test_psi_newton_counts_its_evaluations(which, paper, panda):
+    """newton_evaluations counts ψ's φ evaluations (the C++ floor lists a step's by it):
+    Newton's, as Python's last_psi_evaluations, and one more at q_m when Newton's last step
+    was certified without one (Python's psi_from_state then calls residual(q_m) too)."""
+    c = paper.constraint.nominal if which == "paper" else panda[1].nominal
+    cc = core_constraint(core, c)
+    rng = np.random.default_rng(5)
+    counts = []
+    for t in (0.0, 0.4, 1.3):
+        for spread in (1e-3, 0.05):
+            q, _ = near_manifold(c, rng, t, spread)
+            before = cc.newton_evaluations
+            cc.psi_from_state(q, t)
+            certified = c._newton(q.copy(), t, c.partition.q2, "psi", q)[1] is None
+            expected = c.last_psi_evaluations + int(certified)
+            counts.append(cc.newton_evaluations - before)
+            assert counts[-1] == expected
+    assert min(counts) >= 1
+
+
 def test_psi_failure_is_a_projection_error(paper):
     """Out of reach: the same exception kind on both sides."""
     c = paper.constraint.nominal

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from holoforce.compiled import core_module
+from holoforce.constraints.compiled import core_constraint
 from holoforce.control.compiled import core_law
 from holoforce.simulation import build_simulation
 
@@ -87,11 +88,20 @@ def _law_inputs(rows: int):
 
 def test_the_compiled_step_is_timed_beside_its_floor():
     """Given the compiled law, its step (compute + derivative at each state) is one more
-    entry, "law", timed in the same interleaved repeats."""
+    entry, "law", timed in the same interleaved repeats; the floor's ψ* evaluations are then
+    the step's own at each state (their mean, "psi_evaluations"), not psi_calls: those of
+    the same ψ solve, counted on a compiled constraint at the same states."""
     law, T, Q, DQ, X = _law_inputs(4)
-    times = _floor(Q, DQ, law=law, T=T, X=X, lam=np.array([5.0]))
-    assert set(times) == ENTRIES | {"law"}
+    times = _floor(Q, DQ, law=law, T=T, X=X, lam=np.array([5.0]), psi_calls=0)
+    assert set(times) == ENTRIES | {"law", "psi_evaluations"}
     assert all(math.isfinite(v) and v > 0 for v in times.values())
+    cc = core_constraint(core, _sim().controller.constraint)
+    counts = []
+    for t, q in zip(T, Q, strict=True):
+        before = cc.newton_evaluations
+        cc.psi_from_state(q, float(t))
+        counts.append(cc.newton_evaluations - before)
+    assert times["psi_evaluations"] == pytest.approx(np.mean(counts), abs=1e-12)
 
 
 @pytest.mark.parametrize(

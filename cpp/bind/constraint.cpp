@@ -56,6 +56,8 @@ void bind_constraint(py::module_& mod) {
   cls.def_property_readonly("kind", [](const Constraint& c) { return c.kind; })
       .def_property_readonly("params", [](const Constraint& c) { return c.p; })
       .def_property_readonly("m", [](const Constraint& c) { return c.m; })
+      .def_property_readonly("newton_evaluations",
+                             [](const Constraint& c) { return c.newton_evaluations(); })
       .def("residual",
            [](const Constraint& c, const Vec& q, double t) {
              Vec phi, phi_t;
