@@ -76,6 +76,25 @@ Vec inverse_denominator(const Vec& M, double eps) {
 
 bool kind_is(const ControllerParams& c, ControllerKind k) { return c.kind == k; }
 
+// out (+)= J x for a J of eq. (2)'s shape (state.py::velocity_map, velocity_map_rate): the
+// rows q2 dense and the rows q1 those of E1 (``identity``: J = E1 − E2 A2⁻¹ A1) or zero
+// (J̇ = −E2 A2⁻¹ Ȧ J). gemv's sums (numeric.hpp) on the rows q2; on a row q1 gemv's sum is
+// x_i plus zeros, here x_i itself: the same numbers, without the n1 (n − 1) products by zero.
+void map_times(const Mat& J, const Constraint& c, bool identity, const Vec& x, Vec& out,
+               bool add) {
+  const Eigen::Index rows = J.rows(), cols = J.cols();
+  if (cols >= 128) return gemv(J, x, out, add);  // gemv leaves those to Eigen
+  if (!add) out.setZero(rows);
+  if (identity)
+    for (Eigen::Index i = 0; i < cols; ++i) out[c.p.q1[size_t(i)]] += x[i];
+  const double* a = J.data();
+  for (const int k : c.p.q2) {
+    double sum = 0.0;
+    for (Eigen::Index j = 0; j < cols; ++j) sum = a[k + j * rows] * x[j] + sum;
+    out[k] = sum * 1.0 + out[k];
+  }
+}
+
 // law.py::_regressor_products: the template of W = [J* s, E2] (J* s when adapting, E2 when the
 // rows E2ᵀ Y are used); empty when Y is formed
 Mat product_columns(bool recursive, bool adapt, bool rows, const Constraint& c) {
@@ -199,7 +218,7 @@ Kinematics* Law::nominal_terms(const Vec& q, const Vec& dq, double t, Mat& J, Ma
   VelocityMap& known = w.known;
   c.velocity_map(at_q_m.A, at_q_m.phi_t, q_m, known);
   take(dq, c.p.q1, w.dq1_m);
-  gemv(known.J, w.dq1_m, w.Jdq1, false);  // J* q̇1
+  map_times(known.J, c, true, w.dq1_m, w.Jdq1, false);  // J* q̇1
   w.dq_m = w.Jdq1 + known.v;
   terms_at(q_m, w.dq_m, t, &known, J, Jd, A);
   A = at_q.A;  // A* at the measured q
@@ -367,9 +386,9 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
   dq_a += ddq1d;
   out.s = q_a - dq1;
   Vec &u = w.u, &du = w.du;
-  gemv(J, q_a, u, false);  // u = J q_a
-  gemv(Jd, q_a, du, false);  // u̇ = J̇ q_a + J q̇_a
-  gemv(J, dq_a, du, true);
+  map_times(J, c, true, q_a, u, false);  // u = J q_a
+  map_times(Jd, c, false, q_a, du, false);  // u̇ = J̇ q_a + J q̇_a
+  map_times(J, c, true, dq_a, du, true);
   Mat& rows = w.rows;  // E2ᵀ Y (m × r)
   if (!recursive) {
     Mat& Y = w.Y;
@@ -378,14 +397,14 @@ void Law::compute(double t, const Vec& q, const Vec& dq, const Vec& x, ControlOu
     rows.resize(m, r);
     for (int j = 0; j < m; ++j) rows.row(j) = Y.row(c.p.q2[j]);
     if (adapt) {
-      gemv(J, out.s, w.Js, false);
+      map_times(J, c, true, out.s, w.Js, false);
       w.YtJs.noalias() = Y.transpose() * w.Js;
     }
   } else {  // Y θ̂ and Yᵀ [J* s, E2] by the recursion, Y not formed
     Mat& W = w.W;
     W = product_columns;
     if (adapt) {
-      gemv(J, out.s, w.Js, false);
+      map_times(J, c, true, out.s, w.Js, false);
       W.col(0) = w.Js;
     }
     reg->products(q_e, dq_e, u, du, out.theta_hat, W, w.y_theta, w.YtW, placed);
