@@ -171,23 +171,22 @@ def test_psi_newton(which, paper, panda):
 
 @pytest.mark.parametrize("which", ["paper", "panda"])
 def test_psi_newton_counts_its_evaluations(which, paper, panda):
-    """newton_evaluations counts ψ's φ evaluations (the C++ floor lists a step's by it):
-    Newton's, as Python's last_psi_evaluations, and one more at q_m when Newton's last step
-    was certified without one (Python's psi_from_state then calls residual(q_m) too)."""
+    """newton_evaluations counts ψ's φ evaluations (the C++ floor lists a step's by it) as
+    Python's psi_from_state counts them (last_psi_evaluations): Newton's, and one more at q_m
+    when Newton's last step was certified without one (the states cover both cases)."""
     c = paper.constraint.nominal if which == "paper" else panda[1].nominal
     cc = core_constraint(core, c)
     rng = np.random.default_rng(5)
-    counts = []
+    certified = []
     for t in (0.0, 0.4, 1.3):
         for spread in (1e-3, 0.05):
             q, _ = near_manifold(c, rng, t, spread)
             before = cc.newton_evaluations
             cc.psi_from_state(q, t)
-            certified = c._newton(q.copy(), t, c.partition.q2, "psi", q)[1] is None
-            expected = c.last_psi_evaluations + int(certified)
-            counts.append(cc.newton_evaluations - before)
-            assert counts[-1] == expected
-    assert min(counts) >= 1
+            c.psi_from_state(q, t)
+            assert cc.newton_evaluations - before == c.last_psi_evaluations >= 1
+            certified.append(c._newton(q.copy(), t, c.partition.q2, "psi", q)[1] is None)
+    assert any(certified)
 
 
 def test_psi_failure_is_a_projection_error(paper):

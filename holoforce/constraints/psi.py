@@ -98,7 +98,9 @@ class ManifoldSolver:
         :meth:`residual` when the last step was certified without one). A controller that
         needs A at both points (the paper's J*(q1) at q_m, A* at the measured q) gets them
         without evaluating φ again. ``q`` must be a validated float vector (not re-checked);
-        like :meth:`psi`, the solution becomes the next warm start.
+        like :meth:`psi`, the solution becomes the next warm start. Its
+        ``last_psi_evaluations`` counts that one more residual too (the compiled core's
+        ``newton_evaluations`` counts the same).
 
         Raises:
             ProjectionError, SingularPartitionError: as :meth:`psi`.
@@ -107,8 +109,10 @@ class ManifoldSolver:
         first: list = []
         q_m, phi, A, phi_t = self._newton(q.copy(), t, part.q2, "psi", q, first)
         self._solved(q_m, t, A, phi_t)
-        at_q_m = (phi, A, phi_t) if phi is not None else self.residual(q_m, t)
-        return q_m, first[0], at_q_m
+        if phi is not None:
+            return q_m, first[0], (phi, A, phi_t)
+        self.last_psi_evaluations += 1  # the residual at a q_m certified without one
+        return q_m, first[0], self.residual(q_m, t)
 
     def _check_q1(self, q1, t):
         """Validated (q1, t), with a fast path for float64 vectors of the right size."""
