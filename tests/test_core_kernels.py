@@ -169,6 +169,26 @@ def test_psi_newton(which, paper, panda):
             close(at_q_m[key], ref_at_q_m[k])
 
 
+@pytest.mark.parametrize("which", ["paper", "panda"])
+def test_psi_newton_counts_its_evaluations(which, paper, panda):
+    """newton_evaluations counts ψ's φ evaluations (the C++ floor lists a step's by it) as
+    Python's psi_from_state counts them (last_psi_evaluations): Newton's, and one more at q_m
+    when Newton's last step was certified without one (the states cover both cases)."""
+    c = paper.constraint.nominal if which == "paper" else panda[1].nominal
+    cc = core_constraint(core, c)
+    rng = np.random.default_rng(5)
+    certified = []
+    for t in (0.0, 0.4, 1.3):
+        for spread in (1e-3, 0.05):
+            q, _ = near_manifold(c, rng, t, spread)
+            before = cc.newton_evaluations
+            cc.psi_from_state(q, t)
+            c.psi_from_state(q, t)
+            assert cc.newton_evaluations - before == c.last_psi_evaluations >= 1
+            certified.append(c._newton(q.copy(), t, c.partition.q2, "psi", q)[1] is None)
+    assert any(certified)
+
+
 def test_psi_failure_is_a_projection_error(paper):
     """Out of reach: the same exception kind on both sides."""
     c = paper.constraint.nominal
