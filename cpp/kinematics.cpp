@@ -10,7 +10,70 @@ namespace hfcore {
 
 namespace {
 constexpr auto LWA = pinocchio::LOCAL_WORLD_ALIGNED;
-}
+
+using pinocchio::Data;
+using pinocchio::JointIndex;
+using pinocchio::Model;
+
+// configure_dynamics' forward pass, per joint i: computeJointJacobiansTimeVariation's step
+// (ᵒMᵢ, vᵢ, ᵒvᵢ, the columns Jᵢ = ᵒMᵢ Sᵢ and J̇ᵢ = ᵒvᵢ × Jᵢ), crba's in the WORLD convention
+// (ᵒYᵢ = ᵒMᵢ Iᵢ) and nonLinearEffects' (a_gf,i = cᵢ + vᵢ × v_J + ⁱMₚ⁻¹ a_gf,p with
+// a_gf,0 = −g, fᵢ = Iᵢ a_gf,i + vᵢ × Iᵢ vᵢ): the same expressions, one placement per joint
+struct DynamicsForwardStep
+    : pinocchio::fusion::JointUnaryVisitorBase<DynamicsForwardStep> {
+  typedef boost::fusion::vector<const Model&, Data&, const Vec&, const Vec&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const Model& model, Data& data, const Vec& q, const Vec& v) {
+    const JointIndex i = jmodel.id();
+    const JointIndex parent = model.parents[i];
+    jmodel.calc(jdata.derived(), q, v);
+    data.liMi[i] = model.jointPlacements[i] * jdata.M();
+    data.v[i] = jdata.v();
+    if (parent > 0) {
+      data.oMi[i] = data.oMi[parent] * data.liMi[i];
+      data.v[i] += data.liMi[i].actInv(data.v[parent]);
+    } else {
+      data.oMi[i] = data.liMi[i];
+    }
+    auto J_cols = jmodel.jointCols(data.J);
+    J_cols = data.oMi[i].act(jdata.S());
+    data.ov[i] = data.oMi[i].act(data.v[i]);
+    auto dJ_cols = jmodel.jointCols(data.dJ);
+    pinocchio::motionSet::motionAction(data.ov[i], J_cols, dJ_cols);
+    data.oYcrb[i] = data.oMi[i].act(model.inertias[i]);
+    data.a_gf[i] = jdata.c() + (data.v[i] ^ jdata.v());
+    data.a_gf[i] += data.liMi[i].actInv(data.a_gf[parent]);
+    data.f[i] = model.inertias[i] * data.a_gf[i] + model.inertias[i].vxiv(data.v[i]);
+  }
+};
+
+// its backward pass: crba's (WORLD: Fᵢ = ᵒY_i^c Jᵢ, M[i, subtree(i)] = Jᵢᵀ F_subtree,
+// ᵒY_p^c += ᵒY_i^c) and nonLinearEffects' (nleᵢ = Sᵢᵀ fᵢ, f_p += ⁱMₚ fᵢ)
+struct DynamicsBackwardStep
+    : pinocchio::fusion::JointUnaryVisitorBase<DynamicsBackwardStep> {
+  typedef boost::fusion::vector<const Model&, Data&> ArgsType;
+
+  template <typename JointModel>
+  static void algo(const pinocchio::JointModelBase<JointModel>& jmodel,
+                   pinocchio::JointDataBase<typename JointModel::JointDataDerived>& jdata,
+                   const Model& model, Data& data) {
+    const JointIndex i = jmodel.id();
+    const JointIndex parent = model.parents[i];
+    auto Ag_cols = jmodel.jointCols(data.Ag);
+    const auto J_cols = jmodel.jointCols(data.J);
+    pinocchio::motionSet::inertiaAction(data.oYcrb[i], J_cols, Ag_cols);
+    data.M.block(jmodel.idx_v(), jmodel.idx_v(), jmodel.nv(), data.nvSubtree[i]).noalias() =
+        J_cols.transpose() * data.Ag.middleCols(jmodel.idx_v(), data.nvSubtree[i]);
+    data.oYcrb[parent] += data.oYcrb[i];
+    jmodel.jointVelocitySelector(data.nle) = jdata.S().transpose() * data.f[i];
+    if (parent > 0) data.f[parent] += data.liMi[i].act(data.f[i]);
+  }
+};
+
+}  // namespace
 
 Kinematics::Kinematics(std::unique_ptr<KinematicsImpl> impl) : impl_(std::move(impl)) {}
 Kinematics::~Kinematics() = default;
@@ -45,6 +108,32 @@ void Kinematics::configure(const Vec& q, const Vec* dq, bool frames) {
     pinocchio::computeJointJacobiansTimeVariation(model, data, q, *dq);
   if (frames) pinocchio::updateFramePlacements(model, data);
 }
+
+void Kinematics::configure_dynamics(const Vec& q, const Vec& dq) {
+  auto& [model, data] = *impl_;
+  jacobian_fid_ = -1;
+  if (!model.mimicking_joints.empty()) {  // (the fused steps read no mimic joint)
+    pinocchio::computeJointJacobiansTimeVariation(model, data, q, dq);
+    pinocchio::crba(model, data, q);
+    pinocchio::nonLinearEffects(model, data, q, dq);
+    return;
+  }
+  if (q.size() != model.nq || dq.size() != model.nv)
+    throw std::invalid_argument("configure_dynamics: q needs nq entries and dq nv");
+  data.v[0].setZero();
+  data.a_gf[0] = -model.gravity;
+  data.oYcrb[0].setZero();
+  for (JointIndex i = 1; i < JointIndex(model.njoints); ++i)
+    DynamicsForwardStep::run(model.joints[i], data.joints[i],
+                             DynamicsForwardStep::ArgsType(model, data, q, dq));
+  for (JointIndex i = JointIndex(model.njoints - 1); i > 0; --i)
+    DynamicsBackwardStep::run(model.joints[i], data.joints[i],
+                              DynamicsBackwardStep::ArgsType(model, data));
+  data.M.diagonal() += model.armature;  // (crba's last step)
+}
+
+const Mat& Kinematics::mass_upper() const { return impl_->data.M; }
+const Vec& Kinematics::nle() const { return impl_->data.nle; }
 
 Mat6x Kinematics::frame_jacobian(int fid) {
   Mat6x J;

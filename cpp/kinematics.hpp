@@ -24,6 +24,14 @@ class Kinematics {
   // getFrameJacobianTimeVariation set oMf of the frame they are asked, and those are the only
   // frames it reads)
   void configure(const Vec& q, const Vec* dq, bool frames = true);
+  // configure(q, &dq, false) and, from the same pass over the joints, M(q) (its upper
+  // triangle) and C q̇ + g: what computeJointJacobiansTimeVariation, crba and nonLinearEffects
+  // compute one after the other, with the placements, velocities and Jacobians shared (crba
+  // in the WORLD convention, M = Σ Jᵢᵀ Y_i^c Jᵢ over the subtrees); read by mass_upper() and
+  // nle() (a model with mimic joints: the three algorithms)
+  void configure_dynamics(const Vec& q, const Vec& dq);
+  const Mat& mass_upper() const;  // M of the last configure_dynamics, its upper triangle
+  const Vec& nle() const;         // C q̇ + g of the last configure_dynamics
   Mat6x frame_jacobian(int fid);      // LOCAL_WORLD_ALIGNED
   void frame_jacobian(int fid, Mat6x& J);  // the same into J (and oMf[fid])
   Mat6x frame_jacobian_dot(int fid);  // LOCAL_WORLD_ALIGNED
@@ -51,7 +59,8 @@ class Kinematics {
 std::shared_ptr<Kinematics> make_kinematics(const std::string& model_text);
 const char* pinocchio_version();  // PINOCCHIO_VERSION of the headers compiled against
 
-// M (symmetric), g, C q̇ + g, a frame's placement, J and J̇ (the model agreement test's probe)
+// M (symmetric), g, C q̇ + g, a frame's placement, J and J̇ (the model agreement test's probe;
+// ``one_pass``: M, C q̇ + g, J and J̇ from configure_dynamics, else from the separate algorithms)
 struct Probe {
   Mat M, J, J_dot;
   Vec g, nle;
@@ -59,6 +68,7 @@ struct Probe {
   Eigen::Matrix3d rotation;
   int nq = 0;
 };
-Probe probe(const std::string& model_text, const Vec& q, const Vec& dq, int fid);
+Probe probe(const std::string& model_text, const Vec& q, const Vec& dq, int fid,
+            bool one_pass = false);
 
 }  // namespace hfcore

@@ -87,17 +87,24 @@ def near_manifold(c, rng, t: float, spread: float = 0.05):
     return q + 1e-3 * rng.standard_normal(c.n), rng.standard_normal(c.n)
 
 
-def test_model_probe_matches_pinocchio(panda):
-    """M, g, C q̇ + g, a frame's placement, J and J̇ of the model passed as a string."""
+@pytest.mark.parametrize("one_pass", [False, True])
+@pytest.mark.parametrize("armature", [False, True])
+def test_model_probe_matches_pinocchio(panda, one_pass, armature):
+    """M, g, C q̇ + g, a frame's placement, J and J̇ of the model passed as a string: from the
+    separate algorithms, and (``one_pass``) from the plant's one pass over the joints
+    (Kinematics::configure_dynamics), with and without rotor armature on the diagonal of M."""
     robot, _ = panda
     rng = np.random.default_rng(1)
-    model, data = robot.model, robot.model.createData()
+    model = robot.model.copy()
+    if armature:
+        model.armature = rng.uniform(0.1, 0.5, model.nv)
+    data = model.createData()
     fid = robot.frame_id("panda_hand")
     text = model.saveToString()
     for _ in range(5):
         q = pin.randomConfiguration(model)
         dq = rng.standard_normal(model.nv)
-        got = core.probe(text, q, dq, fid)
+        got = core.probe(text, q, dq, fid, one_pass=one_pass)
         assert got["nq"] == model.nq == 7  # the locked fingers stay locked
         M = pin.crba(model, data, q).copy()
         M[np.tril_indices(model.nv, -1)] = M.T[np.tril_indices(model.nv, -1)]

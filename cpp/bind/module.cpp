@@ -23,14 +23,15 @@ PYBIND11_MODULE(_core, mod) {
   });
 
   // M (symmetric), g, C q̇ + g, a frame's placement, Jacobian and its rate: the kinematics and
-  // dynamics agreement test's probe
-  mod.def("probe", [](const std::string& text, const Vec& q, const Vec& dq, int fid) {
-    const Probe p = probe(text, q, dq, fid);
+  // dynamics agreement test's probe (one_pass: Kinematics::configure_dynamics' M, C q̇ + g, J, J̇)
+  mod.def("probe", [](const std::string& text, const Vec& q, const Vec& dq, int fid,
+                      bool one_pass) {
+    const Probe p = probe(text, q, dq, fid, one_pass);
     py::dict d;
     d["M"] = p.M, d["g"] = p.g, d["nle"] = p.nle, d["translation"] = p.translation;
     d["rotation"] = p.rotation, d["J"] = p.J, d["J_dot"] = p.J_dot, d["nq"] = p.nq;
     return d;
-  });
+  }, py::arg("text"), py::arg("q"), py::arg("dq"), py::arg("fid"), py::arg("one_pass") = false);
 
   bind_signal(mod);
   bind_constraint(mod);
