@@ -300,7 +300,10 @@ Vec Plant::bias(const Vec& q, const Vec& dq) {
 }
 
 void Plant::bias(const Vec& q, const Vec& dq, Vec& b) {  // TruePlant._bias
-  const Vec& nle = dyn->nonlinear_effects(q, dq);
+  scaled_bias(dyn->nonlinear_effects(q, dq), q, b);
+}
+
+void Plant::scaled_bias(const Vec& nle, const Vec& q, Vec& b) {
   if (u.coriolis == u.gravity) {
     if (u.coriolis != 0.0)
       b = (1.0 + u.coriolis) * nle;
@@ -321,12 +324,13 @@ PlantSolution Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau
 void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol) {
   // TruePlant.solve (the "kkt" solver; _solve_single for m = 1), into sol; the intermediate
   // vectors in the scratch buffers w (the same expressions, no allocation)
-  kin->configure(q, &dq, false);
+  // (kin's one pass: the kinematics with rates, M and C q̇ + g)
+  kin->configure_dynamics(q, dq);
   Values& values = w.values;
   constraint->evaluate(*kin, q, &dq, t, true, values);
   Vec &extra = w.extra, &b0 = w.b0;
   external_forces(q, dq, t, &values.A, extra);
-  bias(q, dq, b0);
+  scaled_bias(kin->nle(), q, b0);
   Idx& stuck = w.held;
   sticking(dq, stuck);
   if (!stuck.empty()) {  // TruePlant._solve_stuck (mass_matrix into the workspace)
@@ -334,7 +338,7 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
     w.phi_dot = values.A * dq + values.phi_t;
     w.gamma = -values.drift - two_alpha * w.phi_dot - beta_sq * values.phi;
     Mat& M = w.M_full;
-    M = dyn->crba(q);
+    M = kin->mass_upper();
     M.triangularView<Eigen::StrictlyLower>() = M.transpose().triangularView<Eigen::StrictlyLower>();
     if (u.mass != 0.0) M *= 1.0 + u.mass;
     w.rhs_b = tau - b0 - extra;
@@ -342,17 +346,18 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
                    p.stiction_release, sol.ddq, sol.lam, w.sticking);
     return;
   }
-  const Mat& M_upper = dyn->crba(q);  // the upper triangle
-  Eigen::LLT<Mat, Eigen::Upper>& llt = w.llt;
+  const Mat& M_upper = kin->mass_upper();  // the upper triangle (all that Cholesky reads)
+  Cholesky& chol = w.chol;
+  bool ok;
   if (u.mass != 0.0) {
     Mat& M = w.M;
     M = M_upper;
     M *= 1.0 + u.mass;
-    llt.compute(M);
+    ok = chol.compute(M);
   } else {
-    llt.compute(M_upper);  // (LLT copies it)
+    ok = chol.compute(M_upper);
   }
-  if (llt.info() != Eigen::Success)
+  if (!ok)
     throw CoreError("LinAlgError",
                     "the true mass matrix is not positive definite at q = " + rounded(q, 17));
   const Mat& A = values.A;
@@ -360,14 +365,16 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
   Vec& rhs_b = w.rhs_b;
   rhs_b = tau - b0 - extra;
   Vec& b = w.b;
+  b = rhs_b;
+  chol.solve_in_place(b);  // M⁻¹ (τ − C q̇ − g − F)
   if (m == 1) {
     Vec& a = w.a;
     a = A.row(0).transpose();
     const double phi_dot = a.dot(dq) + values.phi_t[0];
     const double gamma = -values.drift[0] - two_alpha * phi_dot - beta_sq * values.phi[0];
-    b = llt.solve(rhs_b);
     Vec& x_a = w.x_a;
-    x_a = llt.solve(a);
+    x_a = a;
+    chol.solve_in_place(x_a);  // M⁻¹ aᵀ
     const double lam = (gamma - a.dot(b)) / a.dot(x_a);
     sol.ddq = b + x_a * lam;
     sol.lam.resize(1);
@@ -378,10 +385,9 @@ void Plant::solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSo
   w.Adq.noalias() = A * dq;
   phi_dot = w.Adq + values.phi_t;
   gamma = -values.drift - two_alpha * phi_dot - beta_sq * values.phi;
-  b = llt.solve(rhs_b);
-  w.At = A.transpose();
   Mat& XA = w.XA;
-  XA = llt.solve(w.At);
+  XA = A.transpose();
+  for (Eigen::Index k = 0; k < XA.cols(); ++k) chol.solve_in_place(XA.col(k).data());  // M⁻¹ Aᵀ
   Mat& S = w.S;
   S.noalias() = A * XA;
   r.noalias() = gamma - A * b;

@@ -6,6 +6,7 @@
 
 #include <optional>
 
+#include "cholesky.hpp"
 #include "constraint.hpp"
 
 namespace hfcore {
@@ -59,10 +60,11 @@ struct PlantSolution {
 // The scratch buffers of solve_sticking (see Constraint::Work)
 struct StickingWork {
   // one factorisation per matrix (M, M_ff, S_r): each keeps its storage between calls
-  Eigen::LLT<Mat, Eigen::Upper> llt_M, llt_ff, llt_S;
-  Vec applied, r, ddq_s, r_f, e, x;
-  Mat At, MinvAt, S, A_f, A_s, S_r, X, M_ff, M_fs, rhs, e_mat, lam_mat;
+  Cholesky chol_M, chol_ff, chol_S;
+  Vec applied, r, ddq_s;
+  Mat MinvAt, S, S_r, X;
   Idx free, keep;
+  std::vector<char> is_held;
 };
 
 class Plant {
@@ -110,13 +112,15 @@ class Plant {
   void solve(double t, const Vec& q, const Vec& dq, const Vec& tau, PlantSolution& sol);
 
  private:
+  // _bias's scalings of C q̇ + g = nle (g of dyn when the two scalings differ)
+  void scaled_bias(const Vec& nle, const Vec& q, Vec& b);
   // Scratch buffers of the hot path (the Data side; see Constraint::Work)
   struct Work {
     Values values, pv;
     Vec extra, b0, rhs_b, a, b, x_a, ft, d, d1, d2, pa, Adq, phi_dot, gamma, r;
-    Mat M, XA, S, At;
+    Mat M, XA, S;
     Mat3x P3;  // tangential_torque: J_p of an offset point
-    Eigen::LLT<Mat, Eigen::Upper> llt;
+    Cholesky chol;  // of the true M
     Mat Jp;
     std::vector<char> stuck;
     Idx held;      // the sticking joints (solve's and friction_torque's)

@@ -9,12 +9,11 @@ namespace hfcore {
 namespace {
 
 
-// stiction.py::_cholesky_solve: M⁻¹ rhs by Cholesky (of M's upper triangle, as LAPACK dposv),
-// into out (the factorisation's storage is the workspace's: no allocation once sized)
-void cholesky_solve(Eigen::LLT<Mat, Eigen::Upper>& llt, const Mat& M, const Mat& rhs, Mat& out) {
-  llt.compute(M);
-  if (llt.info() != Eigen::Success) throw CoreError("LinAlgError", "Matrix is not positive definite");
-  out = llt.solve(rhs);
+// stiction.py::_cholesky_solve's factorisation (of the upper triangle of M[P, P], P: all of M
+// when null), or its LinAlgError
+void factor(Cholesky& chol, const Mat& M, const Idx* P) {
+  const bool ok = P ? chol.compute(M, *P) : chol.compute(M);
+  if (!ok) throw CoreError("LinAlgError", "Matrix is not positive definite");
 }
 
 // stiction.py::_extreme_eigenvalues: (λ_min, λ_max) of a small symmetric S (its lower triangle):
@@ -42,52 +41,58 @@ std::pair<double, double> extreme_eigenvalues(const Mat& S) {
 void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, const Vec& dq,
                     Idx& held, const Vec& breakaway, double alpha, double release, Vec& ddq,
                     Vec& lam, StickingWork& w) {
-  // the same expressions as stiction.py, their temporaries the workspace's (w)
-  const Eigen::Index n = M.rows(), m = A.rows();
+  // the same expressions as stiction.py, as loops over the index sets into the workspace (w):
+  // M_ff is factored in place of M (Cholesky::compute(M, free)), no block is copied
+  const int n = int(M.rows()), m = int(A.rows());
   Vec& applied = w.applied;
   applied.setZero(n);
   double scale = 0.0;
-  if (m) {
-    w.At = A.transpose();
-    cholesky_solve(w.llt_M, M, w.At, w.MinvAt);
-    w.S.noalias() = A * w.MinvAt;
+  if (m) {  // λ_max(A M⁻¹ Aᵀ)
+    factor(w.chol_M, M, nullptr);
+    Mat& X = w.MinvAt;
+    X = A.transpose();
+    for (int k = 0; k < m; ++k) w.chol_M.solve_in_place(X.col(k).data());
+    w.S.resize(m, m);
+    for (int k = 0; k < m; ++k)
+      for (int l = 0; l < m; ++l) w.S(k, l) = A.row(k).dot(X.col(l));
     scale = extreme_eigenvalues(w.S).second;
   }
   Idx &free = w.free, &keep = w.keep;
+  std::vector<char>& is_held = w.is_held;
   while (true) {
+    is_held.assign(n, 0);
+    for (const int i : held) is_held[i] = 1;
     free.clear();
     for (int i = 0; i < n; ++i)
-      if (std::find(held.begin(), held.end(), i) == held.end()) free.push_back(i);
-    const Eigen::Index nf = free.size(), ns = held.size();
+      if (!is_held[i]) free.push_back(i);
+    const int nf = int(free.size()), ns = int(held.size());
     Vec& r = w.r;
     r = b + applied;
     ddq.setZero(n);
     Vec& ddq_s = w.ddq_s;
-    Mat &A_f = w.A_f, &A_s = w.A_s, &S_r = w.S_r, &X = w.X;
     ddq_s.resize(ns);
-    A_f.resize(m, nf), A_s.resize(m, ns);
-    for (Eigen::Index k = 0; k < ns; ++k) {
+    for (int k = 0; k < ns; ++k) {
       ddq_s[k] = -2.0 * alpha * dq[held[k]];
       ddq[held[k]] = ddq_s[k];
-      A_s.col(k) = A.col(held[k]);
     }
-    for (Eigen::Index j = 0; j < nf; ++j) A_f.col(j) = A.col(free[j]);
+    Mat &S_r = w.S_r, &X = w.X;
     S_r.setZero(m, m);
-    if (nf) {
-      Mat &M_ff = w.M_ff, &M_fs = w.M_fs, &rhs = w.rhs;
-      Vec& r_f = w.r_f;
-      M_ff.resize(nf, nf), M_fs.resize(nf, ns), rhs.resize(nf, 1 + m), r_f.resize(nf);
-      for (Eigen::Index j = 0; j < nf; ++j) {
-        r_f[j] = r[free[j]];
-        for (Eigen::Index l = 0; l < nf; ++l) M_ff(j, l) = M(free[j], free[l]);
-        for (Eigen::Index k = 0; k < ns; ++k) M_fs(j, k) = M(free[j], held[k]);
+    X.resize(nf, 1 + m);
+    if (nf) {  // X = M_ff⁻¹ [r_f − M_fs q̈_s, A_fᵀ], S_r = A_f X_A
+      for (int j = 0; j < nf; ++j) {
+        double mq = 0.0;
+        for (int k = 0; k < ns; ++k) mq += M(free[j], held[k]) * ddq_s[k];
+        X(j, 0) = r[free[j]] - mq;
+        for (int k = 0; k < m; ++k) X(j, 1 + k) = A(k, free[j]);
       }
-      rhs.col(0) = r_f - M_fs * ddq_s;
-      rhs.rightCols(m) = A_f.transpose();
-      cholesky_solve(w.llt_ff, M_ff, rhs, X);  // M_ff⁻¹ [r_f − M_fs q̈_s, A_fᵀ]
-      S_r = A_f * X.rightCols(m);
-    } else {
-      X.resize(0, 1 + m);
+      factor(w.chol_ff, M, &free);
+      for (int c = 0; c <= m; ++c) w.chol_ff.solve_in_place(X.col(c).data());
+      for (int k = 0; k < m; ++k)
+        for (int l = 0; l < m; ++l) {
+          double s = 0.0;
+          for (int j = 0; j < nf; ++j) s += A(k, free[j]) * X(j, 1 + l);
+          S_r(k, l) = s;
+        }
     }
     if (m && ns && !(nf && extreme_eigenvalues(S_r).first > release * scale)) {
       // release the held joint that moves the contact most along the normals
@@ -101,25 +106,28 @@ void solve_sticking(const Mat& M, const Vec& b, const Mat& A, const Vec& gamma, 
       continue;
     }
     lam.setZero(m);
-    if (m) {
-      Vec& e = w.e;
-      e = gamma - A_s * ddq_s - A_f * X.col(0);
+    if (m) {  // λ = S_r⁻¹ (γ − A_s q̈_s − A_f X_r)
+      for (int k = 0; k < m; ++k) {
+        double as = 0.0, af = 0.0;
+        for (int s = 0; s < ns; ++s) as += A(k, held[s]) * ddq_s[s];
+        for (int j = 0; j < nf; ++j) af += A(k, free[j]) * X(j, 0);
+        lam[k] = gamma[k] - as - af;
+      }
       if (m == 1) {
-        lam = e / S_r(0, 0);
+        lam[0] /= S_r(0, 0);
       } else {
-        w.e_mat = e;
-        cholesky_solve(w.llt_S, S_r, w.e_mat, w.lam_mat);
-        lam = w.lam_mat.col(0);
+        factor(w.chol_S, S_r, nullptr);
+        w.chol_S.solve_in_place(lam);
       }
     }
-    if (nf) {
-      Vec& x = w.x;
-      x = X.col(0) + X.rightCols(m) * lam;
-      for (Eigen::Index j = 0; j < nf; ++j) ddq[free[j]] = x[j];
+    for (int j = 0; j < nf; ++j) {  // q̈_f = X_r + X_A λ
+      double xa = 0.0;
+      for (int k = 0; k < m; ++k) xa += X(j, 1 + k) * lam[k];
+      ddq[free[j]] = X(j, 0) + xa;
     }
     keep.clear();
     bool slipped = false;
-    for (Eigen::Index k = 0; k < ns; ++k) {
+    for (int k = 0; k < ns; ++k) {
       const int i = held[k];
       const double f = M.row(i).dot(ddq) - r[i] - A.col(i).dot(lam);
       if (std::abs(f) > breakaway[i]) {  // slips: friction gives its most, along the stiction
