@@ -73,6 +73,31 @@ struct DynamicsBackwardStep
   }
 };
 
+// getFrameJacobian / getFrameJacobianTimeVariation in LOCAL_WORLD_ALIGNED for a model without
+// mimic joints, as loops over the support of the frame's joint: oMf = oMᵢ · placement, p its
+// origin, and per column j of the support J_f = [J_lin − p × J_ang; J_ang], J̇_f = [J̇_lin −
+// p × J̇_ang − (v_lin + ω × p) × J_ang; J̇_ang] (v, ω: the joint's ᵒvᵢ); the same expressions
+// as Pinocchio's, without its reference-frame switch and the other columns' zeroing
+void frame_columns(const Model& model, Data& data, int fid, bool rate, Mat6x& out) {
+  const pinocchio::Frame& frame = model.frames[fid];
+  const JointIndex joint = frame.parentJoint;
+  data.oMf[fid] = data.oMi[joint] * frame.placement;
+  const Vec3 p = data.oMf[fid].translation();
+  out.setZero(6, model.nv);
+  if (joint == 0) return;
+  const auto& jm = model.joints[joint];
+  const Vec3 vp = rate ? Vec3(data.ov[joint].linear() + data.ov[joint].angular().cross(p))
+                       : Vec3::Zero();
+  for (Eigen::Index j = jm.idx_v() + jm.nv() - 1; j >= 0; j = data.parents_fromRow[size_t(j)]) {
+    const auto src = rate ? data.dJ.col(j) : data.J.col(j);
+    const Vec3 ang = src.tail<3>();
+    Vec3 lin = src.head<3>() - p.cross(ang);
+    if (rate) lin -= vp.cross(Vec3(data.J.col(j).tail<3>()));
+    out.col(j).head<3>() = lin;
+    out.col(j).tail<3>() = ang;
+  }
+}
+
 }  // namespace
 
 Kinematics::Kinematics(std::unique_ptr<KinematicsImpl> impl) : impl_(std::move(impl)) {}
@@ -142,8 +167,10 @@ Mat6x Kinematics::frame_jacobian(int fid) {
 }
 
 void Kinematics::frame_jacobian(int fid, Mat6x& J) {
-  J.setZero(6, impl_->model.nv);
-  pinocchio::getFrameJacobian(impl_->model, impl_->data, fid, LWA, J);
+  auto& [model, data] = *impl_;
+  if (model.mimicking_joints.empty()) return frame_columns(model, data, fid, false, J);
+  J.setZero(6, model.nv);
+  pinocchio::getFrameJacobian(model, data, fid, LWA, J);
 }
 
 Mat6x Kinematics::frame_jacobian_dot(int fid) {
@@ -153,14 +180,15 @@ Mat6x Kinematics::frame_jacobian_dot(int fid) {
 }
 
 void Kinematics::frame_jacobian_dot(int fid, Mat6x& J) {
-  J.setZero(6, impl_->model.nv);
-  pinocchio::getFrameJacobianTimeVariation(impl_->model, impl_->data, fid, LWA, J);
+  auto& [model, data] = *impl_;
+  if (model.mimicking_joints.empty()) return frame_columns(model, data, fid, true, J);
+  J.setZero(6, model.nv);
+  pinocchio::getFrameJacobianTimeVariation(model, data, fid, LWA, J);
 }
 
 const Mat6x& Kinematics::frame_jacobian_ref(int fid) {
   if (fid != jacobian_fid_) {  // else the same frame at the same configuration: the same J
-    jacobian_.setZero(6, impl_->model.nv);
-    pinocchio::getFrameJacobian(impl_->model, impl_->data, fid, LWA, jacobian_);
+    frame_jacobian(fid, jacobian_);
     jacobian_fid_ = fid;
   }
   return jacobian_;
