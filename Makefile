@@ -20,6 +20,7 @@ PYTEST_ARGS ?=
 # PYTEST_WORKERS=0 runs the suite in this one process.
 PYTEST_WORKERS ?= auto
 export MPLBACKEND ?= Agg
+comma := ,
 
 .PHONY: run test setup setup-test chromium
 
@@ -28,7 +29,9 @@ run: setup
 	$(BIN)/holoforce run paper_two_link --force $(RUN_ARGS)
 
 ## test: the whole suite (unit, validation, Dask and browser tests), as CI runs it
-test: setup-test chromium
+# (the install and the browser's check or apt install at once: neither needs the other)
+test:
+	@$(MAKE) --no-print-directory -j2 setup-test chromium
 	$(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 setup: $(VENV)/.installed-run
@@ -39,15 +42,26 @@ $(BIN)/python:
 	# setuptools and wheel: `pip wheel --no-build-isolation .` in this venv (bdist_wheel)
 	$(BIN)/python -m pip install --quiet --upgrade pip setuptools wheel
 
-$(VENV)/.installed-run: $(PACKAGING) | $(BIN)/python
+# The install in two halves at once: pip installs the project (editable) with its dependencies
+# but without the compiled core (HOLOFORCE_NO_CORE; pip is one process, unpacking, byte-compiling
+# and writing files), while setup.py builds the core in place beside it (one compiler per core,
+# or the build cache when nothing it depends on changed), which pip's build would otherwise do
+# first, alone. Both need only the build-system requirements, installed first; the recipe fails
+# if either half fails (a core that cannot be built is a warning and the Python path, as before).
+define install
 	$(BIN)/python -m pip install --quiet $(BUILD_REQUIRES)
-	$(BIN)/python -m pip install --quiet --no-build-isolation -e .
+	HOLOFORCE_NO_CORE=1 $(BIN)/python -m pip install --quiet --no-build-isolation -e "$(1)" & \
+	pip=$$!; $(BIN)/python setup.py --quiet build_ext --inplace; core=$$?; \
+	wait $$pip && exit $$core
+endef
+
+$(VENV)/.installed-run: $(PACKAGING) | $(BIN)/python
+	$(call install,.)
 	touch $@
 
 # The test extras include everything `make run` needs: its stamp is renewed too.
 $(VENV)/.installed-test: $(PACKAGING) | $(BIN)/python
-	$(BIN)/python -m pip install --quiet $(BUILD_REQUIRES)
-	$(BIN)/python -m pip install --quiet --no-build-isolation -e ".[test,dask]"
+	$(call install,.[test$(comma)dask])
 	touch $@ $(VENV)/.installed-run
 
 # Debian's chromium for the browser tests: installed when missing and we are root with apt,
