@@ -52,16 +52,25 @@ class build_py_with_data(build_py):  # noqa: N801 (a setuptools command's name)
 #: its binding file in bind/; kinematics.cpp, model.cpp, regressor_products.cpp (the law's
 #: recursion, Pinocchio's spatial algebra) and floor.cpp include Pinocchio.
 #: The slowest to compile come first: the build compiles them on a pool of one worker per core
-#: in this order, so a long unit started last would leave the other cores idle (floor.cpp and
-#: kinematics.cpp instantiate Pinocchio's algorithms; the bindings, pybind11's).
+#: in this order (distutils hands them over sorted by name), so a long unit started last would
+#: leave the other cores idle (floor.cpp and kinematics.cpp, ≈ 100 CPU-s each, instantiate
+#: Pinocchio's crba; the bindings, pybind11's templates).
 CORE_SOURCES = [
     "cpp/floor.cpp",  # the C++ floor that `holoforce bench` times (includes Pinocchio too)
-    "cpp/constraint.cpp", "cpp/kinematics.cpp", "cpp/regressor_products.cpp",
+    "cpp/kinematics.cpp", "cpp/constraint.cpp", "cpp/regressor_products.cpp",
     "cpp/bind/law.cpp", "cpp/law.cpp", "cpp/bind/constraint.cpp", "cpp/bind/plant.cpp",
     "cpp/bind/loop.cpp", "cpp/bind/signal.cpp", "cpp/bind/module.cpp",
     "cpp/plant.cpp", "cpp/loop.cpp", "cpp/law_extensions.cpp", "cpp/stiction.cpp",
     "cpp/model.cpp", "cpp/signal.cpp",
 ]  # fmt: skip
+
+
+def compile_rank(source: str) -> int:
+    """A source's place in :data:`CORE_SOURCES` (the start order of the parallel build)."""
+    name = Path(source).as_posix()
+    return CORE_SOURCES.index(name) if name in CORE_SOURCES else len(CORE_SOURCES)
+
+
 CORE_HEADERS = sorted(str(p.relative_to(HERE)) for p in (HERE / "cpp").rglob("*.hpp"))
 
 
@@ -177,10 +186,14 @@ class optional_build_ext(build_ext):  # noqa: N801 (a setuptools command's name)
         compile_one = self.compiler.compile
 
         def compile_parallel(sources, **kwargs):
+            # distutils sorts the sources by name (a reproducible link line): they start in
+            # CORE_SOURCES' order instead, and the objects come back in the order given
+            slowest_first = sorted(sources, key=compile_rank)
             workers = max(1, min(len(sources), os.cpu_count() or 1))
             with ThreadPoolExecutor(workers) as pool:
-                parts = pool.map(lambda source: compile_one([source], **kwargs), sources)
-                return [obj for part in parts for obj in part]
+                parts = pool.map(lambda source: compile_one([source], **kwargs), slowest_first)
+                objects = dict(zip(slowest_first, parts, strict=True))
+            return [obj for source in sources for obj in objects[source]]
 
         self.compiler.compile = compile_parallel
         try:
