@@ -151,13 +151,13 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
     const Vec &q = qs[k], &dq = dqs[k];
     for (int i = 0; i < calls[k]; ++i) {
       if (share && i == 0) {
-        pinocchio::computeJointJacobians(mn, dn, q);
+        pinocchio::computeJointJacobians(mn, dn, hfcore::pin_arg(q));
         pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
       } else {
         pinocchio::computeFrameJacobian(mn, dn, q, fn, LWA, J);
       }
     }
-    pinocchio::computeJointJacobiansTimeVariation(mn, dn, q, dq);
+    pinocchio::computeJointJacobiansTimeVariation(mn, dn, hfcore::pin_arg(q), hfcore::pin_arg(dq));
     // (no updateFramePlacements: the compiled step reads only the contact frame's placement,
     // which getFrameJacobian sets; Kinematics::configure(q, &dq, false))
     pinocchio::getFrameJacobian(mn, dn, fn, LWA, J);
@@ -172,14 +172,16 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
   };
   auto plant_rhs = [&](size_t k) {
     const Vec &q = qs[k], &dq = dqs[k];
-    pinocchio::computeJointJacobiansTimeVariation(mt, dt, q, dq);
+    pinocchio::computeJointJacobiansTimeVariation(mt, dt, hfcore::pin_arg(q), hfcore::pin_arg(dq));
     pinocchio::updateFramePlacements(mt, dt);
     pinocchio::getFrameJacobian(mt, dt, ft, LWA, Jt);
     pinocchio::getFrameJacobianTimeVariation(mt, dt, ft, LWA, Jtd);
-    pinocchio::crba(mt, dt, q);
-    pinocchio::nonLinearEffects(mt, dt, q, dq);
+    pinocchio::crba(mt, dt, hfcore::pin_arg(q));
+    pinocchio::nonLinearEffects(mt, dt, hfcore::pin_arg(q), hfcore::pin_arg(dq));
   };
-  auto rnea = [&](size_t k) { pinocchio::rnea(mn, dn, qs[k], dqs[k], zero); };
+  auto rnea = [&](size_t k) {
+    pinocchio::rnea(mn, dn, hfcore::pin_arg(qs[k]), hfcore::pin_arg(dqs[k]), hfcore::pin_arg(zero));
+  };
   auto one_regressor = [&](size_t k) {
     pinocchio::computeJointTorqueRegressor(mn, dn, qs[k], dqs[k], zero);
   };
@@ -191,8 +193,10 @@ std::map<std::string, double> floor_us(const std::string& nominal_text, int fid_
     law->compute(T[Eigen::Index(k)], qs[k], dqs[k], xs[k], law_out);
     law->derivative(law_out, lam, dx);
   };
-  auto crba = [&](size_t k) { pinocchio::crba(mt, dt, qs[k]); };
-  auto nle = [&](size_t k) { pinocchio::nonLinearEffects(mt, dt, qs[k], dqs[k]); };
+  auto crba = [&](size_t k) { pinocchio::crba(mt, dt, hfcore::pin_arg(qs[k])); };
+  auto nle = [&](size_t k) {
+    pinocchio::nonLinearEffects(mt, dt, hfcore::pin_arg(qs[k]), hfcore::pin_arg(dqs[k]));
+  };
 
   std::vector<std::string> names = {"step", "plant", "rnea", "regressor",
                                      "crba", "nle",   "recursion"};

@@ -128,9 +128,9 @@ void Kinematics::configure(const Vec& q, const Vec* dq, bool frames) {
   auto& [model, data] = *impl_;
   jacobian_fid_ = -1;
   if (dq == nullptr)
-    pinocchio::computeJointJacobians(model, data, q);
+    pinocchio::computeJointJacobians(model, data, pin_arg(q));
   else
-    pinocchio::computeJointJacobiansTimeVariation(model, data, q, *dq);
+    pinocchio::computeJointJacobiansTimeVariation(model, data, pin_arg(q), pin_arg(*dq));
   if (frames) pinocchio::updateFramePlacements(model, data);
 }
 
@@ -138,9 +138,9 @@ void Kinematics::configure_dynamics(const Vec& q, const Vec& dq) {
   auto& [model, data] = *impl_;
   jacobian_fid_ = -1;
   if (!model.mimicking_joints.empty()) {  // (the fused steps read no mimic joint)
-    pinocchio::computeJointJacobiansTimeVariation(model, data, q, dq);
-    pinocchio::crba(model, data, q);
-    pinocchio::nonLinearEffects(model, data, q, dq);
+    pinocchio::computeJointJacobiansTimeVariation(model, data, pin_arg(q), pin_arg(dq));
+    pinocchio::crba(model, data, pin_arg(q));
+    pinocchio::nonLinearEffects(model, data, pin_arg(q), pin_arg(dq));
     return;
   }
   if (q.size() != model.nq || dq.size() != model.nv)
@@ -207,7 +207,7 @@ void Kinematics::compute_frame_jacobian(const Vec& q, int fid, Mat6x& J) {
 }
 
 const Mat& Kinematics::crba(const Vec& q) {
-  pinocchio::crba(impl_->model, impl_->data, q);  // fills the upper triangle
+  pinocchio::crba(impl_->model, impl_->data, pin_arg(q));  // fills the upper triangle
   return impl_->data.M;
 }
 
@@ -218,11 +218,11 @@ Mat Kinematics::mass_matrix(const Vec& q) {
 }
 
 const Vec& Kinematics::nonlinear_effects(const Vec& q, const Vec& dq) {
-  return pinocchio::nonLinearEffects(impl_->model, impl_->data, q, dq);
+  return pinocchio::nonLinearEffects(impl_->model, impl_->data, pin_arg(q), pin_arg(dq));
 }
 
 const Vec& Kinematics::gravity(const Vec& q) {
-  return pinocchio::computeGeneralizedGravity(impl_->model, impl_->data, q);
+  return pinocchio::computeGeneralizedGravity(impl_->model, impl_->data, pin_arg(q));
 }
 
 const Mat& Kinematics::torque_regressor(const Vec& q, const Vec& v, const Vec& a) {

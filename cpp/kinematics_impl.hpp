@@ -21,6 +21,12 @@ typename DataTpl<Scalar, Options, JointCollectionTpl>::MatrixXs& computeJointTor
 
 namespace hfcore {
 
+// A vector argument of Pinocchio's algorithms as the Eigen::Ref that libpinocchio_default's
+// explicit instantiations take (PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION declares them extern):
+// a VectorXd deduces another template, which each unit would compile again (crba: ≈ 30 % of
+// floor.cpp's compile time). Only for the algorithms the library holds for Ref arguments.
+inline Eigen::Ref<const Vec> pin_arg(const Vec& v) { return v; }
+
 struct KinematicsImpl {
   pinocchio::Model model;
   pinocchio::Data data;

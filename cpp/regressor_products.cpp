@@ -87,7 +87,7 @@ RegressorProducts::RegressorProducts(Kinematics& kin) {
     v_index[j] = int(model.joints[j].idx_v());
     unit.setZero();
     unit[v_index[j]] = 1.0;
-    pinocchio::forwardKinematics(model, data, q0, unit);  // body j's velocity: S_j
+    pinocchio::forwardKinematics(model, data, pin_arg(q0), pin_arg(unit));  // body j's velocity: S_j
     S[j] = data.v[j];
   }
 }
@@ -99,7 +99,7 @@ void RegressorProducts::operator()(const Vec& q, const Vec& dq, const Vec& u, co
                                    Eigen::Ref<Mat> YtW, Kinematics* placed) const {
   RegressorProductsImpl& w = *impl_;
   const pinocchio::Model& model = w.model;
-  if (placed == nullptr) pinocchio::forwardKinematics(model, w.data, q);
+  if (placed == nullptr) pinocchio::forwardKinematics(model, w.data, pin_arg(q));
   const auto& liMi = placed == nullptr ? w.data.liMi : placed->impl().data.liMi;
   const int nj = model.njoints, k = int(W.cols());
   if (int(w.sigma.size()) != nj * k) w.sigma.assign(size_t(nj) * k, Motion::Zero());
