@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
+import textwrap
 
 import pytest
 from processes import gone
@@ -79,8 +82,7 @@ def _mathtext_ready() -> bool:
 
 def test_a_pool_started_before_the_run_is_ready_and_draws_the_same_files(tmp_path):
     """#27: the run starts the pool before it simulates; its workers have the figures' font
-    and mathtext ready, leave the view's modules (meshcat) to the view's task, leave Ctrl-C
-    to the run, and draw what one process draws."""
+    and mathtext ready, leave Ctrl-C to the run, and draw what one process draws."""
     import signal
 
     from holoforce.outputs.render import output_pool
@@ -90,7 +92,6 @@ def test_a_pool_started_before_the_run_is_ready_and_draws_the_same_files(tmp_pat
     with output_pool(len(tasks), workers=2) as pool:
         assert pool is not None
         assert all(pool.submit(_mathtext_ready).result() for _ in range(4))
-        assert not any(pool.submit(_loaded, "meshcat").result() for _ in range(4))
         assert pool.submit(signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN
         pooled = render_outputs(log, tmp_path / "pool", tasks, pool=pool)
     serial = render_outputs(log, tmp_path / "one", tasks, workers=1)
@@ -99,6 +100,29 @@ def test_a_pool_started_before_the_run_is_ready_and_draws_the_same_files(tmp_pat
         assert a.read_bytes() == b.read_bytes(), a.name
     with pytest.raises(RuntimeError, match="shutdown"):
         pool.submit(_loaded, "os")  # shut down on leaving
+
+
+def test_the_pools_workers_leave_meshcat_to_the_views_task():
+    """#27: a worker imports meshcat (IPython, tornado) only for the view's task. Checked in a
+    fresh interpreter: a pool forked from this one has whatever an earlier test imported here."""
+    code = textwrap.dedent(
+        """
+        import sys
+        from holoforce.outputs.render import output_pool
+
+        def loaded(name):
+            return name in sys.modules
+
+        assert "meshcat" not in sys.modules, "the parent imported meshcat"
+        with output_pool(6, workers=2) as pool:
+            print(sum(pool.submit(loaded, "meshcat").result() for _ in range(4)))
+        """
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "0"
 
 
 def test_no_pool_for_fewer_than_two_tasks_or_one_worker_and_shut_down_on_an_error():
