@@ -209,29 +209,34 @@ class ManifoldSolver:
         phi, A, phi_t = self.residual(q, t)
         if first is not None:
             first.append((phi, A, phi_t))
-        square = len(idx) == self.m
-        if square and self.m == 1:
-            return self._newton_single(q, t, int(idx[0]), (phi, A, phi_t), what, where)
         evaluations = 1
         err = _norm(phi)
+        square = len(idx) == self.m
+        single = int(idx[0]) if square and self.m == 1 else None
         # A step this short has a certified residual ≤ newton_tol / 10 (see curvature_bound).
         certified = self._certified_step_squared(square)
         for _ in range(self.newton_max_iter):
             if err <= self.newton_tol:
                 break
-            step = _newton_step(A, phi, idx, square)
+            step = _newton_step(A, phi, idx, single, square)
             if step is None:
                 self.last_psi_evaluations = evaluations
                 raise self._singular_step(q, t, what)
-            if step.dot(step) <= certified:
+            if (step * step if single is not None else step.dot(step)) <= certified:
                 q = q.copy()
-                q[idx] += step
+                if single is not None:
+                    q[single] += step
+                else:
+                    q[idx] += step
                 self.last_psi_evaluations = evaluations
                 return q, None, A, phi_t  # A, ∂φ/∂t from before the step: for the tangent
             alpha = 1.0
             while True:
                 trial = q.copy()
-                trial[idx] += alpha * step
+                if single is not None:
+                    trial[single] += alpha * step
+                else:
+                    trial[idx] += alpha * step
                 phi_trial, A_trial, phi_t_trial = self.residual(trial, t)
                 evaluations += 1
                 err_trial = _norm(phi_trial)
@@ -245,52 +250,6 @@ class ManifoldSolver:
             q, phi, A, phi_t, err = trial, phi_trial, A_trial, phi_t_trial, err_trial
         self.last_psi_evaluations = evaluations
         if err <= max(self.newton_tol, 1e-10) and math.isfinite(err):
-            return q, phi, A, phi_t
-        raise self._no_solution(what, where, t, err, evaluations)
-
-    def _newton_single(self, q: np.ndarray, t: float, k: int, at_q, what: str, where):
-        """:meth:`_newton` for one equation in one joint q[k] (m = 1, square): the same steps,
-        δ = −φ/a_k and the backtracking on |φ|, in Python floats. ``at_q`` = (φ, A, ∂φ/∂t)
-        at the start q."""
-        phi, A, phi_t = at_q
-        residual, tol = self.residual, self.newton_tol
-        value = phi.item(0)
-        err = abs(value)
-        evaluations = 1
-        certified = self._certified_step_squared(True)
-        for _ in range(self.newton_max_iter):
-            if err <= tol:
-                break
-            a = A.item(k)
-            step = -value / a if a != 0.0 else math.inf
-            if not math.isfinite(step):
-                self.last_psi_evaluations = evaluations
-                raise self._singular_step(q, t, what)
-            q_k = q.item(k)
-            if step * step <= certified:
-                q = q.copy()
-                q[k] = q_k + step
-                self.last_psi_evaluations = evaluations
-                return q, None, A, phi_t  # A, ∂φ/∂t from before the step: for the tangent
-            alpha = 1.0
-            while True:
-                trial = q.copy()
-                trial[k] = q_k + alpha * step
-                phi_trial, A_trial, phi_t_trial = residual(trial, t)
-                evaluations += 1
-                value_trial = phi_trial.item(0)
-                err_trial = abs(value_trial)
-                if err_trial < err or err_trial <= tol:
-                    break
-                alpha *= 0.5
-                if alpha < 1e-4:
-                    break
-            if not err_trial < err and not err_trial <= tol:
-                break  # no descent: a local minimum of |φ| or round-off
-            q, phi, A, phi_t = trial, phi_trial, A_trial, phi_t_trial
-            value, err = value_trial, err_trial
-        self.last_psi_evaluations = evaluations
-        if err <= max(tol, 1e-10) and math.isfinite(err):
             return q, phi, A, phi_t
         raise self._no_solution(what, where, t, err, evaluations)
 
@@ -343,12 +302,15 @@ def _norm(phi: np.ndarray) -> float:
     return math.sqrt(sum(x * x for x in phi.tolist()))
 
 
-def _newton_step(A: np.ndarray, phi: np.ndarray, idx, square: bool):
-    """−A2⁻¹ φ (square) or the least-norm −A2⁺ φ (more joints than m).
+def _newton_step(A: np.ndarray, phi: np.ndarray, idx, single, square: bool):
+    """−A2⁻¹ φ (square; a float when m = 1) or the least-norm −A2⁺ φ (more joints than m).
 
-    ``None`` when A2 is singular or the step is not finite. (One equation in one joint takes
-    :meth:`ManifoldSolver._newton_single`'s scalar step instead.)
+    ``None`` when A2 is singular or the step is not finite.
     """
+    if single is not None:
+        a = A.item(single)
+        step = -phi.item(0) / a if a != 0.0 else math.inf
+        return step if math.isfinite(step) else None
     A2 = A[:, idx]
     if square:
         inv = inverse_small(A2)
