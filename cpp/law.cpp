@@ -78,21 +78,13 @@ bool kind_is(const ControllerParams& c, ControllerKind k) { return c.kind == k; 
 
 // out (+)= J x for a J of eq. (2)'s shape (state.py::velocity_map, velocity_map_rate): the
 // rows q2 dense and the rows q1 those of E1 (``identity``: J = E1 − E2 A2⁻¹ A1) or zero
-// (J̇ = −E2 A2⁻¹ Ȧ J). gemv's sums (numeric.hpp) on the rows q2; on a row q1 gemv's sum is
-// x_i plus zeros, here x_i itself: the same numbers, without the n1 (n − 1) products by zero.
+// (J̇ = −E2 A2⁻¹ Ȧ J): the rows q2 only are products, without the n1 (n − 1) products by zero.
 void map_times(const Mat& J, const Constraint& c, bool identity, const Vec& x, Vec& out,
                bool add) {
-  const Eigen::Index rows = J.rows(), cols = J.cols();
-  if (cols >= 128) return gemv(J, x, out, add);  // gemv leaves those to Eigen
-  if (!add) out.setZero(rows);
+  if (!add) out.setZero(J.rows());
   if (identity)
-    for (Eigen::Index i = 0; i < cols; ++i) out[c.p.q1[size_t(i)]] += x[i];
-  const double* a = J.data();
-  for (const int k : c.p.q2) {
-    double sum = 0.0;
-    for (Eigen::Index j = 0; j < cols; ++j) sum = a[k + j * rows] * x[j] + sum;
-    out[k] = sum * 1.0 + out[k];
-  }
+    for (Eigen::Index i = 0; i < J.cols(); ++i) out[c.p.q1[size_t(i)]] += x[i];
+  for (const int k : c.p.q2) out[k] += J.row(k).dot(x);
 }
 
 // law.py::_regressor_products: the template of W = [J* s, E2] (J* s when adapting, E2 when the
